@@ -1,0 +1,1 @@
+//! The granrot file format (placeholder, being built).

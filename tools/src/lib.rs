@@ -1,0 +1,1 @@
+//! Analysis library (placeholder, being built).
