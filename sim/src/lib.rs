@@ -1,1 +1,24 @@
-//! placeholder
+//! granrot's simulation library: the discrete-particle model of D. C. Rapaport, "Simulational
+//! studies of axial granular segregation in a rotating cylinder", Phys. Rev. E 65, 061306
+//! (2002), for a binary mixture in a horizontal rotating cylinder.
+//!
+//! Pipeline of one step ([`engine::Engine::step`]): kick-drift ([`engine`]) → neighbours
+//! ([`neighbor`]) → forces ([`contact`] for pairs, [`container`] for walls) → kick.
+//! Runs are described by [`params::RunConfig`], from [`presets`] (Table I) or by hand, and
+//! start from [`init`].
+
+pub mod contact;
+pub mod container;
+pub mod engine;
+pub mod error;
+pub mod init;
+pub mod neighbor;
+pub mod params;
+pub mod presets;
+pub mod real;
+pub mod rng;
+pub mod vec;
+
+pub use engine::{Checkpoint, Diagnostics, Engine};
+pub use error::SimError;
+pub use params::RunConfig;

@@ -1,0 +1,660 @@
+//! The simulation engine: particle state in flat per-property arrays and the step pipeline
+//! `kick-drift → (rebuild neighbours) → forces → kick` of the paper's leapfrog (Sec. II).
+//!
+//! Integration, per step of δt: `v += δt/2 a`, `ω += δt/2 α`, `r += δt v`; all forces are then
+//! evaluated with these half-step `v` and `ω` (damping and friction see them); finally
+//! `v += δt/2 a`, `ω += δt/2 α`. No rotational coordinates are kept.
+//!
+//! Forces: for each particle, pairs from the neighbour list (ascending id), then the curved
+//! wall, then the nearer end cap, all through [`contact::contact`]; `a = F/m − g ẑ`,
+//! `α = −(Σ r̂ × f_s)/(κ m d)` with `m = d³`.
+//!
+//! Every parallel loop works on fixed chunks of particles and each particle's sums are
+//! ordered by particle id, so results are bit-identical for any thread count.
+
+use crate::contact::{self, CUTOFF2_FACTOR, Coefficients};
+use crate::container::Container;
+use crate::error::SimError;
+use crate::init::{self, BIG};
+use crate::neighbor::{Bounds, CHUNK, NeighborList, min_image};
+use crate::params::RunConfig;
+use crate::real::Real;
+use crate::vec::Vec3;
+use rayon::prelude::*;
+use std::sync::Arc;
+
+/// Full state needed to continue a run bit-exactly, in f64 and particle-id order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Checkpoint {
+    pub step: u64,
+    pub positions: Vec<[f64; 3]>,
+    pub velocities: Vec<[f64; 3]>,
+    pub angular_velocities: Vec<[f64; 3]>,
+    pub accelerations: Vec<[f64; 3]>,
+    pub angular_accelerations: Vec<[f64; 3]>,
+    pub rng_state: u64,
+    pub rebuilds: u64,
+    pub arithmetic: &'static str,
+}
+
+/// Whole-system observables at one instant.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Diagnostics {
+    pub kinetic_translational: f64,
+    pub kinetic_rotational: f64,
+    /// Gravitational plus repulsive (WCA) potential energy.
+    pub potential: f64,
+    /// Largest relative overlap `1 − r/d_ij` over all contacts (0 if none overlap).
+    pub max_overlap: f64,
+    /// Mean of `max(0, 1 − r/d_ij)` over all contacts.
+    pub mean_overlap: f64,
+    /// Pairs and particle-wall contacts within the interaction range.
+    pub contacts: u64,
+}
+
+impl Diagnostics {
+    pub fn total_energy(&self) -> f64 {
+        self.kinetic_translational + self.kinetic_rotational + self.potential
+    }
+}
+
+/// Counts of the last step's work, for the guard and the benchmarks.
+#[derive(Clone, Copy, Debug, Default)]
+struct StepStats<R> {
+    /// Smallest `r² / d_ij²` over contacts (1 = touching at the nominal diameter).
+    min_ratio2: R,
+    min_ratio_particle: usize,
+}
+
+pub struct Engine<R: Real> {
+    cfg: RunConfig,
+    pub(crate) pos: Vec<Vec3<R>>,
+    pub(crate) vel: Vec<Vec3<R>>,
+    pub(crate) omega: Vec<Vec3<R>>,
+    acc: Vec<Vec3<R>>,
+    alpha: Vec<Vec3<R>>,
+    species: Vec<u8>,
+    diameters_f64: Vec<f64>,
+    diam: Vec<R>,
+    inv_mass: Vec<R>,
+    inv_kmd: Vec<R>,
+    ref_pos: Vec<Vec3<R>>,
+    nbl: NeighborList,
+    container: Container<R>,
+    bounds: Bounds,
+    coef_pp: [[Coefficients<R>; 2]; 2],
+    coef_w: [Coefficients<R>; 2],
+    step: u64,
+    rng_state: u64,
+    rebuilds_before: u64,
+    last: StepStats<R>,
+    pool: Arc<rayon::ThreadPool>,
+}
+
+impl<R: Real> Engine<R> {
+    /// A new run from the configuration's initial state.
+    pub fn new(cfg: &RunConfig) -> Result<Self, SimError> {
+        cfg.validate()?;
+        let s = init::initial_state(cfg);
+        if s.positions.is_empty() {
+            return Err(SimError::Config(format!(
+                "no lattice site fits: density {} in a {}x{} cylinder places no particle; raise `density` or the size",
+                cfg.density, cfg.diameter, cfg.length
+            )));
+        }
+        let zeros = vec![[0.0; 3]; s.positions.len()];
+        let mut e = Self::assemble(
+            cfg,
+            &s.species,
+            &s.diameters,
+            &s.positions,
+            &s.velocities,
+            &zeros,
+            s.rng_state,
+        )?;
+        e.compute_forces();
+        let bound = 1.0 - cfg.max_overlap;
+        if e.last.min_ratio2.f64() < bound * bound {
+            return Err(SimError::Config(format!(
+                "density {} cannot be placed: initial lattice neighbours overlap by {:.0}% (limit {:.0}%); lower `density` or `big`",
+                cfg.density,
+                100.0 * (1.0 - e.last.min_ratio2.f64().sqrt()),
+                100.0 * cfg.max_overlap
+            )));
+        }
+        Ok(e)
+    }
+
+    /// Continue from a checkpoint; `species` and `diameters` are the run's particles.
+    pub fn from_checkpoint(
+        cfg: &RunConfig,
+        species: &[u8],
+        diameters: &[f64],
+        ck: &Checkpoint,
+    ) -> Result<Self, SimError> {
+        cfg.validate()?;
+        let n = species.len();
+        let lens = [
+            diameters.len(),
+            ck.positions.len(),
+            ck.velocities.len(),
+            ck.angular_velocities.len(),
+            ck.accelerations.len(),
+            ck.angular_accelerations.len(),
+        ];
+        if lens.iter().any(|&l| l != n) {
+            return Err(SimError::Resume(format!(
+                "checkpoint arrays {lens:?} do not match {n} particles"
+            )));
+        }
+        if ck.arithmetic != R::NAME {
+            return Err(SimError::Resume(format!(
+                "checkpoint was written in {} arithmetic, this run uses {}; pass --arithmetic {}",
+                ck.arithmetic,
+                R::NAME,
+                ck.arithmetic
+            )));
+        }
+        let mut e = Self::assemble(
+            cfg,
+            species,
+            diameters,
+            &ck.positions,
+            &ck.velocities,
+            &ck.angular_velocities,
+            ck.rng_state,
+        )?;
+        e.acc = ck
+            .accelerations
+            .iter()
+            .map(|&a| Vec3::from_f64(a))
+            .collect();
+        e.alpha = ck
+            .angular_accelerations
+            .iter()
+            .map(|&a| Vec3::from_f64(a))
+            .collect();
+        e.step = ck.step;
+        e.rebuilds_before = ck.rebuilds.saturating_sub(1);
+        Ok(e)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn assemble(
+        cfg: &RunConfig,
+        species: &[u8],
+        diameters: &[f64],
+        positions: &[[f64; 3]],
+        velocities: &[[f64; 3]],
+        spins: &[[f64; 3]],
+        rng_state: u64,
+    ) -> Result<Self, SimError> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(cfg.threads)
+            .build()
+            .map_err(|e| SimError::Config(format!("cannot start {} threads: {e}", cfg.threads)))?;
+        let fr = cfg.friction();
+        let coef = |g: f64, mu: f64| Coefficients {
+            gamma_n: R::of(cfg.gamma_n),
+            gamma_s: R::of(g),
+            mu: R::of(mu),
+        };
+        let mut coef_pp = [[coef(0.0, 0.0); 2]; 2];
+        for (a, row) in coef_pp.iter_mut().enumerate() {
+            for (b, c) in row.iter_mut().enumerate() {
+                *c = coef(fr.gamma_pp[a][b], fr.mu_pp[a][b]);
+            }
+        }
+        let coef_w = [
+            coef(fr.gamma_w[0], fr.mu_w[0]),
+            coef(fr.gamma_w[1], fr.mu_w[1]),
+        ];
+        let diam: Vec<R> = diameters.iter().map(|&d| R::of(d)).collect();
+        let pos: Vec<Vec3<R>> = positions.iter().map(|&p| Vec3::from_f64(p)).collect();
+        let n = pos.len();
+        Ok(Self {
+            cfg: cfg.clone(),
+            vel: velocities.iter().map(|&v| Vec3::from_f64(v)).collect(),
+            omega: spins.iter().map(|&w| Vec3::from_f64(w)).collect(),
+            acc: vec![Vec3::zero(); n],
+            alpha: vec![Vec3::zero(); n],
+            species: species.iter().map(|&s| s.min(BIG)).collect(),
+            diameters_f64: diameters.to_vec(),
+            inv_mass: diameters
+                .iter()
+                .map(|&d| R::of(1.0 / (d * d * d)))
+                .collect(),
+            inv_kmd: diameters
+                .iter()
+                .map(|&d| R::of(1.0 / (cfg.kappa * d * d * d * d)))
+                .collect(),
+            diam,
+            ref_pos: pos.clone(),
+            pos,
+            nbl: NeighborList::default(),
+            container: Container {
+                half_diameter: R::of(0.5 * cfg.diameter),
+                half_length: R::of(0.5 * cfg.length),
+                capped: !cfg.periodic(),
+                omega: R::of(cfg.omega),
+            },
+            bounds: Bounds {
+                diameter: cfg.diameter,
+                length: cfg.length,
+                periodic: cfg.periodic(),
+            },
+            coef_pp,
+            coef_w,
+            step: 0,
+            rng_state,
+            rebuilds_before: 0,
+            last: StepStats {
+                min_ratio2: R::infinity(),
+                min_ratio_particle: 0,
+            },
+            pool: Arc::new(pool),
+        }
+        .with_list())
+    }
+
+    fn with_list(mut self) -> Self {
+        self.rebuild();
+        self
+    }
+
+    fn rebuild(&mut self) {
+        self.nbl
+            .build(&self.pos, &self.diam, self.bounds, self.cfg.skin);
+        self.ref_pos.copy_from_slice(&self.pos);
+    }
+
+    pub fn config(&self) -> &RunConfig {
+        &self.cfg
+    }
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+    pub fn step_count(&self) -> u64 {
+        self.step
+    }
+    /// Simulated time, `step × δt`.
+    pub fn time(&self) -> f64 {
+        self.step as f64 * self.cfg.dt
+    }
+    /// Simulated cylinder turns, `Ω t / 2π`.
+    pub fn turn(&self) -> f64 {
+        self.time() * self.cfg.omega.abs() / std::f64::consts::TAU
+    }
+    pub fn species(&self) -> &[u8] {
+        &self.species
+    }
+    pub fn diameters(&self) -> &[f64] {
+        &self.diameters_f64
+    }
+    /// Neighbour-list builds so far (including any before a resume).
+    pub fn rebuilds(&self) -> u64 {
+        self.rebuilds_before + self.nbl.builds
+    }
+    /// Directed neighbour-list entries (each pair twice).
+    pub fn neighbor_entries(&self) -> usize {
+        self.nbl.len()
+    }
+    /// Bytes of particle state and neighbour structures.
+    pub fn memory_bytes(&self) -> usize {
+        let v = std::mem::size_of::<Vec3<R>>();
+        let s = std::mem::size_of::<R>();
+        self.len() * (6 * v + 3 * s + 1 + 8) + self.nbl.memory_bytes()
+    }
+    pub fn positions_f64(&self) -> Vec<[f64; 3]> {
+        self.pos.iter().map(|p| p.to_f64()).collect()
+    }
+    /// Positions as one flat xyz-interleaved slice, for the frame codec.
+    pub fn positions_xyz(&self) -> Vec<f64> {
+        self.pos.iter().flat_map(|p| p.to_f64()).collect()
+    }
+    pub fn velocities_f64(&self) -> Vec<[f64; 3]> {
+        self.vel.iter().map(|p| p.to_f64()).collect()
+    }
+    pub fn angular_velocities_f64(&self) -> Vec<[f64; 3]> {
+        self.omega.iter().map(|p| p.to_f64()).collect()
+    }
+
+    pub fn checkpoint(&self) -> Checkpoint {
+        let f = |v: &[Vec3<R>]| v.iter().map(|p| p.to_f64()).collect();
+        Checkpoint {
+            step: self.step,
+            positions: f(&self.pos),
+            velocities: f(&self.vel),
+            angular_velocities: f(&self.omega),
+            accelerations: f(&self.acc),
+            angular_accelerations: f(&self.alpha),
+            rng_state: self.rng_state,
+            rebuilds: self.rebuilds(),
+            arithmetic: R::NAME,
+        }
+    }
+
+    /// Advance one timestep.
+    pub fn step(&mut self) -> Result<(), SimError> {
+        let pool = Arc::clone(&self.pool);
+        pool.install(|| self.step_inner())
+    }
+
+    /// Advance `n` timesteps, stopping at the first failure.
+    pub fn run_steps(&mut self, n: u64) -> Result<(), SimError> {
+        let pool = Arc::clone(&self.pool);
+        pool.install(|| {
+            for _ in 0..n {
+                self.step_inner()?;
+            }
+            Ok(())
+        })
+    }
+
+    fn step_inner(&mut self) -> Result<(), SimError> {
+        let dt = R::of(self.cfg.dt);
+        let hdt = R::of(0.5 * self.cfg.dt);
+        let container = self.container;
+        let periodic = self.bounds.periodic;
+        let (period, half) = (R::of(self.cfg.length), R::of(0.5 * self.cfg.length));
+        // Kick and drift, tracking the largest move since the last list build and the first
+        // particle (by id) that left the container or became non-finite.
+        let (max_d2, bad) = self
+            .pos
+            .par_chunks_mut(CHUNK)
+            .zip(self.vel.par_chunks_mut(CHUNK))
+            .zip(self.omega.par_chunks_mut(CHUNK))
+            .zip(self.acc.par_chunks(CHUNK).zip(self.alpha.par_chunks(CHUNK)))
+            .zip(self.ref_pos.par_chunks(CHUNK))
+            .enumerate()
+            .map(|(c, ((((p, v), w), (a, al)), rp))| {
+                let mut m = R::zero();
+                let mut bad = usize::MAX;
+                for k in 0..p.len() {
+                    v[k] += a[k] * hdt;
+                    w[k] += al[k] * hdt;
+                    let mut q = p[k] + v[k] * dt;
+                    if periodic {
+                        if q.y >= half {
+                            q.y -= period;
+                        } else if q.y < -half {
+                            q.y += period;
+                        }
+                    }
+                    p[k] = q;
+                    if !(q.is_finite() && container.contains(q) && w[k].is_finite())
+                        && bad == usize::MAX
+                    {
+                        bad = c * CHUNK + k;
+                    }
+                    let mut d = q - rp[k];
+                    if periodic {
+                        d.y = min_image(d.y, period, half);
+                    }
+                    m = m.max(d.norm2());
+                }
+                (m, bad)
+            })
+            .reduce(
+                || (R::zero(), usize::MAX),
+                |a, b| (a.0.max(b.0), a.1.min(b.1)),
+            );
+        self.step += 1;
+        if bad != usize::MAX {
+            return Err(self.escaped(bad));
+        }
+        let skin = R::of(self.cfg.skin);
+        if !(max_d2 * R::of(4.0) < skin * skin) {
+            self.rebuild();
+        }
+        self.compute_forces();
+        self.vel
+            .par_chunks_mut(CHUNK)
+            .zip(self.omega.par_chunks_mut(CHUNK))
+            .zip(self.acc.par_chunks(CHUNK).zip(self.alpha.par_chunks(CHUNK)))
+            .for_each(|((v, w), (a, al))| {
+                for k in 0..v.len() {
+                    v[k] += a[k] * hdt;
+                    w[k] += al[k] * hdt;
+                }
+            });
+        let bound = R::of(1.0 - self.cfg.max_overlap);
+        if self.last.min_ratio2 < bound * bound || self.last.min_ratio2.is_nan() {
+            let i = self.last.min_ratio_particle;
+            let ov = 100.0 * (1.0 - self.last.min_ratio2.f64().sqrt());
+            return Err(self.unstable(format!(
+                "particle {i} overlaps a neighbour or wall by {ov:.1}% of the contact diameter (limit {:.0}%)",
+                100.0 * self.cfg.max_overlap
+            )));
+        }
+        Ok(())
+    }
+
+    fn unstable(&self, what: String) -> SimError {
+        SimError::Unstable {
+            step: self.step,
+            time: self.time(),
+            what,
+            advice: format!(
+                "reduce dt (now {}; the paper uses 0.005) or check the parameters",
+                self.cfg.dt
+            ),
+        }
+    }
+
+    fn escaped(&self, i: usize) -> SimError {
+        let p = self.pos[i].to_f64();
+        let what = if !self.pos[i].is_finite() || !self.omega[i].is_finite() {
+            format!("particle {i} has a non-finite position or spin")
+        } else {
+            let rho = (p[0] * p[0] + p[2] * p[2]).sqrt();
+            format!(
+                "particle {i} left the container (distance from axis {rho:.3}, D/2 = {}; y = {:.3}, L/2 = {})",
+                0.5 * self.cfg.diameter,
+                p[1],
+                0.5 * self.cfg.length
+            )
+        };
+        self.unstable(what)
+    }
+
+    /// Evaluate every force at the current positions and (half-step) velocities.
+    fn compute_forces(&mut self) {
+        let pos = &self.pos;
+        let vel = &self.vel;
+        let omega = &self.omega;
+        let diam = &self.diam;
+        let species = &self.species;
+        let inv_mass = &self.inv_mass;
+        let inv_kmd = &self.inv_kmd;
+        let nbl = &self.nbl;
+        let container = self.container;
+        let coef_pp = self.coef_pp;
+        let coef_w = self.coef_w;
+        let periodic = self.bounds.periodic;
+        let (period, half) = (R::of(self.cfg.length), R::of(0.5 * self.cfg.length));
+        let g = Vec3::new(R::zero(), R::zero(), -R::of(self.cfg.gravity));
+        let cut2 = R::of(CUTOFF2_FACTOR);
+        let h = R::of(0.5);
+        let (min_ratio2, min_ratio_particle) = self
+            .acc
+            .par_chunks_mut(CHUNK)
+            .zip(self.alpha.par_chunks_mut(CHUNK))
+            .enumerate()
+            .map(|(c, (acc, alpha))| {
+                let mut best = (R::infinity(), usize::MAX);
+                for k in 0..acc.len() {
+                    let i = c * CHUNK + k;
+                    let (pi, vi, wi, di) = (pos[i], vel[i], omega[i], diam[i]);
+                    let ci = species[i] as usize;
+                    let mut f = Vec3::zero();
+                    let mut t = Vec3::zero();
+                    let mut low = R::infinity();
+                    for &j in nbl.of(i) {
+                        let j = j as usize;
+                        let mut r = pi - pos[j];
+                        if periodic {
+                            r.y = min_image(r.y, period, half);
+                        }
+                        let r2 = r.norm2();
+                        let dj = diam[j];
+                        let dij = h * (di + dj);
+                        let dd = dij * dij;
+                        if r2 < cut2 * dd {
+                            let spin = contact::pair_spin(di, wi, dj, omega[j]);
+                            let cf = contact::contact(
+                                r,
+                                r2,
+                                dij,
+                                vi - vel[j],
+                                spin,
+                                coef_pp[ci][species[j] as usize],
+                            );
+                            f += cf.force;
+                            t += cf.spin_torque;
+                            low = low.min(r2 / dd);
+                        }
+                    }
+                    let dw = Container::<R>::contact_diameter(di);
+                    for w in [container.curved(pi, vi, di), container.cap(pi, vi, di)]
+                        .into_iter()
+                        .flatten()
+                    {
+                        let r2 = w.r.norm2();
+                        if contact::in_range(r2, dw) {
+                            let cf = contact::contact(w.r, r2, dw, w.v, wi, coef_w[ci]);
+                            f += cf.force;
+                            t += cf.spin_torque;
+                            low = low.min(r2 / (dw * dw));
+                        }
+                    }
+                    acc[k] = f * inv_mass[i] + g;
+                    alpha[k] = t * (-inv_kmd[i]);
+                    if low < best.0 || low.is_nan() {
+                        best = (low, i);
+                    }
+                }
+                best
+            })
+            .reduce(
+                || (R::infinity(), usize::MAX),
+                |a, b| {
+                    if b.0 < a.0 || (b.0 == a.0 && b.1 < a.1) || b.0.is_nan() {
+                        b
+                    } else {
+                        a
+                    }
+                },
+            );
+        self.last = StepStats {
+            min_ratio2,
+            min_ratio_particle,
+        };
+    }
+
+    /// Energies, overlaps and contacts now (uses the full-step velocities).
+    pub fn diagnostics(&self) -> Diagnostics {
+        let pool = Arc::clone(&self.pool);
+        pool.install(|| self.diagnostics_inner())
+    }
+
+    fn diagnostics_inner(&self) -> Diagnostics {
+        let periodic = self.bounds.periodic;
+        let (period, half) = (self.cfg.length, 0.5 * self.cfg.length);
+        let kappa = self.cfg.kappa;
+        let g = self.cfg.gravity;
+        let container = Container::<f64> {
+            half_diameter: 0.5 * self.cfg.diameter,
+            half_length: 0.5 * self.cfg.length,
+            capped: !periodic,
+            omega: self.cfg.omega,
+        };
+        #[derive(Default, Clone, Copy)]
+        struct Acc {
+            kt: f64,
+            kr: f64,
+            pe: f64,
+            max_ov: f64,
+            sum_ov: f64,
+            contacts: u64,
+        }
+        // One partial sum per fixed chunk, combined in chunk order: deterministic.
+        let parts: Vec<Acc> = (0..self.len().div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let mut a = Acc::default();
+                for i in c * CHUNK..((c + 1) * CHUNK).min(self.len()) {
+                    let d = self.diameters_f64[i];
+                    let m = d * d * d;
+                    let (p, v, w) = (
+                        self.pos[i].to_f64(),
+                        self.vel[i].to_f64(),
+                        self.omega[i].to_f64(),
+                    );
+                    let p = Vec3::new(p[0], p[1], p[2]);
+                    let v2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+                    let w2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
+                    a.kt += 0.5 * m * v2;
+                    a.kr += 0.5 * (0.5 * kappa * m * d * d) * w2;
+                    a.pe += m * g * p.z;
+                    let mut overlap = |r2: f64, dij: f64| {
+                        if contact::in_range(r2, dij) {
+                            let ov = (1.0 - r2.sqrt() / dij).max(0.0);
+                            a.max_ov = a.max_ov.max(ov);
+                            a.sum_ov += ov;
+                            a.contacts += 1;
+                            a.pe += contact::wca_potential(r2, dij);
+                        }
+                    };
+                    for &j in self.nbl.of(i) {
+                        let j = j as usize;
+                        if j < i {
+                            continue;
+                        }
+                        let q = self.pos[j].to_f64();
+                        let mut r = p - Vec3::new(q[0], q[1], q[2]);
+                        if periodic {
+                            r.y = min_image(r.y, period, half);
+                        }
+                        overlap(r.norm2(), 0.5 * (d + self.diameters_f64[j]));
+                    }
+                    let dw = Container::<f64>::contact_diameter(d);
+                    for wc in [
+                        container.curved(p, Vec3::zero(), d),
+                        container.cap(p, Vec3::zero(), d),
+                    ]
+                    .into_iter()
+                    .flatten()
+                    {
+                        overlap(wc.r.norm2(), dw);
+                    }
+                }
+                a
+            })
+            .collect();
+        let mut t = Acc::default();
+        for a in parts {
+            t.kt += a.kt;
+            t.kr += a.kr;
+            t.pe += a.pe;
+            t.max_ov = t.max_ov.max(a.max_ov);
+            t.sum_ov += a.sum_ov;
+            t.contacts += a.contacts;
+        }
+        Diagnostics {
+            kinetic_translational: t.kt,
+            kinetic_rotational: t.kr,
+            potential: t.pe,
+            max_overlap: t.max_ov,
+            mean_overlap: if t.contacts > 0 {
+                t.sum_ov / t.contacts as f64
+            } else {
+                0.0
+            },
+            contacts: t.contacts,
+        }
+    }
+}

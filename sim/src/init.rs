@@ -1,0 +1,222 @@
+//! The initial state: FCC lattice sites at number density ρ inside the cylinder, species,
+//! diameters and random velocities, all from the seed (paper Sec. III).
+//!
+//! The paper does not state how the lattice is fitted to the container. The rule below
+//! gives Table I's N exactly for every mixed run (A-T), and within 1.5% for the
+//! segregated runs V-Y:
+//!
+//! - unit cell `a = (4/ρ)^(1/3)`; along the axis `n_y` = the largest whole number strictly
+//!   below `L_region / a`; across, `n_x = n_z = floor(D / a)`;
+//! - a region bounded by a wall or by another species' region ("closed") has one cell
+//!   fewer along the axis and its lattice box is shortened by one cell, so that no site
+//!   starts within reach of the boundary; a periodic region spans the whole length;
+//! - the lattice is stretched to fill its box (cell = box / n), the four FCC sites of each
+//!   cell sit at fractional offsets (¼,¼,¼), (¾,¾,¼), (¾,¼,¾), (¼,¾,¾), the box is centred on
+//!   the axis, and sites farther than `D/2 − 1` from the axis are dropped.
+//!
+//! Mixed starts fill the whole cylinder and assign exactly half the sites to each species
+//! at random. Segregated starts fill each species' region separately with the big species'
+//! cell scaled by b: periodic runs put the small particles in a central band of length L/2
+//! (the big region wraps around the ends), capped runs give each species one half (small
+//! at y < 0). The two species then have unequal numbers (e.g. 2,200 small and 1,140 big for
+//! V), the price of matching the table's N.
+
+use crate::params::{Ends, InitialState, RunConfig};
+use crate::rng::Rng;
+
+/// Species code of small particles.
+pub const SMALL: u8 = 0;
+/// Species code of big particles.
+pub const BIG: u8 = 1;
+
+/// Particle data of an initial state, in particle-id order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InitialParticles {
+    pub positions: Vec<[f64; 3]>,
+    pub velocities: Vec<[f64; 3]>,
+    pub species: Vec<u8>,
+    pub diameters: Vec<f64>,
+    /// Generator state after the initial state was drawn.
+    pub rng_state: u64,
+}
+
+const FCC: [[f64; 3]; 4] = [
+    [0.25, 0.25, 0.25],
+    [0.75, 0.75, 0.25],
+    [0.75, 0.25, 0.75],
+    [0.25, 0.75, 0.75],
+];
+
+/// Lattice sites of one region: centred at `y_centre`, `length` long, unit cell `a`.
+fn fill_region(d: f64, y_centre: f64, length: f64, a: f64, closed: bool) -> Vec<[f64; 3]> {
+    let strictly_below = |x: f64| (x.ceil() as i64 - 1).max(0);
+    let mut ny = strictly_below(length / a);
+    let mut box_y = length;
+    if closed {
+        ny -= 1;
+        box_y -= a;
+    }
+    let nx = (d / a).floor() as i64;
+    if ny <= 0 || nx <= 0 || box_y <= 0.0 {
+        return Vec::new();
+    }
+    let (cx, cy) = (d / nx as f64, box_y / ny as f64);
+    let keep2 = (0.5 * d - 1.0).powi(2);
+    let mut out = Vec::new();
+    for iy in 0..ny {
+        for ix in 0..nx {
+            for iz in 0..nx {
+                for off in FCC {
+                    let x = -0.5 * d + (ix as f64 + off[0]) * cx;
+                    let z = -0.5 * d + (iz as f64 + off[2]) * cx;
+                    let y = y_centre - 0.5 * box_y + (iy as f64 + off[1]) * cy;
+                    if x * x + z * z < keep2 {
+                        out.push([x, y, z]);
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+fn wrap(y: f64, length: f64) -> f64 {
+    let h = 0.5 * length;
+    let mut y = y;
+    if y >= h {
+        y -= length;
+    }
+    if y < -h {
+        y += length;
+    }
+    y
+}
+
+/// Lattice sites and species before diameters and velocities are drawn.
+fn sites(cfg: &RunConfig, rng: &mut Rng) -> (Vec<[f64; 3]>, Vec<u8>) {
+    let a = (4.0 / cfg.density).cbrt();
+    let (l, d) = (cfg.length, cfg.diameter);
+    let capped = cfg.ends == Ends::Capped;
+    match cfg.init {
+        InitialState::Mixed => {
+            let mut pos = fill_region(d, 0.0, l, a, capped);
+            if pos.len() % 2 == 1 {
+                pos.pop();
+            }
+            let mut species: Vec<u8> = (0..pos.len())
+                .map(|i| if i % 2 == 0 { SMALL } else { BIG })
+                .collect();
+            rng.shuffle(&mut species);
+            (pos, species)
+        }
+        InitialState::Segregated => {
+            let (small_centre, big_centre) = if capped {
+                (-0.25 * l, 0.25 * l)
+            } else {
+                (0.0, 0.5 * l)
+            };
+            let small = fill_region(d, small_centre, 0.5 * l, a, true);
+            let big = fill_region(d, big_centre, 0.5 * l, a * cfg.big, true);
+            let mut pos = small.clone();
+            let mut species = vec![SMALL; small.len()];
+            for p in big {
+                pos.push([p[0], wrap(p[1], l), p[2]]);
+                species.push(BIG);
+            }
+            (pos, species)
+        }
+    }
+}
+
+/// The number of particles the filling rule gives for `cfg` (cheap: no velocities).
+pub fn particle_count(cfg: &RunConfig) -> usize {
+    sites(cfg, &mut Rng::new(cfg.seed)).0.len()
+}
+
+/// Draw the initial state of `cfg` from its seed.
+pub fn initial_state(cfg: &RunConfig) -> InitialParticles {
+    let mut rng = Rng::new(cfg.seed);
+    let (positions, species) = sites(cfg, &mut rng);
+    let diameters = species
+        .iter()
+        .map(|&s| {
+            let nominal = if s == BIG { cfg.big } else { 1.0 };
+            nominal - cfg.spread * rng.uniform()
+        })
+        .collect();
+    let velocities = (0..positions.len())
+        .map(|_| {
+            let u = rng.unit_vector();
+            [
+                u[0] * cfg.init_speed,
+                u[1] * cfg.init_speed,
+                u[2] * cfg.init_speed,
+            ]
+        })
+        .collect();
+    InitialParticles {
+        positions,
+        velocities,
+        species,
+        diameters,
+        rng_state: rng.state(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::presets;
+
+    #[test]
+    fn mixed_presets_match_table_i_exactly_and_segregated_within_two_percent() {
+        for p in presets::all() {
+            let n = particle_count(&p.config) as f64;
+            let rel = (n - p.paper_n as f64).abs() / p.paper_n as f64;
+            match p.config.init {
+                InitialState::Mixed => assert_eq!(n as u64, p.paper_n, "run {}", p.id),
+                InitialState::Segregated => {
+                    assert!(rel < 0.02, "run {}: {n} vs {}", p.id, p.paper_n)
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn state_is_reproducible_and_valid() {
+        let mut cfg = presets::find("R").unwrap().config;
+        cfg.seed = 42;
+        let a = initial_state(&cfg);
+        assert_eq!(a, initial_state(&cfg));
+        cfg.seed = 43;
+        assert_ne!(a.species, initial_state(&cfg).species);
+        let n = a.positions.len();
+        assert_eq!(a.species.iter().filter(|&&s| s == SMALL).count(), n / 2);
+        for (i, &d) in a.diameters.iter().enumerate() {
+            let nominal = if a.species[i] == BIG { 1.3 } else { 1.0 };
+            assert!(d <= nominal && d >= nominal - 0.2);
+        }
+        for p in &a.positions {
+            assert!(p[0] * p[0] + p[2] * p[2] < 49.0);
+            // Capped: no site within reach of an end wall.
+            assert!(p[1].abs() < 64.0 - 1.2);
+        }
+    }
+
+    #[test]
+    fn segregated_periodic_puts_small_in_the_central_band() {
+        let cfg = presets::find("V").unwrap().config;
+        let s = initial_state(&cfg);
+        for (p, &sp) in s.positions.iter().zip(&s.species) {
+            if sp == SMALL {
+                assert!(p[1].abs() < 32.0);
+            } else {
+                assert!(p[1].abs() > 32.0 && p[1].abs() <= 64.0);
+            }
+        }
+        let cap = initial_state(&presets::find("X").unwrap().config);
+        for (p, &sp) in cap.positions.iter().zip(&cap.species) {
+            assert_eq!(sp == SMALL, p[1] < 0.0);
+        }
+    }
+}

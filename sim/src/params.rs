@@ -1,0 +1,260 @@
+//! Run parameters: everything that defines a run, as read from a preset, a TOML file and
+//! the command line, validated before anything runs.
+//!
+//! Fixed values of the paper (Sec. III) are the defaults: γ_n = 5, g = 5, κ = 0.2,
+//! δt = 0.005, diameters uniform in [d − 0.2, d]. The friction rules of Sec. II
+//! (γ_s^bs = min, μ pairs in the ratio of their γ_s with the larger 0.5) are derived in
+//! [`RunConfig::friction`].
+
+use crate::error::SimError;
+use serde::{Deserialize, Serialize};
+
+/// How the cylinder ends are treated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Ends {
+    /// Minimum image along the axis, no end walls.
+    Periodic,
+    /// Flat end walls with the curved wall's friction.
+    Capped,
+}
+
+/// How the species are placed initially.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum InitialState {
+    Mixed,
+    Segregated,
+}
+
+/// The arithmetic of the force loop and integrator.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Arithmetic {
+    #[default]
+    F64,
+    F32,
+}
+
+/// A complete run description. Field names are the TOML keys and the long CLI flags.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunConfig {
+    /// Preset id (A-Y) this run came from, or "custom".
+    pub name: String,
+    /// Cylinder length L (length unit = small-particle nominal diameter).
+    pub length: f64,
+    /// Cylinder diameter D.
+    pub diameter: f64,
+    /// Initial FCC number density ρ.
+    pub density: f64,
+    /// Nominal big-particle diameter b (small is 1).
+    pub big: f64,
+    /// Cylinder angular velocity Ω (rad per time unit).
+    pub omega: f64,
+    pub ends: Ends,
+    pub init: InitialState,
+    /// Sliding friction γ_s, big-big.
+    pub gamma_bb: f64,
+    /// Sliding friction γ_s, small-small.
+    pub gamma_ss: f64,
+    /// Sliding friction γ_s, big-wall.
+    pub gamma_bw: f64,
+    /// Sliding friction γ_s, small-wall.
+    pub gamma_sw: f64,
+    /// Normal damping γ_n.
+    pub gamma_n: f64,
+    /// Gravitational acceleration g (along −z).
+    pub gravity: f64,
+    /// Moment-of-inertia factor κ (I = κ m d² / 2).
+    pub kappa: f64,
+    /// Width of the diameter distribution: d uniform in [d − spread, d].
+    pub spread: f64,
+    /// Speed of the random initial velocities.
+    pub init_speed: f64,
+    /// Timestep δt.
+    pub dt: f64,
+    /// Cylinder turns to simulate.
+    pub turns: f64,
+    /// Seed of the initial state.
+    pub seed: u64,
+    /// Neighbour-list skin (length units).
+    pub skin: f64,
+    /// Worker threads (0 = all cores). Never changes the trajectory.
+    pub threads: usize,
+    pub arithmetic: Arithmetic,
+    /// Stability guard: largest tolerated relative overlap 1 − r/d_ij.
+    pub max_overlap: f64,
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        Self {
+            name: "custom".into(),
+            length: 128.0,
+            diameter: 16.0,
+            density: 0.3,
+            big: 1.3,
+            omega: 0.5,
+            ends: Ends::Periodic,
+            init: InitialState::Mixed,
+            gamma_bb: 10.0,
+            gamma_ss: 2.0,
+            gamma_bw: 10.0,
+            gamma_sw: 2.0,
+            gamma_n: 5.0,
+            gravity: 5.0,
+            kappa: 0.2,
+            spread: 0.2,
+            init_speed: 0.5,
+            dt: 0.005,
+            turns: 1.0,
+            seed: 1,
+            skin: 0.4,
+            threads: 0,
+            arithmetic: Arithmetic::F64,
+            max_overlap: 0.25,
+        }
+    }
+}
+
+/// The derived friction coefficients, indexed by species (0 small, 1 big).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Friction {
+    /// γ_s for particle pairs, `[ci][cj]`.
+    pub gamma_pp: [[f64; 2]; 2],
+    /// μ for particle pairs, `[ci][cj]`.
+    pub mu_pp: [[f64; 2]; 2],
+    /// γ_s against the walls, per species.
+    pub gamma_w: [f64; 2],
+    /// μ against the walls, per species.
+    pub mu_w: [f64; 2],
+}
+
+/// The larger of a pair of static-friction coefficients (Sec. II).
+pub const MU_MAX: f64 = 0.5;
+
+impl RunConfig {
+    /// Simulation steps in one cylinder turn, `2π / (Ω δt)`.
+    pub fn steps_per_turn(&self) -> f64 {
+        std::f64::consts::TAU / (self.omega.abs() * self.dt)
+    }
+
+    /// Total steps of the run, rounded to the nearest step.
+    pub fn total_steps(&self) -> u64 {
+        (self.turns * self.steps_per_turn()).round() as u64
+    }
+
+    pub fn periodic(&self) -> bool {
+        self.ends == Ends::Periodic
+    }
+
+    /// The paper's friction rules: γ_s^bs = min(γ_s^bb, γ_s^ss); each μ pair in the ratio
+    /// of its γ_s pair with the larger equal to 0.5; μ^bs = min(μ^bb, μ^ss).
+    pub fn friction(&self) -> Friction {
+        let (s, b) = (0, 1);
+        let pair = |gs: f64, gb: f64| {
+            let m = gs.max(gb);
+            if m > 0.0 {
+                (MU_MAX * gs / m, MU_MAX * gb / m)
+            } else {
+                (0.0, 0.0)
+            }
+        };
+        let (mu_ss, mu_bb) = pair(self.gamma_ss, self.gamma_bb);
+        let (mu_sw, mu_bw) = pair(self.gamma_sw, self.gamma_bw);
+        let g_bs = self.gamma_bb.min(self.gamma_ss);
+        let mu_bs = mu_bb.min(mu_ss);
+        let mut gamma_pp = [[0.0; 2]; 2];
+        let mut mu_pp = [[0.0; 2]; 2];
+        gamma_pp[s][s] = self.gamma_ss;
+        gamma_pp[b][b] = self.gamma_bb;
+        gamma_pp[s][b] = g_bs;
+        gamma_pp[b][s] = g_bs;
+        mu_pp[s][s] = mu_ss;
+        mu_pp[b][b] = mu_bb;
+        mu_pp[s][b] = mu_bs;
+        mu_pp[b][s] = mu_bs;
+        Friction {
+            gamma_pp,
+            mu_pp,
+            gamma_w: [self.gamma_sw, self.gamma_bw],
+            mu_w: [mu_sw, mu_bw],
+        }
+    }
+
+    /// Refuse parameters that cannot describe a run, with a message naming the key and
+    /// what to do.
+    pub fn validate(&self) -> Result<(), SimError> {
+        let bad = |key: &str, why: &str| Err(SimError::Config(format!("`{key}` {why}")));
+        let pos = [
+            ("length", self.length),
+            ("diameter", self.diameter),
+            ("density", self.density),
+            ("big", self.big),
+            ("dt", self.dt),
+            ("turns", self.turns),
+            ("kappa", self.kappa),
+            ("skin", self.skin),
+            ("max_overlap", self.max_overlap),
+        ];
+        for (k, x) in pos {
+            if !(x.is_finite() && x > 0.0) {
+                return bad(k, &format!("must be a positive number, got {x}"));
+            }
+        }
+        let nonneg = [
+            ("gamma_bb", self.gamma_bb),
+            ("gamma_ss", self.gamma_ss),
+            ("gamma_bw", self.gamma_bw),
+            ("gamma_sw", self.gamma_sw),
+            ("gamma_n", self.gamma_n),
+            ("gravity", self.gravity),
+            ("spread", self.spread),
+            ("init_speed", self.init_speed),
+        ];
+        for (k, x) in nonneg {
+            if !(x.is_finite() && x >= 0.0) {
+                return bad(k, &format!("must be zero or positive, got {x}"));
+            }
+        }
+        if !self.omega.is_finite() {
+            return bad("omega", "must be a finite number");
+        }
+        if self.omega == 0.0 {
+            return bad(
+                "omega",
+                "must be non-zero: a turn is 2π/Ω (use a tiny Ω for a still drum)",
+            );
+        }
+        if self.spread >= 1.0 {
+            return bad("spread", "must be below 1 (the small diameter)");
+        }
+        if self.big < 1.0 - self.spread {
+            return bad(
+                "big",
+                "must not be smaller than the smallest small diameter",
+            );
+        }
+        if self.diameter < 2.0 + 2.0 * self.big {
+            return bad(
+                "diameter",
+                &format!(
+                    "{} is too narrow: the cylinder must hold at least one big particle across (D >= {})",
+                    self.diameter,
+                    2.0 + 2.0 * self.big
+                ),
+            );
+        }
+        if self.max_overlap >= 1.0 {
+            return bad("max_overlap", "must be below 1");
+        }
+        if self.skin > 2.0 {
+            return bad("skin", "above 2 only slows the run; use 0.2-0.6");
+        }
+        if self.steps_per_turn() < 10.0 {
+            return bad("dt", "gives fewer than 10 steps per turn; reduce dt or Ω");
+        }
+        Ok(())
+    }
+}
