@@ -1,1 +1,29 @@
-//! The granrot file format (placeholder, being built).
+//! The granrot file format, in one place: protobuf schemas (`granrot.v1`), topic names, the
+//! particle-frame codec, and the MCAP writer (used by the simulation) and reader (used by the
+//! analysis tools).
+//!
+//! A run is one MCAP file: chunked, zstd-compressed, with message indexes and a summary. Every
+//! channel carries protobuf messages whose schema record holds a FileDescriptorSet, so any MCAP
+//! reader (Foxglove, the Python `mcap` package) decodes them without this crate. See
+//! `FORMAT.md` next to this crate's `Cargo.toml` for the byte-level description.
+
+pub mod codec;
+pub mod descriptor;
+mod error;
+pub mod info;
+pub mod metadata;
+pub mod reader;
+pub mod topics;
+pub mod writer;
+
+pub use error::{Error, Result};
+pub use metadata::RunMetadata;
+pub use reader::{Frame, RunReader};
+pub use topics::time_to_ns;
+pub use writer::{RunWriter, WriterOptions};
+
+/// Rust types generated from `proto/granrot/v1/*.proto` (package `granrot.v1`).
+pub mod pb {
+    #![allow(missing_docs)]
+    include!(concat!(env!("OUT_DIR"), "/granrot.v1.rs"));
+}

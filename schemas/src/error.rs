@@ -1,0 +1,39 @@
+//! The crate's single error type.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong while writing, reading or decoding a granrot file.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("MCAP: {0}")]
+    Mcap(#[from] mcap::McapError),
+    #[error("{path}: not an MCAP file")]
+    NotMcap { path: PathBuf },
+    #[error("cannot decode a {what} message: {source}")]
+    Decode {
+        what: &'static str,
+        source: prost::DecodeError,
+    },
+    #[error("cannot encode a message: {0}")]
+    Encode(#[from] prost::EncodeError),
+    /// Arguments the format cannot represent (non-finite coordinates, mismatched lengths, ...).
+    #[error("invalid input: {0}")]
+    Input(String),
+    /// Frame bytes that do not follow the layout in FORMAT.md.
+    #[error("corrupt frame data: {0}")]
+    CorruptFrame(String),
+    #[error("run metadata: {0}")]
+    Metadata(String),
+    #[error("{0} is missing from the file")]
+    Missing(String),
+    #[error("the writer was already finished")]
+    Finished,
+}
+
+/// `Result` with this crate's [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;

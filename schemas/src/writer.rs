@@ -1,0 +1,496 @@
+//! [`RunWriter`]: records one run into an MCAP file (chunked, zstd, message indexes, summary).
+//!
+//! All schemas and channels are registered when the file is created, followed by the
+//! `granrot.run` metadata and the `run.toml` attachment, and that much is flushed to disk at once.
+//! The open chunk is written out when it reaches [`WriterOptions::chunk_size`] uncompressed bytes,
+//! when [`WriterOptions::flush_interval`] has passed, or on [`RunWriter::flush`], so a killed
+//! process loses at most that much; the reader recovers everything before it.
+//!
+//! Everything runs on the caller's thread (zstd included), so a simulation loop that notices a
+//! signal flag can simply call [`RunWriter::finish`] and exit. `finish` must be called: dropping
+//! the writer instead flushes the open chunk but leaves the file without its summary, and the
+//! reader reports it as truncated.
+
+use std::borrow::Cow;
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use foxglove::Encode;
+use foxglove::messages as fg;
+use prost::Message;
+
+use crate::codec::{self, Layout};
+use crate::{Error, Result, RunMetadata, descriptor, pb, time_to_ns, topics};
+
+/// How the file is written.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WriterOptions {
+    /// Uncompressed size at which the open chunk is closed and written out; also the most a kill
+    /// can lose.
+    pub chunk_size: u64,
+    /// Close the open chunk on the first write after this much wall-clock time (None: only by
+    /// size or [`RunWriter::flush`]).
+    pub flush_interval: Option<Duration>,
+    /// zstd level of the MCAP chunks (frames are already compressed by the codec).
+    pub compression_level: u32,
+    /// One keyframe every this many frames, delta frames in between; 1 (the default) writes only
+    /// keyframes, which suits frames a turn apart.
+    pub keyframe_interval: u32,
+}
+
+impl Default for WriterOptions {
+    fn default() -> Self {
+        Self {
+            chunk_size: 512 * 1024,
+            flush_interval: Some(Duration::from_secs(30)),
+            compression_level: 3,
+            keyframe_interval: 1,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Channels {
+    particles: u16,
+    frame: u16,
+    slices: u16,
+    diagnostics: u16,
+    checkpoint: u16,
+    scene: u16,
+    point_cloud: u16,
+}
+
+/// The previous keyframe, kept for delta frames.
+struct Keyframe {
+    step: u64,
+    precision: f64,
+    positions: Vec<f64>,
+    frames_since: u32,
+}
+
+/// Writes one granrot run file; see the module docs for the durability rules.
+pub struct RunWriter {
+    // Always Some until finish() or Drop takes it.
+    mcap: Option<mcap::Writer<BufWriter<File>>>,
+    path: PathBuf,
+    channels: Channels,
+    sequences: BTreeMap<u16, u32>,
+    options: WriterOptions,
+    last_flush: Instant,
+    periodic_y: Option<(f64, f64)>,
+    keyframe: Option<Keyframe>,
+}
+
+fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
+    move |source| Error::Io {
+        path: path.to_owned(),
+        source,
+    }
+}
+
+fn bad_input(msg: String) -> Error {
+    Error::Input(msg)
+}
+
+impl RunWriter {
+    /// Creates (truncating) the file at `path` and writes everything known up front: schemas,
+    /// channels, the `granrot.run` metadata record and the `run.toml` attachment.
+    pub fn create(
+        path: impl AsRef<Path>,
+        options: WriterOptions,
+        metadata: &RunMetadata,
+        run_toml: &str,
+    ) -> Result<Self> {
+        let path = path.as_ref().to_owned();
+        if options.keyframe_interval == 0 {
+            return Err(bad_input("keyframe_interval must be at least 1".into()));
+        }
+        let metadata_map = metadata.to_map()?;
+        let file = File::create(&path).map_err(io_error(&path))?;
+        let mut mcap = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_level(options.compression_level)
+            // No worker threads: the writer must be callable from a plain signal-aware loop.
+            .compression_threads(0)
+            .chunk_size(Some(options.chunk_size))
+            .profile("")
+            .library(format!("granrot-schemas {}", env!("CARGO_PKG_VERSION")))
+            .create(BufWriter::new(file))?;
+
+        let mut granrot_channel = |name: &str, topic: &str| -> Result<u16> {
+            let schema = mcap.add_schema(name, topics::ENCODING, descriptor::FILE_DESCRIPTOR_SET)?;
+            Ok(mcap.add_channel(schema, topic, topics::ENCODING, &BTreeMap::new())?)
+        };
+        let particles = granrot_channel(descriptor::PARTICLES, topics::PARTICLES)?;
+        let frame = granrot_channel(descriptor::PARTICLE_FRAME, topics::FRAME)?;
+        let slices = granrot_channel(descriptor::SLICE_CONCENTRATIONS, topics::SLICES)?;
+        let diagnostics = granrot_channel(descriptor::DIAGNOSTICS, topics::DIAGNOSTICS)?;
+        let checkpoint = granrot_channel(descriptor::CHECKPOINT, topics::CHECKPOINT)?;
+        let mut foxglove_channel = |schema: Option<foxglove::Schema>, topic: &str| -> Result<u16> {
+            let schema = schema.ok_or_else(|| Error::Missing(format!("schema for {topic}")))?;
+            let id = mcap.add_schema(&schema.name, &schema.encoding, &schema.data)?;
+            Ok(mcap.add_channel(id, topic, topics::ENCODING, &BTreeMap::new())?)
+        };
+        let scene = foxglove_channel(<fg::SceneUpdate as Encode>::get_schema(), topics::SCENE)?;
+        let point_cloud = foxglove_channel(<fg::PointCloud as Encode>::get_schema(), topics::POINT_CLOUD)?;
+
+        mcap.write_metadata(&mcap::records::Metadata {
+            name: topics::RUN_METADATA.into(),
+            metadata: metadata_map,
+        })?;
+        mcap.attach(&mcap::Attachment {
+            log_time: 0,
+            create_time: 0,
+            name: topics::RUN_TOML.into(),
+            media_type: topics::RUN_TOML_MEDIA_TYPE.into(),
+            data: Cow::Borrowed(run_toml.as_bytes()),
+        })?;
+        mcap.flush()?;
+
+        Ok(Self {
+            mcap: Some(mcap),
+            path,
+            channels: Channels {
+                particles,
+                frame,
+                slices,
+                diagnostics,
+                checkpoint,
+                scene,
+                point_cloud,
+            },
+            sequences: BTreeMap::new(),
+            options,
+            last_flush: Instant::now(),
+            periodic_y: metadata
+                .periodic
+                .then(|| (metadata.y_min(), metadata.length)),
+            keyframe: None,
+        })
+    }
+
+    /// Path of the file being written.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    fn mcap(&mut self) -> Result<&mut mcap::Writer<BufWriter<File>>> {
+        self.mcap.as_mut().ok_or(Error::Finished)
+    }
+
+    fn write_raw(&mut self, channel: u16, time: f64, data: &[u8]) -> Result<()> {
+        let sequence = self.sequences.entry(channel).or_insert(0);
+        *sequence = sequence.wrapping_add(1);
+        let header = mcap::records::MessageHeader {
+            channel_id: channel,
+            sequence: *sequence,
+            log_time: time_to_ns(time),
+            publish_time: time_to_ns(time),
+        };
+        self.mcap()?.write_to_known_channel(&header, data)?;
+        if let Some(interval) = self.options.flush_interval {
+            if self.last_flush.elapsed() >= interval {
+                self.flush()?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Species and diameters of every particle, normally once at the start.
+    pub fn write_particles(&mut self, time: f64, particles: &pb::Particles) -> Result<()> {
+        if particles.species.len() != particles.diameters.len() {
+            return Err(bad_input(format!(
+                "{} species but {} diameters",
+                particles.species.len(),
+                particles.diameters.len()
+            )));
+        }
+        self.write_raw(self.channels.particles, time, &Message::encode_to_vec(particles))
+    }
+
+    /// Encodes positions (xyz interleaved, particle-id order) with the frame codec and writes
+    /// them; returns the size of the written message in bytes.
+    ///
+    /// With `keyframe_interval > 1`, frames between keyframes are deltas; a change of particle
+    /// count or precision forces a keyframe.
+    pub fn write_frame(
+        &mut self,
+        step: u64,
+        time: f64,
+        turn: f64,
+        xyz: &[f64],
+        precision: f64,
+    ) -> Result<usize> {
+        let interval = self.options.keyframe_interval;
+        let reference = self.keyframe.as_ref().filter(|k| {
+            k.frames_since + 1 < interval && k.positions.len() == xyz.len() && k.precision == precision
+        });
+        let (encoded, reference_step) = match reference {
+            Some(key) => (
+                codec::encode_delta(xyz, precision, self.periodic_y, &key.positions)?,
+                key.step,
+            ),
+            None => (codec::encode_positions(xyz, precision, self.periodic_y)?, step),
+        };
+        match encoded.layout {
+            Layout::Key if interval > 1 => {
+                self.keyframe = Some(Keyframe {
+                    step,
+                    precision,
+                    positions: codec::decode_positions(&encoded.data)?,
+                    frames_since: 0,
+                });
+            }
+            Layout::Key => {}
+            Layout::Delta => {
+                if let Some(key) = &mut self.keyframe {
+                    key.frames_since += 1;
+                }
+            }
+        }
+        let message = pb::ParticleFrame {
+            step,
+            time,
+            turn,
+            precision,
+            count: encoded.count,
+            codec: match encoded.layout {
+                Layout::Key => pb::FrameCodec::Key,
+                Layout::Delta => pb::FrameCodec::Delta,
+            } as i32,
+            reference_step,
+            data: encoded.data,
+        };
+        let message = Message::encode_to_vec(&message);
+        self.write_raw(self.channels.frame, time, &message)?;
+        Ok(message.len())
+    }
+
+    /// Axial concentrations; log time is `slices.time`.
+    pub fn write_slices(&mut self, slices: &pb::SliceConcentrations) -> Result<()> {
+        self.write_raw(self.channels.slices, slices.time, &Message::encode_to_vec(slices))
+    }
+
+    /// Diagnostics; log time is `diagnostics.time`.
+    pub fn write_diagnostics(&mut self, diagnostics: &pb::Diagnostics) -> Result<()> {
+        self.write_raw(
+            self.channels.diagnostics,
+            diagnostics.time,
+            &Message::encode_to_vec(diagnostics),
+        )
+    }
+
+    /// Full state for restarts; log time is `checkpoint.time`. Flushes the chunk afterwards so a
+    /// written checkpoint survives a kill.
+    pub fn write_checkpoint(&mut self, checkpoint: &pb::Checkpoint) -> Result<()> {
+        self.write_raw(
+            self.channels.checkpoint,
+            checkpoint.time,
+            &Message::encode_to_vec(checkpoint),
+        )?;
+        self.flush()
+    }
+
+    /// A `foxglove.SceneUpdate` for Foxglove's 3D panel: one entity per species holding all its
+    /// spheres (each its own diameter, a species colour) and one entity with the cylinder.
+    pub fn write_scene(
+        &mut self,
+        time: f64,
+        species: &[u32],
+        diameters: &[f64],
+        xyz: &[f64],
+        metadata: &RunMetadata,
+    ) -> Result<()> {
+        check_particle_arrays(species.len(), Some(diameters.len()), xyz.len())?;
+        let update = scene_update(time, species, diameters, xyz, metadata);
+        self.write_raw(self.channels.scene, time, &Message::encode_to_vec(&update))
+    }
+
+    /// A `foxglove.PointCloud` of all particles (f32 x, y, z and a u8 species field), drawn with
+    /// a fixed on-screen point size; cheaper than [`Self::write_scene`] for very large runs.
+    pub fn write_point_cloud(&mut self, time: f64, species: &[u32], xyz: &[f64]) -> Result<()> {
+        check_particle_arrays(species.len(), None, xyz.len())?;
+        let cloud = point_cloud(time, species, xyz);
+        self.write_raw(
+            self.channels.point_cloud,
+            time,
+            &Message::encode_to_vec(&cloud),
+        )
+    }
+
+    /// Closes the open chunk and flushes it to the operating system.
+    pub fn flush(&mut self) -> Result<()> {
+        self.mcap()?.flush()?;
+        self.last_flush = Instant::now();
+        Ok(())
+    }
+
+    /// Writes the last chunk, the summary (indexes, statistics) and the footer, and syncs the
+    /// file to disk.
+    pub fn finish(mut self) -> Result<()> {
+        let mut mcap = self.mcap.take().ok_or(Error::Finished)?;
+        mcap.finish()?;
+        let file = mcap
+            .into_inner()
+            .into_inner()
+            .map_err(|e| Error::Io {
+                path: self.path.clone(),
+                source: e.into_error(),
+            })?;
+        file.sync_all().map_err(io_error(&self.path))
+    }
+}
+
+impl Drop for RunWriter {
+    fn drop(&mut self) {
+        if let Some(mut mcap) = self.mcap.take() {
+            // Keep what was written readable, but do not pretend the run ended properly: no
+            // summary or footer, so readers report the file as truncated.
+            let _ = mcap.flush();
+            drop(mcap.into_inner());
+        }
+    }
+}
+
+fn check_particle_arrays(species: usize, diameters: Option<usize>, xyz: usize) -> Result<()> {
+    if xyz != 3 * species || diameters.is_some_and(|d| d != species) {
+        return Err(bad_input(format!(
+            "{species} species, {diameters:?} diameters and {xyz} coordinates do not match"
+        )));
+    }
+    Ok(())
+}
+
+fn timestamp(time: f64) -> fg::Timestamp {
+    let ns = time_to_ns(time);
+    let sec = u32::try_from(ns / 1_000_000_000).unwrap_or(u32::MAX);
+    fg::Timestamp::new(sec, (ns % 1_000_000_000) as u32)
+}
+
+/// Colour of species 0 (small) and 1 (big); unknown species are grey.
+fn species_colour(species: u32) -> fg::Color {
+    let (r, g, b) = match species {
+        0 => (0.16, 0.32, 0.75),
+        1 => (0.95, 0.62, 0.12),
+        _ => (0.5, 0.5, 0.5),
+    };
+    fg::Color { r, g, b, a: 1.0 }
+}
+
+fn vector(x: f64, y: f64, z: f64) -> fg::Vector3 {
+    fg::Vector3 { x, y, z }
+}
+
+fn scene_update(
+    time: f64,
+    species: &[u32],
+    diameters: &[f64],
+    xyz: &[f64],
+    metadata: &RunMetadata,
+) -> fg::SceneUpdate {
+    let identity = fg::Quaternion {
+        x: 0.0,
+        y: 0.0,
+        z: 0.0,
+        w: 1.0,
+    };
+    let entity = |id: &str, spheres, cylinders| fg::SceneEntity {
+        timestamp: Some(timestamp(time)),
+        frame_id: topics::FRAME_ID.into(),
+        id: id.into(),
+        lifetime: None,
+        frame_locked: false,
+        metadata: Vec::new(),
+        spheres,
+        cylinders,
+        ..Default::default()
+    };
+    let mut entities = Vec::new();
+    for (kind, name) in [(0u32, "small"), (1, "big")] {
+        let spheres = (0..species.len())
+            .filter(|&i| species[i] == kind)
+            .map(|i| fg::SpherePrimitive {
+                pose: Some(fg::Pose {
+                    position: Some(vector(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2])),
+                    orientation: Some(identity),
+                }),
+                size: Some(vector(diameters[i], diameters[i], diameters[i])),
+                color: Some(species_colour(kind)),
+            })
+            .collect();
+        entities.push(entity(name, spheres, Vec::new()));
+    }
+    // Foxglove's cylinder has its axis along its own z; ours lies along y, so turn it by -90
+    // degrees about x.
+    let half = std::f64::consts::FRAC_1_SQRT_2;
+    let cylinder = fg::CylinderPrimitive {
+        pose: Some(fg::Pose {
+            position: Some(vector(0.0, 0.0, 0.0)),
+            orientation: Some(fg::Quaternion {
+                x: -half,
+                y: 0.0,
+                z: 0.0,
+                w: half,
+            }),
+        }),
+        size: Some(vector(
+            metadata.diameter,
+            metadata.diameter,
+            metadata.length,
+        )),
+        bottom_scale: 1.0,
+        top_scale: 1.0,
+        color: Some(fg::Color {
+            r: 0.6,
+            g: 0.6,
+            b: 0.6,
+            a: 0.15,
+        }),
+    };
+    entities.push(entity("cylinder", Vec::new(), vec![cylinder]));
+    fg::SceneUpdate {
+        deletions: Vec::new(),
+        entities,
+    }
+}
+
+fn point_cloud(time: f64, species: &[u32], xyz: &[f64]) -> fg::PointCloud {
+    use fg::packed_element_field::NumericType;
+    const STRIDE: usize = 13;
+    let field = |name: &str, offset: u32, kind: NumericType| fg::PackedElementField {
+        name: name.into(),
+        offset,
+        r#type: kind as i32,
+    };
+    let mut data = Vec::with_capacity(STRIDE * species.len());
+    for (i, &s) in species.iter().enumerate() {
+        for c in &xyz[3 * i..3 * i + 3] {
+            data.extend_from_slice(&(*c as f32).to_le_bytes());
+        }
+        data.push(u8::try_from(s).unwrap_or(u8::MAX));
+    }
+    fg::PointCloud {
+        timestamp: Some(timestamp(time)),
+        frame_id: topics::FRAME_ID.into(),
+        pose: Some(fg::Pose {
+            position: Some(vector(0.0, 0.0, 0.0)),
+            orientation: Some(fg::Quaternion {
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+                w: 1.0,
+            }),
+        }),
+        point_stride: STRIDE as u32,
+        fields: vec![
+            field("x", 0, NumericType::Float32),
+            field("y", 4, NumericType::Float32),
+            field("z", 8, NumericType::Float32),
+            field("species", 12, NumericType::Uint8),
+        ],
+        data: data.into(),
+    }
+}
