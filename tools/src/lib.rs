@@ -1,1 +1,33 @@
-//! Analysis library (placeholder, being built).
+//! Analysis of granrot runs.
+//!
+//! The analyses are pure functions and streaming accumulators on in-memory data (slice
+//! concentration profiles, particle positions) and know nothing of the file format:
+//!
+//! - [`spacetime`]: the paper's space-time plot, resampled to a fixed picture size.
+//! - [`bands`]: band detection in one concentration profile.
+//! - [`tracking`]: bands followed through time, band counts, the Table I summary.
+//! - [`wavelength`]: dominant axial wavelength of the pattern.
+//! - [`merges`]: merges, births, drift and other events of the pattern.
+//! - [`profile`]: free-surface height across the cylinder per species and its slope.
+//! - [`render`]: software renderer of a configuration.
+//!
+//! [`recording`] is the one module that reads run files (through `schemas`) and feeds the
+//! analyses; the binaries in `src/bin` are thin wrappers around it. Lengths are in
+//! small-particle diameters, times in turns of the cylinder.
+
+pub mod bands;
+pub mod colormap;
+pub mod error;
+pub mod merges;
+pub mod output;
+pub mod plot;
+pub mod profile;
+pub mod raster;
+pub mod render;
+pub mod scene;
+pub mod spacetime;
+pub mod synthetic;
+pub mod tracking;
+pub mod wavelength;
+
+pub use error::{Result, ToolsError};

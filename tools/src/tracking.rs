@@ -1,0 +1,811 @@
+//! Band tracking through a slice history, streamed one snapshot at a time.
+//!
+//! Method:
+//! 1. Time windows: snapshots are averaged slice by slice over consecutive windows of
+//!    `window` turns (empty slices skipped); bands are detected in each window's mean
+//!    profile ([`crate::bands`]) and its power spectrum is added to the wavelength estimate
+//!    ([`crate::wavelength`]).
+//! 2. Continuation: when every confirmed band overlaps exactly one newly detected band of
+//!    its own species and vice versa, the bands keep their ids and their centres, widths and
+//!    purities are updated.
+//! 3. Debouncing: any other outcome is a candidate change of the pattern. It is confirmed
+//!    only if windows with the same number of small and big bands keep appearing for
+//!    `persistence` turns; a return to the confirmed pattern before that discards it, so
+//!    a band flickering at the detection threshold does not create events. A confirmed
+//!    change is dated at the first window that showed it.
+//! 4. Lineage: at a confirmed change, old and new bands of the same species that overlap
+//!    are joined into groups. A one-to-one group continues its track; otherwise the old
+//!    tracks end and the new bands get new ids, their parents recorded (see
+//!    [`crate::merges`] for the events this describes).
+//! 5. Pattern offset: each track accumulates its own axial travel (sum of steps between
+//!    consecutive windows, shortest periodic image), so detection noise does not add up;
+//!    the pattern offset is the median over the confirmed bands of their travel plus the
+//!    offset at which their track began. Its least-squares slope over consecutive windows
+//!    of `drift_window` turns is the pattern's drift speed.
+//!
+//! Memory is bounded by the number of tracks, changes and samples (one every
+//! `sample_every` turns), not by the number of snapshots.
+
+use serde::Serialize;
+
+use crate::bands::{Band, BandParams, detect_bands};
+use crate::error::{Result, ToolsError, invalid_param};
+use crate::scene::{AxialGrid, Species};
+use crate::wavelength::{SpectrumAccumulator, Wavelength};
+
+/// Parameters of tracking; times in turns.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct TrackerParams {
+    pub bands: BandParams,
+    /// Length of the time windows whose mean profiles are analysed (0 = every snapshot).
+    pub window: f64,
+    /// How long a changed band pattern must persist to be accepted.
+    pub persistence: f64,
+    /// Interval between recorded samples of the band count, wavelength and band states.
+    pub sample_every: f64,
+    /// Length of the windows over which the drift speed is fitted.
+    pub drift_window: f64,
+}
+
+impl Default for TrackerParams {
+    fn default() -> Self {
+        TrackerParams {
+            bands: BandParams::default(),
+            window: 1.0,
+            persistence: 5.0,
+            sample_every: 10.0,
+            drift_window: 100.0,
+        }
+    }
+}
+
+impl TrackerParams {
+    pub fn validate(&self) -> Result<()> {
+        self.bands.validate()?;
+        let ok = |v: f64| v.is_finite() && v >= 0.0;
+        if !ok(self.window) {
+            return Err(invalid_param("window", "must be >= 0 turns"));
+        }
+        if !ok(self.persistence) {
+            return Err(invalid_param("persistence", "must be >= 0 turns"));
+        }
+        if !(ok(self.sample_every) && self.sample_every > 0.0) {
+            return Err(invalid_param("sample_every", "must be > 0 turns"));
+        }
+        if !(ok(self.drift_window) && self.drift_window > 0.0) {
+            return Err(invalid_param("drift_window", "must be > 0 turns"));
+        }
+        Ok(())
+    }
+}
+
+/// A band with the id of the track it belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct TrackedBand {
+    pub id: u32,
+    #[serde(flatten)]
+    pub band: Band,
+}
+
+/// Where a band was and what it looked like at one time.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct BandState {
+    pub turn: f64,
+    pub centre: f64,
+    pub width: f64,
+    pub purity: f64,
+}
+
+impl BandState {
+    fn of(turn: f64, b: &Band) -> BandState {
+        BandState {
+            turn,
+            centre: b.centre,
+            width: b.width,
+            purity: b.purity,
+        }
+    }
+}
+
+/// The life of one band, from the change that created it to the change that ended it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Track {
+    pub id: u32,
+    pub species: Species,
+    pub start_turn: f64,
+    /// None while the band still exists at the end of the record.
+    pub end_turn: Option<f64>,
+    /// Tracks this one came from (empty for bands that formed or were born).
+    pub parents: Vec<u32>,
+    /// Tracks that replaced this one.
+    pub children: Vec<u32>,
+    pub first: BandState,
+    pub last: BandState,
+    pub mean_width: f64,
+    pub mean_purity: f64,
+    /// Axial distance travelled (unwrapped), from `first` to `last`.
+    pub travel: f64,
+    /// States at the recorded sample times.
+    pub samples: Vec<BandState>,
+    #[serde(skip)]
+    base_offset: f64,
+    #[serde(skip)]
+    sums: (f64, f64, f64),
+}
+
+impl Track {
+    fn observe(&mut self, turn: f64, b: &Band, step: f64) {
+        self.last = BandState::of(turn, b);
+        self.travel += step;
+        self.sums.0 += 1.0;
+        self.sums.1 += b.width;
+        if b.purity.is_finite() {
+            self.sums.2 += b.purity;
+        }
+        self.mean_width = self.sums.1 / self.sums.0;
+        self.mean_purity = self.sums.2 / self.sums.0;
+    }
+}
+
+/// Old and new bands of one species connected by overlap at a pattern change.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Lineage {
+    pub parents: Vec<u32>,
+    pub children: Vec<u32>,
+}
+
+/// A confirmed change of the band pattern.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Transition {
+    /// First window that showed the new pattern.
+    pub turn: f64,
+    /// The confirmed pattern before and after, ordered by first slice.
+    pub before: Vec<TrackedBand>,
+    pub after: Vec<TrackedBand>,
+    /// The groups that were not a plain continuation.
+    pub changes: Vec<Lineage>,
+}
+
+/// The band count from `turn` on.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct CountChange {
+    pub turn: f64,
+    pub count: usize,
+}
+
+/// A periodic sample of the pattern.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct TimelineSample {
+    pub turn: f64,
+    pub count: usize,
+    /// From the spectra of the windows since the previous sample; None without bands.
+    pub wavelength: Option<Wavelength>,
+    /// Pattern offset (axial displacement of the whole pattern since the start).
+    pub offset: f64,
+}
+
+/// The pattern's drift fitted over one time window.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct DriftWindow {
+    pub from_turn: f64,
+    pub to_turn: f64,
+    /// Number of analysis windows in the fit.
+    pub points: usize,
+    /// Axial speed in small-particle diameters per turn (positive towards +y).
+    pub speed: f64,
+    /// Offset at the first and last point.
+    pub start_offset: f64,
+    pub end_offset: f64,
+    /// Tracks present during the window.
+    pub bands: Vec<u32>,
+}
+
+/// Everything the tracker found.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TrackingReport {
+    pub grid: AxialGrid,
+    pub params: TrackerParams,
+    pub first_turn: f64,
+    pub last_turn: f64,
+    pub snapshots: u64,
+    pub windows: u64,
+    pub tracks: Vec<Track>,
+    pub counts: Vec<CountChange>,
+    pub transitions: Vec<Transition>,
+    pub timeline: Vec<TimelineSample>,
+    pub drift: Vec<DriftWindow>,
+    pub final_bands: Vec<TrackedBand>,
+}
+
+/// Table I style summary of the band counts.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BandSummary {
+    /// Count once the pattern had formed: the count just before it first fell.
+    pub initial: usize,
+    pub final_count: usize,
+    pub min: usize,
+    pub max: usize,
+    /// "8 -> 6", "8" when it never changed, "2-6" when it rose again after falling, "-"
+    /// when no bands formed.
+    pub table: String,
+    /// Turn from which the count never changed again (None without bands at the end).
+    pub stable_from_turn: Option<f64>,
+    /// Dominant wavelength at the last sample.
+    pub final_wavelength: Option<f64>,
+}
+
+impl TrackingReport {
+    pub fn summary(&self) -> BandSummary {
+        let final_wavelength = self
+            .timeline
+            .last()
+            .and_then(|s| s.wavelength)
+            .map(|w| w.wavelength);
+        BandSummary::from_counts(&self.counts, final_wavelength)
+    }
+}
+
+impl BandSummary {
+    /// The summary of a band-count history (count changes in time order).
+    pub fn from_counts(history: &[CountChange], final_wavelength: Option<f64>) -> BandSummary {
+        let counts: Vec<usize> = history
+            .iter()
+            .map(|c| c.count)
+            .skip_while(|&c| c == 0)
+            .collect();
+        let (Some(&final_count), Some(&min), Some(&max)) =
+            (counts.last(), counts.iter().min(), counts.iter().max())
+        else {
+            return BandSummary {
+                initial: 0,
+                final_count: 0,
+                min: 0,
+                max: 0,
+                table: "-".into(),
+                stable_from_turn: None,
+                final_wavelength,
+            };
+        };
+        let first_fall = (1..counts.len()).find(|&i| counts[i] < counts[i - 1]);
+        let initial = first_fall.map_or(max, |i| counts[i - 1]);
+        let rises_again =
+            first_fall.is_some_and(|f| (f + 1..counts.len()).any(|i| counts[i] > counts[i - 1]));
+        let table = if rises_again {
+            format!("{min}-{max}")
+        } else if initial == final_count {
+            format!("{final_count}")
+        } else {
+            format!("{initial} -> {final_count}")
+        };
+        let stable_from_turn = if final_count > 0 {
+            history.last().map(|c| c.turn)
+        } else {
+            None
+        };
+        BandSummary {
+            initial,
+            final_count,
+            min,
+            max,
+            table,
+            stable_from_turn,
+            final_wavelength,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Pending {
+    first_turn: f64,
+    small: usize,
+    big: usize,
+}
+
+#[derive(Debug, Default)]
+struct DriftFit {
+    index: Option<i64>,
+    from: f64,
+    n: usize,
+    st: f64,
+    sp: f64,
+    stt: f64,
+    stp: f64,
+    first: (f64, f64),
+    last: (f64, f64),
+    bands: Vec<u32>,
+}
+
+/// Streams slice snapshots and tracks the bands in them.
+#[derive(Debug)]
+pub struct BandTracker {
+    params: TrackerParams,
+    grid: AxialGrid,
+    first_turn: Option<f64>,
+    last_turn: f64,
+    snapshots: u64,
+    windows: u64,
+    block: Option<i64>,
+    block_sum: Vec<f64>,
+    block_n: Vec<u32>,
+    block_turns: f64,
+    block_snapshots: u32,
+    confirmed: Vec<TrackedBand>,
+    pending: Option<Pending>,
+    tracks: Vec<Track>,
+    counts: Vec<CountChange>,
+    transitions: Vec<Transition>,
+    timeline: Vec<TimelineSample>,
+    spectrum: SpectrumAccumulator,
+    next_sample: f64,
+    last_window_turn: f64,
+    offset: f64,
+    drift_fit: DriftFit,
+    drift: Vec<DriftWindow>,
+}
+
+impl BandTracker {
+    pub fn new(params: TrackerParams, grid: AxialGrid) -> Result<BandTracker> {
+        params.validate()?;
+        let n = grid.n_slices;
+        Ok(BandTracker {
+            params,
+            grid,
+            first_turn: None,
+            last_turn: f64::NAN,
+            snapshots: 0,
+            windows: 0,
+            block: None,
+            block_sum: vec![0.0; n],
+            block_n: vec![0; n],
+            block_turns: 0.0,
+            block_snapshots: 0,
+            confirmed: Vec::new(),
+            pending: None,
+            tracks: Vec::new(),
+            counts: Vec::new(),
+            transitions: Vec::new(),
+            timeline: Vec::new(),
+            spectrum: SpectrumAccumulator::new(grid),
+            next_sample: f64::NEG_INFINITY,
+            last_window_turn: f64::NAN,
+            offset: 0.0,
+            drift_fit: DriftFit::default(),
+            drift: Vec::new(),
+        })
+    }
+
+    /// The axial grid the profiles must be on.
+    pub fn grid(&self) -> &AxialGrid {
+        &self.grid
+    }
+
+    /// Adds one snapshot taken at `turn`. Snapshots are expected in time order; one that
+    /// is earlier than the current window is added to that window.
+    pub fn push(&mut self, turn: f64, fractions: &[f64]) -> Result<()> {
+        self.grid.check(fractions)?;
+        if !turn.is_finite() {
+            return Err(ToolsError::InvalidInput(format!("snapshot turn {turn}")));
+        }
+        let t0 = *self.first_turn.get_or_insert(turn);
+        let index = if self.params.window > 0.0 {
+            ((turn - t0) / self.params.window).floor() as i64
+        } else {
+            self.snapshots as i64
+        };
+        if self.block.is_some_and(|b| index > b) {
+            self.flush_block()?;
+        }
+        if self.block.is_none_or(|b| index > b) {
+            self.block = Some(index);
+        }
+        for ((s, n), &v) in self
+            .block_sum
+            .iter_mut()
+            .zip(&mut self.block_n)
+            .zip(fractions)
+        {
+            if v.is_finite() {
+                *s += v;
+                *n += 1;
+            }
+        }
+        self.block_turns += turn;
+        self.block_snapshots += 1;
+        self.snapshots += 1;
+        self.last_turn = turn;
+        Ok(())
+    }
+
+    /// Ends the record and returns what was found.
+    pub fn finish(mut self) -> Result<TrackingReport> {
+        if self.block_snapshots > 0 {
+            self.flush_block()?;
+        }
+        let Some(first_turn) = self.first_turn else {
+            return Err(ToolsError::InvalidInput("no slice snapshots".into()));
+        };
+        if self.timeline.last().map(|s| s.turn) != Some(self.last_window_turn) {
+            self.sample(self.last_window_turn);
+        }
+        self.close_drift_window();
+        Ok(TrackingReport {
+            grid: self.grid,
+            params: self.params,
+            first_turn,
+            last_turn: self.last_turn,
+            snapshots: self.snapshots,
+            windows: self.windows,
+            tracks: self.tracks,
+            counts: self.counts,
+            transitions: self.transitions,
+            timeline: self.timeline,
+            drift: self.drift,
+            final_bands: self.confirmed,
+        })
+    }
+
+    fn flush_block(&mut self) -> Result<()> {
+        let profile: Vec<f64> = self
+            .block_sum
+            .iter()
+            .zip(&self.block_n)
+            .map(|(&s, &n)| if n > 0 { s / n as f64 } else { f64::NAN })
+            .collect();
+        let turn = self.block_turns / self.block_snapshots as f64;
+        self.block_sum.iter_mut().for_each(|v| *v = 0.0);
+        self.block_n.iter_mut().for_each(|v| *v = 0);
+        self.block_turns = 0.0;
+        self.block_snapshots = 0;
+        self.windows += 1;
+        self.last_window_turn = turn;
+
+        let bands = detect_bands(&profile, &self.grid, &self.params.bands)?;
+        self.spectrum.add(&profile)?;
+        if self.counts.is_empty() {
+            self.counts.push(CountChange { turn, count: 0 });
+        }
+        let matched = self.update(turn, bands);
+        if matched && !self.confirmed.is_empty() {
+            self.add_drift_point(turn);
+        }
+        if turn >= self.next_sample {
+            self.sample(turn);
+            let t0 = self.first_turn.unwrap_or(turn);
+            let k = ((turn - t0) / self.params.sample_every).floor() + 1.0;
+            self.next_sample = t0 + k * self.params.sample_every;
+        }
+        Ok(())
+    }
+
+    fn sample(&mut self, turn: f64) {
+        if !turn.is_finite() {
+            return;
+        }
+        let wavelength = if self.confirmed.is_empty() {
+            None
+        } else {
+            self.spectrum.dominant()
+        };
+        self.spectrum.reset();
+        self.timeline.push(TimelineSample {
+            turn,
+            count: self.confirmed.len(),
+            wavelength,
+            offset: self.offset,
+        });
+        for tb in &self.confirmed {
+            self.tracks[tb.id as usize]
+                .samples
+                .push(BandState::of(turn, &tb.band));
+        }
+    }
+
+    /// Returns whether the new bands continued the confirmed pattern one to one.
+    fn update(&mut self, turn: f64, bands: Vec<Band>) -> bool {
+        if let Some(pairs) = one_to_one(&self.confirmed, &bands, self.grid.n_slices) {
+            let mut totals = Vec::with_capacity(pairs.len());
+            for (tb, &j) in self.confirmed.iter_mut().zip(&pairs) {
+                let new = bands[j];
+                let step = self.grid.displacement(tb.band.centre, new.centre);
+                tb.band = new;
+                let track = &mut self.tracks[tb.id as usize];
+                track.observe(turn, &new, step);
+                totals.push(track.base_offset + track.travel);
+            }
+            if !totals.is_empty() {
+                self.offset = median(&mut totals);
+            }
+            self.confirmed.sort_by_key(|tb| tb.band.first_slice);
+            self.pending = None;
+            return true;
+        }
+        let small = bands.iter().filter(|b| b.species == Species::Small).count();
+        let big = bands.len() - small;
+        let pending = match self.pending {
+            Some(p) if p.small == small && p.big == big => p,
+            _ => Pending {
+                first_turn: turn,
+                small,
+                big,
+            },
+        };
+        self.pending = Some(pending);
+        if turn - pending.first_turn >= self.params.persistence - 1e-9 {
+            self.commit(pending.first_turn, turn, bands);
+        }
+        false
+    }
+
+    fn commit(&mut self, event_turn: f64, now: f64, bands: Vec<Band>) {
+        let n = self.grid.n_slices;
+        let m = self.confirmed.len();
+        let mut uf = UnionFind::new(m + bands.len());
+        for (i, c) in self.confirmed.iter().enumerate() {
+            for (j, d) in bands.iter().enumerate() {
+                if c.band.species == d.species && c.band.overlaps(d, n) {
+                    uf.union(i, m + j);
+                }
+            }
+        }
+        let mut groups: Vec<(usize, Vec<usize>, Vec<usize>)> = Vec::new();
+        for k in 0..m + bands.len() {
+            let root = uf.find(k);
+            let g = match groups.iter().position(|g| g.0 == root) {
+                Some(p) => p,
+                None => {
+                    groups.push((root, Vec::new(), Vec::new()));
+                    groups.len() - 1
+                }
+            };
+            if k < m {
+                groups[g].1.push(k);
+            } else {
+                groups[g].2.push(k - m);
+            }
+        }
+        let mut ids: Vec<Option<u32>> = vec![None; bands.len()];
+        let mut changes = Vec::new();
+        for (_, parents, children) in &groups {
+            if let ([p], [c]) = (parents.as_slice(), children.as_slice()) {
+                let id = self.confirmed[*p].id;
+                let step = self
+                    .grid
+                    .displacement(self.confirmed[*p].band.centre, bands[*c].centre);
+                self.tracks[id as usize].observe(now, &bands[*c], step);
+                ids[*c] = Some(id);
+                continue;
+            }
+            let parent_ids: Vec<u32> = parents.iter().map(|&p| self.confirmed[p].id).collect();
+            let mut child_ids = Vec::new();
+            for &c in children {
+                let id = self.tracks.len() as u32;
+                let b = &bands[c];
+                let state = BandState::of(now, b);
+                self.tracks.push(Track {
+                    id,
+                    species: b.species,
+                    start_turn: event_turn,
+                    end_turn: None,
+                    parents: parent_ids.clone(),
+                    children: Vec::new(),
+                    first: state,
+                    last: state,
+                    mean_width: b.width,
+                    mean_purity: b.purity,
+                    travel: 0.0,
+                    samples: Vec::new(),
+                    base_offset: self.offset,
+                    sums: (
+                        1.0,
+                        b.width,
+                        if b.purity.is_finite() { b.purity } else { 0.0 },
+                    ),
+                });
+                ids[c] = Some(id);
+                child_ids.push(id);
+            }
+            for &p in &parent_ids {
+                let t = &mut self.tracks[p as usize];
+                t.end_turn = Some(event_turn);
+                t.children = child_ids.clone();
+            }
+            changes.push(Lineage {
+                parents: parent_ids,
+                children: child_ids,
+            });
+        }
+        let mut after: Vec<TrackedBand> = bands
+            .iter()
+            .zip(&ids)
+            .map(|(b, id)| TrackedBand {
+                id: id.expect("every new band is in a group"),
+                band: *b,
+            })
+            .collect();
+        after.sort_by_key(|tb| tb.band.first_slice);
+        if self.counts.last().map(|c| c.count) != Some(after.len()) {
+            match self.counts.last_mut() {
+                Some(last) if last.turn == event_turn => last.count = after.len(),
+                _ => self.counts.push(CountChange {
+                    turn: event_turn,
+                    count: after.len(),
+                }),
+            }
+        }
+        self.transitions.push(Transition {
+            turn: event_turn,
+            before: std::mem::take(&mut self.confirmed),
+            after: after.clone(),
+            changes,
+        });
+        self.confirmed = after;
+        self.pending = None;
+    }
+
+    fn add_drift_point(&mut self, turn: f64) {
+        let t0 = self.first_turn.unwrap_or(turn);
+        let index = ((turn - t0) / self.params.drift_window).floor() as i64;
+        if self.drift_fit.index != Some(index) {
+            self.close_drift_window();
+            self.drift_fit = DriftFit {
+                index: Some(index),
+                from: t0 + index as f64 * self.params.drift_window,
+                first: (turn, self.offset),
+                ..DriftFit::default()
+            };
+        }
+        let f = &mut self.drift_fit;
+        f.n += 1;
+        f.st += turn;
+        f.sp += self.offset;
+        f.stt += turn * turn;
+        f.stp += turn * self.offset;
+        f.last = (turn, self.offset);
+        for tb in &self.confirmed {
+            if !f.bands.contains(&tb.id) {
+                f.bands.push(tb.id);
+            }
+        }
+    }
+
+    fn close_drift_window(&mut self) {
+        let f = std::mem::take(&mut self.drift_fit);
+        if f.index.is_none() || f.n < 2 {
+            return;
+        }
+        let n = f.n as f64;
+        let var = f.stt - f.st * f.st / n;
+        if var <= 0.0 {
+            return;
+        }
+        let speed = (f.stp - f.st * f.sp / n) / var;
+        let mut bands = f.bands;
+        bands.sort_unstable();
+        self.drift.push(DriftWindow {
+            from_turn: f.from,
+            to_turn: f.from + self.params.drift_window,
+            points: f.n,
+            speed,
+            start_offset: f.first.1,
+            end_offset: f.last.1,
+            bands,
+        });
+    }
+}
+
+/// For each confirmed band, the index of the one new band it continues into, if the
+/// overlap relation is a perfect one-to-one pairing.
+fn one_to_one(confirmed: &[TrackedBand], bands: &[Band], n: usize) -> Option<Vec<usize>> {
+    if confirmed.len() != bands.len() {
+        return None;
+    }
+    let mut claimed = vec![false; bands.len()];
+    let mut pairs = Vec::with_capacity(confirmed.len());
+    for c in confirmed {
+        let mut hits = bands
+            .iter()
+            .enumerate()
+            .filter(|(_, d)| d.species == c.band.species && c.band.overlaps(d, n));
+        let (j, _) = hits.next()?;
+        if hits.next().is_some() || claimed[j] {
+            return None;
+        }
+        claimed[j] = true;
+        pairs.push(j);
+    }
+    Some(pairs)
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    let m = v.len();
+    if m % 2 == 1 {
+        v[m / 2]
+    } else {
+        0.5 * (v[m / 2 - 1] + v[m / 2])
+    }
+}
+
+struct UnionFind(Vec<usize>);
+
+impl UnionFind {
+    fn new(n: usize) -> UnionFind {
+        UnionFind((0..n).collect())
+    }
+    fn find(&mut self, mut k: usize) -> usize {
+        while self.0[k] != k {
+            self.0[k] = self.0[self.0[k]];
+            k = self.0[k];
+        }
+        k
+    }
+    fn union(&mut self, a: usize, b: usize) {
+        let (ra, rb) = (self.find(a), self.find(b));
+        if ra != rb {
+            self.0[rb] = ra;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn history(v: &[(f64, usize)]) -> Vec<CountChange> {
+        v.iter()
+            .map(|&(turn, count)| CountChange { turn, count })
+            .collect()
+    }
+
+    #[test]
+    fn table_entries() {
+        let s = BandSummary::from_counts(&history(&[(0.0, 0), (40.0, 8), (2000.0, 6)]), None);
+        assert_eq!(
+            (s.initial, s.final_count, s.table.as_str()),
+            (8, 6, "8 -> 6")
+        );
+        assert_eq!(s.stable_from_turn, Some(2000.0));
+        // Gradual formation, then merges.
+        let s = BandSummary::from_counts(
+            &history(&[(0.0, 0), (10.0, 4), (20.0, 12), (300.0, 10), (900.0, 6)]),
+            None,
+        );
+        assert_eq!(s.table, "12 -> 6");
+        // Never changes after forming.
+        let s = BandSummary::from_counts(&history(&[(0.0, 0), (30.0, 8)]), None);
+        assert_eq!(s.table, "8");
+        assert_eq!(s.stable_from_turn, Some(30.0));
+        // Rises again after falling: a range.
+        let s = BandSummary::from_counts(
+            &history(&[
+                (0.0, 2),
+                (100.0, 4),
+                (200.0, 6),
+                (300.0, 4),
+                (400.0, 6),
+                (500.0, 2),
+            ]),
+            None,
+        );
+        assert_eq!(s.table, "2-6");
+        // No bands ever.
+        let s = BandSummary::from_counts(&history(&[(0.0, 0)]), None);
+        assert_eq!(s.table, "-");
+        assert_eq!(s.stable_from_turn, None);
+    }
+
+    #[test]
+    fn rejects_bad_params_and_empty_records() {
+        let g = AxialGrid::new(0.0, 1.0, 16, true).unwrap();
+        let p = TrackerParams {
+            sample_every: 0.0,
+            ..TrackerParams::default()
+        };
+        assert!(BandTracker::new(p, g).is_err());
+        let t = BandTracker::new(TrackerParams::default(), g).unwrap();
+        assert!(t.finish().is_err());
+        let mut t = BandTracker::new(TrackerParams::default(), g).unwrap();
+        assert!(t.push(0.0, &[0.5; 15]).is_err());
+        assert!(t.push(f64::NAN, &[0.5; 16]).is_err());
+    }
+}
