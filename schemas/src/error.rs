@@ -27,6 +27,8 @@ pub enum Error {
     /// Frame bytes that do not follow the layout in FORMAT.md.
     #[error("corrupt frame data: {0}")]
     CorruptFrame(String),
+    #[error("corrupt chunk: {0}")]
+    CorruptChunk(String),
     #[error("run metadata: {0}")]
     Metadata(String),
     #[error("{0} is missing from the file")]
