@@ -300,7 +300,10 @@ fn main() {
             .collect();
         let delta = codec::encode_delta(&moved, p, Some((-64.0, 128.0)), &dec).unwrap();
         report(
-            &format!("{tau} turn later (moves up to ~{:.2})", 8.0 * angle + 3.0 * sigma),
+            &format!(
+                "{tau} turn later (moves up to ~{:.2})",
+                8.0 * angle + 3.0 * sigma
+            ),
             delta.data.len(),
         );
     }

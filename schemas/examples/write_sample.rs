@@ -20,7 +20,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut base = Vec::new();
     let mut state = 12345u64;
     let mut jitter = move || {
-        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
     };
     for iy in 0..14 {
@@ -93,7 +95,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let y = (xyz[3 * i + 1] + 0.5 * length).rem_euclid(length);
             let k = ((y / metadata.slice_width) as usize).min(slices - 1);
             let v = PI / 6.0 * diameters[i].powi(3);
-            if species[i] == 0 { small[k] += v } else { big[k] += v }
+            if species[i] == 0 {
+                small[k] += v
+            } else {
+                big[k] += v
+            }
         }
         writer.write_slices(&pb::SliceConcentrations {
             step,

@@ -146,7 +146,7 @@ fn check_precision(precision: f64) -> Result<()> {
 }
 
 fn particle_count(xyz: &[f64]) -> Result<u32> {
-    if xyz.len() % 3 != 0 {
+    if !xyz.len().is_multiple_of(3) {
         return Err(bad_input(format!(
             "{} values is not a whole number of xyz triples",
             xyz.len()
@@ -155,7 +155,12 @@ fn particle_count(xyz: &[f64]) -> Result<u32> {
     u32::try_from(xyz.len() / 3)
         .ok()
         .filter(|&n| n <= MAX_PARTICLES)
-        .ok_or_else(|| bad_input(format!("{} particles exceed {MAX_PARTICLES}", xyz.len() / 3)))
+        .ok_or_else(|| {
+            bad_input(format!(
+                "{} particles exceed {MAX_PARTICLES}",
+                xyz.len() / 3
+            ))
+        })
 }
 
 /// Quantises one coordinate (already wrapped) to an integer multiple of `precision`.
@@ -174,12 +179,12 @@ fn quantum(c: f64, precision: f64) -> Result<i64> {
 /// `[y_min, y_min + length)`.
 fn quantise(xyz: &[f64], precision: f64, periodic_y: Option<(f64, f64)>) -> Result<Vec<i64>> {
     check_precision(precision)?;
-    if let Some((y_min, length)) = periodic_y {
-        if !(y_min.is_finite() && length.is_finite() && length > 0.0) {
-            return Err(bad_input(format!(
-                "periodic box y_min {y_min}, length {length}"
-            )));
-        }
+    if let Some((y_min, length)) = periodic_y
+        && !(y_min.is_finite() && length.is_finite() && length > 0.0)
+    {
+        return Err(bad_input(format!(
+            "periodic box y_min {y_min}, length {length}"
+        )));
     }
     xyz.iter()
         .enumerate()
@@ -216,8 +221,20 @@ pub fn encode_positions(
         *o = q.iter().skip(a).step_by(3).copied().min().unwrap_or(0);
     }
     // Offsets fit in u64 because every |q| <= 2^52.
-    let values = |a: usize| q.iter().skip(a).step_by(3).map(move |&v| (v - origin[a]) as u64);
-    finish_encoding(Layout::Key, count, precision, periodic_y.is_some(), origin, values)
+    let values = |a: usize| {
+        q.iter()
+            .skip(a)
+            .step_by(3)
+            .map(move |&v| (v - origin[a]) as u64)
+    };
+    finish_encoding(
+        Layout::Key,
+        count,
+        precision,
+        periodic_y.is_some(),
+        origin,
+        values,
+    )
 }
 
 /// Encodes positions as differences to a keyframe, given as the keyframe's decoded positions

@@ -205,7 +205,9 @@ impl RunReader {
 
     /// Species and diameters (the first message on `/granrot/particles`), if written.
     pub fn particles(&self) -> Result<Option<pb::Particles>> {
-        self.decoded(topics::PARTICLES, "Particles").next().transpose()
+        self.decoded(topics::PARTICLES, "Particles")
+            .next()
+            .transpose()
     }
 
     /// Every position frame, decoded.
@@ -300,13 +302,14 @@ fn chunk_messages(
     };
     let mut out = Vec::new();
     for_each_chunk_record(&header, &data, |record| {
-        if let Record::Message { header, data } = record {
-            if channels.contains(&header.channel_id) && (t0..=t1).contains(&header.log_time) {
-                out.push(RawMessage {
-                    log_time: header.log_time,
-                    data: data.into_owned(),
-                });
-            }
+        if let Record::Message { header, data } = record
+            && channels.contains(&header.channel_id)
+            && (t0..=t1).contains(&header.log_time)
+        {
+            out.push(RawMessage {
+                log_time: header.log_time,
+                data: data.into_owned(),
+            });
         }
         Ok(())
     })?;
@@ -327,8 +330,7 @@ fn for_each_chunk_record(
 ) -> Result<()> {
     use std::io::Read;
     let bad = |what: &str| Error::CorruptChunk(what.to_owned());
-    if header.compressed_size != data.len() as u64 || header.uncompressed_size > MAX_CHUNK_BYTES
-    {
+    if header.compressed_size != data.len() as u64 || header.uncompressed_size > MAX_CHUNK_BYTES {
         return Err(bad("implausible chunk sizes"));
     }
     let decompressed: Cow<'_, [u8]> = match header.compression.as_str() {
@@ -342,7 +344,11 @@ fn for_each_chunk_record(
                 .map_err(|e| bad(&format!("zstd: {e}")))?;
             Cow::Owned(out)
         }
-        other => return Err(Error::Mcap(mcap::McapError::UnsupportedCompression(other.into()))),
+        other => {
+            return Err(Error::Mcap(mcap::McapError::UnsupportedCompression(
+                other.into(),
+            )));
+        }
     };
     if decompressed.len() as u64 != header.uncompressed_size {
         return Err(bad("chunk decompresses to the wrong size"));
@@ -353,7 +359,9 @@ fn for_each_chunk_record(
     }
     let mut rest: &[u8] = &decompressed;
     while !rest.is_empty() {
-        let head = rest.get(..9).ok_or_else(|| bad("record header cut short"))?;
+        let head = rest
+            .get(..9)
+            .ok_or_else(|| bad("record header cut short"))?;
         let len = u64::from_le_bytes(head[1..9].try_into().expect("8 bytes"));
         let body = usize::try_from(len)
             .ok()

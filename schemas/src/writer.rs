@@ -10,6 +10,26 @@
 //! signal flag can simply call [`RunWriter::finish`] and exit. `finish` must be called: dropping
 //! the writer instead flushes the open chunk but leaves the file without its summary, and the
 //! reader reports it as truncated.
+//!
+//! ```no_run
+//! # use std::sync::atomic::{AtomicBool, Ordering};
+//! # use schemas::{RunMetadata, RunWriter, WriterOptions};
+//! # fn run(meta: &RunMetadata, stop: &AtomicBool, xyz: &[f64]) -> schemas::Result<()> {
+//! // `stop` is set by a SIGINT/SIGTERM handler; the loop polls it between steps.
+//! let mut writer = RunWriter::create("run.mcap", WriterOptions::default(), meta, "")?;
+//! for step in 0..1_000_000u64 {
+//!     if stop.load(Ordering::Relaxed) {
+//!         break;
+//!     }
+//!     if step % 1000 == 0 {
+//!         let time = step as f64 * meta.dt;
+//!         let turn = step as f64 / meta.steps_per_turn;
+//!         writer.write_frame(step, time, turn, xyz, meta.frame_precision)?;
+//!     }
+//! }
+//! writer.finish() // summary + footer; the file is complete even after a signal
+//! # }
+//! ```
 
 use std::borrow::Cow;
 use std::collections::BTreeMap;
@@ -121,7 +141,8 @@ impl RunWriter {
             .create(BufWriter::new(file))?;
 
         let mut granrot_channel = |name: &str, topic: &str| -> Result<u16> {
-            let schema = mcap.add_schema(name, topics::ENCODING, descriptor::FILE_DESCRIPTOR_SET)?;
+            let schema =
+                mcap.add_schema(name, topics::ENCODING, descriptor::FILE_DESCRIPTOR_SET)?;
             Ok(mcap.add_channel(schema, topic, topics::ENCODING, &BTreeMap::new())?)
         };
         let particles = granrot_channel(descriptor::PARTICLES, topics::PARTICLES)?;
@@ -135,7 +156,10 @@ impl RunWriter {
             Ok(mcap.add_channel(id, topic, topics::ENCODING, &BTreeMap::new())?)
         };
         let scene = foxglove_channel(<fg::SceneUpdate as Encode>::get_schema(), topics::SCENE)?;
-        let point_cloud = foxglove_channel(<fg::PointCloud as Encode>::get_schema(), topics::POINT_CLOUD)?;
+        let point_cloud = foxglove_channel(
+            <fg::PointCloud as Encode>::get_schema(),
+            topics::POINT_CLOUD,
+        )?;
 
         mcap.write_metadata(&mcap::records::Metadata {
             name: topics::RUN_METADATA.into(),
@@ -191,10 +215,10 @@ impl RunWriter {
             publish_time: time_to_ns(time),
         };
         self.mcap()?.write_to_known_channel(&header, data)?;
-        if let Some(interval) = self.options.flush_interval {
-            if self.last_flush.elapsed() >= interval {
-                self.flush()?;
-            }
+        if let Some(interval) = self.options.flush_interval
+            && self.last_flush.elapsed() >= interval
+        {
+            self.flush()?;
         }
         Ok(())
     }
@@ -208,7 +232,11 @@ impl RunWriter {
                 particles.diameters.len()
             )));
         }
-        self.write_raw(self.channels.particles, time, &Message::encode_to_vec(particles))
+        self.write_raw(
+            self.channels.particles,
+            time,
+            &Message::encode_to_vec(particles),
+        )
     }
 
     /// Encodes positions (xyz interleaved, particle-id order) with the frame codec and writes
@@ -226,14 +254,19 @@ impl RunWriter {
     ) -> Result<usize> {
         let interval = self.options.keyframe_interval;
         let reference = self.keyframe.as_ref().filter(|k| {
-            k.frames_since + 1 < interval && k.positions.len() == xyz.len() && k.precision == precision
+            k.frames_since + 1 < interval
+                && k.positions.len() == xyz.len()
+                && k.precision == precision
         });
         let (encoded, reference_step) = match reference {
             Some(key) => (
                 codec::encode_delta(xyz, precision, self.periodic_y, &key.positions)?,
                 key.step,
             ),
-            None => (codec::encode_positions(xyz, precision, self.periodic_y)?, step),
+            None => (
+                codec::encode_positions(xyz, precision, self.periodic_y)?,
+                step,
+            ),
         };
         match encoded.layout {
             Layout::Key if interval > 1 => {
@@ -271,7 +304,11 @@ impl RunWriter {
 
     /// Axial concentrations; log time is `slices.time`.
     pub fn write_slices(&mut self, slices: &pb::SliceConcentrations) -> Result<()> {
-        self.write_raw(self.channels.slices, slices.time, &Message::encode_to_vec(slices))
+        self.write_raw(
+            self.channels.slices,
+            slices.time,
+            &Message::encode_to_vec(slices),
+        )
     }
 
     /// Diagnostics; log time is `diagnostics.time`.
@@ -333,13 +370,10 @@ impl RunWriter {
     pub fn finish(mut self) -> Result<()> {
         let mut mcap = self.mcap.take().ok_or(Error::Finished)?;
         mcap.finish()?;
-        let file = mcap
-            .into_inner()
-            .into_inner()
-            .map_err(|e| Error::Io {
-                path: self.path.clone(),
-                source: e.into_error(),
-            })?;
+        let file = mcap.into_inner().into_inner().map_err(|e| Error::Io {
+            path: self.path.clone(),
+            source: e.into_error(),
+        })?;
         file.sync_all().map_err(io_error(&self.path))
     }
 }

@@ -60,10 +60,14 @@ fn periodic_wrap_at_and_beyond_the_ends() {
     let err = max_error(&xyz, &dec, Some(length));
     assert!(err <= P / 2.0 + 1e-9, "error {err}");
     for y in dec.iter().skip(1).step_by(3) {
-        assert!((y_min..=y_min + length + P / 2.0).contains(y), "y {y} outside the box");
+        assert!(
+            (y_min..=y_min + length + P / 2.0).contains(y),
+            "y {y} outside the box"
+        );
     }
     // Without the box the same values come back unwrapped.
-    let plain = codec::decode_positions(&codec::encode_positions(&xyz, P, None).unwrap().data).unwrap();
+    let plain =
+        codec::decode_positions(&codec::encode_positions(&xyz, P, None).unwrap().data).unwrap();
     assert!(max_error(&xyz, &plain, None) <= P / 2.0 + 1e-9);
 }
 
@@ -74,10 +78,18 @@ fn delta_frames_restore_within_half_precision() {
     let key_out = codec::decode_positions(&key.data).unwrap();
     let mut rng = Lcg(3);
     // Small moves, some crossing the periodic ends.
-    let moved: Vec<f64> = key_in.iter().map(|c| c + 0.2 * (rng.next() - 0.5)).collect();
+    let moved: Vec<f64> = key_in
+        .iter()
+        .map(|c| c + 0.2 * (rng.next() - 0.5))
+        .collect();
     let delta = codec::encode_delta(&moved, P, Some((-64.0, 128.0)), &key_out).unwrap();
     assert_eq!(delta.layout, Layout::Delta);
-    assert!(delta.data.len() < key.data.len(), "{} vs {}", delta.data.len(), key.data.len());
+    assert!(
+        delta.data.len() < key.data.len(),
+        "{} vs {}",
+        delta.data.len(),
+        key.data.len()
+    );
     let dec = codec::decode_delta(&delta.data, &key_out).unwrap();
     let err = max_error(&moved, &dec, Some(128.0));
     assert!(err <= P / 2.0 + 1e-9, "error {err}");

@@ -41,7 +41,10 @@ fn descriptor_set_holds_every_message_with_its_fields() {
         ("count", Uint32, false),
         ("data", Bytes, false),
     ] {
-        assert!(frame.contains(&expected), "{expected:?} missing from {frame:?}");
+        assert!(
+            frame.contains(&expected),
+            "{expected:?} missing from {frame:?}"
+        );
     }
     assert_eq!(
         fields(message(&set, "granrot.v1.SliceConcentrations")),
@@ -109,7 +112,11 @@ fn descriptor_set_is_self_contained() {
         for m in &f.message_type {
             for field in &m.field {
                 if !field.type_name().is_empty() {
-                    assert!(defined.contains(&field.type_name().to_owned()), "{}", field.type_name());
+                    assert!(
+                        defined.contains(&field.type_name().to_owned()),
+                        "{}",
+                        field.type_name()
+                    );
                 }
             }
         }

@@ -20,7 +20,8 @@ fn write_run(path: &std::path::Path, options: WriterOptions) -> Vec<u64> {
         w.write_diagnostics(&diagnostics(k)).unwrap();
         if k % 5 == 0 {
             let t = k as f64;
-            w.write_frame(10 * k, t, t / 25.0, &positions(k), 0.001).unwrap();
+            w.write_frame(10 * k, t, t / 25.0, &positions(k), 0.001)
+                .unwrap();
             w.write_scene(t, &p.species, &p.diameters, &positions(k), &meta)
                 .unwrap();
             w.write_point_cloud(t, &p.species, &positions(k)).unwrap();
@@ -71,7 +72,12 @@ fn check_run(reader: &RunReader, frames: &[u64]) {
         let err = max_error(&positions(k), &flat, Some(12.0));
         assert!(err <= 0.0005 + 1e-12, "frame {k}: error {err}");
         // y is wrapped into the periodic box.
-        assert!(frame.positions.iter().all(|p| (-6.0..=6.0005).contains(&p[1])));
+        assert!(
+            frame
+                .positions
+                .iter()
+                .all(|p| (-6.0..=6.0005).contains(&p[1]))
+        );
     }
 
     let between: Vec<_> = reader
@@ -117,10 +123,18 @@ fn delta_frames_round_trip_with_small_chunks() {
     use schemas::pb::FrameCodec::{Delta, Key};
     assert_eq!(
         codecs,
-        vec![(0, Key, 0), (50, Delta, 0), (100, Delta, 0), (150, Key, 150)]
+        vec![
+            (0, Key, 0),
+            (50, Delta, 0),
+            (100, Delta, 0),
+            (150, Key, 150)
+        ]
     );
     // Starting in the middle of a keyframe group still finds the keyframe.
-    let mid: Vec<_> = reader.frames_between(10.0, 10.0).map(Result::unwrap).collect();
+    let mid: Vec<_> = reader
+        .frames_between(10.0, 10.0)
+        .map(Result::unwrap)
+        .collect();
     assert_eq!(mid.len(), 1);
     let flat: Vec<f64> = mid[0].positions.iter().flatten().copied().collect();
     assert!(max_error(&positions(10), &flat, Some(12.0)) <= 0.0005 + 1e-12);
@@ -179,10 +193,12 @@ fn schemas_and_channels_follow_the_format() {
             }
             (c.topic.clone(), s.name.clone(), s.encoding.clone())
         })
-        .map(|(t, n, e)| (t, n, e))
         .collect();
     found.sort();
-    let topics_and_names: Vec<_> = found.iter().map(|(t, n, _)| (t.as_str(), n.as_str())).collect();
+    let topics_and_names: Vec<_> = found
+        .iter()
+        .map(|(t, n, _)| (t.as_str(), n.as_str()))
+        .collect();
     assert_eq!(
         topics_and_names,
         [
@@ -218,18 +234,41 @@ fn info_summarizes_a_run() {
     let per = info.bytes_per_particle_per_frame.unwrap();
     assert!(per > 1.0 && per < 12.0, "{per}");
     let text = info.to_string();
-    assert!(text.contains("complete") && text.contains("/granrot/frame"), "{text}");
+    assert!(
+        text.contains("complete") && text.contains("/granrot/frame"),
+        "{text}"
+    );
 }
 
 #[test]
 fn writer_rejects_mismatched_arrays() {
     let dir = scratch("reject");
-    let mut w = RunWriter::create(dir.join("r.mcap"), WriterOptions::default(), &metadata(), "")
-        .unwrap();
+    let mut w = RunWriter::create(
+        dir.join("r.mcap"),
+        WriterOptions::default(),
+        &metadata(),
+        "",
+    )
+    .unwrap();
     let p = particles();
-    assert!(w.write_scene(0.0, &p.species, &p.diameters[1..], &positions(0), &metadata()).is_err());
-    assert!(w.write_point_cloud(0.0, &p.species[1..], &positions(0)).is_err());
-    assert!(w.write_frame(0, 0.0, 0.0, &positions(0)[1..], 0.001).is_err());
+    assert!(
+        w.write_scene(
+            0.0,
+            &p.species,
+            &p.diameters[1..],
+            &positions(0),
+            &metadata()
+        )
+        .is_err()
+    );
+    assert!(
+        w.write_point_cloud(0.0, &p.species[1..], &positions(0))
+            .is_err()
+    );
+    assert!(
+        w.write_frame(0, 0.0, 0.0, &positions(0)[1..], 0.001)
+            .is_err()
+    );
     assert!(
         w.write_particles(
             0.0,

@@ -21,7 +21,8 @@ fn write_unfinished(path: &Path, n: u64, flush_every: u64) -> RunWriter {
     w.write_particles(0.0, &particles()).unwrap();
     for k in 0..n {
         w.write_diagnostics(&diagnostics(k)).unwrap();
-        w.write_frame(10 * k, k as f64, 0.0, &positions(k), 0.001).unwrap();
+        w.write_frame(10 * k, k as f64, 0.0, &positions(k), 0.001)
+            .unwrap();
         if (k + 1) % flush_every == 0 {
             w.flush().unwrap();
         }
@@ -88,7 +89,10 @@ fn truncation_at_any_offset_yields_a_prefix_of_whole_chunks() {
         let Ok(reader) = RunReader::open(&cut_path) else {
             // Only a cut before the metadata record (written at creation) may make the file
             // unreadable, so once a cut was readable every longer one must be.
-            assert!(first_readable.is_none(), "cut at {cut} unreadable, {first_readable:?} was");
+            assert!(
+                first_readable.is_none(),
+                "cut at {cut} unreadable, {first_readable:?} was"
+            );
             continue;
         };
         first_readable.get_or_insert(cut);
@@ -98,7 +102,10 @@ fn truncation_at_any_offset_yields_a_prefix_of_whole_chunks() {
         assert_eq!(got, all[..got.len()], "cut at {cut}");
         assert_eq!(got.len() % 3, 0, "cut at {cut}: {got:?}");
         assert_eq!(reader.frames().count(), got.len());
-        assert_eq!(reader.message_counts()[topics::DIAGNOSTICS], got.len() as u64);
+        assert_eq!(
+            reader.message_counts()[topics::DIAGNOSTICS],
+            got.len() as u64
+        );
         seen_lengths.insert(got.len());
     }
     // The cuts went through every chunk.
