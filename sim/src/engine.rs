@@ -179,6 +179,35 @@ impl<R: Real> Engine<R> {
         Ok(e)
     }
 
+    /// A run from explicit particles (tests, custom scenes): forces are evaluated at once.
+    pub fn with_particles(
+        cfg: &RunConfig,
+        species: &[u8],
+        diameters: &[f64],
+        positions: &[[f64; 3]],
+        velocities: &[[f64; 3]],
+        spins: &[[f64; 3]],
+    ) -> Result<Self, SimError> {
+        cfg.validate()?;
+        let n = species.len();
+        if [
+            diameters.len(),
+            positions.len(),
+            velocities.len(),
+            spins.len(),
+        ]
+        .iter()
+        .any(|&l| l != n)
+        {
+            return Err(SimError::Config("particle arrays differ in length".into()));
+        }
+        let mut e = Self::assemble(
+            cfg, species, diameters, positions, velocities, spins, cfg.seed,
+        )?;
+        e.compute_forces();
+        Ok(e)
+    }
+
     #[allow(clippy::too_many_arguments)]
     fn assemble(
         cfg: &RunConfig,
@@ -315,6 +344,12 @@ impl<R: Real> Engine<R> {
     pub fn positions_xyz(&self) -> Vec<f64> {
         self.pos.iter().flat_map(|p| p.to_f64()).collect()
     }
+    pub fn accelerations_f64(&self) -> Vec<[f64; 3]> {
+        self.acc.iter().map(|p| p.to_f64()).collect()
+    }
+    pub fn angular_accelerations_f64(&self) -> Vec<[f64; 3]> {
+        self.alpha.iter().map(|p| p.to_f64()).collect()
+    }
     pub fn velocities_f64(&self) -> Vec<[f64; 3]> {
         self.vel.iter().map(|p| p.to_f64()).collect()
     }
@@ -407,7 +442,8 @@ impl<R: Real> Engine<R> {
             return Err(self.escaped(bad));
         }
         let skin = R::of(self.cfg.skin);
-        if !(max_d2 * R::of(4.0) < skin * skin) {
+        // NaN displacements also force a rebuild.
+        if max_d2 * R::of(4.0) >= skin * skin || max_d2.is_nan() {
             self.rebuild();
         }
         self.compute_forces();

@@ -17,6 +17,8 @@ pub mod params;
 pub mod presets;
 pub mod real;
 pub mod rng;
+pub mod run;
+pub mod slices;
 pub mod vec;
 
 pub use engine::{Checkpoint, Diagnostics, Engine};

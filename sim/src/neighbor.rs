@@ -291,10 +291,10 @@ mod tests {
             let mut nl = NeighborList::default();
             nl.build(&pos, &diam, b, 0.4);
             let want = brute(&pos, &diam, b, 0.4);
-            for i in 0..n {
+            for (i, w) in want.iter().enumerate() {
                 assert_eq!(
                     nl.of(i),
-                    want[i].as_slice(),
+                    w.as_slice(),
                     "particle {i}, periodic {periodic}, L {length}"
                 );
             }

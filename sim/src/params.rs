@@ -85,6 +85,8 @@ pub struct RunConfig {
     pub arithmetic: Arithmetic,
     /// Stability guard: largest tolerated relative overlap 1 − r/d_ij.
     pub max_overlap: f64,
+    /// What the run records, and how often.
+    pub record: Recording,
 }
 
 impl Default for RunConfig {
@@ -114,6 +116,7 @@ impl Default for RunConfig {
             threads: 0,
             arithmetic: Arithmetic::F64,
             max_overlap: 0.25,
+            record: Recording::default(),
         }
     }
 }
@@ -252,9 +255,119 @@ impl RunConfig {
         if self.skin > 2.0 {
             return bad("skin", "above 2 only slows the run; use 0.2-0.6");
         }
+        self.record.validate(self)?;
         if self.steps_per_turn() < 10.0 {
             return bad("dt", "gives fewer than 10 steps per turn; reduce dt or Ω");
         }
         Ok(())
     }
 }
+
+/// What is recorded and how often; intervals in cylinder turns.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Recording {
+    /// Particle frames, every this many turns.
+    pub frame_every: f64,
+    /// Axial slice concentrations, every this many turns.
+    pub slice_every: f64,
+    /// Diagnostics, every this many turns.
+    pub diag_every: f64,
+    /// Full-precision checkpoints, every this many turns (and always at the end).
+    pub checkpoint_every: f64,
+    /// Foxglove scene updates, every this many turns (0 = never).
+    pub scene_every: f64,
+    /// Frame position precision (length units).
+    pub precision: f64,
+    /// Axial slice width (length units).
+    pub slice_width: f64,
+}
+
+impl Default for Recording {
+    fn default() -> Self {
+        Self {
+            frame_every: 1.0,
+            slice_every: 0.1,
+            diag_every: 0.1,
+            checkpoint_every: 100.0,
+            scene_every: 10.0,
+            precision: 0.001,
+            slice_width: 1.0,
+        }
+    }
+}
+
+impl Recording {
+    pub fn validate(&self, cfg: &RunConfig) -> Result<(), SimError> {
+        for (k, x) in [
+            ("frame_every", self.frame_every),
+            ("slice_every", self.slice_every),
+            ("diag_every", self.diag_every),
+            ("checkpoint_every", self.checkpoint_every),
+            ("precision", self.precision),
+            ("slice_width", self.slice_width),
+        ] {
+            if !(x.is_finite() && x > 0.0) {
+                return Err(SimError::Config(format!(
+                    "`{k}` must be a positive number, got {x}"
+                )));
+            }
+        }
+        if !(self.scene_every.is_finite() && self.scene_every >= 0.0) {
+            return Err(SimError::Config(format!(
+                "`scene_every` must be zero or positive, got {}",
+                self.scene_every
+            )));
+        }
+        if self.slice_width > cfg.length {
+            return Err(SimError::Config(format!(
+                "`slice_width` {} exceeds the cylinder length {}",
+                self.slice_width, cfg.length
+            )));
+        }
+        if self.precision > 0.1 {
+            return Err(SimError::Config(format!(
+                "`precision` {} is coarser than 0.1 length units; frames would be useless",
+                self.precision
+            )));
+        }
+        Ok(())
+    }
+}
+
+impl RunConfig {
+    /// `base` with the keys of a TOML document laid over it; unknown keys are refused.
+    pub fn merge_toml(base: &RunConfig, text: &str) -> Result<RunConfig, SimError> {
+        let mut doc = toml::Table::try_from(base).map_err(|e| SimError::Config(e.to_string()))?;
+        let over: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| SimError::Config(e.message().to_string()))?;
+        for (k, v) in over {
+            match (doc.get_mut(&k), v) {
+                (Some(toml::Value::Table(t)), toml::Value::Table(o)) => t.extend(o),
+                (_, v) => {
+                    doc.insert(k, v);
+                }
+            }
+        }
+        doc.try_into()
+            .map_err(|e: toml::de::Error| SimError::Config(e.message().trim().to_string()))
+    }
+}
+
+macro_rules! parse_enum {
+    ($t:ty, $($s:literal => $v:expr),*) => {
+        impl std::str::FromStr for $t {
+            type Err = String;
+            fn from_str(s: &str) -> Result<Self, String> {
+                match s.to_ascii_lowercase().as_str() {
+                    $($s => Ok($v),)*
+                    _ => Err(format!("`{s}` is not one of: {}", [$($s),*].join(", "))),
+                }
+            }
+        }
+    };
+}
+parse_enum!(Ends, "periodic" => Ends::Periodic, "capped" => Ends::Capped);
+parse_enum!(InitialState, "mixed" => InitialState::Mixed, "segregated" => InitialState::Segregated);
+parse_enum!(Arithmetic, "f64" => Arithmetic::F64, "f32" => Arithmetic::F32);

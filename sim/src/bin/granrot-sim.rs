@@ -1,1 +1,448 @@
-fn main() {}
+//! `granrot-sim`: run a rotating-drum simulation (a Table I preset or any parameter set).
+
+use anyhow::{Context, Result};
+use clap::{Args, Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use sim::engine::Engine;
+use sim::params::{Arithmetic, Ends, InitialState, RunConfig};
+use sim::real::Real;
+use sim::run::{self, Observer};
+use sim::{SimError, init, presets};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+/// Simulate a binary granular mixture tumbling in a horizontal rotating cylinder, with the
+/// discrete-particle model of D. C. Rapaport, Phys. Rev. E 65, 061306 (2002).
+///
+/// Reduced units throughout: length = nominal small-particle diameter, mass = d³, time such
+/// that g = 5. A turn is 2π/Ω time units = 2π/(Ω·dt) steps (12,566 steps for Ω = 0.5,
+/// dt = 0.005). Parameters come from a preset (--preset), then a TOML file (--config), then
+/// the flags below, each overriding the one before.
+#[derive(Parser, Debug)]
+#[command(
+    name = "granrot-sim",
+    version,
+    about,
+    long_about,
+    args_conflicts_with_subcommands = true
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    #[command(flatten)]
+    run: RunArgs,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// List the 24 presets of Table I with the particle count our filling rule gives.
+    Presets {
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Args, Debug)]
+struct RunArgs {
+    /// Start from run ID of the paper's Table I (A-Y; see `granrot-sim presets`).
+    #[arg(long, short = 'p', value_name = "ID")]
+    preset: Option<String>,
+    /// Read parameters from a TOML file (keys as the long flags, with underscores; recording
+    /// settings in a [record] table). Unknown keys are refused.
+    #[arg(long, short = 'c', value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Record the run into this MCAP file.
+    #[arg(long, short = 'o', value_name = "FILE.mcap")]
+    output: Option<PathBuf>,
+    /// Print the final configuration as TOML and exit without running.
+    #[arg(long)]
+    print_config: bool,
+    /// No progress bar or summary on stderr.
+    #[arg(long, short = 'q')]
+    quiet: bool,
+
+    /// Cylinder length L [length units; default 128].
+    #[arg(long, help_heading = "Container")]
+    length: Option<f64>,
+    /// Cylinder diameter D [length units; default 16].
+    #[arg(long, help_heading = "Container")]
+    diameter: Option<f64>,
+    /// Cylinder angular velocity Ω [rad per time unit; default 0.5].
+    #[arg(long, help_heading = "Container")]
+    omega: Option<f64>,
+    /// Cylinder ends: periodic or capped [default periodic].
+    #[arg(long, help_heading = "Container")]
+    ends: Option<Ends>,
+
+    /// Initial FCC number density ρ [particles per unit volume; default 0.3].
+    #[arg(long, help_heading = "Particles")]
+    density: Option<f64>,
+    /// Nominal big-particle diameter b [small = 1; default 1.3].
+    #[arg(long, help_heading = "Particles")]
+    big: Option<f64>,
+    /// Initial state: mixed or segregated [default mixed].
+    #[arg(long, help_heading = "Particles")]
+    init: Option<InitialState>,
+    /// Diameters uniform in [d − spread, d] [default 0.2].
+    #[arg(long, help_heading = "Particles")]
+    spread: Option<f64>,
+    /// Speed of the random initial velocities [default 0.5].
+    #[arg(long, help_heading = "Particles")]
+    init_speed: Option<f64>,
+    /// Seed of the initial state [default 1].
+    #[arg(long, help_heading = "Particles")]
+    seed: Option<u64>,
+
+    /// Sliding friction γ_s big-big [default 10].
+    #[arg(long, help_heading = "Friction")]
+    gamma_bb: Option<f64>,
+    /// Sliding friction γ_s small-small [default 2].
+    #[arg(long, help_heading = "Friction")]
+    gamma_ss: Option<f64>,
+    /// Sliding friction γ_s big-wall [default 10].
+    #[arg(long, help_heading = "Friction")]
+    gamma_bw: Option<f64>,
+    /// Sliding friction γ_s small-wall [default 2].
+    #[arg(long, help_heading = "Friction")]
+    gamma_sw: Option<f64>,
+    /// Normal damping γ_n [default 5].
+    #[arg(long, help_heading = "Friction")]
+    gamma_n: Option<f64>,
+    /// Gravity g along −z [default 5].
+    #[arg(long, help_heading = "Friction")]
+    gravity: Option<f64>,
+    /// Moment-of-inertia factor κ, I = κ m d²/2 [default 0.2, solid sphere].
+    #[arg(long, help_heading = "Friction")]
+    kappa: Option<f64>,
+
+    /// Timestep dt [time units; default 0.005, as the paper].
+    #[arg(long, help_heading = "Numerics")]
+    dt: Option<f64>,
+    /// Cylinder turns to simulate [default: the preset's, else 1].
+    #[arg(long, help_heading = "Numerics")]
+    turns: Option<f64>,
+    /// Neighbour-list skin [length units; default 0.4].
+    #[arg(long, help_heading = "Numerics")]
+    skin: Option<f64>,
+    /// Worker threads; 0 = all cores. Never changes results [default 0].
+    #[arg(long, short = 'j', help_heading = "Numerics")]
+    threads: Option<usize>,
+    /// Arithmetic of the force loop and state: f64 or f32 [default f64].
+    #[arg(long, help_heading = "Numerics")]
+    arithmetic: Option<Arithmetic>,
+    /// Stability guard: stop when any contact overlaps by more than this fraction of its
+    /// contact diameter [default 0.25].
+    #[arg(long, help_heading = "Numerics")]
+    max_overlap: Option<f64>,
+
+    /// Particle frames every this many turns [default 1].
+    #[arg(long, help_heading = "Recording")]
+    frame_every: Option<f64>,
+    /// Slice concentrations every this many turns [default 0.1].
+    #[arg(long, help_heading = "Recording")]
+    slice_every: Option<f64>,
+    /// Diagnostics every this many turns [default 0.1].
+    #[arg(long, help_heading = "Recording")]
+    diag_every: Option<f64>,
+    /// Checkpoints every this many turns, and at the end [default 100].
+    #[arg(long, help_heading = "Recording")]
+    checkpoint_every: Option<f64>,
+    /// Foxglove /scene updates every this many turns; 0 = none [default 10].
+    #[arg(long, help_heading = "Recording")]
+    scene_every: Option<f64>,
+    /// Frame position precision [length units; default 0.001].
+    #[arg(long, help_heading = "Recording")]
+    precision: Option<f64>,
+    /// Axial slice width [length units; default 1].
+    #[arg(long, help_heading = "Recording")]
+    slice_width: Option<f64>,
+}
+
+/// Exit codes: 0 done, 1 failed while running, 2 invalid input, 130 interrupted.
+enum Failure {
+    Input(anyhow::Error),
+    Run(anyhow::Error),
+}
+
+fn input<E: Into<anyhow::Error>>(e: E) -> Failure {
+    Failure::Input(e.into())
+}
+
+fn build_config(a: &RunArgs) -> Result<RunConfig, Failure> {
+    let mut cfg = match &a.preset {
+        Some(id) => {
+            presets::find(id)
+                .ok_or_else(|| {
+                    input(anyhow::anyhow!(
+                        "unknown preset `{id}`: use one of A-Y (see `granrot-sim presets`)"
+                    ))
+                })?
+                .config
+        }
+        None => RunConfig::default(),
+    };
+    if let Some(path) = &a.config {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read {}", path.display()))
+            .map_err(input)?;
+        cfg = RunConfig::merge_toml(&cfg, &text)
+            .map_err(|e| input(anyhow::anyhow!("{}: {e}", path.display())))?;
+    }
+    macro_rules! set {
+        ($($f:ident),*) => { $( if let Some(v) = a.$f.clone() { cfg.$f = v; } )* };
+    }
+    set!(
+        length, diameter, omega, ends, density, big, init, spread, init_speed, seed
+    );
+    set!(
+        gamma_bb, gamma_ss, gamma_bw, gamma_sw, gamma_n, gravity, kappa
+    );
+    set!(dt, turns, skin, threads, arithmetic, max_overlap);
+    macro_rules! rec {
+        ($($f:ident),*) => { $( if let Some(v) = a.$f { cfg.record.$f = v; } )* };
+    }
+    rec!(
+        frame_every,
+        slice_every,
+        diag_every,
+        checkpoint_every,
+        scene_every,
+        precision,
+        slice_width
+    );
+    cfg.validate().map_err(input)?;
+    Ok(cfg)
+}
+
+fn presets_table(json: bool) -> Result<()> {
+    let rows: Vec<_> = presets::all()
+        .into_iter()
+        .map(|p| {
+            let n = init::particle_count(&p.config);
+            (p, n)
+        })
+        .collect();
+    if json {
+        let v: Vec<_> = rows
+            .iter()
+            .map(|(p, n)| {
+                serde_json::json!({
+                    "id": p.id, "length": p.config.length, "diameter": p.config.diameter,
+                    "density": p.config.density, "big": p.config.big, "omega": p.config.omega,
+                    "ends": p.config.ends, "init": p.config.init,
+                    "gamma_bb": p.config.gamma_bb, "gamma_ss": p.config.gamma_ss,
+                    "gamma_bw": p.config.gamma_bw, "gamma_sw": p.config.gamma_sw,
+                    "turns": p.config.turns, "paper_n": p.paper_n, "n": n, "paper_bands": p.paper_bands,
+                })
+            })
+            .collect();
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    println!(
+        "id     L    D  rho     b  omega  ends      init        bb  ss  bw  sw    turns  paper N       N   diff  bands"
+    );
+    for (p, n) in rows {
+        let c = &p.config;
+        let diff = 100.0 * (n as f64 - p.paper_n as f64) / p.paper_n as f64;
+        println!(
+            "{:<3} {:>4} {:>4} {:>4} {:>5} {:>6}  {:<9} {:<10} {:>3} {:>3} {:>3} {:>3} {:>8} {:>8} {:>7} {:>5.1}%  {}",
+            p.id,
+            c.length,
+            c.diameter,
+            c.density,
+            c.big,
+            c.omega,
+            format!("{:?}", c.ends).to_lowercase(),
+            format!("{:?}", c.init).to_lowercase(),
+            c.gamma_bb,
+            c.gamma_ss,
+            c.gamma_bw,
+            c.gamma_sw,
+            c.turns,
+            p.paper_n,
+            n,
+            diff,
+            p.paper_bands
+        );
+    }
+    Ok(())
+}
+
+/// Progress on stderr: a bar on a terminal, a plain line every ~10 s otherwise.
+struct Progress {
+    bar: Option<ProgressBar>,
+    plain: bool,
+    last_line: f64,
+    n: usize,
+    spt: f64,
+    first: u64,
+}
+
+impl Progress {
+    fn new(quiet: bool, n: usize, spt: f64, first: u64, total: u64) -> Self {
+        let tty = std::io::stderr().is_terminal();
+        let bar = (!quiet && tty).then(|| {
+            let b =
+                ProgressBar::with_draw_target(Some(total - first), ProgressDrawTarget::stderr());
+            b.set_style(
+                ProgressStyle::with_template("{bar:30.cyan/blue} {percent:>3}% {msg}")
+                    .expect("valid template"),
+            );
+            b
+        });
+        Self {
+            bar,
+            plain: !quiet && !tty,
+            last_line: -1e9,
+            n,
+            spt,
+            first,
+        }
+    }
+
+    fn report(&mut self, step: u64, total: u64, wall: f64) {
+        let done = step - self.first;
+        let rate = if wall > 0.0 { done as f64 / wall } else { 0.0 };
+        let eta = if rate > 0.0 {
+            (total - step) as f64 / rate
+        } else {
+            0.0
+        };
+        let msg = format!(
+            "turn {:.2}/{:.2}  {:.1} turns/min  {:.2} M particle-steps/s  ETA {}",
+            step as f64 / self.spt,
+            total as f64 / self.spt,
+            60.0 * rate / self.spt,
+            rate * self.n as f64 / 1e6,
+            hms(eta)
+        );
+        if let Some(b) = &self.bar {
+            b.set_position(done);
+            b.set_message(msg);
+        } else if self.plain && (wall - self.last_line >= 10.0 || step == total) {
+            eprintln!("granrot-sim: {msg}");
+            self.last_line = wall;
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(b) = &self.bar {
+            b.finish_and_clear();
+        }
+    }
+}
+
+fn hms(s: f64) -> String {
+    let s = s.max(0.0) as u64;
+    format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
+}
+
+struct Console<'a> {
+    progress: &'a mut Progress,
+}
+
+impl<R: Real> Observer<R> for Console<'_> {
+    fn progress(&mut self, step: u64, total: u64, wall: f64) {
+        self.progress.report(step, total, wall);
+    }
+}
+
+fn run_typed<R: Real>(a: &RunArgs, cfg: &RunConfig, stop: &AtomicBool) -> Result<bool, Failure> {
+    let mut engine = Engine::<R>::new(cfg).map_err(|e| match e {
+        SimError::Config(_) => input(e),
+        other => Failure::Run(other.into()),
+    })?;
+    let total = cfg.total_steps();
+    let n = engine.len();
+    if !a.quiet {
+        eprintln!(
+            "granrot-sim: run {}: {} particles, L = {}, D = {}, {} ends, {} turns = {} steps of dt = {}, {} threads, {}",
+            cfg.name,
+            n,
+            cfg.length,
+            cfg.diameter,
+            format!("{:?}", cfg.ends).to_lowercase(),
+            cfg.turns,
+            total,
+            cfg.dt,
+            rayon_threads(cfg.threads),
+            R::NAME
+        );
+    }
+    let mut progress = Progress::new(a.quiet, n, cfg.steps_per_turn(), engine.step_count(), total);
+    let result = {
+        let mut obs = Console {
+            progress: &mut progress,
+        };
+        run::run(&mut engine, &cfg.record, total, &mut obs, stop)
+    };
+    progress.finish();
+    let outcome = result.map_err(|e| Failure::Run(e.into()))?;
+    if !a.quiet {
+        eprintln!(
+            "granrot-sim: {} {} particles, {} steps ({:.2} turns) in {} wall, {:.2} M particle-steps/s, {} neighbour-list builds",
+            if outcome.interrupted {
+                "interrupted:"
+            } else {
+                "done:"
+            },
+            n,
+            outcome.steps,
+            outcome.steps as f64 / cfg.steps_per_turn(),
+            hms(outcome.wall_seconds),
+            outcome.particle_steps_per_second(n) / 1e6,
+            engine.rebuilds()
+        );
+    }
+    Ok(outcome.interrupted)
+}
+
+fn rayon_threads(t: usize) -> usize {
+    if t == 0 {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    } else {
+        t
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let r = match &cli.command {
+        Some(Command::Presets { json }) => {
+            presets_table(*json).map_err(Failure::Run).map(|_| false)
+        }
+        None => real_main(&cli.run),
+    };
+    match r {
+        Ok(false) => ExitCode::SUCCESS,
+        Ok(true) => ExitCode::from(130),
+        Err(Failure::Input(e)) => {
+            eprintln!("granrot-sim: error: {e:#}");
+            ExitCode::from(2)
+        }
+        Err(Failure::Run(e)) => {
+            eprintln!("granrot-sim: error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn real_main(a: &RunArgs) -> Result<bool, Failure> {
+    let cfg = build_config(a)?;
+    if a.print_config {
+        print!("{}", toml::to_string(&cfg).map_err(input)?);
+        return Ok(false);
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    match cfg.arithmetic {
+        Arithmetic::F64 => run_typed::<f64>(a, &cfg, &stop),
+        Arithmetic::F32 => run_typed::<f32>(a, &cfg, &stop),
+    }
+}

@@ -1,0 +1,182 @@
+//! The run loop: advances an [`Engine`] for a configured number of turns and hands
+//! snapshots to an [`Observer`] (the MCAP recorder, a test, a benchmark) on the schedule
+//! given by [`Recording`].
+//!
+//! The schedule is counted in steps from the start of the run (step 0), so a resumed run
+//! emits exactly the snapshots the uninterrupted one would have.
+
+use crate::engine::{Checkpoint, Diagnostics, Engine};
+use crate::error::SimError;
+use crate::params::Recording;
+use crate::real::Real;
+use crate::slices::{self, SliceVolumes};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// Interval of a schedule item in steps (0 = never).
+fn every(turns: f64, steps_per_turn: f64) -> u64 {
+    if turns <= 0.0 {
+        0
+    } else {
+        ((turns * steps_per_turn).round() as u64).max(1)
+    }
+}
+
+fn due(step: u64, interval: u64) -> bool {
+    interval > 0 && step.is_multiple_of(interval)
+}
+
+/// Receives the run's snapshots. Every method has a do-nothing default.
+pub trait Observer<R: Real> {
+    fn particles(&mut self, _e: &Engine<R>) -> Result<(), SimError> {
+        Ok(())
+    }
+    fn frame(&mut self, _e: &Engine<R>) -> Result<(), SimError> {
+        Ok(())
+    }
+    fn slices(&mut self, _e: &Engine<R>, _v: &SliceVolumes) -> Result<(), SimError> {
+        Ok(())
+    }
+    fn diagnostics(
+        &mut self,
+        _e: &Engine<R>,
+        _d: &Diagnostics,
+        _rate: f64,
+        _wall: f64,
+    ) -> Result<(), SimError> {
+        Ok(())
+    }
+    fn checkpoint(&mut self, _e: &Engine<R>, _c: &Checkpoint) -> Result<(), SimError> {
+        Ok(())
+    }
+    fn scene(&mut self, _e: &Engine<R>) -> Result<(), SimError> {
+        Ok(())
+    }
+    /// Called about every 0.1 s of wall time and once at the end.
+    fn progress(&mut self, _step: u64, _total: u64, _wall: f64) {}
+}
+
+/// An observer that records nothing.
+pub struct Nothing;
+impl<R: Real> Observer<R> for Nothing {}
+
+/// How a run ended.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Outcome {
+    pub steps: u64,
+    pub wall_seconds: f64,
+    pub interrupted: bool,
+}
+
+impl Outcome {
+    pub fn particle_steps_per_second(&self, n: usize) -> f64 {
+        if self.wall_seconds > 0.0 {
+            self.steps as f64 * n as f64 / self.wall_seconds
+        } else {
+            0.0
+        }
+    }
+}
+
+/// The slice volumes of the engine's current state.
+pub fn slice_snapshot<R: Real>(e: &Engine<R>, width: f64) -> SliceVolumes {
+    let cfg = e.config();
+    let ys = e.positions_f64();
+    slices::slice_volumes(
+        ys.iter().map(|p| p[1]),
+        e.species(),
+        e.diameters(),
+        cfg.length,
+        width,
+        cfg.periodic(),
+    )
+}
+
+/// Run until `end_step` (absolute), emitting snapshots; `stop` ends the run early at a step
+/// boundary (SIGINT), still writing a final checkpoint.
+pub fn run<R: Real>(
+    e: &mut Engine<R>,
+    rec: &Recording,
+    end_step: u64,
+    obs: &mut dyn Observer<R>,
+    stop: &AtomicBool,
+) -> Result<Outcome, SimError> {
+    let spt = e.config().steps_per_turn();
+    let (fr, sl, dg, ck, sc) = (
+        every(rec.frame_every, spt),
+        every(rec.slice_every, spt),
+        every(rec.diag_every, spt),
+        every(rec.checkpoint_every, spt),
+        every(rec.scene_every, spt),
+    );
+    let start = Instant::now();
+    let first = e.step_count();
+    let mut last_progress = 0.0;
+    let mut since_diag = (first, 0.0f64);
+    let emit = |e: &Engine<R>,
+                obs: &mut dyn Observer<R>,
+                since_diag: &mut (u64, f64),
+                wall: f64,
+                fresh: bool|
+     -> Result<(), SimError> {
+        let s = e.step_count();
+        if fresh || due(s, fr) {
+            obs.frame(e)?;
+        }
+        if fresh || due(s, sl) {
+            obs.slices(e, &slice_snapshot(e, rec.slice_width))?;
+        }
+        if fresh || due(s, dg) {
+            let dt = wall - since_diag.1;
+            let rate = if dt > 0.0 {
+                (s - since_diag.0) as f64 * e.len() as f64 / dt
+            } else {
+                0.0
+            };
+            obs.diagnostics(e, &e.diagnostics(), rate, wall)?;
+            *since_diag = (s, wall);
+        }
+        if (fresh && sc > 0) || due(s, sc) {
+            obs.scene(e)?;
+        }
+        if !fresh && due(s, ck) && s != end_step {
+            obs.checkpoint(e, &e.checkpoint())?;
+        }
+        Ok(())
+    };
+    if first == 0 {
+        obs.particles(e)?;
+        emit(e, obs, &mut since_diag, 0.0, true)?;
+    }
+    let mut interrupted = false;
+    while e.step_count() < end_step {
+        if stop.load(Ordering::Relaxed) {
+            interrupted = true;
+            break;
+        }
+        // Advance to the next scheduled snapshot in one call (fewer pool entries).
+        let s = e.step_count();
+        let mut next = end_step;
+        for iv in [fr, sl, dg, ck, sc] {
+            if let Some(k) = s.checked_div(iv) {
+                next = next.min((k + 1) * iv);
+            }
+        }
+        let next = next.min(s + 200);
+        e.run_steps(next - s)?;
+        let wall = start.elapsed().as_secs_f64();
+        emit(e, obs, &mut since_diag, wall, false)?;
+        if wall - last_progress > 0.1 {
+            obs.progress(e.step_count(), end_step, wall);
+            last_progress = wall;
+        }
+    }
+    obs.checkpoint(e, &e.checkpoint())?;
+    let wall = start.elapsed().as_secs_f64();
+    obs.progress(e.step_count(), end_step, wall);
+    Ok(Outcome {
+        steps: e.step_count() - first,
+        wall_seconds: wall,
+        interrupted,
+    })
+}
