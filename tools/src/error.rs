@@ -21,9 +21,9 @@ pub enum ToolsError {
     /// PNG encoding failed.
     #[error("PNG encoding failed: {0}")]
     Png(#[from] png::EncodingError),
-    /// The run file could not be read.
-    #[error("reading the run failed: {0}")]
-    Run(String),
+    /// The run file could not be read or decoded.
+    #[error(transparent)]
+    Run(#[from] schemas::Error),
 }
 
 /// Shorthand used throughout the library.

@@ -16,6 +16,7 @@
 //! small-particle diameters, times in turns of the cylinder.
 
 pub mod bands;
+pub mod cli;
 pub mod colormap;
 pub mod error;
 pub mod merges;
@@ -23,6 +24,7 @@ pub mod output;
 pub mod plot;
 pub mod profile;
 pub mod raster;
+pub mod recording;
 pub mod render;
 pub mod scene;
 pub mod spacetime;

@@ -110,7 +110,11 @@ impl SyntheticHistory {
     pub fn fill(&self, k: usize, out: &mut [f64]) -> f64 {
         let turn = self.turn(k);
         let shift = self.drift_speed * turn;
-        let mut rng = SplitMix(self.seed ^ (k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        // Scrambled per snapshot: consecutive plain seeds would give the same noise shifted
+        // by one slice.
+        let mut rng = SplitMix(
+            SplitMix(self.seed ^ (k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)).next_u64(),
+        );
         for (i, v) in out.iter_mut().enumerate().take(self.grid.n_slices) {
             let mut y = self.grid.centre(i) - shift;
             if self.grid.periodic {

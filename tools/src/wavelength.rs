@@ -118,7 +118,7 @@ impl SpectrumAccumulator {
         }
         let p = &self.power;
         let total: f64 = p[1..].iter().sum();
-        if !(total > 0.0) {
+        if total.is_nan() || total <= 0.0 {
             return None;
         }
         // Ignore the lowest bins of padded spectra: they hold the window's own leakage of

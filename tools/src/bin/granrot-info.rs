@@ -1,0 +1,79 @@
+//! granrot-info: what a run file holds, and which tools apply to it.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Parser;
+use schemas::info::{FileInfo, summarize};
+use schemas::topics;
+use serde_json::json;
+use tools::cli;
+
+/// Summary of a run file: run parameters, particle count, simulated span in turns, messages
+/// per topic, file size, bytes per particle per frame, whether the file is complete or was
+/// cut short (then readable up to its last complete chunk), and the analysis tools that
+/// apply (space-time plot, bands and merges need slice snapshots; profile and render need
+/// frames).
+#[derive(Debug, Parser)]
+#[command(version)]
+struct Args {
+    /// The run file (MCAP).
+    run: PathBuf,
+    /// Print as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+fn applicable(info: &FileInfo) -> Vec<(&'static str, &'static str)> {
+    let n = |t: &str| info.message_counts.get(t).copied().unwrap_or(0);
+    let mut tools = Vec::new();
+    if n(topics::SLICES) > 0 {
+        tools.push(("granrot-spacetime", "space-time plot of the slice history"));
+        tools.push(("granrot-bands", "bands, Table I counts, wavelength"));
+        tools.push(("granrot-merges", "merges, births, drift"));
+    }
+    if n(topics::FRAME) > 0 {
+        tools.push(("granrot-profile", "free-surface profile per species"));
+        tools.push(("granrot-render", "pictures of a frame"));
+    }
+    tools
+}
+
+fn run(args: Args) -> Result<()> {
+    let info = summarize(&args.run)?;
+    let tools = applicable(&info);
+    let text = if args.json {
+        let v = json!({
+            "path": info.path,
+            "file_size": info.file_size,
+            "complete": info.complete,
+            "readable_bytes": info.readable_bytes,
+            "metadata": info.metadata,
+            "particle_count": info.particle_count,
+            "time_range": info.time_range,
+            "span_turns": info.span_turns,
+            "message_counts": info.message_counts,
+            "mean_frame_bytes": info.mean_frame_bytes,
+            "bytes_per_particle_per_frame": info.bytes_per_particle_per_frame,
+            "tools": tools.iter().map(|(t, _)| *t).collect::<Vec<_>>(),
+        });
+        serde_json::to_string_pretty(&v)? + "\n"
+    } else {
+        let mut s = info.to_string();
+        if tools.is_empty() {
+            s += "tools       none apply (no slice snapshots and no frames)\n";
+        } else {
+            s += "tools\n";
+            for (t, what) in &tools {
+                s += &format!("  {t:<22} {what}\n");
+            }
+        }
+        s
+    };
+    cli::print(&text)?;
+    Ok(())
+}
+
+fn main() -> std::process::ExitCode {
+    cli::finish("granrot-info", run(cli::parse()))
+}

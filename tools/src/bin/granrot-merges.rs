@@ -1,0 +1,243 @@
+//! granrot-merges: events in a run's band pattern (merges, births, drift), optionally
+//! marked on the space-time plot.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::Parser;
+use serde_json::json;
+use tools::cli::{self, TrackerArgs};
+use tools::colormap::Colormap;
+use tools::merges::{Event, EventKind, EventParams, detect_events};
+use tools::output::{csv_num, write_atomic};
+use tools::plot::PlotArea;
+use tools::raster::{Raster, Rgb};
+use tools::recording::Recording;
+use tools::spacetime::{SpaceTimeAccumulator, SpaceTimeConfig, SpaceTimeStyle};
+use tools::tracking::BandTracker;
+
+/// Events in the band pattern of a run.
+///
+/// Bands are detected and tracked as by granrot-bands (same options and defaults). Events:
+/// merge (a band vanishes and its two neighbours of the other species join: position = the
+/// vanished band's centre, bands = [vanished], joined = the neighbours, into = the band
+/// they became); vanish (a band vanishes without a join, e.g. an end band of a capped run);
+/// birth (a new band appears inside a band of the other species, which splits: joined =
+/// [host], into = its two parts); formation (a band appears where no pattern was
+/// confirmed, e.g. out of the mixed state); reorganisation (any other change); drift (the
+/// whole pattern moving: consecutive --drift-window fits of the pattern offset, the median
+/// of the bands' own axial travel, at --min-speed or more in one direction, with the mean
+/// speed and displacement). Turns are those of the first window showing a change;
+/// positions in small-particle diameters; speeds in diameters per turn, positive towards
+/// +y. --overlay writes the space-time plot (with axes) with the events marked.
+#[derive(Debug, Parser)]
+#[command(version)]
+struct Args {
+    /// The run file (MCAP).
+    run: PathBuf,
+    #[command(flatten)]
+    tracker: TrackerArgs,
+    /// Least drift speed reported, small-particle diameters per turn.
+    #[arg(long, default_value_t = 0.01, value_name = "SPEED")]
+    min_speed: f64,
+    /// Also write the space-time plot with the events marked to this PNG file.
+    #[arg(long, value_name = "FILE")]
+    overlay: Option<PathBuf>,
+    /// Colour map of the overlay plot.
+    #[arg(long, value_enum, default_value_t)]
+    colormap: Colormap,
+    /// Print the events as JSON.
+    #[arg(long, conflicts_with = "csv")]
+    json: bool,
+    /// Print the events as CSV.
+    #[arg(long)]
+    csv: bool,
+}
+
+fn marker_color(kind: EventKind) -> Rgb {
+    match kind {
+        EventKind::Merge => [220, 30, 30],
+        EventKind::Vanish => [240, 140, 0],
+        EventKind::Birth => [20, 170, 60],
+        EventKind::Formation => [40, 120, 230],
+        EventKind::Reorganisation => [200, 40, 200],
+        EventKind::Drift => [0, 190, 200],
+    }
+}
+
+fn mark(img: &mut Raster, area: &PlotArea, e: &Event) {
+    let c = marker_color(e.kind);
+    let x = area.px(e.turn).round() as i64;
+    match (e.kind, e.position) {
+        (EventKind::Drift, _) => {
+            let x1 = area.px(e.end_turn.unwrap_or(e.turn)).round() as i64;
+            img.fill_rect(x, area.y0 - 6, (x1 - x).max(1), 4, c);
+        }
+        (_, Some(y)) => {
+            let y = area.py(y).round() as i64;
+            let r = 5;
+            match e.kind {
+                EventKind::Birth => {
+                    for d in [-1, 0, 1] {
+                        img.line(x - r, y + d, x + r, y + d, c);
+                        img.line(x + d, y - r, x + d, y + r, c);
+                    }
+                }
+                EventKind::Formation => img.disc(x as f64, y as f64, 2.5, c),
+                _ => {
+                    for d in [-1, 0, 1] {
+                        img.line(x - r + d, y - r, x + r + d, y + r, c);
+                        img.line(x - r + d, y + r, x + r + d, y - r, c);
+                    }
+                }
+            }
+        }
+        _ => {}
+    }
+}
+
+fn ids(v: &[u32]) -> String {
+    v.iter()
+        .map(|i| i.to_string())
+        .collect::<Vec<_>>()
+        .join(";")
+}
+
+fn run(args: Args) -> Result<()> {
+    let rec = Recording::open(&args.run)?;
+    let grid = rec
+        .slice_grid()?
+        .context("the run has no slice snapshots (/granrot/slices)")?;
+    let (start, end) = rec.turn_span().context("the run has no messages")?;
+    let mut tracker = BandTracker::new(args.tracker.params(end - start), grid)?;
+    let mut plot = match args.overlay {
+        Some(_) => Some(SpaceTimeAccumulator::new(
+            SpaceTimeConfig::new(start, if end > start { end } else { start + 1.0 }),
+            grid,
+        )?),
+        None => None,
+    };
+    rec.stream_slices(&grid, |turn, c| {
+        if let Some(p) = plot.as_mut() {
+            p.push(turn, c)?;
+        }
+        tracker.push(turn, c)
+    })?;
+    let report = tracker.finish()?;
+    let params = EventParams {
+        min_speed: args.min_speed,
+    };
+    let events = detect_events(&report, &params)?;
+    if let (Some(path), Some(acc)) = (&args.overlay, plot) {
+        let mut p = acc.finish().render(&SpaceTimeStyle {
+            colormap: args.colormap,
+            axes: true,
+        });
+        for e in &events {
+            mark(&mut p.image, &p.area, e);
+        }
+        let legend = [
+            ("merge", EventKind::Merge),
+            ("vanish", EventKind::Vanish),
+            ("birth", EventKind::Birth),
+            ("formation", EventKind::Formation),
+            ("other", EventKind::Reorganisation),
+            ("drift", EventKind::Drift),
+        ];
+        let mut x = p.area.x0 + 140;
+        for (label, kind) in legend {
+            p.image.fill_rect(x, 8, 8, 8, marker_color(kind));
+            p.image.text(x + 11, 8, label, 1, [20, 20, 20]);
+            x += 22 + Raster::text_width(label, 1);
+        }
+        p.image.text(p.area.x0, 8, "events", 1, [20, 20, 20]);
+        write_atomic(path, &p.image.to_png()?)?;
+    }
+    let text = if args.json {
+        let v = json!({
+            "run": args.run,
+            "name": rec.metadata().name,
+            "summary": report.summary(),
+            "params": { "tracker": report.params, "events": params },
+            "events": events,
+            "drift_windows": report.drift,
+        });
+        serde_json::to_string_pretty(&v)? + "\n"
+    } else if args.csv {
+        let mut s = String::from(
+            "kind,turn,end_turn,position,species,bands,joined,into,speed,displacement\n",
+        );
+        for e in &events {
+            let _ = writeln!(
+                s,
+                "{},{:.3},{},{},{},{},{},{},{},{}",
+                e.kind.name(),
+                e.turn,
+                csv_num(e.end_turn, 3),
+                csv_num(e.position, 3),
+                e.species.map_or("", |s| s.name()),
+                ids(&e.bands),
+                ids(&e.joined),
+                ids(&e.into),
+                csv_num(e.speed, 5),
+                csv_num(e.displacement, 3)
+            );
+        }
+        s
+    } else {
+        let m = rec.metadata();
+        let s = report.summary();
+        let mut o = format!(
+            "run {} ({}): bands {}, {} events\n",
+            m.name,
+            if m.periodic { "periodic" } else { "capped" },
+            s.table,
+            events.len()
+        );
+        let _ = writeln!(
+            o,
+            "  {:>9}  {:<14} {:>9} {:<7} {:<10} {:<12} {:<10} speed",
+            "turn", "kind", "position", "species", "bands", "joined", "into"
+        );
+        for e in &events {
+            let speed = match (e.speed, e.end_turn) {
+                (Some(v), Some(t1)) => format!(
+                    "{v:+.4}/turn until {t1:.1} ({:+.2})",
+                    e.displacement.unwrap_or(0.0)
+                ),
+                _ => String::new(),
+            };
+            let _ = writeln!(
+                o,
+                "  {:>9.1}  {:<14} {:>9} {:<7} {:<10} {:<12} {:<10} {}",
+                e.turn,
+                e.kind.name(),
+                e.position.map_or_else(String::new, |p| format!("{p:.2}")),
+                e.species.map_or("", |s| s.name()),
+                format!("{:?}", e.bands),
+                if e.joined.is_empty() {
+                    String::new()
+                } else {
+                    format!("{:?}", e.joined)
+                },
+                if e.into.is_empty() {
+                    String::new()
+                } else {
+                    format!("{:?}", e.into)
+                },
+                speed
+            );
+        }
+        if let Some(p) = &args.overlay {
+            let _ = writeln!(o, "overlay {}", p.display());
+        }
+        o
+    };
+    cli::print(&text)?;
+    Ok(())
+}
+
+fn main() -> std::process::ExitCode {
+    cli::finish("granrot-merges", run(cli::parse()))
+}

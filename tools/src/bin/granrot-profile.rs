@@ -1,0 +1,220 @@
+//! granrot-profile: the free-surface profile across the cylinder, per species.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use anyhow::{Result, bail};
+use clap::Parser;
+use serde_json::json;
+use tools::cli;
+use tools::output::write_atomic;
+use tools::plot::{self, ChartSpec, FitLine, Series};
+use tools::profile::{ProfileParams, SlopeFit, SurfaceAccumulator, SurfaceProfile};
+use tools::recording::Recording;
+use tools::render::{BIG_COLOR, SMALL_COLOR};
+use tools::scene::FrameView;
+
+/// Free-surface height across the cylinder (x), per species, and its slope.
+///
+/// Method. The bed is cut into vertical columns --bin-width wide across the cylinder and
+/// --axial-cell long along the axis (small-particle diameters). In each frame a column's
+/// surface is the top (z + d/2) of its highest particle, and that particle's species owns
+/// the column. A species' height at x is the mean over the axis and over the frames of the
+/// columns it owns there; "all" averages every column. The frames are the last --frames of
+/// the run (default 10), or those ending at the frame nearest --at. Each curve's slope is a
+/// least-squares line over the central --fit-fraction of the bed's x extent (away from the
+/// wall), given as an angle in degrees, positive when the surface rises towards +x (the
+/// rising wall). The PNG shows both curves (marker size = particle size) and the fitted
+/// lines; --csv writes the curves (x, small, big, all, columns behind each).
+#[derive(Debug, Parser)]
+#[command(version)]
+struct Args {
+    /// The run file (MCAP).
+    run: PathBuf,
+    /// Write the plot to this PNG file.
+    #[arg(short, long, value_name = "FILE")]
+    output: Option<PathBuf>,
+    /// Write the curves to this CSV file.
+    #[arg(long, value_name = "FILE")]
+    csv: Option<PathBuf>,
+    /// Number of frames averaged.
+    #[arg(long, default_value_t = 10)]
+    frames: usize,
+    /// Take the frames ending at the one nearest this turn (default: the last frame).
+    #[arg(long, value_name = "TURN")]
+    at: Option<f64>,
+    /// Column width across the cylinder, small-particle diameters.
+    #[arg(long, default_value_t = 1.0)]
+    bin_width: f64,
+    /// Column length along the axis, small-particle diameters.
+    #[arg(long, default_value_t = 1.0)]
+    axial_cell: f64,
+    /// Central share of the bed's width used for the slope fits.
+    #[arg(long, default_value_t = 0.6)]
+    fit_fraction: f64,
+    /// Print the result as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+fn angle(f: &Option<SlopeFit>) -> String {
+    f.map_or_else(|| "-".into(), |f| format!("{:.2} deg", f.angle_deg))
+}
+
+fn chart(p: &SurfaceProfile, title: &str, radius: f64) -> tools::raster::Raster {
+    let pts = |h: &[f64]| p.x.iter().copied().zip(h.iter().copied()).collect();
+    let series = [
+        Series {
+            label: "small".into(),
+            color: SMALL_COLOR,
+            marker_radius: 2.5,
+            points: pts(&p.small),
+        },
+        Series {
+            label: "big".into(),
+            color: BIG_COLOR,
+            marker_radius: 3.25,
+            points: pts(&p.big),
+        },
+    ];
+    let lines: Vec<FitLine> = [(p.fit_small, SMALL_COLOR), (p.fit_big, BIG_COLOR)]
+        .iter()
+        .filter_map(|(f, c)| {
+            f.map(|f| FitLine {
+                color: *c,
+                slope: f.slope,
+                intercept: f.intercept,
+                x_from: f.x_from,
+                x_to: f.x_to,
+            })
+        })
+        .collect();
+    plot::chart(
+        &ChartSpec {
+            width: 720,
+            height: 480,
+            title,
+            x_title: "x across the cylinder (small diameters)",
+            y_title: "surface height z",
+            x_range: Some((-radius, radius)),
+        },
+        &series,
+        &lines,
+    )
+}
+
+fn run(args: Args) -> Result<()> {
+    if args.frames == 0 {
+        bail!("--frames must be at least 1");
+    }
+    let rec = Recording::open(&args.run)?;
+    let container = rec.container()?;
+    let particles = rec.particles()?;
+    let times = rec.frame_times()?;
+    if times.is_empty() {
+        bail!("the run has no frames (/granrot/frame)");
+    }
+    let last = match args.at {
+        Some(turn) => {
+            let t = rec.time_of(turn);
+            (0..times.len())
+                .min_by(|&a, &b| (times[a] - t).abs().total_cmp(&(times[b] - t).abs()))
+                .expect("non-empty")
+        }
+        None => times.len() - 1,
+    };
+    let first = (last + 1).saturating_sub(args.frames);
+    let params = ProfileParams {
+        bin_width: args.bin_width,
+        axial_cell: args.axial_cell,
+        fit_fraction: args.fit_fraction,
+    };
+    let mut acc = SurfaceAccumulator::new(container, params)?;
+    let (mut t_first, mut t_last) = (f64::NAN, f64::NAN);
+    for frame in rec.frames_between(times[first] - 1e-6, times[last] + 1e-6) {
+        let frame = frame?;
+        if frame.positions.len() != particles.species.len() {
+            bail!(
+                "frame at turn {:.2} has {} particles, the run {}",
+                frame.turn,
+                frame.positions.len(),
+                particles.species.len()
+            );
+        }
+        acc.add_frame(&FrameView {
+            positions: &frame.positions,
+            diameters: &particles.diameters,
+            species: &particles.species,
+        })?;
+        if t_first.is_nan() {
+            t_first = frame.turn;
+        }
+        t_last = frame.turn;
+    }
+    let profile = acc.finish();
+    let m = rec.metadata();
+    let title = format!(
+        "run {}: surface height, {} frames, turns {:.1}..{:.1}",
+        m.name, profile.frames, t_first, t_last
+    );
+    if let Some(path) = &args.output {
+        write_atomic(path, &chart(&profile, &title, container.radius()).to_png()?)?;
+    }
+    if let Some(path) = &args.csv {
+        write_atomic(path, profile.to_csv().as_bytes())?;
+    }
+    let text = if args.json {
+        let v = json!({
+            "run": args.run,
+            "name": m.name,
+            "from_turn": t_first,
+            "to_turn": t_last,
+            "params": params,
+            "profile": profile,
+        });
+        serde_json::to_string_pretty(&v)? + "\n"
+    } else {
+        let mut o = format!(
+            "run {}: {} frames, turns {:.2} .. {:.2}, D = {}\n",
+            m.name, profile.frames, t_first, t_last, container.diameter
+        );
+        let range = profile.fit_all.map_or_else(String::new, |f| {
+            format!(" (fitted over x in [{:.2}, {:.2}])", f.x_from, f.x_to)
+        });
+        let _ = writeln!(o, "surface slope{range}:");
+        let _ = writeln!(o, "  small  {}", angle(&profile.fit_small));
+        let _ = writeln!(o, "  big    {}", angle(&profile.fit_big));
+        let _ = writeln!(o, "  all    {}", angle(&profile.fit_all));
+        let _ = writeln!(o, "  {:>7} {:>8} {:>8} {:>8}", "x", "small", "big", "all");
+        let f = |v: f64| {
+            if v.is_finite() {
+                format!("{v:.3}")
+            } else {
+                "-".into()
+            }
+        };
+        for i in 0..profile.x.len() {
+            let _ = writeln!(
+                o,
+                "  {:>7.2} {:>8} {:>8} {:>8}",
+                profile.x[i],
+                f(profile.small[i]),
+                f(profile.big[i]),
+                f(profile.all[i])
+            );
+        }
+        if let Some(p) = &args.output {
+            let _ = writeln!(o, "png  {}", p.display());
+        }
+        if let Some(p) = &args.csv {
+            let _ = writeln!(o, "csv  {}", p.display());
+        }
+        o
+    };
+    cli::print(&text)?;
+    Ok(())
+}
+
+fn main() -> std::process::ExitCode {
+    cli::finish("granrot-profile", run(cli::parse()))
+}

@@ -1,0 +1,175 @@
+//! granrot-render: a picture of one recorded configuration.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Result, bail};
+use clap::Parser;
+use serde_json::json;
+use tools::cli;
+use tools::output::write_atomic;
+use tools::recording::Recording;
+use tools::render::{RenderParams, SpeciesFilter, View, render, surface_tilt};
+use tools::scene::FrameView;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum ViewArg {
+    /// Orthographic, from above along the normal of the sloping free surface.
+    Above,
+    /// Orthographic, from straight below.
+    Below,
+    /// Perspective, from the low (-x) side, raised and turned.
+    Oblique,
+}
+
+/// Render one frame of a run: shaded spheres at their true diameters, small particles blue,
+/// big ones sand-coloured, the container as an open wire cage (rings and lines along the
+/// axis, hidden behind particles).
+///
+/// Views: "above" looks down along the normal of the free surface (its tilt is fitted to
+/// the frame's surface unless --tilt is given; the cylinder axis runs left to right);
+/// "below" looks straight up; "oblique" is a perspective from the low side of the surface,
+/// raised by --elevation and turned towards +y by --azimuth (degrees). --species shows one
+/// species only, as the paper's views of the interior. Image --width pixels wide; the
+/// height follows the view's aspect ratio unless --height is given.
+#[derive(Debug, Parser)]
+#[command(version)]
+struct Args {
+    /// The run file (MCAP).
+    run: PathBuf,
+    /// Output PNG file.
+    #[arg(short, long, value_name = "FILE")]
+    output: PathBuf,
+    /// Turn of the frame drawn (the nearest frame is used; default: the last one).
+    #[arg(long, value_name = "TURN")]
+    turn: Option<f64>,
+    #[arg(long, value_enum, default_value_t = ViewArg::Above)]
+    view: ViewArg,
+    /// Which particles are drawn.
+    #[arg(long, value_enum, default_value_t)]
+    species: SpeciesFilter,
+    /// Image width in pixels.
+    #[arg(long, default_value_t = 1024)]
+    width: usize,
+    /// Image height in pixels (default: from the view's aspect ratio).
+    #[arg(long)]
+    height: Option<usize>,
+    /// Surface angle for the view from above, degrees (default: fitted to the frame).
+    #[arg(long, value_name = "DEG")]
+    tilt: Option<f64>,
+    /// Elevation of the oblique camera above the horizontal, degrees.
+    #[arg(long, default_value_t = 35.0, value_name = "DEG")]
+    elevation: f64,
+    /// Turn of the oblique camera towards +y, degrees.
+    #[arg(long, default_value_t = 25.0, value_name = "DEG")]
+    azimuth: f64,
+    /// Leave out the container cage.
+    #[arg(long)]
+    no_cage: bool,
+    /// Print what was drawn as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+fn run(args: Args) -> Result<()> {
+    let rec = Recording::open(&args.run)?;
+    let container = rec.container()?;
+    let particles = rec.particles()?;
+    let frame = match args.turn {
+        Some(t) => rec.frame_near(t)?,
+        None => {
+            let times = rec.frame_times()?;
+            let Some(&t) = times.last() else {
+                bail!("the run has no frames (/granrot/frame)");
+            };
+            rec.frame_near(rec.turn_of(t))?
+        }
+    };
+    if frame.positions.len() != particles.species.len() {
+        bail!(
+            "frame has {} particles, the run {}",
+            frame.positions.len(),
+            particles.species.len()
+        );
+    }
+    let view_frame = FrameView {
+        positions: &frame.positions,
+        diameters: &particles.diameters,
+        species: &particles.species,
+    };
+    let view = match args.view {
+        ViewArg::Above => View::Above {
+            tilt_deg: match args.tilt {
+                Some(t) => t,
+                None => surface_tilt(&container, &view_frame)?.unwrap_or(0.0),
+            },
+        },
+        ViewArg::Below => View::Below,
+        ViewArg::Oblique => View::Oblique {
+            elevation_deg: args.elevation,
+            azimuth_deg: args.azimuth,
+        },
+    };
+    let params = RenderParams {
+        width: args.width,
+        height: args.height,
+        view,
+        species: args.species,
+        cage: !args.no_cage,
+    };
+    let started = Instant::now();
+    let (img, _) = render(&container, &view_frame, &params)?;
+    let render_ms = started.elapsed().as_secs_f64() * 1e3;
+    let png = img.to_png()?;
+    write_atomic(&args.output, &png)?;
+    let drawn = particles
+        .species
+        .iter()
+        .filter(|&&s| args.species.admits(s))
+        .count();
+    let text = if args.json {
+        let v = json!({
+            "run": args.run,
+            "turn": frame.turn,
+            "step": frame.step,
+            "view": view,
+            "species": args.species,
+            "particles": drawn,
+            "width": img.width(),
+            "height": img.height(),
+            "render_ms": render_ms,
+            "png": args.output,
+            "bytes": png.len(),
+        });
+        serde_json::to_string_pretty(&v)? + "\n"
+    } else {
+        let v = match view {
+            View::Above { tilt_deg } => {
+                format!("above, along the surface normal (tilt {tilt_deg:.1} deg)")
+            }
+            View::Below => "below".into(),
+            View::Oblique {
+                elevation_deg,
+                azimuth_deg,
+            } => format!("oblique (elevation {elevation_deg} deg, azimuth {azimuth_deg} deg)"),
+        };
+        format!(
+            "turn {:.2} (step {}), view {}, {} particles, {} x {} px in {:.0} ms -> {} ({} bytes)\n",
+            frame.turn,
+            frame.step,
+            v,
+            drawn,
+            img.width(),
+            img.height(),
+            render_ms,
+            args.output.display(),
+            png.len()
+        )
+    };
+    cli::print(&text)?;
+    Ok(())
+}
+
+fn main() -> std::process::ExitCode {
+    cli::finish("granrot-render", run(cli::parse()))
+}

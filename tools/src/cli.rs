@@ -1,0 +1,100 @@
+//! Pieces shared by the command-line tools: the band-tracking option group, one-line
+//! error reporting, and printing that tolerates a closed pipe.
+
+use std::fmt::Display;
+use std::io::Write;
+use std::process::ExitCode;
+
+use crate::bands::BandParams;
+use crate::tracking::TrackerParams;
+
+/// Options of band detection and tracking (lengths in small-particle diameters, times in
+/// turns).
+#[derive(Clone, Debug, clap::Args)]
+pub struct TrackerArgs {
+    /// Length of the time windows whose mean profile is analysed, turns (0 = every snapshot).
+    #[arg(long, default_value_t = 1.0, value_name = "TURNS")]
+    pub window: f64,
+    /// How long a changed band pattern must persist before it is accepted, turns.
+    #[arg(long, default_value_t = 5.0, value_name = "TURNS")]
+    pub persistence: f64,
+    /// Length of the axial smoothing window, small-particle diameters.
+    #[arg(long, default_value_t = 3.0, value_name = "LENGTH")]
+    pub smoothing: f64,
+    /// Least difference in smoothed small-particle volume fraction between a band and each
+    /// neighbour.
+    #[arg(long, default_value_t = 0.2, value_name = "FRACTION")]
+    pub threshold: f64,
+    /// Least band width, small-particle diameters.
+    #[arg(long, default_value_t = 3.0, value_name = "LENGTH")]
+    pub min_width: f64,
+    /// Number of samples of the band count, wavelength and band states over the run.
+    #[arg(long, default_value_t = 400, value_name = "N")]
+    pub samples: usize,
+    /// Length of the windows over which the pattern's drift speed is fitted, turns.
+    #[arg(long, default_value_t = 100.0, value_name = "TURNS")]
+    pub drift_window: f64,
+}
+
+impl TrackerArgs {
+    /// Tracker parameters for a record spanning `span_turns`.
+    pub fn params(&self, span_turns: f64) -> TrackerParams {
+        let samples = self.samples.max(1) as f64;
+        let sample_every = (span_turns / samples).max(self.window).max(1e-6);
+        TrackerParams {
+            bands: BandParams {
+                smoothing: self.smoothing,
+                threshold: self.threshold,
+                min_width: self.min_width,
+            },
+            window: self.window,
+            persistence: self.persistence,
+            sample_every,
+            drift_window: self.drift_window,
+        }
+    }
+}
+
+/// Parses the command line; usage errors are reported on one line (exit code 2), help and
+/// version are printed in full (exit code 0).
+pub fn parse<T: clap::Parser>() -> T {
+    match T::try_parse() {
+        Ok(args) => args,
+        Err(e) if e.use_stderr() => {
+            let text = e.to_string();
+            let first = text.lines().next().unwrap_or("invalid arguments");
+            let tool = std::env::args().next().unwrap_or_default();
+            let tool = std::path::Path::new(&tool)
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            eprintln!("{tool}: {first} (see --help)");
+            std::process::exit(2);
+        }
+        Err(e) => {
+            let _ = e.print();
+            std::process::exit(0);
+        }
+    }
+}
+
+/// Exit status of a tool: errors are printed on one line, prefixed with the tool's name.
+pub fn finish<E: Display>(tool: &str, result: Result<(), E>) -> ExitCode {
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            let msg = format!("{e:#}").replace('\n', " ");
+            eprintln!("{tool}: error: {msg}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Writes text to standard output; a closed pipe (`| head`) is not an error.
+pub fn print(text: &str) -> std::io::Result<()> {
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        other => other,
+    }
+}

@@ -1,0 +1,196 @@
+//! Reading a recorded run for the analyses. This is the one module that knows the file
+//! format (through the `schemas` crate): it turns the run's messages into the plain inputs
+//! the analysis modules take (container geometry, slice profiles with their turn, particle
+//! species and diameters, positions).
+
+use std::path::Path;
+
+use schemas::{RunMetadata, RunReader, topics};
+
+use crate::error::{Result, ToolsError};
+use crate::scene::{AxialGrid, Container, Species};
+
+/// A run file opened for analysis.
+#[derive(Debug)]
+pub struct Recording {
+    reader: RunReader,
+}
+
+/// Per-particle constants of a run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Particles {
+    pub species: Vec<Species>,
+    pub diameters: Vec<f64>,
+}
+
+/// One configuration: its turn and every particle's position.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Positions {
+    pub step: u64,
+    pub turn: f64,
+    pub positions: Vec<[f64; 3]>,
+}
+
+impl Recording {
+    pub fn open(path: impl AsRef<Path>) -> Result<Recording> {
+        Ok(Recording {
+            reader: RunReader::open(path)?,
+        })
+    }
+
+    pub fn metadata(&self) -> &RunMetadata {
+        self.reader.metadata()
+    }
+
+    /// False for a file cut short (readable up to its last complete chunk).
+    pub fn is_complete(&self) -> bool {
+        self.reader.is_complete()
+    }
+
+    pub fn container(&self) -> Result<Container> {
+        let m = self.metadata();
+        Container::new(m.length, m.diameter, m.periodic)
+    }
+
+    /// Simulated time to turns of the cylinder.
+    pub fn turn_of(&self, time: f64) -> f64 {
+        time * self.metadata().omega / std::f64::consts::TAU
+    }
+
+    /// Turns to simulated time.
+    pub fn time_of(&self, turn: f64) -> f64 {
+        turn * std::f64::consts::TAU / self.metadata().omega
+    }
+
+    /// First and last message time of the file, in turns.
+    pub fn turn_span(&self) -> Option<(f64, f64)> {
+        let (a, b) = self.reader.time_range()?;
+        Some((self.turn_of(a), self.turn_of(b)))
+    }
+
+    fn count(&self, topic: &str) -> u64 {
+        self.reader
+            .message_counts()
+            .get(topic)
+            .copied()
+            .unwrap_or(0)
+    }
+
+    /// Number of slice snapshots.
+    pub fn slice_snapshots(&self) -> u64 {
+        self.count(topics::SLICES)
+    }
+
+    /// Number of position frames.
+    pub fn frame_count(&self) -> u64 {
+        self.count(topics::FRAME)
+    }
+
+    /// The axial grid of the slice snapshots (from the first one), None without snapshots.
+    pub fn slice_grid(&self) -> Result<Option<AxialGrid>> {
+        let Some(first) = self.reader.slices().next().transpose()? else {
+            return Ok(None);
+        };
+        AxialGrid::new(
+            first.y_min,
+            first.slice_width,
+            first.small_fraction.len(),
+            self.metadata().periodic,
+        )
+        .map(Some)
+    }
+
+    /// Calls `f(turn, small_fraction)` for every slice snapshot in file order; returns how
+    /// many there were. Every snapshot must be on `grid`.
+    pub fn stream_slices(
+        &self,
+        grid: &AxialGrid,
+        mut f: impl FnMut(f64, &[f64]) -> Result<()>,
+    ) -> Result<u64> {
+        let mut n = 0;
+        for msg in self.reader.slices() {
+            let msg = msg?;
+            let same = msg.small_fraction.len() == grid.n_slices
+                && (msg.y_min - grid.y_min).abs() <= 1e-9 * grid.length()
+                && (msg.slice_width - grid.slice_width).abs() <= 1e-9 * grid.slice_width;
+            if !same {
+                return Err(ToolsError::InvalidInput(format!(
+                    "slice snapshot at turn {:.3} has {} slices of {} from {}, the first had {} of {} from {}",
+                    msg.turn,
+                    msg.small_fraction.len(),
+                    msg.slice_width,
+                    msg.y_min,
+                    grid.n_slices,
+                    grid.slice_width,
+                    grid.y_min
+                )));
+            }
+            f(msg.turn, &msg.small_fraction)?;
+            n += 1;
+        }
+        Ok(n)
+    }
+
+    /// Species and diameters of every particle.
+    pub fn particles(&self) -> Result<Particles> {
+        let p = self
+            .reader
+            .particles()?
+            .ok_or_else(|| ToolsError::InvalidInput("the run has no particles message".into()))?;
+        if p.species.len() != p.diameters.len() {
+            return Err(ToolsError::InvalidInput(format!(
+                "particles message has {} species but {} diameters",
+                p.species.len(),
+                p.diameters.len()
+            )));
+        }
+        let species = p
+            .species
+            .iter()
+            .map(|&s| Species::from_code(s))
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Particles {
+            species,
+            diameters: p.diameters,
+        })
+    }
+
+    /// Simulated times of all frames, read without decoding their positions.
+    pub fn frame_times(&self) -> Result<Vec<f64>> {
+        self.reader
+            .raw_messages(topics::FRAME, 0, u64::MAX)
+            .map(|raw| Ok(schemas::topics::ns_to_time(raw?.log_time)))
+            .collect()
+    }
+
+    /// Decoded frames with simulated time in [t0, t1].
+    pub fn frames_between(&self, t0: f64, t1: f64) -> impl Iterator<Item = Result<Positions>> + '_ {
+        self.reader.frames_between(t0, t1).map(|f| {
+            let f = f?;
+            Ok(Positions {
+                step: f.step,
+                turn: f.turn,
+                positions: f.positions,
+            })
+        })
+    }
+
+    /// The frame nearest to `turn`.
+    pub fn frame_near(&self, turn: f64) -> Result<Positions> {
+        let times = self.frame_times()?;
+        let target = self.time_of(turn);
+        let t = times
+            .iter()
+            .copied()
+            .min_by(|a, b| (a - target).abs().total_cmp(&(b - target).abs()))
+            .ok_or_else(|| ToolsError::InvalidInput("the run has no frames".into()))?;
+        // A small window around the stored time: log times are rounded to nanoseconds.
+        self.frames_between(t - 1e-6, t + 1e-6)
+            .next()
+            .unwrap_or_else(|| {
+                Err(ToolsError::InvalidInput(format!(
+                    "frame at t = {t} could not be read"
+                )))
+            })
+    }
+}
