@@ -15,6 +15,9 @@ pub enum SimError {
         what: String,
         advice: String,
     },
+    /// Writing the run's file failed.
+    #[error("recording failed: {0}")]
+    Output(String),
     /// A checkpoint that does not fit the run it is meant to continue.
     #[error("cannot resume: {0}")]
     Resume(String),

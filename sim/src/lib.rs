@@ -16,6 +16,7 @@ pub mod neighbor;
 pub mod params;
 pub mod presets;
 pub mod real;
+pub mod record;
 pub mod rng;
 pub mod run;
 pub mod slices;

@@ -144,8 +144,8 @@ pub fn run<R: Real>(
         }
         Ok(())
     };
+    obs.particles(e)?;
     if first == 0 {
-        obs.particles(e)?;
         emit(e, obs, &mut since_diag, 0.0, true)?;
     }
     let mut interrupted = false;

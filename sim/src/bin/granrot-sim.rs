@@ -6,7 +6,10 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use sim::engine::Engine;
 use sim::params::{Arithmetic, Ends, InitialState, RunConfig};
 use sim::real::Real;
+use sim::record::{self, Recorder, ResumePoint};
 use sim::run::{self, Observer};
+use sim::slices::SliceVolumes;
+use sim::{Checkpoint, Diagnostics};
 use sim::{SimError, init, presets};
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -18,7 +21,7 @@ use std::sync::atomic::AtomicBool;
 /// discrete-particle model of D. C. Rapaport, Phys. Rev. E 65, 061306 (2002).
 ///
 /// Reduced units throughout: length = nominal small-particle diameter, mass = d³, time such
-/// that g = 5. A turn is 2π/Ω time units = 2π/(Ω·dt) steps (12,566 steps for Ω = 0.5,
+/// that g = 5. A turn is 2π/Ω time units = 2π/(Ω·dt) steps (2,513 steps for Ω = 0.5,
 /// dt = 0.005). Parameters come from a preset (--preset), then a TOML file (--config), then
 /// the flags below, each overriding the one before.
 #[derive(Parser, Debug)]
@@ -55,9 +58,14 @@ struct RunArgs {
     /// settings in a [record] table). Unknown keys are refused.
     #[arg(long, short = 'c', value_name = "FILE")]
     config: Option<PathBuf>,
-    /// Record the run into this MCAP file.
+    /// Record the run into this MCAP file (overwritten if it exists).
     #[arg(long, short = 'o', value_name = "FILE.mcap")]
     output: Option<PathBuf>,
+    /// Continue the run recorded in FILE from its last checkpoint, bit-identically. Its
+    /// parameters are used; --turns sets the turn at which the continued run ends (default:
+    /// the original length), and threads and recording settings may be changed.
+    #[arg(long, value_name = "FILE.mcap")]
+    resume: Option<PathBuf>,
     /// Print the final configuration as TOML and exit without running.
     #[arg(long)]
     print_config: bool,
@@ -192,6 +200,11 @@ fn build_config(a: &RunArgs) -> Result<RunConfig, Failure> {
         cfg = RunConfig::merge_toml(&cfg, &text)
             .map_err(|e| input(anyhow::anyhow!("{}: {e}", path.display())))?;
     }
+    apply_overrides(cfg, a)
+}
+
+/// Lay the command-line flags over `cfg` and validate the result.
+fn apply_overrides(mut cfg: RunConfig, a: &RunArgs) -> Result<RunConfig, Failure> {
     macro_rules! set {
         ($($f:ident),*) => { $( if let Some(v) = a.$f.clone() { cfg.$f = v; } )* };
     }
@@ -278,6 +291,7 @@ struct Progress {
     bar: Option<ProgressBar>,
     plain: bool,
     last_line: f64,
+    last_step: u64,
     n: usize,
     spt: f64,
     first: u64,
@@ -299,6 +313,7 @@ impl Progress {
             bar,
             plain: !quiet && !tty,
             last_line: -1e9,
+            last_step: u64::MAX,
             n,
             spt,
             first,
@@ -324,9 +339,13 @@ impl Progress {
         if let Some(b) = &self.bar {
             b.set_position(done);
             b.set_message(msg);
-        } else if self.plain && (wall - self.last_line >= 10.0 || step == total) {
+        } else if self.plain
+            && step != self.last_step
+            && (wall - self.last_line >= 10.0 || step == total)
+        {
             eprintln!("granrot-sim: {msg}");
             self.last_line = wall;
+            self.last_step = step;
         }
     }
 
@@ -342,21 +361,59 @@ fn hms(s: f64) -> String {
     format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
 }
 
-struct Console<'a> {
+/// The progress display plus, when recording, the file.
+struct Tee<'a> {
     progress: &'a mut Progress,
+    file: Option<&'a mut Recorder>,
 }
 
-impl<R: Real> Observer<R> for Console<'_> {
+impl<R: Real> Observer<R> for Tee<'_> {
+    fn particles(&mut self, e: &Engine<R>) -> Result<(), SimError> {
+        self.file.as_mut().map_or(Ok(()), |f| f.particles(e))
+    }
+    fn frame(&mut self, e: &Engine<R>) -> Result<(), SimError> {
+        self.file.as_mut().map_or(Ok(()), |f| f.frame(e))
+    }
+    fn slices(&mut self, e: &Engine<R>, v: &SliceVolumes) -> Result<(), SimError> {
+        self.file.as_mut().map_or(Ok(()), |f| f.slices(e, v))
+    }
+    fn diagnostics(
+        &mut self,
+        e: &Engine<R>,
+        d: &Diagnostics,
+        rate: f64,
+        wall: f64,
+    ) -> Result<(), SimError> {
+        self.file
+            .as_mut()
+            .map_or(Ok(()), |f| f.diagnostics(e, d, rate, wall))
+    }
+    fn checkpoint(&mut self, e: &Engine<R>, c: &Checkpoint) -> Result<(), SimError> {
+        self.file.as_mut().map_or(Ok(()), |f| f.checkpoint(e, c))
+    }
+    fn scene(&mut self, e: &Engine<R>) -> Result<(), SimError> {
+        self.file.as_mut().map_or(Ok(()), |f| f.scene(e))
+    }
     fn progress(&mut self, step: u64, total: u64, wall: f64) {
         self.progress.report(step, total, wall);
     }
 }
 
-fn run_typed<R: Real>(a: &RunArgs, cfg: &RunConfig, stop: &AtomicBool) -> Result<bool, Failure> {
-    let mut engine = Engine::<R>::new(cfg).map_err(|e| match e {
-        SimError::Config(_) => input(e),
+fn run_typed<R: Real>(
+    a: &RunArgs,
+    cfg: &RunConfig,
+    stop: &AtomicBool,
+    resume: Option<&ResumePoint>,
+) -> Result<bool, Failure> {
+    let classify = |e: SimError| match e {
+        SimError::Config(_) | SimError::Resume(_) => input(e),
         other => Failure::Run(other.into()),
-    })?;
+    };
+    let mut engine = match resume {
+        Some(rp) => Engine::<R>::from_checkpoint(cfg, &rp.species, &rp.diameters, &rp.checkpoint),
+        None => Engine::<R>::new(cfg),
+    }
+    .map_err(classify)?;
     let total = cfg.total_steps();
     let n = engine.len();
     if !a.quiet {
@@ -374,15 +431,33 @@ fn run_typed<R: Real>(a: &RunArgs, cfg: &RunConfig, stop: &AtomicBool) -> Result
             R::NAME
         );
     }
+    if engine.step_count() >= total {
+        return Err(input(anyhow::anyhow!(
+            "the checkpoint is at turn {:.2}, already at or past --turns {}; pass a larger --turns",
+            engine.turn(),
+            cfg.turns
+        )));
+    }
+    let mut recorder = match &a.output {
+        Some(path) => Some(Recorder::create(path, cfg, n).map_err(|e| Failure::Run(e.into()))?),
+        None => None,
+    };
     let mut progress = Progress::new(a.quiet, n, cfg.steps_per_turn(), engine.step_count(), total);
     let result = {
-        let mut obs = Console {
+        let mut obs = Tee {
             progress: &mut progress,
+            file: recorder.as_mut(),
         };
         run::run(&mut engine, &cfg.record, total, &mut obs, stop)
     };
     progress.finish();
+    // Close the file whatever happened, so what was written so far stays readable.
+    let (frames, frame_bytes) = recorder
+        .as_ref()
+        .map_or((0, 0), |r| (r.frames, r.frame_bytes));
+    let closed = recorder.map(Recorder::finish).transpose();
     let outcome = result.map_err(|e| Failure::Run(e.into()))?;
+    closed.map_err(|e| Failure::Run(e.into()))?;
     if !a.quiet {
         eprintln!(
             "granrot-sim: {} {} particles, {} steps ({:.2} turns) in {} wall, {:.2} M particle-steps/s, {} neighbour-list builds",
@@ -398,6 +473,14 @@ fn run_typed<R: Real>(a: &RunArgs, cfg: &RunConfig, stop: &AtomicBool) -> Result
             outcome.particle_steps_per_second(n) / 1e6,
             engine.rebuilds()
         );
+        if let (Some(path), true) = (&a.output, frames > 0) {
+            eprintln!(
+                "granrot-sim: wrote {} ({} frames, {:.2} bytes per particle per frame)",
+                path.display(),
+                frames,
+                frame_bytes as f64 / (frames as f64 * n as f64)
+            );
+        }
     }
     Ok(outcome.interrupted)
 }
@@ -434,15 +517,51 @@ fn main() -> ExitCode {
     }
 }
 
+/// The physics of `a` and `b` agree (everything but length, threads and recording).
+fn same_physics(a: &RunConfig, b: &RunConfig) -> bool {
+    let strip = |c: &RunConfig| RunConfig {
+        turns: 0.0,
+        threads: 0,
+        record: Default::default(),
+        ..c.clone()
+    };
+    strip(a) == strip(b)
+}
+
 fn real_main(a: &RunArgs) -> Result<bool, Failure> {
-    let cfg = build_config(a)?;
+    let (cfg, resume) = match &a.resume {
+        None => (build_config(a)?, None),
+        Some(path) => {
+            if a.preset.is_some() || a.config.is_some() {
+                return Err(input(anyhow::anyhow!(
+                    "--resume takes the run's parameters from the file; drop --preset/--config"
+                )));
+            }
+            if a.output.as_deref() == Some(path.as_path()) {
+                return Err(input(anyhow::anyhow!(
+                    "--output must differ from the --resume file"
+                )));
+            }
+            let rp = record::resume_point(path).map_err(input)?;
+            let cfg = apply_overrides(rp.config.clone(), a)?;
+            if !same_physics(&cfg, &rp.config) {
+                return Err(input(anyhow::anyhow!(
+                    "a resumed run keeps the file's physics; only --turns, --threads and recording settings may change"
+                )));
+            }
+            (cfg, Some(rp))
+        }
+    };
     if a.print_config {
         print!("{}", toml::to_string(&cfg).map_err(input)?);
         return Ok(false);
     }
     let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, Arc::clone(&stop)).map_err(|e| Failure::Run(e.into()))?;
+    }
     match cfg.arithmetic {
-        Arithmetic::F64 => run_typed::<f64>(a, &cfg, &stop),
-        Arithmetic::F32 => run_typed::<f32>(a, &cfg, &stop),
+        Arithmetic::F64 => run_typed::<f64>(a, &cfg, &stop, resume.as_ref()),
+        Arithmetic::F32 => run_typed::<f32>(a, &cfg, &stop, resume.as_ref()),
     }
 }

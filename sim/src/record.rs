@@ -1,0 +1,264 @@
+//! Recording a run into one MCAP file through the `schemas` writer: particles once, then
+//! frames, slice concentrations, diagnostics, Foxglove scenes and checkpoints on the run
+//! loop's schedule; and reading a file back to resume it.
+
+use crate::engine::{Checkpoint, Diagnostics, Engine};
+use crate::error::SimError;
+use crate::params::RunConfig;
+use crate::real::Real;
+use crate::run::Observer;
+use crate::slices::SliceVolumes;
+use schemas::reader::RunReader;
+use schemas::writer::{RunWriter, WriterOptions};
+use schemas::{RunMetadata, pb};
+use std::path::Path;
+
+fn out(e: schemas::Error) -> SimError {
+    SimError::Output(e.to_string())
+}
+
+/// The file-level description of a run, for tools that do not link the simulator.
+pub fn metadata(cfg: &RunConfig, n: usize) -> RunMetadata {
+    let mut extra = std::collections::BTreeMap::new();
+    extra.insert("ends".into(), format!("{:?}", cfg.ends).to_lowercase());
+    extra.insert("init".into(), format!("{:?}", cfg.init).to_lowercase());
+    extra.insert("density".into(), cfg.density.to_string());
+    for (k, v) in [
+        ("gamma_bb", cfg.gamma_bb),
+        ("gamma_ss", cfg.gamma_ss),
+        ("gamma_bw", cfg.gamma_bw),
+        ("gamma_sw", cfg.gamma_sw),
+    ] {
+        extra.insert(k.into(), v.to_string());
+    }
+    extra.insert("turns".into(), cfg.turns.to_string());
+    extra.insert(
+        "arithmetic".into(),
+        format!("{:?}", cfg.arithmetic).to_lowercase(),
+    );
+    RunMetadata {
+        name: cfg.name.clone(),
+        n_particles: n as u64,
+        length: cfg.length,
+        diameter: cfg.diameter,
+        periodic: cfg.periodic(),
+        omega: cfg.omega,
+        dt: cfg.dt,
+        big_diameter: cfg.big,
+        seed: cfg.seed,
+        steps_per_turn: cfg.steps_per_turn(),
+        slice_width: cfg.length
+            / crate::slices::slice_count(cfg.length, cfg.record.slice_width) as f64,
+        frame_precision: cfg.record.precision,
+        granrot_version: env!("CARGO_PKG_VERSION").into(),
+        extra,
+    }
+}
+
+/// An [`Observer`] that writes everything to an MCAP file.
+pub struct Recorder {
+    writer: Option<RunWriter>,
+    meta: RunMetadata,
+    precision: f64,
+    /// Bytes of frame messages written, and how many, for the closing summary.
+    pub frame_bytes: u64,
+    pub frames: u64,
+}
+
+impl Recorder {
+    pub fn create(path: &Path, cfg: &RunConfig, n: usize) -> Result<Self, SimError> {
+        let meta = metadata(cfg, n);
+        let toml = toml::to_string(cfg).map_err(|e| SimError::Output(e.to_string()))?;
+        let writer =
+            RunWriter::create(path, WriterOptions::default(), &meta, &toml).map_err(out)?;
+        Ok(Self {
+            writer: Some(writer),
+            meta,
+            precision: cfg.record.precision,
+            frame_bytes: 0,
+            frames: 0,
+        })
+    }
+
+    fn w(&mut self) -> Result<&mut RunWriter, SimError> {
+        self.writer
+            .as_mut()
+            .ok_or_else(|| SimError::Output("recorder already finished".into()))
+    }
+
+    /// Write the summary and footer; a file is complete only after this.
+    pub fn finish(mut self) -> Result<(), SimError> {
+        match self.writer.take() {
+            Some(w) => w.finish().map_err(out),
+            None => Ok(()),
+        }
+    }
+
+    fn stamp<R: Real>(e: &Engine<R>) -> (u64, f64, f64) {
+        (e.step_count(), e.time(), e.turn())
+    }
+}
+
+fn flat(v: &[[f64; 3]]) -> Vec<f64> {
+    v.iter().flatten().copied().collect()
+}
+
+/// The checkpoint message of an engine checkpoint.
+pub fn checkpoint_message(c: &Checkpoint, dt: f64, steps_per_turn: f64) -> pb::Checkpoint {
+    pb::Checkpoint {
+        step: c.step,
+        time: c.step as f64 * dt,
+        turn: c.step as f64 / steps_per_turn,
+        positions: flat(&c.positions),
+        velocities: flat(&c.velocities),
+        angular_velocities: flat(&c.angular_velocities),
+        accelerations: flat(&c.accelerations),
+        angular_accelerations: flat(&c.angular_accelerations),
+        rng_state: vec![c.rng_state],
+        rebuilds: c.rebuilds,
+        arithmetic: c.arithmetic.to_string(),
+    }
+}
+
+impl<R: Real> Observer<R> for Recorder {
+    fn particles(&mut self, e: &Engine<R>) -> Result<(), SimError> {
+        let msg = pb::Particles {
+            species: e.species().iter().map(|&s| s as u32).collect(),
+            diameters: e.diameters().to_vec(),
+        };
+        let t = e.time();
+        self.w()?.write_particles(t, &msg).map_err(out)
+    }
+
+    fn frame(&mut self, e: &Engine<R>) -> Result<(), SimError> {
+        let (step, time, turn) = Self::stamp(e);
+        let xyz = e.positions_xyz();
+        let precision = self.precision;
+        let bytes = self
+            .w()?
+            .write_frame(step, time, turn, &xyz, precision)
+            .map_err(out)?;
+        self.frame_bytes += bytes as u64;
+        self.frames += 1;
+        Ok(())
+    }
+
+    fn slices(&mut self, e: &Engine<R>, v: &SliceVolumes) -> Result<(), SimError> {
+        let (step, time, turn) = Self::stamp(e);
+        let msg = pb::SliceConcentrations {
+            step,
+            time,
+            turn,
+            y_min: v.y_min,
+            slice_width: v.slice_width,
+            small_fraction: v.small_fraction(),
+            small_volume: v.small_volume.clone(),
+            big_volume: v.big_volume.clone(),
+        };
+        self.w()?.write_slices(&msg).map_err(out)
+    }
+
+    fn diagnostics(
+        &mut self,
+        e: &Engine<R>,
+        d: &Diagnostics,
+        rate: f64,
+        wall: f64,
+    ) -> Result<(), SimError> {
+        let (step, time, turn) = Self::stamp(e);
+        let msg = pb::Diagnostics {
+            step,
+            time,
+            turn,
+            kinetic_translational: d.kinetic_translational,
+            kinetic_rotational: d.kinetic_rotational,
+            potential: d.potential,
+            max_overlap: d.max_overlap,
+            mean_overlap: d.mean_overlap,
+            contacts: d.contacts,
+            rebuilds: e.rebuilds(),
+            particle_steps_per_second: rate,
+            wall_seconds: wall,
+        };
+        self.w()?.write_diagnostics(&msg).map_err(out)
+    }
+
+    fn checkpoint(&mut self, e: &Engine<R>, c: &Checkpoint) -> Result<(), SimError> {
+        let msg = checkpoint_message(c, e.config().dt, e.config().steps_per_turn());
+        self.w()?.write_checkpoint(&msg).map_err(out)
+    }
+
+    fn scene(&mut self, e: &Engine<R>) -> Result<(), SimError> {
+        let species: Vec<u32> = e.species().iter().map(|&s| s as u32).collect();
+        let xyz = e.positions_xyz();
+        let t = e.time();
+        let meta = self.meta.clone();
+        self.w()?
+            .write_scene(t, &species, e.diameters(), &xyz, &meta)
+            .map_err(out)
+    }
+}
+
+/// What a file holds to continue its run: configuration, particles and last checkpoint.
+pub struct ResumePoint {
+    pub config: RunConfig,
+    pub species: Vec<u8>,
+    pub diameters: Vec<f64>,
+    pub checkpoint: Checkpoint,
+}
+
+fn triples(v: &[f64], what: &str, n: usize) -> Result<Vec<[f64; 3]>, SimError> {
+    if v.len() != 3 * n {
+        return Err(SimError::Resume(format!(
+            "checkpoint {what} hold {} values, expected {}",
+            v.len(),
+            3 * n
+        )));
+    }
+    Ok(v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
+}
+
+/// Read the last checkpoint of a granrot file (complete or cut short).
+pub fn resume_point(path: &Path) -> Result<ResumePoint, SimError> {
+    let bad = |m: String| SimError::Resume(format!("{}: {m}", path.display()));
+    let r = RunReader::open(path).map_err(|e| bad(e.to_string()))?;
+    let toml = r
+        .run_toml()
+        .ok_or_else(|| bad("no run.toml attachment; not a granrot-sim file?".into()))?;
+    let config =
+        RunConfig::merge_toml(&RunConfig::default(), toml).map_err(|e| bad(e.to_string()))?;
+    let p = r
+        .particles()
+        .map_err(|e| bad(e.to_string()))?
+        .ok_or_else(|| bad("no particles message".into()))?;
+    let ck = r
+        .last_checkpoint()
+        .map_err(|e| bad(e.to_string()))?
+        .ok_or_else(|| bad("no checkpoint to resume from".into()))?;
+    let n = p.species.len();
+    if p.diameters.len() != n {
+        return Err(bad("particles message is inconsistent".into()));
+    }
+    let arithmetic: &'static str = match ck.arithmetic.as_str() {
+        "f32" => "f32",
+        "f64" => "f64",
+        o => return Err(bad(format!("unknown arithmetic {o:?}"))),
+    };
+    let checkpoint = Checkpoint {
+        step: ck.step,
+        positions: triples(&ck.positions, "positions", n)?,
+        velocities: triples(&ck.velocities, "velocities", n)?,
+        angular_velocities: triples(&ck.angular_velocities, "angular velocities", n)?,
+        accelerations: triples(&ck.accelerations, "accelerations", n)?,
+        angular_accelerations: triples(&ck.angular_accelerations, "angular accelerations", n)?,
+        rng_state: ck.rng_state.first().copied().unwrap_or(0),
+        rebuilds: ck.rebuilds,
+        arithmetic,
+    };
+    Ok(ResumePoint {
+        config,
+        species: p.species.iter().map(|&s| s.min(1) as u8).collect(),
+        diameters: p.diameters,
+        checkpoint,
+    })
+}
