@@ -171,6 +171,26 @@ pub fn run<R: Real>(
             last_progress = wall;
         }
     }
+    // The final state is always recorded, also when the end is off the schedule.
+    let s = e.step_count();
+    let wall = start.elapsed().as_secs_f64();
+    if s > first {
+        if !due(s, fr) {
+            obs.frame(e)?;
+        }
+        if !due(s, sl) {
+            obs.slices(e, &slice_snapshot(e, rec.slice_width))?;
+        }
+        if !due(s, dg) {
+            let dt = wall - since_diag.1;
+            let rate = if dt > 0.0 {
+                (s - since_diag.0) as f64 * e.len() as f64 / dt
+            } else {
+                0.0
+            };
+            obs.diagnostics(e, &e.diagnostics(), rate, wall)?;
+        }
+    }
     obs.checkpoint(e, &e.checkpoint())?;
     let wall = start.elapsed().as_secs_f64();
     obs.progress(e.step_count(), end_step, wall);

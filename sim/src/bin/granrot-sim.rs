@@ -74,99 +74,99 @@ struct RunArgs {
     quiet: bool,
 
     /// Cylinder length L [length units; default 128].
-    #[arg(long, help_heading = "Container")]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Container")]
     length: Option<f64>,
     /// Cylinder diameter D [length units; default 16].
-    #[arg(long, help_heading = "Container")]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Container")]
     diameter: Option<f64>,
     /// Cylinder angular velocity Ω [rad per time unit; default 0.5].
-    #[arg(long, help_heading = "Container")]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Container")]
     omega: Option<f64>,
     /// Cylinder ends: periodic or capped [default periodic].
-    #[arg(long, help_heading = "Container")]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Container")]
     ends: Option<Ends>,
 
     /// Initial FCC number density ρ [particles per unit volume; default 0.3].
-    #[arg(long, help_heading = "Particles")]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Particles")]
     density: Option<f64>,
     /// Nominal big-particle diameter b [small = 1; default 1.3].
-    #[arg(long, help_heading = "Particles")]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Particles")]
     big: Option<f64>,
     /// Initial state: mixed or segregated [default mixed].
-    #[arg(long, help_heading = "Particles")]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Particles")]
     init: Option<InitialState>,
     /// Diameters uniform in [d − spread, d] [default 0.2].
-    #[arg(long, help_heading = "Particles")]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Particles")]
     spread: Option<f64>,
     /// Speed of the random initial velocities [default 0.5].
-    #[arg(long, help_heading = "Particles")]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Particles")]
     init_speed: Option<f64>,
     /// Seed of the initial state [default 1].
-    #[arg(long, help_heading = "Particles")]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Particles")]
     seed: Option<u64>,
 
     /// Sliding friction γ_s big-big [default 10].
-    #[arg(long, help_heading = "Friction")]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Friction")]
     gamma_bb: Option<f64>,
     /// Sliding friction γ_s small-small [default 2].
-    #[arg(long, help_heading = "Friction")]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Friction")]
     gamma_ss: Option<f64>,
     /// Sliding friction γ_s big-wall [default 10].
-    #[arg(long, help_heading = "Friction")]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Friction")]
     gamma_bw: Option<f64>,
     /// Sliding friction γ_s small-wall [default 2].
-    #[arg(long, help_heading = "Friction")]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Friction")]
     gamma_sw: Option<f64>,
     /// Normal damping γ_n [default 5].
-    #[arg(long, help_heading = "Friction")]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Friction")]
     gamma_n: Option<f64>,
     /// Gravity g along −z [default 5].
-    #[arg(long, help_heading = "Friction")]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Friction")]
     gravity: Option<f64>,
     /// Moment-of-inertia factor κ, I = κ m d²/2 [default 0.2, solid sphere].
-    #[arg(long, help_heading = "Friction")]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Friction")]
     kappa: Option<f64>,
 
     /// Timestep dt [time units; default 0.005, as the paper].
-    #[arg(long, help_heading = "Numerics")]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Numerics")]
     dt: Option<f64>,
     /// Cylinder turns to simulate [default: the preset's, else 1].
-    #[arg(long, help_heading = "Numerics")]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Numerics")]
     turns: Option<f64>,
     /// Neighbour-list skin [length units; default 0.4].
-    #[arg(long, help_heading = "Numerics")]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Numerics")]
     skin: Option<f64>,
     /// Worker threads; 0 = all cores. Never changes results [default 0].
     #[arg(long, short = 'j', help_heading = "Numerics")]
     threads: Option<usize>,
     /// Arithmetic of the force loop and state: f64 or f32 [default f64].
-    #[arg(long, help_heading = "Numerics")]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Numerics")]
     arithmetic: Option<Arithmetic>,
     /// Stability guard: stop when any contact overlaps by more than this fraction of its
     /// contact diameter [default 0.25].
-    #[arg(long, help_heading = "Numerics")]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Numerics")]
     max_overlap: Option<f64>,
 
     /// Particle frames every this many turns [default 1].
-    #[arg(long, help_heading = "Recording")]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Recording")]
     frame_every: Option<f64>,
     /// Slice concentrations every this many turns [default 0.1].
-    #[arg(long, help_heading = "Recording")]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Recording")]
     slice_every: Option<f64>,
     /// Diagnostics every this many turns [default 0.1].
-    #[arg(long, help_heading = "Recording")]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Recording")]
     diag_every: Option<f64>,
     /// Checkpoints every this many turns, and at the end [default 100].
-    #[arg(long, help_heading = "Recording")]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Recording")]
     checkpoint_every: Option<f64>,
     /// Foxglove /scene updates every this many turns; 0 = none [default 10].
-    #[arg(long, help_heading = "Recording")]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Recording")]
     scene_every: Option<f64>,
     /// Frame position precision [length units; default 0.001].
-    #[arg(long, help_heading = "Recording")]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Recording")]
     precision: Option<f64>,
     /// Axial slice width [length units; default 1].
-    #[arg(long, help_heading = "Recording")]
+    #[arg(long, allow_negative_numbers = true, help_heading = "Recording")]
     slice_width: Option<f64>,
 }
 
