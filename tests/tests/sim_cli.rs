@@ -68,8 +68,8 @@ fn a_recorded_run_has_every_topic_and_a_summary() {
     let last = r.frames().last().unwrap().unwrap();
     assert_eq!(last.step, ck.step);
     for (i, p) in last.positions.iter().enumerate() {
-        for k in 0..3 {
-            assert!((p[k] - ck.positions[3 * i + k]).abs() <= 0.0005 + 1e-12);
+        for (k, x) in p.iter().enumerate() {
+            assert!((x - ck.positions[3 * i + k]).abs() <= 0.0005 + 1e-12);
         }
     }
 }
