@@ -175,22 +175,73 @@ impl Recording {
         })
     }
 
-    /// The frame nearest to `turn`.
-    pub fn frame_near(&self, turn: f64) -> Result<Positions> {
-        let times = self.frame_times()?;
-        let target = self.time_of(turn);
-        let t = times
-            .iter()
-            .copied()
-            .min_by(|a, b| (a - target).abs().total_cmp(&(b - target).abs()))
-            .ok_or_else(|| ToolsError::InvalidInput("the run has no frames".into()))?;
-        // A small window around the stored time: log times are rounded to nanoseconds.
-        self.frames_between(t - 1e-6, t + 1e-6)
-            .next()
-            .unwrap_or_else(|| {
-                Err(ToolsError::InvalidInput(format!(
-                    "frame at t = {t} could not be read"
-                )))
-            })
+    /// Typical simulated time between frames (from the frame count and the file's span).
+    fn frame_interval(&self) -> Option<f64> {
+        let n = self.frame_count();
+        let (a, b) = self.reader.time_range()?;
+        (n >= 2 && b > a).then(|| (b - a) / (n - 1) as f64)
     }
+
+    /// Times of the frames near `time`: only the chunks around it are read when the frame
+    /// interval is known, all frames otherwise (or when the window holds too few).
+    fn frame_times_near(&self, time: f64, before: usize, after: usize) -> Result<Vec<f64>> {
+        if let Some(dt) = self.frame_interval() {
+            let (t0, t1) = (
+                time - (before as f64 + 2.0) * dt,
+                time + (after as f64 + 2.0) * dt,
+            );
+            let times: Vec<f64> = self
+                .reader
+                .raw_messages(
+                    topics::FRAME,
+                    schemas::time_to_ns(t0.max(0.0)),
+                    schemas::time_to_ns(t1.max(0.0)),
+                )
+                .map(|raw| Ok(schemas::topics::ns_to_time(raw?.log_time)))
+                .collect::<Result<_>>()?;
+            let n_before = times.iter().filter(|&&t| t <= time).count();
+            if n_before > before && times.len() - n_before >= after.min(1) {
+                return Ok(times);
+            }
+        }
+        self.frame_times()
+    }
+
+    /// The `n` frames ending at the one nearest `turn` (default: the last frame), oldest
+    /// first; fewer if the run has fewer.
+    pub fn frames_ending_at(&self, turn: Option<f64>, n: usize) -> Result<Vec<Positions>> {
+        let target = match turn {
+            Some(t) => self.time_of(t),
+            None => self
+                .reader
+                .time_range()
+                .map(|r| r.1)
+                .ok_or_else(|| ToolsError::InvalidInput("the run has no messages".into()))?,
+        };
+        let times = self.frame_times_near(target, n, 0)?;
+        let last = nearest(&times, target)
+            .ok_or_else(|| ToolsError::InvalidInput("the run has no frames".into()))?;
+        let first = (last + 1).saturating_sub(n.max(1));
+        // A small margin: log times are rounded to nanoseconds.
+        let frames: Vec<Positions> = self
+            .frames_between(times[first] - 1e-6, times[last] + 1e-6)
+            .collect::<Result<_>>()?;
+        if frames.is_empty() {
+            return Err(ToolsError::InvalidInput(format!(
+                "frames at t = {} .. {} could not be read",
+                times[first], times[last]
+            )));
+        }
+        Ok(frames)
+    }
+
+    /// The frame nearest to `turn` (default: the last frame).
+    pub fn frame_near(&self, turn: Option<f64>) -> Result<Positions> {
+        let mut frames = self.frames_ending_at(turn, 1)?;
+        Ok(frames.pop().expect("frames_ending_at returns at least one"))
+    }
+}
+
+fn nearest(times: &[f64], t: f64) -> Option<usize> {
+    (0..times.len()).min_by(|&a, &b| (times[a] - t).abs().total_cmp(&(times[b] - t).abs()))
 }

@@ -147,6 +147,24 @@ fn human(rec: &Recording, r: &TrackingReport) -> String {
             let _ = writeln!(o, "wavelength   -");
         }
     }
+    let _ = writeln!(o, "wavelength over time (sampled; all samples in --json):");
+    let n = r.timeline.len();
+    let shown = n.min(12);
+    for k in 0..shown {
+        let t = &r.timeline[if shown > 1 {
+            k * (n - 1) / (shown - 1)
+        } else {
+            0
+        }];
+        let w = t
+            .wavelength
+            .map_or_else(|| "-".to_string(), |w| format!("{:.2}", w.wavelength));
+        let _ = writeln!(
+            o,
+            "  turn {:>10.1}  {:>3} bands  wavelength {:>7}  offset {:+.2}",
+            t.turn, t.count, w, t.offset
+        );
+    }
     let _ = writeln!(o, "band count changes:");
     for c in &r.counts {
         let _ = writeln!(o, "  turn {:>10.1}  {:>3}", c.turn, c.count);

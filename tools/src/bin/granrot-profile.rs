@@ -110,20 +110,10 @@ fn run(args: Args) -> Result<()> {
     let rec = Recording::open(&args.run)?;
     let container = rec.container()?;
     let particles = rec.particles()?;
-    let times = rec.frame_times()?;
-    if times.is_empty() {
+    if rec.frame_count() == 0 {
         bail!("the run has no frames (/granrot/frame)");
     }
-    let last = match args.at {
-        Some(turn) => {
-            let t = rec.time_of(turn);
-            (0..times.len())
-                .min_by(|&a, &b| (times[a] - t).abs().total_cmp(&(times[b] - t).abs()))
-                .expect("non-empty")
-        }
-        None => times.len() - 1,
-    };
-    let first = (last + 1).saturating_sub(args.frames);
+    let frames = rec.frames_ending_at(args.at, args.frames)?;
     let params = ProfileParams {
         bin_width: args.bin_width,
         axial_cell: args.axial_cell,
@@ -131,8 +121,7 @@ fn run(args: Args) -> Result<()> {
     };
     let mut acc = SurfaceAccumulator::new(container, params)?;
     let (mut t_first, mut t_last) = (f64::NAN, f64::NAN);
-    for frame in rec.frames_between(times[first] - 1e-6, times[last] + 1e-6) {
-        let frame = frame?;
+    for frame in &frames {
         if frame.positions.len() != particles.species.len() {
             bail!(
                 "frame at turn {:.2} has {} particles, the run {}",

@@ -75,16 +75,10 @@ fn run(args: Args) -> Result<()> {
     let rec = Recording::open(&args.run)?;
     let container = rec.container()?;
     let particles = rec.particles()?;
-    let frame = match args.turn {
-        Some(t) => rec.frame_near(t)?,
-        None => {
-            let times = rec.frame_times()?;
-            let Some(&t) = times.last() else {
-                bail!("the run has no frames (/granrot/frame)");
-            };
-            rec.frame_near(rec.turn_of(t))?
-        }
-    };
+    if rec.frame_count() == 0 {
+        bail!("the run has no frames (/granrot/frame)");
+    }
+    let frame = rec.frame_near(args.turn)?;
     if frame.positions.len() != particles.species.len() {
         bail!(
             "frame has {} particles, the run {}",
