@@ -16,6 +16,8 @@ import re
 import sys
 
 LOOP = re.compile(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms")
+# LAMMPS (not LIGGGHTS) says how much CPU its ranks got: the sign of a shared machine.
+CPU_USE = re.compile(r"([0-9.]+)% CPU use with")
 TUMBLE_MIN_MEAN_X = 0.5
 CODES = {"lammps": "LAMMPS", "liggghts": "LIGGGHTS"}
 
@@ -104,6 +106,9 @@ def peer_run(work, code, procs, atoms_expected):
             problems.append(f"{atoms} atoms at the end, not {atoms_expected}")
     else:
         problems.append("no 'Loop time' line")
+    cpu = CPU_USE.findall(text)
+    if cpu:
+        run["cpu_use_percent"] = float(cpu[-1])
     rows = last_thermo_block(text)
     if rows:
         # Thermo keys differ by code: LAMMPS prints c_mx, LIGGGHTS mx.
@@ -217,14 +222,16 @@ def main():
         f.write("\n")
 
     print(f"{'code':<9} {'procs':>5} {'steps':>6} {'atoms':>6} {'loop s':>8} "
-          f"{'particle-steps/s':>17} {'<x> avg':>8} {'tilt deg':>8}  status")
+          f"{'particle-steps/s':>17} {'<x> avg':>8} {'tilt deg':>8} {'load':>5} {'cpu%':>5}  status")
     for r in runs:
         pss = f"{r['particle_steps_per_second']:.4g}" if r["ok"] else "-"
         tilt = r.get("final_bed_tilt_degrees")
         print(f"{r['code']:<9} {r['procs']:>5} {r.get('steps', '-'):>6} {r.get('atoms', '-'):>6} "
               f"{r.get('loop_seconds', float('nan')):>8.2f} {pss:>17} "
               f"{r.get('mean_x_time_average', float('nan')):>8.3f} "
-              f"{(tilt if tilt is not None else float('nan')):>8.1f}  "
+              f"{(tilt if tilt is not None else float('nan')):>8.1f} "
+              f"{r['load_average_before'] or float('nan'):>5.2f} "
+              f"{r.get('cpu_use_percent', float('nan')):>5.1f}  "
               f"{'ok' if r['ok'] else 'NOT REPORTED: ' + '; '.join(r['problems'])}")
     for g in granrot["runs"]:
         print(f"{'granrot':<9} {g.get('threads', '?'):>5} {g.get('steps', '-'):>6} "
