@@ -11,9 +11,9 @@
 //!    value is on; runs of equal assignment are candidate bands. For periodic runs the
 //!    first and last runs join across the wrap.
 //! 4. Pruning: a run is a band if it is at least `min_width` long and stands out from its
-//!    neighbours: its most extreme smoothed fraction (the highest for a small run, the
-//!    lowest for a big one) differs from that of each neighbouring run by at least
-//!    `threshold`. The weakest run that fails (least summed departure from the reference)
+//!    neighbours: its mean smoothed fraction differs from that of each neighbouring run by
+//!    at least `threshold`. (Means, not extremes: in a mixed bed the extremes of long runs
+//!    of noise grow with their length, their means do not.) The weakest run that fails (least summed departure from the reference)
 //!    is absorbed into its neighbours, which then form one run, and this repeats until
 //!    every run passes. Capped runs keep their end bands (marked `at_end`) under the same
 //!    rule, with their one neighbour; an end run that fails joins it. Mixed profiles,
@@ -22,7 +22,7 @@
 //!
 //! Band properties: centre (middle of its extent, wrapped), width, purity (mean unsmoothed
 //! fraction of the band's own species over its slices) and contrast (the difference of
-//! extremes to its neighbours that step 4 tested).
+//! means to its neighbours that step 4 tested).
 
 use serde::Serialize;
 
@@ -79,7 +79,7 @@ pub struct Band {
     pub width: f64,
     /// Mean fraction of the band's own species (1 = pure).
     pub purity: f64,
-    /// Smallest difference of extreme smoothed small fraction to a neighbouring band.
+    /// Smallest difference of mean smoothed small fraction to a neighbouring band.
     pub contrast: f64,
     /// The band touches an end cap (capped runs only).
     pub at_end: bool,
@@ -109,8 +109,9 @@ struct Run {
     start: usize,
     len: usize,
     strength: f64,
-    /// Most extreme departure on the run's own side (max for small, min for big).
-    extreme: f64,
+    /// Sum and count of the smoothed departures of the run's non-empty slices.
+    sum: f64,
+    filled: usize,
 }
 
 /// Mean of the finite values of `c` (None if there are none).
@@ -243,7 +244,17 @@ fn assign_sides(dev: &[f64], periodic: bool) -> Option<Vec<bool>> {
     )
 }
 
-/// Smallest difference between run `k`'s extreme and its neighbours' extremes.
+impl Run {
+    fn mean(&self) -> f64 {
+        if self.filled > 0 {
+            self.sum / self.filled as f64
+        } else {
+            0.0
+        }
+    }
+}
+
+/// Smallest difference between run `k`'s mean and its neighbours' means.
 fn contrast(runs: &[Run], k: usize, periodic: bool) -> f64 {
     let m = runs.len();
     let neighbours = if periodic {
@@ -254,31 +265,30 @@ fn contrast(runs: &[Run], k: usize, periodic: bool) -> f64 {
     neighbours
         .iter()
         .flatten()
-        .map(|&j| (runs[k].extreme - runs[j].extreme).abs())
+        .map(|&j| (runs[k].mean() - runs[j].mean()).abs())
         .fold(f64::INFINITY, f64::min)
 }
 
 fn runs_of(sides: &[bool], dev: &[f64], periodic: bool) -> Vec<Run> {
     let mut runs: Vec<Run> = Vec::new();
     for (i, (&s, &d)) in sides.iter().zip(dev).enumerate() {
+        let filled = usize::from(d.is_finite());
         // Empty slices count as no departure.
         let d = if d.is_finite() { d } else { 0.0 };
         match runs.last_mut() {
             Some(r) if r.positive == s => {
                 r.len += 1;
                 r.strength += d.abs();
-                r.extreme = if s {
-                    r.extreme.max(d)
-                } else {
-                    r.extreme.min(d)
-                };
+                r.sum += d;
+                r.filled += filled;
             }
             _ => runs.push(Run {
                 positive: s,
                 start: i,
                 len: 1,
                 strength: d.abs(),
-                extreme: d,
+                sum: d,
+                filled,
             }),
         }
     }
@@ -288,11 +298,8 @@ fn runs_of(sides: &[bool], dev: &[f64], periodic: bool) -> Vec<Run> {
         first.start = last.start;
         first.len += last.len;
         first.strength += last.strength;
-        first.extreme = if first.positive {
-            first.extreme.max(last.extreme)
-        } else {
-            first.extreme.min(last.extreme)
-        };
+        first.sum += last.sum;
+        first.filled += last.filled;
     }
     runs
 }
@@ -316,6 +323,8 @@ fn absorb(runs: &mut Vec<Run>, k: usize, n: usize, periodic: bool) {
         let other = &mut runs[nb];
         other.start = other.start.min(r.start);
         other.len += r.len;
+        other.sum += r.sum;
+        other.filled += r.filled;
         runs.remove(k);
         return;
     }
@@ -328,11 +337,9 @@ fn absorb(runs: &mut Vec<Run>, k: usize, n: usize, periodic: bool) {
         start: a.start,
         len: a.len + b.len + c.len,
         strength: a.strength + c.strength,
-        extreme: if a.positive {
-            a.extreme.max(c.extreme)
-        } else {
-            a.extreme.min(c.extreme)
-        },
+        // The joined run's mean is over all its slices, the absorbed ones included.
+        sum: a.sum + b.sum + c.sum,
+        filled: a.filled + b.filled + c.filled,
     };
     runs.drain(1..3);
     if !periodic {
@@ -446,7 +453,9 @@ mod tests {
         assert_eq!(b.len(), 2, "{b:?}");
         assert_eq!((b[0].first_slice, b[0].slices), (0, 100));
         assert_eq!((b[1].first_slice, b[1].slices), (100, 220));
-        assert!((b[0].contrast - 0.8).abs() < 1e-9);
+        // Means of the departures from 0.474: small (98 x 0.426 + 2 x -0.374) / 100 = 0.41,
+        // big (100 x -0.374 + 60 x 0.03 + 60 x -0.09) / 220 = -0.1864.
+        assert!((b[0].contrast - 0.5964).abs() < 1e-3, "{}", b[0].contrast);
     }
 
     #[test]
@@ -469,6 +478,22 @@ mod tests {
         assert!(b.is_empty());
         let b = detect_bands(&vec![f64::NAN; n], &grid(n, true), &BandParams::default()).unwrap();
         assert!(b.is_empty());
+    }
+
+    #[test]
+    fn noisy_mixed_beds_have_no_bands() {
+        // Slice-to-slice noise of a mixed bed of run A's size: about 36 particles per unit
+        // slice, small volume fraction 0.31 with standard deviation 0.08.
+        let n = 128;
+        let g = AxialGrid::new(-64.0, 1.0, n, true).unwrap();
+        let mut rng = crate::synthetic::SplitMix(42);
+        for _ in 0..500 {
+            let c: Vec<f64> = (0..n)
+                .map(|_| 0.31 + 0.08 * 3f64.sqrt() * rng.symmetric())
+                .collect();
+            let b = detect_bands(&c, &g, &BandParams::default()).unwrap();
+            assert!(b.is_empty(), "{b:?}");
+        }
     }
 
     #[test]

@@ -8,17 +8,19 @@
 //! 2. Continuation: when every confirmed band overlaps exactly one newly detected band of
 //!    its own species and vice versa, the bands keep their ids and their centres, widths and
 //!    purities are updated.
-//! 3. Debouncing: any other outcome is a candidate change of the pattern. It is confirmed
-//!    only if windows with the same number of small and big bands keep appearing for
-//!    `persistence` turns; a return to the confirmed pattern before that discards it, so
-//!    a band flickering at the detection threshold does not create events. A confirmed
-//!    change is dated at the first window that showed it.
+//! 3. Debouncing: any other outcome is a candidate change of the pattern. Once windows
+//!    have failed to continue the confirmed pattern for `persistence` turns in a row, the
+//!    latest window's bands become the confirmed pattern, the change dated at the first
+//!    window of the streak. A window that continues the confirmed pattern ends the streak,
+//!    so a band flickering at the detection threshold for less than `persistence` turns
+//!    does not create events.
 //! 4. Lineage: at a confirmed change, old and new bands of the same species that overlap
 //!    are joined into groups. A one-to-one group continues its track; otherwise the old
 //!    tracks end and the new bands get new ids, their parents recorded (see
 //!    [`crate::merges`] for the events this describes).
-//! 5. Pattern offset: each track accumulates its own axial travel (sum of steps between
-//!    consecutive windows, shortest periodic image), so detection noise does not add up;
+//! 5. Pattern offset: each track accumulates its own axial travel, the sum over
+//!    consecutive windows of the displacement its two edges share (shortest periodic
+//!    image; a band growing at one edge does not move), so detection noise does not add up;
 //!    the pattern offset is the median over the confirmed bands of their travel plus the
 //!    offset at which their track began. Its least-squares slope over consecutive windows
 //!    of `drift_window` turns is the pattern's drift speed.
@@ -294,11 +296,10 @@ impl BandSummary {
     }
 }
 
+/// A run of windows that did not continue the confirmed pattern.
 #[derive(Debug, Clone, Copy)]
 struct Pending {
     first_turn: f64,
-    small: usize,
-    big: usize,
 }
 
 #[derive(Debug, Default)]
@@ -506,7 +507,7 @@ impl BandTracker {
             let mut totals = Vec::with_capacity(pairs.len());
             for (tb, &j) in self.confirmed.iter_mut().zip(&pairs) {
                 let new = bands[j];
-                let step = self.grid.displacement(tb.band.centre, new.centre);
+                let step = common_shift(&self.grid, &tb.band, &new);
                 tb.band = new;
                 let track = &mut self.tracks[tb.id as usize];
                 track.observe(turn, &new, step);
@@ -519,17 +520,7 @@ impl BandTracker {
             self.pending = None;
             return true;
         }
-        let small = bands.iter().filter(|b| b.species == Species::Small).count();
-        let big = bands.len() - small;
-        let pending = match self.pending {
-            Some(p) if p.small == small && p.big == big => p,
-            _ => Pending {
-                first_turn: turn,
-                small,
-                big,
-            },
-        };
-        self.pending = Some(pending);
+        let pending = *self.pending.get_or_insert(Pending { first_turn: turn });
         if turn - pending.first_turn >= self.params.persistence - 1e-9 {
             self.commit(pending.first_turn, turn, bands);
         }
@@ -568,9 +559,7 @@ impl BandTracker {
         for (_, parents, children) in &groups {
             if let ([p], [c]) = (parents.as_slice(), children.as_slice()) {
                 let id = self.confirmed[*p].id;
-                let step = self
-                    .grid
-                    .displacement(self.confirmed[*p].band.centre, bands[*c].centre);
+                let step = common_shift(&self.grid, &self.confirmed[*p].band, &bands[*c]);
                 self.tracks[id as usize].observe(now, &bands[*c], step);
                 ids[*c] = Some(id);
                 continue;
@@ -714,6 +703,25 @@ fn one_to_one(confirmed: &[TrackedBand], bands: &[Band], n: usize) -> Option<Vec
         pairs.push(j);
     }
     Some(pairs)
+}
+
+/// How far a band moved as a whole between two windows: the displacement its two edges
+/// share (the smaller one when both move the same way, none when they move apart or
+/// together), so that a band growing or shrinking at one edge does not count as moving.
+fn common_shift(grid: &AxialGrid, old: &Band, new: &Band) -> f64 {
+    let edge = |b: &Band, end: bool| {
+        let s = b.first_slice as f64 + if end { b.slices as f64 } else { 0.0 };
+        grid.y_min + s * grid.slice_width
+    };
+    let a = grid.displacement(edge(old, false), edge(new, false));
+    let b = grid.displacement(edge(old, true), edge(new, true));
+    if a.signum() != b.signum() {
+        0.0
+    } else if a.abs() < b.abs() {
+        a
+    } else {
+        b
+    }
 }
 
 fn median(v: &mut [f64]) -> f64 {
