@@ -80,6 +80,9 @@ pub struct Engine<R: Real> {
     inv_kmd: Vec<R>,
     ref_pos: Vec<Vec3<R>>,
     nbl: NeighborList,
+    /// Force and spin torque of each listed pair, on its lower-id particle.
+    pair_f: Vec<Vec3<R>>,
+    pair_t: Vec<Vec3<R>>,
     container: Container<R>,
     bounds: Bounds,
     coef_pp: [[Coefficients<R>; 2]; 2],
@@ -261,6 +264,8 @@ impl<R: Real> Engine<R> {
             ref_pos: pos.clone(),
             pos,
             nbl: NeighborList::default(),
+            pair_f: Vec::new(),
+            pair_t: Vec::new(),
             container: Container {
                 half_diameter: R::of(0.5 * cfg.diameter),
                 half_length: R::of(0.5 * cfg.length),
@@ -327,7 +332,7 @@ impl<R: Real> Engine<R> {
     pub fn rebuilds(&self) -> u64 {
         self.rebuilds_before + self.nbl.builds
     }
-    /// Directed neighbour-list entries (each pair twice).
+    /// Pairs in the neighbour list (each once).
     pub fn neighbor_entries(&self) -> usize {
         self.nbl.len()
     }
@@ -335,7 +340,9 @@ impl<R: Real> Engine<R> {
     pub fn memory_bytes(&self) -> usize {
         let v = std::mem::size_of::<Vec3<R>>();
         let s = std::mem::size_of::<R>();
-        self.len() * (6 * v + 3 * s + 1 + 8) + self.nbl.memory_bytes()
+        self.len() * (6 * v + 3 * s + 1 + 8)
+            + self.nbl.memory_bytes()
+            + (self.pair_f.capacity() + self.pair_t.capacity()) * v
     }
     pub fn positions_f64(&self) -> Vec<[f64; 3]> {
         self.pos.iter().map(|p| p.to_f64()).collect()
@@ -497,94 +504,63 @@ impl<R: Real> Engine<R> {
         self.unstable(what)
     }
 
-    /// Evaluate every force at the current positions and (half-step) velocities.
+    /// Evaluate every force at the current positions and (half-step) velocities, in two
+    /// passes: each listed pair once into the pair buffer, then each particle gathers its
+    /// pairs in ascending partner id and adds its walls.
     fn compute_forces(&mut self) {
-        let pos = &self.pos;
-        let vel = &self.vel;
-        let omega = &self.omega;
-        let diam = &self.diam;
-        let species = &self.species;
-        let inv_mass = &self.inv_mass;
-        let inv_kmd = &self.inv_kmd;
-        let nbl = &self.nbl;
-        let container = self.container;
-        let coef_pp = self.coef_pp;
-        let coef_w = self.coef_w;
-        let periodic = self.bounds.periodic;
-        let (period, half) = (R::of(self.cfg.length), R::of(0.5 * self.cfg.length));
-        let g = Vec3::new(R::zero(), R::zero(), -R::of(self.cfg.gravity));
-        let cut2 = R::of(CUTOFF2_FACTOR);
-        let h = R::of(0.5);
-        let (min_ratio2, min_ratio_particle) = self
+        let slots = self.nbl.len();
+        self.pair_f.resize(slots, Vec3::zero());
+        self.pair_t.resize(slots, Vec3::zero());
+        let pairs = PairPass {
+            pos: &self.pos,
+            vel: &self.vel,
+            omega: &self.omega,
+            diam: &self.diam,
+            species: &self.species,
+            nbl: &self.nbl,
+            coef_pp: self.coef_pp,
+            periodic: self.bounds.periodic,
+            period: R::of(self.cfg.length),
+            half: R::of(0.5 * self.cfg.length),
+        };
+        // Split the pair buffers at chunk boundaries of rows, so tasks never depend on threads.
+        let mut tasks = Vec::with_capacity(self.len().div_ceil(CHUNK));
+        let (mut f_rest, mut t_rest) = (&mut self.pair_f[..], &mut self.pair_t[..]);
+        for first in (0..self.pos.len()).step_by(CHUNK) {
+            let last = (first + CHUNK).min(self.pos.len());
+            let len = self.nbl.first_slot(last) - self.nbl.first_slot(first);
+            let (f, fr) = f_rest.split_at_mut(len);
+            let (t, tr) = t_rest.split_at_mut(len);
+            (f_rest, t_rest) = (fr, tr);
+            tasks.push((first, last, f, t));
+        }
+        let pair_best = tasks
+            .into_par_iter()
+            .map(|(first, last, f, t)| pairs.rows(first, last, f, t))
+            .reduce(|| (R::infinity(), usize::MAX), lowest);
+        let gather = Gather {
+            pos: &self.pos,
+            vel: &self.vel,
+            omega: &self.omega,
+            diam: &self.diam,
+            species: &self.species,
+            inv_mass: &self.inv_mass,
+            inv_kmd: &self.inv_kmd,
+            nbl: &self.nbl,
+            pair_f: &self.pair_f,
+            pair_t: &self.pair_t,
+            container: self.container,
+            coef_w: self.coef_w,
+            g: Vec3::new(R::zero(), R::zero(), -R::of(self.cfg.gravity)),
+        };
+        let wall_best = self
             .acc
             .par_chunks_mut(CHUNK)
             .zip(self.alpha.par_chunks_mut(CHUNK))
             .enumerate()
-            .map(|(c, (acc, alpha))| {
-                let mut best = (R::infinity(), usize::MAX);
-                for k in 0..acc.len() {
-                    let i = c * CHUNK + k;
-                    let (pi, vi, wi, di) = (pos[i], vel[i], omega[i], diam[i]);
-                    let ci = species[i] as usize;
-                    let mut f = Vec3::zero();
-                    let mut t = Vec3::zero();
-                    let mut low = R::infinity();
-                    for &j in nbl.of(i) {
-                        let j = j as usize;
-                        let mut r = pi - pos[j];
-                        if periodic {
-                            r.y = min_image(r.y, period, half);
-                        }
-                        let r2 = r.norm2();
-                        let dj = diam[j];
-                        let dij = h * (di + dj);
-                        let dd = dij * dij;
-                        if r2 < cut2 * dd {
-                            let spin = contact::pair_spin(di, wi, dj, omega[j]);
-                            let cf = contact::contact(
-                                r,
-                                r2,
-                                dij,
-                                vi - vel[j],
-                                spin,
-                                coef_pp[ci][species[j] as usize],
-                            );
-                            f += cf.force;
-                            t += cf.spin_torque;
-                            low = low.min(r2 / dd);
-                        }
-                    }
-                    let dw = Container::<R>::contact_diameter(di);
-                    for w in [container.curved(pi, vi, di), container.cap(pi, vi, di)]
-                        .into_iter()
-                        .flatten()
-                    {
-                        let r2 = w.r.norm2();
-                        if contact::in_range(r2, dw) {
-                            let cf = contact::contact(w.r, r2, dw, w.v, wi, coef_w[ci]);
-                            f += cf.force;
-                            t += cf.spin_torque;
-                            low = low.min(r2 / (dw * dw));
-                        }
-                    }
-                    acc[k] = f * inv_mass[i] + g;
-                    alpha[k] = t * (-inv_kmd[i]);
-                    if low < best.0 || low.is_nan() {
-                        best = (low, i);
-                    }
-                }
-                best
-            })
-            .reduce(
-                || (R::infinity(), usize::MAX),
-                |a, b| {
-                    if b.0 < a.0 || (b.0 == a.0 && b.1 < a.1) || b.0.is_nan() {
-                        b
-                    } else {
-                        a
-                    }
-                },
-            );
+            .map(|(c, (acc, alpha))| gather.particles(c * CHUNK, acc, alpha))
+            .reduce(|| (R::infinity(), usize::MAX), lowest);
+        let (min_ratio2, min_ratio_particle) = lowest(pair_best, wall_best);
         self.last = StepStats {
             min_ratio2,
             min_ratio_particle,
@@ -647,9 +623,6 @@ impl<R: Real> Engine<R> {
                     };
                     for &j in self.nbl.of(i) {
                         let j = j as usize;
-                        if j < i {
-                            continue;
-                        }
                         let q = self.pos[j].to_f64();
                         let mut r = p - Vec3::new(q[0], q[1], q[2]);
                         if periodic {
@@ -692,5 +665,144 @@ impl<R: Real> Engine<R> {
             },
             contacts: t.contacts,
         }
+    }
+}
+
+/// The smaller contact ratio of two (ratio, particle) candidates; NaN wins, then the lower id.
+fn lowest<R: Real>(a: (R, usize), b: (R, usize)) -> (R, usize) {
+    if b.0.is_nan() || b.0 < a.0 || (b.0 == a.0 && b.1 < a.1) {
+        b
+    } else {
+        a
+    }
+}
+
+/// Inputs of the pair pass.
+struct PairPass<'a, R> {
+    pos: &'a [Vec3<R>],
+    vel: &'a [Vec3<R>],
+    omega: &'a [Vec3<R>],
+    diam: &'a [R],
+    species: &'a [u8],
+    nbl: &'a NeighborList,
+    coef_pp: [[Coefficients<R>; 2]; 2],
+    periodic: bool,
+    period: R,
+    half: R,
+}
+
+impl<R: Real> PairPass<'_, R> {
+    /// Forces of the listed pairs of rows `first..`, into the rows' slots of `f` and `t`;
+    /// returns the smallest `r²/d_ij²` met and its particle.
+    #[inline(never)]
+    fn rows(&self, first: usize, last: usize, f: &mut [Vec3<R>], t: &mut [Vec3<R>]) -> (R, usize) {
+        let base = self.nbl.first_slot(first);
+        let cut2 = R::of(CUTOFF2_FACTOR);
+        let h = R::of(0.5);
+        let mut best = (R::infinity(), usize::MAX);
+        for i in first..last {
+            let row = self.nbl.first_slot(i) - base;
+            let (pi, vi, wi, di) = (self.pos[i], self.vel[i], self.omega[i], self.diam[i]);
+            let ci = self.species[i] as usize;
+            let mut low = R::infinity();
+            for (m, &j) in self.nbl.of(i).iter().enumerate() {
+                let j = j as usize;
+                let mut r = pi - self.pos[j];
+                if self.periodic {
+                    r.y = min_image(r.y, self.period, self.half);
+                }
+                let r2 = r.norm2();
+                let dj = self.diam[j];
+                let dij = h * (di + dj);
+                let dd = dij * dij;
+                let slot = row + m;
+                if r2 < cut2 * dd {
+                    let spin = contact::pair_spin(di, wi, dj, self.omega[j]);
+                    let cf = contact::contact(
+                        r,
+                        r2,
+                        dij,
+                        vi - self.vel[j],
+                        spin,
+                        self.coef_pp[ci][self.species[j] as usize],
+                    );
+                    f[slot] = cf.force;
+                    t[slot] = cf.spin_torque;
+                    low = low.min(r2 / dd);
+                } else {
+                    f[slot] = Vec3::zero();
+                    t[slot] = Vec3::zero();
+                }
+            }
+            if low < best.0 {
+                best = (low, i);
+            }
+        }
+        best
+    }
+}
+
+/// Inputs of the gather pass.
+struct Gather<'a, R> {
+    pos: &'a [Vec3<R>],
+    vel: &'a [Vec3<R>],
+    omega: &'a [Vec3<R>],
+    diam: &'a [R],
+    species: &'a [u8],
+    inv_mass: &'a [R],
+    inv_kmd: &'a [R],
+    nbl: &'a NeighborList,
+    pair_f: &'a [Vec3<R>],
+    pair_t: &'a [Vec3<R>],
+    container: Container<R>,
+    coef_w: [Coefficients<R>; 2],
+    g: Vec3<R>,
+}
+
+impl<R: Real> Gather<'_, R> {
+    /// Accelerations of particles `first..`: pairs in ascending partner id (those with lower
+    /// ids from the reverse index, with the force negated), then the walls.
+    #[inline(never)]
+    fn particles(&self, first: usize, acc: &mut [Vec3<R>], alpha: &mut [Vec3<R>]) -> (R, usize) {
+        let mut best = (R::infinity(), usize::MAX);
+        for k in 0..acc.len() {
+            let i = first + k;
+            let mut f = Vec3::zero();
+            let mut t = Vec3::zero();
+            for &s in self.nbl.reverse(i) {
+                f -= self.pair_f[s as usize];
+                t += self.pair_t[s as usize];
+            }
+            let row = self.nbl.first_slot(i);
+            for s in row..row + self.nbl.of(i).len() {
+                f += self.pair_f[s];
+                t += self.pair_t[s];
+            }
+            let (pi, vi, wi, di) = (self.pos[i], self.vel[i], self.omega[i], self.diam[i]);
+            let ci = self.species[i] as usize;
+            let dw = Container::<R>::contact_diameter(di);
+            let mut low = R::infinity();
+            for w in [
+                self.container.curved(pi, vi, di),
+                self.container.cap(pi, vi, di),
+            ]
+            .into_iter()
+            .flatten()
+            {
+                let r2 = w.r.norm2();
+                if contact::in_range(r2, dw) {
+                    let cf = contact::contact(w.r, r2, dw, w.v, wi, self.coef_w[ci]);
+                    f += cf.force;
+                    t += cf.spin_torque;
+                    low = low.min(r2 / (dw * dw));
+                }
+            }
+            acc[k] = f * self.inv_mass[i] + self.g;
+            alpha[k] = t * (-self.inv_kmd[i]);
+            if low < best.0 || low.is_nan() {
+                best = (low, i);
+            }
+        }
+        best
     }
 }

@@ -1,11 +1,12 @@
 //! Neighbour finding: a cell list over the cylinder's bounding box feeding a Verlet list
 //! with a skin, rebuilt when some particle has moved more than half the skin.
 //!
-//! The list is *full* (each pair appears in both particles' rows) and every row is sorted by
-//! particle id. Each particle then sums its own forces in an order fixed by the ids alone,
-//! so forces, and hence trajectories, are bit-identical for any number of threads and do
-//! not depend on when the list was rebuilt (a listed pair beyond the cutoff contributes
-//! nothing).
+//! The list is a *half* list: row `i` holds the partners `j > i`, ascending, so each pair is
+//! evaluated once. A reverse index gives, for each `i`, the slots of the pairs `(j, i)` with
+//! `j < i`, ascending in `j`. A particle's forces are summed over its partners in ascending id
+//! order (reverse slots, then its own row), an order fixed by the ids alone: forces, and
+//! hence trajectories, are bit-identical for any number of threads and do not depend on when
+//! the list was rebuilt (a listed pair beyond the cutoff contributes an exact zero).
 
 use crate::contact::CUTOFF_FACTOR;
 use crate::real::Real;
@@ -99,12 +100,18 @@ impl Grid {
     }
 }
 
-/// A full Verlet list with fixed-capacity rows.
+/// A half Verlet list in compressed rows, with a reverse index.
 #[derive(Clone, Debug, Default)]
 pub struct NeighborList {
+    /// Scratch of the parallel build: fixed-capacity rows and their fill counts.
     cap: usize,
     counts: Vec<u32>,
     rows: Vec<u32>,
+    /// Row `i` is `pairs[start[i]..start[i + 1]]`; a pair's slot is its index in `pairs`.
+    start: Vec<u32>,
+    pairs: Vec<u32>,
+    rev_start: Vec<u32>,
+    rev_slots: Vec<u32>,
     cell_start: Vec<u32>,
     cell_items: Vec<u32>,
     /// How many times the list has been built.
@@ -112,15 +119,32 @@ pub struct NeighborList {
 }
 
 impl NeighborList {
-    /// The neighbours of `i`, ascending by id.
+    /// The partners `j > i` of `i`, ascending by id.
     #[inline(always)]
     pub fn of(&self, i: usize) -> &[u32] {
-        &self.rows[i * self.cap..i * self.cap + self.counts[i] as usize]
+        &self.pairs[self.start[i] as usize..self.start[i + 1] as usize]
     }
 
-    /// Total number of (directed) entries.
+    /// Slot of the first pair of row `i`; row `i`'s pairs occupy consecutive slots.
+    #[inline(always)]
+    pub fn first_slot(&self, i: usize) -> usize {
+        self.start[i] as usize
+    }
+
+    /// Number of particles the list was built for.
+    pub fn particles(&self) -> usize {
+        self.start.len().saturating_sub(1)
+    }
+
+    /// Flat slots of the pairs `(j, i)` with `j < i`, ascending in `j`.
+    #[inline(always)]
+    pub fn reverse(&self, i: usize) -> &[u32] {
+        &self.rev_slots[self.rev_start[i] as usize..self.rev_start[i + 1] as usize]
+    }
+
+    /// Number of listed pairs.
     pub fn len(&self) -> usize {
-        self.counts.iter().map(|&c| c as usize).sum()
+        self.pairs.len()
     }
 
     pub fn is_empty(&self) -> bool {
@@ -131,11 +155,15 @@ impl NeighborList {
     pub fn memory_bytes(&self) -> usize {
         4 * (self.counts.capacity()
             + self.rows.capacity()
+            + self.start.capacity()
+            + self.pairs.capacity()
+            + self.rev_start.capacity()
+            + self.rev_slots.capacity()
             + self.cell_start.capacity()
             + self.cell_items.capacity())
     }
 
-    /// Rebuild from positions: every pair closer than `2^(1/6) d_ij + skin` is listed.
+    /// Rebuild from positions: every pair closer than `2^(1/6) d_ij + skin` is listed once.
     pub fn build<R: Real>(&mut self, pos: &[Vec3<R>], diam: &[R], bounds: Bounds, skin: f64) {
         let n = pos.len();
         let dmax = diam.iter().fold(0.0f64, |m, d| m.max(d.f64()));
@@ -189,7 +217,7 @@ impl NeighborList {
                         for &c in &stencil {
                             for &j in &items[start[c] as usize..start[c + 1] as usize] {
                                 let j = j as usize;
-                                if j == i {
+                                if j <= i {
                                     continue;
                                 }
                                 let mut r = pi - pos[j];
@@ -220,6 +248,31 @@ impl NeighborList {
             }
             self.cap = needed + needed / 4 + 4;
         }
+        // Compress the rows, then build the reverse index by a counting pass; scanning rows in
+        // ascending i keeps each reverse row ascending in its partner id.
+        self.start.clear();
+        self.start.push(0);
+        self.pairs.clear();
+        for i in 0..n {
+            self.pairs.extend_from_slice(
+                &self.rows[i * self.cap..i * self.cap + self.counts[i] as usize],
+            );
+            self.start.push(self.pairs.len() as u32);
+        }
+        self.rev_start.clear();
+        self.rev_start.resize(n + 1, 0);
+        for &j in &self.pairs {
+            self.rev_start[j as usize + 1] += 1;
+        }
+        for i in 0..n {
+            self.rev_start[i + 1] += self.rev_start[i];
+        }
+        self.rev_slots.resize(self.pairs.len(), 0);
+        let mut fill: Vec<u32> = self.rev_start[..n].to_vec();
+        for (slot, &j) in self.pairs.iter().enumerate() {
+            self.rev_slots[fill[j as usize] as usize] = slot as u32;
+            fill[j as usize] += 1;
+        }
         self.builds += 1;
     }
 }
@@ -246,6 +299,7 @@ mod tests {
         (0..pos.len())
             .map(|i| {
                 (0..pos.len())
+                    .filter(|&j| j > i)
                     .filter(|&j| {
                         let mut r = pos[i] - pos[j];
                         if b.periodic {
@@ -297,8 +351,27 @@ mod tests {
                     w.as_slice(),
                     "particle {i}, periodic {periodic}, L {length}"
                 );
+                // Reverse slots name exactly the rows that list i, ascending.
+                let back: Vec<usize> = nl
+                    .reverse(i)
+                    .iter()
+                    .map(|&s| {
+                        (0..n)
+                            .find(|&j| {
+                                nl.first_slot(j) <= s as usize
+                                    && (s as usize) < nl.first_slot(j) + nl.of(j).len()
+                            })
+                            .unwrap()
+                    })
+                    .collect();
+                let want_back: Vec<usize> =
+                    (0..i).filter(|&j| want[j].contains(&(i as u32))).collect();
+                assert_eq!(back, want_back);
+                for &s in nl.reverse(i) {
+                    assert_eq!(nl.pairs[s as usize] as usize, i);
+                }
             }
-            assert!(nl.len() > n, "test scene too sparse");
+            assert!(nl.len() > n / 2, "test scene too sparse");
         }
     }
 }

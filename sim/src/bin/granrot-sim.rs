@@ -47,6 +47,35 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Time the engine on presets from a settled bed (settling is not timed) and print
+    /// particle-steps per second, ns per particle-step, neighbour rebuilds per 1,000 steps,
+    /// contacts per particle and memory per particle.
+    Bench(BenchArgs),
+}
+
+#[derive(Args, Debug)]
+struct BenchArgs {
+    /// Presets to time, comma separated (or `small`: a 10 x 12 drum for a quick check).
+    #[arg(long, default_value = "A,J,T", value_delimiter = ',')]
+    preset: Vec<String>,
+    /// Thread counts to time, comma separated.
+    #[arg(long, default_value = "1,2", value_delimiter = ',')]
+    threads: Vec<usize>,
+    /// Steps to settle the bed before timing (drum turning) [default 4000 = 1.6 turns].
+    #[arg(long, default_value_t = 4000)]
+    settle: u64,
+    /// Timed steps per measurement.
+    #[arg(long, default_value_t = 2000)]
+    steps: u64,
+    /// Repeat each measurement this many times and report the median.
+    #[arg(long, default_value_t = 3)]
+    repeat: usize,
+    /// Neighbour-list skin override [length units].
+    #[arg(long)]
+    skin: Option<f64>,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args, Debug)]
@@ -229,6 +258,83 @@ fn apply_overrides(mut cfg: RunConfig, a: &RunArgs) -> Result<RunConfig, Failure
     );
     cfg.validate().map_err(input)?;
     Ok(cfg)
+}
+
+fn bench(b: &BenchArgs) -> Result<(), Failure> {
+    use sim::bench;
+    let mut rows = Vec::new();
+    for id in &b.preset {
+        let mut cfg = if id.eq_ignore_ascii_case("small") {
+            RunConfig {
+                name: "small".into(),
+                length: 12.0,
+                diameter: 10.0,
+                ..RunConfig::default()
+            }
+        } else {
+            presets::find(id)
+                .ok_or_else(|| {
+                    input(anyhow::anyhow!(
+                        "unknown preset `{id}`: use one of A-Y or `small`"
+                    ))
+                })?
+                .config
+        };
+        if let Some(s) = b.skin {
+            cfg.skin = s;
+        }
+        cfg.validate().map_err(input)?;
+        if !b.json {
+            eprintln!(
+                "granrot-sim bench: settling {} ({} steps, not timed)...",
+                cfg.name, b.settle
+            );
+        }
+        let settled = bench::settle(&cfg, b.settle).map_err(|e| Failure::Run(e.into()))?;
+        for &t in &b.threads {
+            let mut runs: Vec<bench::BenchResult> = (0..b.repeat.max(1))
+                .map(|_| bench::measure(&settled, t, b.steps))
+                .collect::<Result<_, _>>()
+                .map_err(|e| Failure::Run(e.into()))?;
+            runs.sort_by(|x, y| x.wall_seconds.total_cmp(&y.wall_seconds));
+            let median = runs[runs.len() / 2].clone();
+            if !b.json {
+                eprintln!(
+                    "granrot-sim bench: {} on {} threads: {:.2} M particle-steps/s",
+                    median.scene,
+                    t,
+                    median.particle_steps_per_second / 1e6
+                );
+            }
+            rows.push(median);
+        }
+    }
+    if b.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&rows).map_err(|e| Failure::Run(e.into()))?
+        );
+        return Ok(());
+    }
+    println!(
+        "scene   N       threads  Mpart-steps/s  ns/part-step  rebuilds/1k  contacts/p  neighbours/p  engine B/p  peak RSS B/p"
+    );
+    for r in rows {
+        println!(
+            "{:<7} {:<7} {:>7} {:>14.2} {:>13.1} {:>12.1} {:>11.2} {:>13.1} {:>11.0} {:>13.0}",
+            r.scene,
+            r.particles,
+            r.threads,
+            r.particle_steps_per_second / 1e6,
+            r.ns_per_particle_step,
+            r.rebuilds_per_1000_steps,
+            r.contacts_per_particle,
+            r.neighbors_per_particle,
+            r.engine_bytes_per_particle,
+            r.peak_rss_bytes_per_particle
+        );
+    }
+    Ok(())
 }
 
 fn presets_table(json: bool) -> Result<()> {
@@ -501,6 +607,7 @@ fn main() -> ExitCode {
         Some(Command::Presets { json }) => {
             presets_table(*json).map_err(Failure::Run).map(|_| false)
         }
+        Some(Command::Bench(b)) => bench(b).map(|_| false),
         None => real_main(&cli.run),
     };
     match r {

@@ -1,0 +1,90 @@
+//! The benchmark harness behind `granrot-sim bench` and the criterion benches: settle a
+//! preset's bed (not timed), then time production steps from the same settled state on
+//! each thread count.
+
+use crate::engine::{Checkpoint, Engine};
+use crate::error::SimError;
+use crate::params::RunConfig;
+use serde::Serialize;
+use std::time::Instant;
+
+/// A settled bed to time from.
+pub struct Settled {
+    pub config: RunConfig,
+    pub species: Vec<u8>,
+    pub diameters: Vec<f64>,
+    pub checkpoint: Checkpoint,
+    pub settle_seconds: f64,
+}
+
+/// One timing of one scene on one thread count.
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchResult {
+    pub scene: String,
+    pub particles: usize,
+    pub threads: usize,
+    pub steps: u64,
+    pub wall_seconds: f64,
+    pub particle_steps_per_second: f64,
+    pub ns_per_particle_step: f64,
+    pub rebuilds_per_1000_steps: f64,
+    pub contacts_per_particle: f64,
+    pub neighbors_per_particle: f64,
+    /// Bytes of engine state and neighbour structures per particle.
+    pub engine_bytes_per_particle: f64,
+    /// Peak resident memory of the whole process so far, per particle (includes the binary and
+    /// any larger scene benchmarked earlier in the same process).
+    pub peak_rss_bytes_per_particle: f64,
+}
+
+/// Run `steps` steps of `cfg` from its initial state with the drum turning.
+pub fn settle(cfg: &RunConfig, steps: u64) -> Result<Settled, SimError> {
+    let t = Instant::now();
+    let mut e = Engine::<f64>::new(cfg)?;
+    e.run_steps(steps)?;
+    Ok(Settled {
+        config: cfg.clone(),
+        species: e.species().to_vec(),
+        diameters: e.diameters().to_vec(),
+        checkpoint: e.checkpoint(),
+        settle_seconds: t.elapsed().as_secs_f64(),
+    })
+}
+
+/// Peak resident set size of this process (Linux `VmHWM`), if known.
+pub fn peak_rss_bytes() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// Time `steps` steps from the settled state on `threads` threads.
+pub fn measure(s: &Settled, threads: usize, steps: u64) -> Result<BenchResult, SimError> {
+    let cfg = RunConfig {
+        threads,
+        ..s.config.clone()
+    };
+    let mut e = Engine::<f64>::from_checkpoint(&cfg, &s.species, &s.diameters, &s.checkpoint)?;
+    let builds0 = e.rebuilds();
+    let t = Instant::now();
+    e.run_steps(steps)?;
+    let wall = t.elapsed().as_secs_f64();
+    let n = e.len();
+    let d = e.diagnostics();
+    let ps = steps as f64 * n as f64;
+    Ok(BenchResult {
+        scene: cfg.name.clone(),
+        particles: n,
+        threads,
+        steps,
+        wall_seconds: wall,
+        particle_steps_per_second: ps / wall,
+        ns_per_particle_step: 1e9 * wall / ps,
+        rebuilds_per_1000_steps: 1000.0 * (e.rebuilds() - builds0) as f64 / steps as f64,
+        contacts_per_particle: d.contacts as f64 / n as f64,
+        neighbors_per_particle: e.neighbor_entries() as f64 / n as f64,
+        engine_bytes_per_particle: e.memory_bytes() as f64 / n as f64,
+        peak_rss_bytes_per_particle: peak_rss_bytes().map_or(f64::NAN, |b| b as f64 / n as f64),
+    })
+}
