@@ -204,9 +204,14 @@ fn main() {
             view,
             ..RenderParams::default()
         };
-        measure(name, || {
-            render(&c, &frame, &params).expect("render").0.width()
-        });
+        let img = measure(name, || render(&c, &frame, &params).expect("render").0);
+        let png = measure("  PNG encoding", || img.to_png().expect("png"));
+        println!(
+            "  -> {} x {} px, PNG {} bytes",
+            img.width(),
+            img.height(),
+            png.len()
+        );
     }
     if let Ok(status) = std::fs::read_to_string("/proc/self/status")
         && let Some(line) = status.lines().find(|l| l.starts_with("VmHWM"))

@@ -3,12 +3,13 @@
 //!
 //! - merge: a band vanishes and its two neighbours (of the other species) join into one
 //!   band. Position = the vanished band's centre; `bands` = [vanished], `joined` = the two
-//!   neighbours, `into` = the band they became.
+//!   neighbours, `into` = the band they became. (Several bands vanishing inside one join at
+//!   once are one merge each.)
 //! - vanish: a band vanishes without its neighbours joining (an end band of a capped run
 //!   taken over by its one neighbour).
 //! - birth: a new band appears inside a band of the other species, which splits in two.
 //!   Position = the new band's centre; `bands` = [new], `joined` = [the host],
-//!   `into` = the host's two parts.
+//!   `into` = the two parts of the host on either side of it.
 //! - formation: a band appears where the previous confirmed pattern had no bands (the
 //!   first pattern out of the mixed state, or a segregated start).
 //! - reorganisation: any other change (several at once in one place), listed with the
@@ -136,11 +137,8 @@ fn neighbours(pattern: &[TrackedBand], i: usize, periodic: bool) -> Vec<u32> {
     out
 }
 
-fn same_set(a: &[u32], b: &[u32]) -> bool {
-    let (mut a, mut b) = (a.to_vec(), b.to_vec());
-    a.sort_unstable();
-    b.sort_unstable();
-    a == b
+fn contains_all(set: &[u32], items: &[u32]) -> bool {
+    items.iter().all(|i| set.contains(i))
 }
 
 /// Events of one confirmed change of the pattern.
@@ -157,8 +155,9 @@ pub fn classify(t: &Transition, periodic: bool) -> Vec<Event> {
                     .position(|b| b.id == *gone)
                     .expect("parent is in the old pattern");
                 let nb = neighbours(&t.before, i, periodic);
+                // Several bands vanishing inside one join all share its group.
                 let join = t.changes.iter().position(|c| {
-                    nb.len() == 2 && c.children.len() == 1 && same_set(&c.parents, &nb)
+                    nb.len() == 2 && c.children.len() == 1 && contains_all(&c.parents, &nb)
                 });
                 let mut e = Event::at(EventKind::Vanish, t.turn, Some(&t.before[i]));
                 if let Some(j) = join {
@@ -177,8 +176,9 @@ pub fn classify(t: &Transition, periodic: bool) -> Vec<Event> {
                     .position(|b| b.id == *born)
                     .expect("child is in the new pattern");
                 let nb = neighbours(&t.after, i, periodic);
+                // Several bands born inside one host all share its group.
                 let split = t.changes.iter().position(|c| {
-                    nb.len() == 2 && c.parents.len() == 1 && same_set(&c.children, &nb)
+                    nb.len() == 2 && c.parents.len() == 1 && contains_all(&c.children, &nb)
                 });
                 let kind = if t.before.is_empty() {
                     EventKind::Formation
@@ -447,6 +447,39 @@ mod tests {
         assert_eq!(r.tracks[b.joined[0] as usize].species, Species::Small);
         assert_eq!(b.into.len(), 2);
         assert_eq!(r.summary().final_count, 4);
+    }
+
+    #[test]
+    fn two_bands_born_in_one_host_are_two_births() {
+        let grid = AxialGrid::new(-64.0, 0.4, 320, true).unwrap();
+        let h = SyntheticHistory {
+            grid,
+            background: Species::Big,
+            bands: vec![
+                SyntheticBand::new(Species::Small, -40.0, 40.0),
+                SyntheticBand::new(Species::Big, -16.0, -8.0).appearing_at(60.0),
+                SyntheticBand::new(Species::Big, 8.0, 16.0).appearing_at(60.0),
+            ],
+            small_level: 0.9,
+            big_level: 0.05,
+            noise: 0.1,
+            drift_speed: 0.0,
+            snapshots_per_turn: 10.0,
+            turns: 100.0,
+            seed: 5,
+        };
+        let r = track(&h);
+        let events = detect_events(&r, &EventParams::default()).unwrap();
+        let rest = not_formation(&events);
+        assert_eq!(rest.len(), 2, "{rest:#?}");
+        let host = r.tracks.iter().find(|t| t.children.len() == 3).unwrap().id;
+        for (e, y) in rest.iter().zip([-12.0, 12.0]) {
+            assert_eq!(e.kind, EventKind::Birth);
+            assert!((e.position.unwrap() - y).abs() < 1.0);
+            assert_eq!(e.joined, vec![host]);
+            assert_eq!(e.into.len(), 2);
+        }
+        assert_eq!(r.summary().final_count, 6);
     }
 
     #[test]
