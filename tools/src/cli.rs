@@ -15,14 +15,15 @@ pub struct TrackerArgs {
     /// Length of the time windows whose mean profile is analysed, turns (0 = every snapshot).
     #[arg(long, default_value_t = 1.0, value_name = "TURNS")]
     pub window: f64,
-    /// How long a changed band pattern must persist before it is accepted, turns.
+    /// How long the band pattern must keep differing from the accepted one before the change
+    /// is accepted, turns.
     #[arg(long, default_value_t = 5.0, value_name = "TURNS")]
     pub persistence: f64,
     /// Length of the axial smoothing window, small-particle diameters.
     #[arg(long, default_value_t = 3.0, value_name = "LENGTH")]
     pub smoothing: f64,
-    /// Least difference in smoothed small-particle volume fraction between a band and each
-    /// neighbour.
+    /// Least difference in mean smoothed small-particle volume fraction between a band and
+    /// each neighbour.
     #[arg(long, default_value_t = 0.2, value_name = "FRACTION")]
     pub threshold: f64,
     /// Least band width, small-particle diameters.

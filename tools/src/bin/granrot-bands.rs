@@ -17,11 +17,12 @@ use tools::tracking::{BandTracker, TrackingReport};
 /// small-particle diameters (wrapping round periodic ends) and compared with the profile's
 /// own mean: slices above it lean small, below it big, and runs of slices leaning the same
 /// way are candidate bands (joined across the ends of periodic runs). A run is a band if it
-/// is at least --min-width long and its extreme smoothed fraction differs from each
+/// is at least --min-width long and its mean smoothed fraction differs from each
 /// neighbour's by at least --threshold; the weakest failing run is absorbed into its
-/// neighbours until all pass. Capped runs keep their end bands. Bands continue from window
-/// to window when old and new bands of a species overlap one to one; any other change must
-/// persist for --persistence turns to be accepted, and is dated at its first window.
+/// neighbours until all pass (a mixed bed ends with none). Capped runs keep their end
+/// bands. Bands continue from window to window when old and new bands of a species overlap
+/// one to one; once windows have failed to do so for --persistence turns in a row, the
+/// latest window's bands are accepted, the change dated at the first of those windows.
 ///
 /// Output. "bands A -> B": the count once the pattern had formed (just before it first
 /// fell) and the final count, as in Table I ("N" if it never changed, "min-max" if it rose
