@@ -5,6 +5,7 @@
 use crate::engine::{Checkpoint, Engine};
 use crate::error::SimError;
 use crate::params::RunConfig;
+use crate::real::Real;
 use serde::Serialize;
 use std::time::Instant;
 
@@ -21,6 +22,7 @@ pub struct Settled {
 #[derive(Clone, Debug, Serialize)]
 pub struct BenchResult {
     pub scene: String,
+    pub arithmetic: &'static str,
     pub particles: usize,
     pub threads: usize,
     pub steps: u64,
@@ -38,9 +40,9 @@ pub struct BenchResult {
 }
 
 /// Run `steps` steps of `cfg` from its initial state with the drum turning.
-pub fn settle(cfg: &RunConfig, steps: u64) -> Result<Settled, SimError> {
+pub fn settle<R: Real>(cfg: &RunConfig, steps: u64) -> Result<Settled, SimError> {
     let t = Instant::now();
-    let mut e = Engine::<f64>::new(cfg)?;
+    let mut e = Engine::<R>::new(cfg)?;
     e.run_steps(steps)?;
     Ok(Settled {
         config: cfg.clone(),
@@ -60,12 +62,12 @@ pub fn peak_rss_bytes() -> Option<u64> {
 }
 
 /// Time `steps` steps from the settled state on `threads` threads.
-pub fn measure(s: &Settled, threads: usize, steps: u64) -> Result<BenchResult, SimError> {
+pub fn measure<R: Real>(s: &Settled, threads: usize, steps: u64) -> Result<BenchResult, SimError> {
     let cfg = RunConfig {
         threads,
         ..s.config.clone()
     };
-    let mut e = Engine::<f64>::from_checkpoint(&cfg, &s.species, &s.diameters, &s.checkpoint)?;
+    let mut e = Engine::<R>::from_checkpoint(&cfg, &s.species, &s.diameters, &s.checkpoint)?;
     let builds0 = e.rebuilds();
     let t = Instant::now();
     e.run_steps(steps)?;
@@ -75,6 +77,7 @@ pub fn measure(s: &Settled, threads: usize, steps: u64) -> Result<BenchResult, S
     let ps = steps as f64 * n as f64;
     Ok(BenchResult {
         scene: cfg.name.clone(),
+        arithmetic: R::NAME,
         particles: n,
         threads,
         steps,

@@ -115,7 +115,7 @@ impl<R: Real> Engine<R> {
             &zeros,
             s.rng_state,
         )?;
-        e.compute_forces();
+        e.compute_forces(None);
         let bound = 1.0 - cfg.max_overlap;
         if e.last.min_ratio2.f64() < bound * bound {
             return Err(SimError::Config(format!(
@@ -207,7 +207,7 @@ impl<R: Real> Engine<R> {
         let mut e = Self::assemble(
             cfg, species, diameters, positions, velocities, spins, cfg.seed,
         )?;
-        e.compute_forces();
+        e.compute_forces(None);
         Ok(e)
     }
 
@@ -453,17 +453,7 @@ impl<R: Real> Engine<R> {
         if max_d2 * R::of(4.0) >= skin * skin || max_d2.is_nan() {
             self.rebuild();
         }
-        self.compute_forces();
-        self.vel
-            .par_chunks_mut(CHUNK)
-            .zip(self.omega.par_chunks_mut(CHUNK))
-            .zip(self.acc.par_chunks(CHUNK).zip(self.alpha.par_chunks(CHUNK)))
-            .for_each(|((v, w), (a, al))| {
-                for k in 0..v.len() {
-                    v[k] += a[k] * hdt;
-                    w[k] += al[k] * hdt;
-                }
-            });
+        self.compute_forces(Some(hdt));
         let bound = R::of(1.0 - self.cfg.max_overlap);
         if self.last.min_ratio2 < bound * bound || self.last.min_ratio2.is_nan() {
             let i = self.last.min_ratio_particle;
@@ -506,8 +496,9 @@ impl<R: Real> Engine<R> {
 
     /// Evaluate every force at the current positions and (half-step) velocities, in two
     /// passes: each listed pair once into the pair buffer, then each particle gathers its
-    /// pairs in ascending partner id and adds its walls.
-    fn compute_forces(&mut self) {
+    /// pairs in ascending partner id and adds its walls. With `kick = Some(δt/2)` the gather
+    /// pass also applies the step's closing half kick (one pass over the particles fewer).
+    fn compute_forces(&mut self, kick: Option<R>) {
         let slots = self.nbl.len();
         self.pair_f.resize(slots, Vec3::zero());
         self.pair_t.resize(slots, Vec3::zero());
@@ -540,8 +531,6 @@ impl<R: Real> Engine<R> {
             .reduce(|| (R::infinity(), usize::MAX), lowest);
         let gather = Gather {
             pos: &self.pos,
-            vel: &self.vel,
-            omega: &self.omega,
             diam: &self.diam,
             species: &self.species,
             inv_mass: &self.inv_mass,
@@ -552,13 +541,21 @@ impl<R: Real> Engine<R> {
             container: self.container,
             coef_w: self.coef_w,
             g: Vec3::new(R::zero(), R::zero(), -R::of(self.cfg.gravity)),
+            kick,
         };
         let wall_best = self
             .acc
             .par_chunks_mut(CHUNK)
             .zip(self.alpha.par_chunks_mut(CHUNK))
+            .zip(
+                self.vel
+                    .par_chunks_mut(CHUNK)
+                    .zip(self.omega.par_chunks_mut(CHUNK)),
+            )
             .enumerate()
-            .map(|(c, (acc, alpha))| gather.particles(c * CHUNK, acc, alpha))
+            .map(|(c, ((acc, alpha), (vel, omega)))| {
+                gather.particles(c * CHUNK, acc, alpha, vel, omega)
+            })
             .reduce(|| (R::infinity(), usize::MAX), lowest);
         let (min_ratio2, min_ratio_particle) = lowest(pair_best, wall_best);
         self.last = StepStats {
@@ -745,8 +742,6 @@ impl<R: Real> PairPass<'_, R> {
 /// Inputs of the gather pass.
 struct Gather<'a, R> {
     pos: &'a [Vec3<R>],
-    vel: &'a [Vec3<R>],
-    omega: &'a [Vec3<R>],
     diam: &'a [R],
     species: &'a [u8],
     inv_mass: &'a [R],
@@ -757,13 +752,21 @@ struct Gather<'a, R> {
     container: Container<R>,
     coef_w: [Coefficients<R>; 2],
     g: Vec3<R>,
+    kick: Option<R>,
 }
 
 impl<R: Real> Gather<'_, R> {
     /// Accelerations of particles `first..`: pairs in ascending partner id (those with lower
     /// ids from the reverse index, with the force negated), then the walls.
     #[inline(never)]
-    fn particles(&self, first: usize, acc: &mut [Vec3<R>], alpha: &mut [Vec3<R>]) -> (R, usize) {
+    fn particles(
+        &self,
+        first: usize,
+        acc: &mut [Vec3<R>],
+        alpha: &mut [Vec3<R>],
+        vel: &mut [Vec3<R>],
+        omega: &mut [Vec3<R>],
+    ) -> (R, usize) {
         let mut best = (R::infinity(), usize::MAX);
         for k in 0..acc.len() {
             let i = first + k;
@@ -778,7 +781,7 @@ impl<R: Real> Gather<'_, R> {
                 f += self.pair_f[s];
                 t += self.pair_t[s];
             }
-            let (pi, vi, wi, di) = (self.pos[i], self.vel[i], self.omega[i], self.diam[i]);
+            let (pi, vi, wi, di) = (self.pos[i], vel[k], omega[k], self.diam[i]);
             let ci = self.species[i] as usize;
             let dw = Container::<R>::contact_diameter(di);
             let mut low = R::infinity();
@@ -799,6 +802,10 @@ impl<R: Real> Gather<'_, R> {
             }
             acc[k] = f * self.inv_mass[i] + self.g;
             alpha[k] = t * (-self.inv_kmd[i]);
+            if let Some(h) = self.kick {
+                vel[k] += acc[k] * h;
+                omega[k] += alpha[k] * h;
+            }
             if low < best.0 || low.is_nan() {
                 best = (low, i);
             }

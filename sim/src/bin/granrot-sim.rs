@@ -73,6 +73,9 @@ struct BenchArgs {
     /// Neighbour-list skin override [length units].
     #[arg(long)]
     skin: Option<f64>,
+    /// Arithmetic of the engine: f64 or f32.
+    #[arg(long, default_value = "f64")]
+    arithmetic: Arithmetic,
     /// Print JSON instead of a table.
     #[arg(long)]
     json: bool,
@@ -290,10 +293,17 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
                 cfg.name, b.settle
             );
         }
-        let settled = bench::settle(&cfg, b.settle).map_err(|e| Failure::Run(e.into()))?;
+        let settled = match b.arithmetic {
+            Arithmetic::F64 => bench::settle::<f64>(&cfg, b.settle),
+            Arithmetic::F32 => bench::settle::<f32>(&cfg, b.settle),
+        }
+        .map_err(|e| Failure::Run(e.into()))?;
         for &t in &b.threads {
             let mut runs: Vec<bench::BenchResult> = (0..b.repeat.max(1))
-                .map(|_| bench::measure(&settled, t, b.steps))
+                .map(|_| match b.arithmetic {
+                    Arithmetic::F64 => bench::measure::<f64>(&settled, t, b.steps),
+                    Arithmetic::F32 => bench::measure::<f32>(&settled, t, b.steps),
+                })
                 .collect::<Result<_, _>>()
                 .map_err(|e| Failure::Run(e.into()))?;
             runs.sort_by(|x, y| x.wall_seconds.total_cmp(&y.wall_seconds));
@@ -321,8 +331,9 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
     );
     for r in rows {
         println!(
-            "{:<7} {:<7} {:>7} {:>14.2} {:>13.1} {:>12.1} {:>11.2} {:>13.1} {:>11.0} {:>13.0}",
+            "{:<7} {:<6} {:<7} {:>7} {:>14.2} {:>13.1} {:>12.1} {:>11.2} {:>13.1} {:>11.0} {:>13.0}",
             r.scene,
+            r.arithmetic,
             r.particles,
             r.threads,
             r.particle_steps_per_second / 1e6,
