@@ -10,6 +10,7 @@
 //! - [`merges`]: merges, births, drift and other events of the pattern.
 //! - [`profile`]: free-surface height across the cylinder per species and its slope.
 //! - [`render`]: software renderer of a configuration.
+//! - [`export`]: the run's frames in the formats of OVITO, ParaView, LAMMPS and numpy.
 //!
 //! [`recording`] is the one module that reads run files (through `schemas`) and feeds the
 //! analyses; the binaries in `src/bin` are thin wrappers around it. Lengths are in
@@ -19,6 +20,7 @@ pub mod bands;
 pub mod cli;
 pub mod colormap;
 pub mod error;
+pub mod export;
 pub mod merges;
 pub mod output;
 pub mod plot;

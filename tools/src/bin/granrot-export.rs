@@ -1,0 +1,104 @@
+//! granrot-export: a run's frames in the formats of OVITO, ParaView, LAMMPS and numpy.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::Result;
+use clap::Parser;
+use serde_json::json;
+use tools::cli;
+use tools::export::{Format, Selection, export};
+use tools::recording::Recording;
+use tools::render::SpeciesFilter;
+
+/// Export the frames of a run for other particle tools, streaming (one frame in memory at a
+/// time; outputs replace their targets only when complete).
+///
+/// Formats (--to): "xyz" is extended XYZ for OVITO and ASE (one file; species S = small,
+/// B = big, radius, id; the container as Lattice/Origin, periodic along the axis for
+/// periodic runs; Time, Turn and Step in each comment line). "lammps-dump" is a LAMMPS text
+/// dump (ITEM: ATOMS id type radius x y z; type 1 small, 2 big, id = run id + 1; box bounds
+/// with pp along y for periodic runs, ff for walls). "vtk" writes a directory -o DIR with
+/// one PolyData file per frame (point arrays id, species, diameter, radius) and DIR/run.pvd
+/// with the frames' times, for ParaView. "npz" writes numpy arrays: positions (frames x N x
+/// 3), ids, species, diameters, times, turns, steps, and the slice history
+/// slice_small_fraction (snapshots x slices) with slice_turns and slice_centres.
+///
+/// Coordinates are the simulation's: axis along y, centred on the origin, in small-particle
+/// diameters, printed at the run's frame precision. --from/--until choose frames by turn
+/// (inclusive; also the slice snapshots of npz), --every keeps every n-th frame of those,
+/// --species keeps one species.
+#[derive(Debug, Parser)]
+#[command(version)]
+struct Args {
+    /// The run file (MCAP).
+    run: PathBuf,
+    /// Output format.
+    #[arg(long = "to", value_enum, value_name = "FORMAT")]
+    format: Format,
+    /// Output file (directory for vtk).
+    #[arg(short, long, value_name = "OUT")]
+    output: PathBuf,
+    /// First turn exported (default: the first frame).
+    #[arg(long = "from", value_name = "TURN")]
+    from_turn: Option<f64>,
+    /// Last turn exported (default: the last frame).
+    #[arg(long = "until", value_name = "TURN")]
+    until_turn: Option<f64>,
+    /// Keep every n-th frame of the turn range.
+    #[arg(long, default_value_t = 1, value_name = "N")]
+    every: usize,
+    /// Which particles are exported.
+    #[arg(long, value_enum, default_value_t)]
+    species: SpeciesFilter,
+    /// Print what was written as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+fn run(args: Args) -> Result<()> {
+    let rec = Recording::open(&args.run)?;
+    let selection = Selection {
+        from_turn: args.from_turn,
+        until_turn: args.until_turn,
+        every: args.every,
+        species: args.species,
+    };
+    let started = Instant::now();
+    let summary = export(&rec, args.format, &selection, &args.output)?;
+    let seconds = started.elapsed().as_secs_f64();
+    let text = if args.json {
+        let v = json!({
+            "run": args.run,
+            "output": args.output,
+            "summary": summary,
+            "selection": selection,
+            "seconds": seconds,
+        });
+        serde_json::to_string_pretty(&v)? + "\n"
+    } else {
+        format!(
+            "{} frames (turns {:.2} .. {:.2}) x {} particles{} -> {} ({} file{}, {} bytes) in {:.2} s\n",
+            summary.frames,
+            summary.turns.0,
+            summary.turns.1,
+            summary.particles,
+            if summary.slice_snapshots > 0 {
+                format!(", {} slice snapshots", summary.slice_snapshots)
+            } else {
+                String::new()
+            },
+            args.output.display(),
+            summary.files.len(),
+            if summary.files.len() == 1 { "" } else { "s" },
+            summary.bytes,
+            seconds
+        )
+    };
+    cli::print(&text)?;
+    Ok(())
+}
+
+fn main() -> std::process::ExitCode {
+    cli::finish("granrot-export", run(cli::parse()))
+}

@@ -1,0 +1,147 @@
+//! The two text formats: extended XYZ and the LAMMPS dump. Both are one file holding every
+//! chosen frame, written as the frames arrive.
+
+use std::io::Write;
+use std::path::Path;
+
+use super::{AtomicFile, Context, Finished, FrameRef, FrameSink, io_err};
+use crate::error::Result;
+use crate::recording::Recording;
+use crate::scene::Species;
+
+/// Decimals of radii: far below any contact overlap, and what OVITO and LAMMPS print.
+const RADIUS_DECIMALS: usize = 6;
+
+/// Extended XYZ as OVITO and ASE read it: per frame the particle count, then a comment line
+/// of key=value pairs (cell as `Lattice` plus `Origin`, `pbc`, the column layout in
+/// `Properties`, and the frame's `Time`, `Turn`, `Step`), then one line per particle:
+/// species (`S` small, `B` big), x y z, radius, id.
+pub(crate) struct Xyz {
+    out: AtomicFile,
+}
+
+impl Xyz {
+    pub fn create(path: &Path) -> Result<Xyz> {
+        Ok(Xyz {
+            out: AtomicFile::create(path)?,
+        })
+    }
+}
+
+/// The species label in XYZ files. ASE turns the `species` column into chemical symbols,
+/// so the labels must be element symbols; S and B keep the initials of small and big.
+pub(crate) fn xyz_label(s: Species) -> &'static str {
+    match s {
+        Species::Small => "S",
+        Species::Big => "B",
+    }
+}
+
+impl FrameSink for Xyz {
+    fn frame(&mut self, ctx: &Context, f: &FrameRef) -> Result<()> {
+        let (lo, len) = ctx.bounds();
+        let pbc = if ctx.container.periodic {
+            "F T F"
+        } else {
+            "F F F"
+        };
+        let dec = ctx.decimals();
+        let path = self.out.path().to_path_buf();
+        let w = self.out.writer();
+        (|| -> std::io::Result<()> {
+            writeln!(w, "{}", ctx.subset.len())?;
+            writeln!(
+                w,
+                "Lattice=\"{} 0 0 0 {} 0 0 0 {}\" Origin=\"{} {} {}\" pbc=\"{pbc}\" \
+                 Properties=species:S:1:pos:R:3:radius:R:1:id:I:1 Time={} Turn={} Step={}",
+                len[0], len[1], len[2], lo[0], lo[1], lo[2], f.time, f.turn, f.step
+            )?;
+            for (k, &id) in ctx.subset.ids.iter().enumerate() {
+                let p = f.positions[id];
+                writeln!(
+                    w,
+                    "{} {:.dec$} {:.dec$} {:.dec$} {:.RADIUS_DECIMALS$} {id}",
+                    xyz_label(ctx.subset.species[k]),
+                    p[0],
+                    p[1],
+                    p[2],
+                    ctx.subset.diameters[k] / 2.0,
+                )?;
+            }
+            Ok(())
+        })()
+        .map_err(|e| io_err(&path, e))
+    }
+
+    fn finish(self: Box<Self>, _ctx: &Context, _rec: &Recording) -> Result<Finished> {
+        Ok(Finished {
+            files: vec![self.out.commit()?],
+            slice_snapshots: 0,
+        })
+    }
+}
+
+/// A LAMMPS text dump, as `dump custom ... id type radius x y z` with `dump_modify time
+/// yes` writes it: per frame `ITEM: TIME`, `ITEM: TIMESTEP` (the simulation step), the
+/// count, `ITEM: BOX BOUNDS` with boundary flags (`pp` along the axis of periodic runs,
+/// `ff` for walls), and the atoms. Types: 1 small, 2 big; ids are the run's plus one.
+pub(crate) struct LammpsDump {
+    out: AtomicFile,
+}
+
+impl LammpsDump {
+    pub fn create(path: &Path) -> Result<LammpsDump> {
+        Ok(LammpsDump {
+            out: AtomicFile::create(path)?,
+        })
+    }
+}
+
+pub(crate) fn lammps_type(s: Species) -> u8 {
+    match s {
+        Species::Small => 1,
+        Species::Big => 2,
+    }
+}
+
+impl FrameSink for LammpsDump {
+    fn frame(&mut self, ctx: &Context, f: &FrameRef) -> Result<()> {
+        let (lo, len) = ctx.bounds();
+        let y_flags = if ctx.container.periodic { "pp" } else { "ff" };
+        let dec = ctx.decimals();
+        let path = self.out.path().to_path_buf();
+        let w = self.out.writer();
+        (|| -> std::io::Result<()> {
+            writeln!(w, "ITEM: TIME\n{}", f.time)?;
+            writeln!(w, "ITEM: TIMESTEP\n{}", f.step)?;
+            writeln!(w, "ITEM: NUMBER OF ATOMS\n{}", ctx.subset.len())?;
+            writeln!(w, "ITEM: BOX BOUNDS ff {y_flags} ff")?;
+            for a in 0..3 {
+                writeln!(w, "{} {}", lo[a], lo[a] + len[a])?;
+            }
+            writeln!(w, "ITEM: ATOMS id type radius x y z")?;
+            for (k, &id) in ctx.subset.ids.iter().enumerate() {
+                let p = f.positions[id];
+                writeln!(
+                    w,
+                    "{} {} {:.RADIUS_DECIMALS$} {:.dec$} {:.dec$} {:.dec$}",
+                    id + 1,
+                    lammps_type(ctx.subset.species[k]),
+                    ctx.subset.diameters[k] / 2.0,
+                    p[0],
+                    p[1],
+                    p[2],
+                )?;
+            }
+            Ok(())
+        })()
+        .map_err(|e| io_err(&path, e))
+    }
+
+    fn finish(self: Box<Self>, _ctx: &Context, _rec: &Recording) -> Result<Finished> {
+        Ok(Finished {
+            files: vec![self.out.commit()?],
+            slice_snapshots: 0,
+        })
+    }
+}
