@@ -64,6 +64,8 @@ struct StepStats<R> {
     /// Smallest `r² / d_ij²` over contacts (1 = touching at the nominal diameter).
     min_ratio2: R,
     min_ratio_particle: usize,
+    /// The same over particle pairs only (walls excluded).
+    pair_min_ratio2: R,
 }
 
 pub struct Engine<R: Real> {
@@ -116,13 +118,14 @@ impl<R: Real> Engine<R> {
             s.rng_state,
         )?;
         e.compute_forces(None);
-        let bound = 1.0 - cfg.max_overlap;
-        if e.last.min_ratio2.f64() < bound * bound {
+        // Lattice neighbours closer than their contact diameter: the density cannot be placed.
+        // (Walls are left out: the filling rule keeps sites 1 from the wall, inside the
+        // contact diameter (d + 1)/2 of a big grain, as the paper's rule implies.)
+        if e.last.pair_min_ratio2.f64() < 1.0 {
             return Err(SimError::Config(format!(
-                "density {} cannot be placed: initial lattice neighbours overlap by {:.0}% (limit {:.0}%); lower `density` or `big`",
+                "density {} cannot be placed: initial lattice neighbours overlap by {:.0}% of their contact diameter; lower `density` or `big`",
                 cfg.density,
-                100.0 * (1.0 - e.last.min_ratio2.f64().sqrt()),
-                100.0 * cfg.max_overlap
+                100.0 * (1.0 - e.last.pair_min_ratio2.f64().sqrt())
             )));
         }
         Ok(e)
@@ -285,6 +288,7 @@ impl<R: Real> Engine<R> {
             last: StepStats {
                 min_ratio2: R::infinity(),
                 min_ratio_particle: 0,
+                pair_min_ratio2: R::infinity(),
             },
             pool: Arc::new(pool),
         }
@@ -561,6 +565,7 @@ impl<R: Real> Engine<R> {
         self.last = StepStats {
             min_ratio2,
             min_ratio_particle,
+            pair_min_ratio2: pair_best.0,
         };
     }
 

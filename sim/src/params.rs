@@ -83,7 +83,10 @@ pub struct RunConfig {
     /// Worker threads (0 = all cores). Never changes the trajectory.
     pub threads: usize,
     pub arithmetic: Arithmetic,
-    /// Stability guard: largest tolerated relative overlap 1 − r/d_ij.
+    /// Stability guard: largest tolerated relative overlap 1 − r/d_ij. The default, 0.4, lies
+    /// above the transient overlaps of the most violent initial fall in Table I (run T, D = 32:
+    /// over 25% at the paper's dt) and below a pass-through (the repulsion at 40% overlap is
+    /// ~4e4, a velocity change of ~180 per step for a small grain at dt = 0.005).
     pub max_overlap: f64,
     /// What the run records, and how often.
     pub record: Recording,
@@ -115,7 +118,7 @@ impl Default for RunConfig {
             skin: 0.4,
             threads: 0,
             arithmetic: Arithmetic::F64,
-            max_overlap: 0.25,
+            max_overlap: 0.4,
             record: Recording::default(),
         }
     }

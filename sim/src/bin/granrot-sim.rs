@@ -175,7 +175,7 @@ struct RunArgs {
     #[arg(long, allow_negative_numbers = true, help_heading = "Numerics")]
     arithmetic: Option<Arithmetic>,
     /// Stability guard: stop when any contact overlaps by more than this fraction of its
-    /// contact diameter [default 0.25].
+    /// contact diameter [default 0.4].
     #[arg(long, allow_negative_numbers = true, help_heading = "Numerics")]
     max_overlap: Option<f64>,
 
@@ -327,7 +327,7 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
         return Ok(());
     }
     println!(
-        "scene   N       threads  Mpart-steps/s  ns/part-step  rebuilds/1k  contacts/p  neighbours/p  engine B/p  peak RSS B/p"
+        "scene   arith  N       threads  Mpart-steps/s  ns/part-step  rebuilds/1k  contacts/p  neighbours/p  engine B/p  peak RSS B/p"
     );
     for r in rows {
         println!(
