@@ -158,17 +158,7 @@ fn resuming_from_a_checkpoint_continues_bit_identically() {
 fn sigint_writes_a_checkpoint_and_a_complete_file_and_exits_non_zero() {
     let d = scratch("sigint");
     let f = d.join("run.mcap");
-    let mut args: Vec<&str> = SMALL_DRUM.to_vec();
-    args.extend_from_slice(&["--turns", "200", "-o", f.to_str().unwrap()]);
-    let mut child = Command::new(bin("granrot-sim"))
-        .args(&args)
-        .spawn()
-        .unwrap();
-    let t0 = Instant::now();
-    while !f.exists() && t0.elapsed() < Duration::from_secs(20) {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    std::thread::sleep(Duration::from_millis(700));
+    let mut child = start_long_run(&f, &[], 700);
     unsafe_kill(child.id(), 2);
     let status = child.wait().unwrap();
     assert_eq!(status.code(), Some(130));
@@ -185,25 +175,8 @@ fn sigint_writes_a_checkpoint_and_a_complete_file_and_exits_non_zero() {
 fn a_killed_run_is_readable_up_to_its_last_flushed_chunk() {
     let d = scratch("sigkill");
     let f = d.join("run.mcap");
-    let mut args: Vec<&str> = SMALL_DRUM.to_vec();
     // Checkpoints flush the chunk: one every 0.05 turn bounds what a kill loses.
-    args.extend_from_slice(&[
-        "--turns",
-        "200",
-        "--checkpoint-every",
-        "0.05",
-        "-o",
-        f.to_str().unwrap(),
-    ]);
-    let mut child = Command::new(bin("granrot-sim"))
-        .args(&args)
-        .spawn()
-        .unwrap();
-    let t0 = Instant::now();
-    while !f.exists() && t0.elapsed() < Duration::from_secs(20) {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    std::thread::sleep(Duration::from_millis(1500));
+    let mut child = start_long_run(&f, &["--checkpoint-every", "0.05"], 1500);
     unsafe_kill(child.id(), 9);
     child.wait().unwrap();
     let r = RunReader::open(&f).unwrap();
@@ -230,6 +203,24 @@ fn a_killed_run_is_readable_up_to_its_last_flushed_chunk() {
         ],
     );
     assert!(o.status.success(), "{}", stderr(&o));
+}
+
+/// Start a 200-turn run recording into `f` and return once it has run `ms` milliseconds past
+/// creating its file.
+fn start_long_run(f: &std::path::Path, extra: &[&str], ms: u64) -> std::process::Child {
+    let mut args: Vec<&str> = SMALL_DRUM.to_vec();
+    args.extend_from_slice(&["--turns", "200", "-o", f.to_str().unwrap()]);
+    args.extend_from_slice(extra);
+    let child = Command::new(bin("granrot-sim"))
+        .args(&args)
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    while !f.exists() && t0.elapsed() < Duration::from_secs(20) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(ms));
+    child
 }
 
 fn unsafe_kill(pid: u32, sig: i32) {
