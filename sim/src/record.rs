@@ -221,7 +221,8 @@ fn triples(v: &[f64], what: &str, n: usize) -> Result<Vec<[f64; 3]>, SimError> {
 /// Read the last checkpoint of a granrot file (complete or cut short).
 pub fn resume_point(path: &Path) -> Result<ResumePoint, SimError> {
     let bad = |m: String| SimError::Resume(format!("{}: {m}", path.display()));
-    let r = RunReader::open(path).map_err(|e| bad(e.to_string()))?;
+    // The reader's errors already name the file.
+    let r = RunReader::open(path).map_err(|e| SimError::Resume(e.to_string()))?;
     let toml = r
         .run_toml()
         .ok_or_else(|| bad("no run.toml attachment; not a granrot-sim file?".into()))?;

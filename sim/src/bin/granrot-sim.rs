@@ -533,6 +533,13 @@ fn run_typed<R: Real>(
     .map_err(classify)?;
     let total = cfg.total_steps();
     let n = engine.len();
+    if engine.step_count() >= total {
+        return Err(input(anyhow::anyhow!(
+            "the checkpoint is at turn {:.2}, already at or past --turns {}; pass a larger --turns",
+            engine.turn(),
+            cfg.turns
+        )));
+    }
     if !a.quiet {
         eprintln!(
             "granrot-sim: run {}: {} particles, L = {}, D = {}, {} ends, {} turns = {} steps of dt = {}, {} threads, {}",
@@ -547,13 +554,6 @@ fn run_typed<R: Real>(
             rayon_threads(cfg.threads),
             R::NAME
         );
-    }
-    if engine.step_count() >= total {
-        return Err(input(anyhow::anyhow!(
-            "the checkpoint is at turn {:.2}, already at or past --turns {}; pass a larger --turns",
-            engine.turn(),
-            cfg.turns
-        )));
     }
     let mut recorder = match &a.output {
         Some(path) => Some(Recorder::create(path, cfg, n).map_err(|e| Failure::Run(e.into()))?),
