@@ -92,6 +92,26 @@ pub fn slice_snapshot<R: Real>(e: &Engine<R>, width: f64) -> SliceVolumes {
     )
 }
 
+/// Emit diagnostics with the particle-steps/s since the previous ones (`since` = their step
+/// and wall time, updated here).
+fn diagnostics<R: Real>(
+    e: &Engine<R>,
+    obs: &mut dyn Observer<R>,
+    since: &mut (u64, f64),
+    wall: f64,
+) -> Result<(), SimError> {
+    let s = e.step_count();
+    let dt = wall - since.1;
+    let rate = if dt > 0.0 {
+        (s - since.0) as f64 * e.len() as f64 / dt
+    } else {
+        0.0
+    };
+    obs.diagnostics(e, &e.diagnostics(), rate, wall)?;
+    *since = (s, wall);
+    Ok(())
+}
+
 /// Run until `end_step` (absolute), emitting snapshots; `stop` ends the run early at a step
 /// boundary (SIGINT), still writing a final checkpoint.
 pub fn run<R: Real>(
@@ -127,14 +147,7 @@ pub fn run<R: Real>(
             obs.slices(e, &slice_snapshot(e, rec.slice_width))?;
         }
         if fresh || due(s, dg) {
-            let dt = wall - since_diag.1;
-            let rate = if dt > 0.0 {
-                (s - since_diag.0) as f64 * e.len() as f64 / dt
-            } else {
-                0.0
-            };
-            obs.diagnostics(e, &e.diagnostics(), rate, wall)?;
-            *since_diag = (s, wall);
+            diagnostics(e, obs, since_diag, wall)?;
         }
         if (fresh && sc > 0) || due(s, sc) {
             obs.scene(e)?;
@@ -182,13 +195,7 @@ pub fn run<R: Real>(
             obs.slices(e, &slice_snapshot(e, rec.slice_width))?;
         }
         if !due(s, dg) {
-            let dt = wall - since_diag.1;
-            let rate = if dt > 0.0 {
-                (s - since_diag.0) as f64 * e.len() as f64 / dt
-            } else {
-                0.0
-            };
-            obs.diagnostics(e, &e.diagnostics(), rate, wall)?;
+            diagnostics(e, obs, &mut since_diag, wall)?;
         }
     }
     obs.checkpoint(e, &e.checkpoint())?;

@@ -15,7 +15,7 @@ use tools::profile::{ProfileParams, SurfaceAccumulator};
 use tools::render::{RenderParams, View, render};
 use tools::scene::{AxialGrid, Container, FrameView, Species};
 use tools::spacetime::{SpaceTimeAccumulator, SpaceTimeConfig};
-use tools::synthetic::{SplitMix, SyntheticBand, SyntheticHistory};
+use tools::synthetic::{SplitMix, SyntheticHistory};
 use tools::tracking::{BandTracker, TrackerParams};
 
 struct Counting;
@@ -62,28 +62,11 @@ fn history(snapshots: usize, slices: usize) -> SyntheticHistory {
     let grid =
         AxialGrid::new(-length / 2.0, length / slices as f64, slices, true).expect("valid grid");
     let turns = snapshots as f64 / 10.0;
-    let bands = [-56.0, -24.0, 8.0, 40.0]
-        .iter()
-        .map(|&a| {
-            let b = SyntheticBand::new(Species::Small, a, a + 16.0);
-            if a == 8.0 {
-                b.vanishing_at(turns / 2.0)
-            } else {
-                b
-            }
-        })
-        .collect();
     SyntheticHistory {
         grid,
-        background: Species::Big,
-        bands,
-        small_level: 0.95,
-        big_level: 0.05,
-        noise: 0.15,
         drift_speed: 0.0005,
-        snapshots_per_turn: 10.0,
-        turns,
         seed: 11,
+        ..SyntheticHistory::eight_to_six(turns, turns / 2.0)
     }
 }
 
