@@ -1,0 +1,1 @@
+//! Campaigns of many granrot-sim runs: skeleton.
