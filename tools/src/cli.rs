@@ -37,6 +37,18 @@ pub struct TrackerArgs {
     pub drift_window: f64,
 }
 
+impl Default for TrackerArgs {
+    /// The command-line defaults, taken from the argument definitions above so that library
+    /// callers track bands exactly as `granrot-bands` does with no options.
+    fn default() -> Self {
+        use clap::{Args, FromArgMatches};
+        let matches = TrackerArgs::augment_args(clap::Command::new("defaults"))
+            .try_get_matches_from(["defaults"])
+            .expect("every tracker option has a default");
+        TrackerArgs::from_arg_matches(&matches).expect("every tracker option has a default")
+    }
+}
+
 impl TrackerArgs {
     /// Tracker parameters for a record spanning `span_turns`.
     pub fn params(&self, span_turns: f64) -> TrackerParams {

@@ -1,0 +1,598 @@
+//! The Table I reproduction suite: runs a tier of the paper's presets, analyses every file
+//! with the band tracker, and writes `docs/REPRODUCTION.md` beside the paper's entries.
+//!
+//! The model is the paper's (Rapaport, Phys. Rev. E 65, 061306, 2002); nothing here tunes
+//! it. What is judged is the paper's outcome column of Table I and the friction rules of
+//! its Sec. IV, restated in [`Rule`]:
+//!
+//! - γ_bw > γ_sw: bands form whatever γ_bb and γ_ss are (runs A-D, L, M);
+//! - γ_bw = γ_sw: bands form only if γ_bb > γ_ss (E, N form; W, all equal, mixes);
+//! - γ_bw < γ_sw: no bands (F, G, H);
+//! - a segregated start keeps its band with A's coefficients (V) and mixes with identical
+//!   coefficients (W).
+//!
+//! A run is judged segregated when the tracker ends with bands; its count is compared with
+//! the paper's range (the count the paper saw first and last, widened by the tolerance of
+//! [`COUNT_TOLERANCE`]), because a run shorter than the paper's has had less time to
+//! coarsen. The tier quick runs the 128 × 16 drums, which the paper ran for 500-11,100
+//! turns, for [`QUICK_TURNS`] turns each unless told otherwise.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+use sim::presets::{self, Preset};
+use tools::recording::Recording;
+use tools::spacetime::{SpaceTimeAccumulator, SpaceTimeConfig, SpaceTimeStyle};
+use tools::tracking::{BandSummary, BandTracker};
+
+use crate::error::{CampaignError, Result};
+use crate::runner::{RunSpec, RunState};
+
+/// Runs of the quick tier: every 128 × 16 drum of Table I with mixed or segregated start
+/// that tests a friction rule (P and Q, the denser fills, and the capped ones are left to
+/// the full tier).
+pub const QUICK_RUNS: [&str; 13] = [
+    "A", "B", "C", "D", "E", "F", "G", "H", "L", "M", "N", "V", "W",
+];
+
+/// Turns per run of the quick tier (the issue's floor; the paper's runs are longer).
+pub const QUICK_TURNS: f64 = 300.0;
+
+/// How far a band count may stray outside the paper's range and still agree.
+pub const COUNT_TOLERANCE: usize = 2;
+
+/// Columns × rows of the space-time pictures in the report (small enough to commit).
+const PICTURE: (usize, usize) = (400, 128);
+
+/// Which runs the suite covers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum Tier {
+    /// The 128 × 16 runs A-H, L-N, V and W, [`QUICK_TURNS`] turns each.
+    Quick,
+    /// Every run of Table I at the paper's length.
+    Full,
+}
+
+/// One run of a tier.
+#[derive(Clone, Debug)]
+pub struct PlannedRun {
+    pub preset: Preset,
+    pub turns: f64,
+    pub seed: u64,
+    /// Particles our filling rule gives.
+    pub particles: u64,
+    pub spec: RunSpec,
+}
+
+impl PlannedRun {
+    /// Particle-steps the run costs.
+    pub fn particle_steps(&self) -> f64 {
+        self.particles as f64 * self.turns * self.preset.config.steps_per_turn()
+    }
+}
+
+/// The runs of `tier` into `dir`, `turns` overriding the tier's length when given, and
+/// `only` restricting them to some preset ids.
+pub fn plan(
+    tier: Tier,
+    turns: Option<f64>,
+    seed: u64,
+    only: Option<&[String]>,
+    dir: &Path,
+) -> Result<Vec<PlannedRun>> {
+    if let Some(t) = turns
+        && !(t.is_finite() && t > 0.0)
+    {
+        return Err(CampaignError::Invalid(format!(
+            "--turns must be a positive number of turns, got {t}"
+        )));
+    }
+    let mut runs: Vec<Preset> = match tier {
+        Tier::Quick => QUICK_RUNS
+            .iter()
+            .map(|id| presets::find(id).expect("quick-tier ids are Table I ids"))
+            .collect(),
+        Tier::Full => presets::all(),
+    };
+    if let Some(only) = only {
+        for id in only {
+            if !runs.iter().any(|p| p.id.eq_ignore_ascii_case(id)) {
+                let ids: Vec<&str> = runs.iter().map(|p| p.id.as_str()).collect();
+                return Err(CampaignError::Invalid(format!(
+                    "run {id:?} is not in this tier (it has {})",
+                    ids.join(", ")
+                )));
+            }
+        }
+        runs.retain(|p| only.iter().any(|id| p.id.eq_ignore_ascii_case(id)));
+    }
+    Ok(runs
+        .into_iter()
+        .map(|preset| {
+            let turns = turns.unwrap_or(match tier {
+                Tier::Quick => QUICK_TURNS,
+                Tier::Full => preset.config.turns,
+            });
+            let mut cfg = preset.config.clone();
+            cfg.seed = seed;
+            let particles = sim::init::particle_count(&cfg) as u64;
+            let spec = RunSpec {
+                name: preset.id.clone(),
+                output: dir.join(format!("{}.mcap", preset.id)),
+                args: vec![
+                    "--preset".into(),
+                    preset.id.clone(),
+                    "--turns".into(),
+                    format!("{turns}"),
+                    "--seed".into(),
+                    format!("{seed}"),
+                ],
+                turns,
+            };
+            PlannedRun {
+                preset,
+                turns,
+                seed,
+                particles,
+                spec,
+            }
+        })
+        .collect())
+}
+
+/// The paper's friction rule a run tests.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum Rule {
+    /// γ_bw > γ_sw: bands whatever the particle-particle coefficients.
+    WallFavoursBig,
+    /// γ_bw = γ_sw and γ_bb > γ_ss: bands.
+    EqualWallsBigRougher,
+    /// γ_bw = γ_sw and γ_bb ≤ γ_ss: no bands (W, identical coefficients, mixes).
+    EqualWallsBigNotRougher,
+    /// γ_bw < γ_sw: no bands.
+    WallFavoursSmall,
+}
+
+impl Rule {
+    pub fn of(p: &Preset) -> Rule {
+        let c = &p.config;
+        if c.gamma_bw > c.gamma_sw {
+            Rule::WallFavoursBig
+        } else if c.gamma_bw < c.gamma_sw {
+            Rule::WallFavoursSmall
+        } else if c.gamma_bb > c.gamma_ss {
+            Rule::EqualWallsBigRougher
+        } else {
+            Rule::EqualWallsBigNotRougher
+        }
+    }
+
+    /// Whether the rule says bands form (or, from a segregated start, persist).
+    pub fn predicts_bands(self) -> bool {
+        matches!(self, Rule::WallFavoursBig | Rule::EqualWallsBigRougher)
+    }
+
+    pub fn text(self) -> &'static str {
+        match self {
+            Rule::WallFavoursBig => "γ_bw > γ_sw: bands whatever γ_bb, γ_ss",
+            Rule::EqualWallsBigRougher => "γ_bw = γ_sw, γ_bb > γ_ss: bands",
+            Rule::EqualWallsBigNotRougher => "γ_bw = γ_sw, γ_bb ≤ γ_ss: no bands",
+            Rule::WallFavoursSmall => "γ_bw < γ_sw: no bands",
+        }
+    }
+}
+
+/// The paper's band column parsed: `None` for "-", else (first, last) counts.
+pub fn paper_counts(bands: &str) -> Option<(usize, usize)> {
+    let nums: Vec<usize> = bands
+        .split(|c: char| !c.is_ascii_digit())
+        .filter_map(|s| s.parse().ok())
+        .collect();
+    match nums.as_slice() {
+        [] => None,
+        [n] => Some((*n, *n)),
+        [a, .., b] => Some((*a, *b)),
+    }
+}
+
+/// What the band tracker found in one run file.
+#[derive(Clone, Debug, Serialize)]
+pub struct RunAnalysis {
+    pub id: String,
+    pub particles: u64,
+    pub first_turn: f64,
+    pub last_turn: f64,
+    pub seed: u64,
+    /// Wall-clock seconds of the simulation, summed over resumed segments.
+    pub wall_seconds: f64,
+    pub summary: BandSummary,
+    /// First turn at which the tracker confirmed bands.
+    pub onset_turn: Option<f64>,
+    pub segregated: bool,
+}
+
+/// Analyses a finished run from its files, oldest first (one file, or the pieces of a run
+/// that was stopped and continued, as [`crate::runner::segments`] lists them); writes its
+/// space-time picture to `picture` when given.
+pub fn analyse(files: &[PathBuf], picture: Option<&Path>) -> Result<RunAnalysis> {
+    let (Some(first), Some(last)) = (files.first(), files.last()) else {
+        return Err(CampaignError::Invalid("no run file to analyse".into()));
+    };
+    let recs = files
+        .iter()
+        .map(Recording::open)
+        .collect::<tools::Result<Vec<_>>>()?;
+    let no_messages = |p: &Path| CampaignError::Invalid(format!("{} has no messages", p.display()));
+    let grid = recs[0].slice_grid()?.ok_or_else(|| {
+        CampaignError::Invalid(format!("{} has no slice snapshots", first.display()))
+    })?;
+    let first_turn = recs[0].turn_span().ok_or_else(|| no_messages(first))?.0;
+    let last_turn = recs[recs.len() - 1]
+        .turn_span()
+        .ok_or_else(|| no_messages(last))?
+        .1;
+    let params = tools::cli::TrackerArgs::default().params(last_turn - first_turn);
+    let mut tracker = BandTracker::new(params, grid)?;
+    let mut picture_acc = match picture {
+        Some(_) => Some(SpaceTimeAccumulator::new(
+            SpaceTimeConfig {
+                columns: PICTURE.0,
+                rows: PICTURE.1,
+                ..SpaceTimeConfig::new(first_turn, last_turn.max(first_turn + 1.0))
+            },
+            grid,
+        )?),
+        None => None,
+    };
+    // A continued piece starts with the snapshot its predecessor ended with; skip repeats.
+    let mut latest = f64::NEG_INFINITY;
+    for rec in &recs {
+        rec.stream_slices(&grid, |turn, c| {
+            if turn <= latest {
+                return Ok(());
+            }
+            latest = turn;
+            tracker.push(turn, c)?;
+            if let Some(acc) = picture_acc.as_mut() {
+                acc.push(turn, c)?;
+            }
+            Ok(())
+        })?;
+    }
+    let report = tracker.finish()?;
+    if let (Some(path), Some(acc)) = (picture, picture_acc) {
+        let plot = acc.finish().render(&SpaceTimeStyle {
+            axes: true,
+            ..SpaceTimeStyle::default()
+        });
+        tools::output::write_atomic(path, &plot.image.to_png()?)?;
+    }
+    let summary = report.summary();
+    let onset_turn = report.counts.iter().find(|c| c.count > 0).map(|c| c.turn);
+    let mut wall = 0.0;
+    for f in files {
+        wall += wall_seconds(&schemas::RunReader::open(f)?)?;
+    }
+    let meta = recs[0].metadata();
+    Ok(RunAnalysis {
+        id: meta.name.clone(),
+        particles: recs[0].particles()?.species.len() as u64,
+        first_turn,
+        last_turn,
+        seed: meta.seed,
+        wall_seconds: wall,
+        segregated: summary.final_count > 0,
+        summary,
+        onset_turn,
+    })
+}
+
+/// Wall time of one run file from its diagnostics (the last reading; a file's clock
+/// starts with the process that wrote it).
+fn wall_seconds(reader: &schemas::RunReader) -> Result<f64> {
+    let mut last = 0.0;
+    for d in reader.diagnostics() {
+        last = d?.wall_seconds;
+    }
+    Ok(last)
+}
+
+/// Agreement of one run with the paper.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub enum Verdict {
+    /// Same outcome, count (if any) within the paper's range ± tolerance.
+    Agrees,
+    /// Bands in both, count outside the paper's range ± tolerance.
+    CountDiffers,
+    /// The paper has bands, granrot none within the turns simulated.
+    NoBands,
+    /// The paper has none, granrot has bands.
+    SpuriousBands,
+}
+
+impl Verdict {
+    pub fn judge(preset: &Preset, a: &RunAnalysis) -> Verdict {
+        match (paper_counts(&preset.paper_bands), a.segregated) {
+            (None, false) => Verdict::Agrees,
+            (None, true) => Verdict::SpuriousBands,
+            (Some(_), false) => Verdict::NoBands,
+            (Some((first, last)), true) => {
+                let (lo, hi) = (first.min(last), first.max(last));
+                let n = a.summary.final_count;
+                if n + COUNT_TOLERANCE >= lo && n <= hi + COUNT_TOLERANCE {
+                    Verdict::Agrees
+                } else {
+                    Verdict::CountDiffers
+                }
+            }
+        }
+    }
+
+    pub fn text(&self) -> &'static str {
+        match self {
+            Verdict::Agrees => "agrees",
+            Verdict::CountDiffers => "count differs",
+            Verdict::NoBands => "no bands (paper: bands)",
+            Verdict::SpuriousBands => "bands (paper: none)",
+        }
+    }
+}
+
+/// One line of the report: the plan, and the analysis when the file is complete.
+#[derive(Clone, Debug)]
+pub struct ReportRow {
+    pub run: PlannedRun,
+    pub state: RunState,
+    pub analysis: Option<RunAnalysis>,
+    /// The space-time picture, relative to the report.
+    pub picture: Option<String>,
+}
+
+/// Settings the report states so a reader can rerun it.
+#[derive(Clone, Debug)]
+pub struct ReportContext {
+    pub tier: Tier,
+    pub command: String,
+    pub data_dir: PathBuf,
+    pub commit: Option<String>,
+    /// Wall-clock seconds this invocation spent running simulations.
+    pub suite_wall_seconds: Option<f64>,
+}
+
+/// The markdown of `docs/REPRODUCTION.md`.
+pub fn report(ctx: &ReportContext, rows: &[ReportRow]) -> String {
+    let mut s = String::new();
+    let tier = match ctx.tier {
+        Tier::Quick => "quick",
+        Tier::Full => "full",
+    };
+    let _ = writeln!(s, "# Reproduction of Table I (tier {tier})\n");
+    let _ = writeln!(
+        s,
+        "Written by `granrot-reproduce` from the run files in `{}`; do not edit by hand. \
+         Rerun with:\n\n```sh\n{}\n```\n",
+        ctx.data_dir.display(),
+        ctx.command
+    );
+    if let Some(c) = &ctx.commit {
+        let _ = writeln!(s, "Source: commit `{c}`.\n");
+    }
+    let done: Vec<&ReportRow> = rows.iter().filter(|r| r.analysis.is_some()).collect();
+    let wall: f64 = done
+        .iter()
+        .map(|r| r.analysis.as_ref().map_or(0.0, |a| a.wall_seconds))
+        .sum();
+    let psteps: f64 = done.iter().map(|r| r.run.particle_steps()).sum();
+    let _ = writeln!(
+        s,
+        "{} of {} runs complete; {:.3e} particle-steps; simulation wall time {:.2} h summed \
+         over runs (runs may have shared the machine, so this is not elapsed time).\n",
+        done.len(),
+        rows.len(),
+        psteps,
+        wall / 3600.0
+    );
+    if let Some(w) = ctx.suite_wall_seconds {
+        let _ = writeln!(
+            s,
+            "The invocation that wrote this report spent {} (elapsed) running simulations.\n",
+            hours_minutes(w)
+        );
+    }
+    s += "## Free choices\n\n\
+          The model and every Table I parameter are the paper's. The choices the paper leaves \
+          open are ours: the FCC lattice filling rule (`sim/src/init.rs`; exact N for the \
+          mixed runs, 3,340 for the segregated ones), initial velocities of speed 0.5 in \
+          random directions, diameters uniform in [d − 0.2, d], the seed (given per run below), \
+          and the band tracker's settings (`granrot-bands` defaults for the run's length).\n\n";
+    s += "## Runs against Table I\n\n\
+          | run | rule | N (paper) | turns (paper) | seed | wall | bands: paper | bands: granrot | onset turn | verdict |\n\
+          |---|---|---|---|---|---|---|---|---|---|\n";
+    for r in rows {
+        let p = &r.run.preset;
+        let paper_n = p.paper_n;
+        match &r.analysis {
+            Some(a) => {
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} ({}) | {} ({:.0}) | {} | {} | {} | {} | {} | {} |",
+                    p.id,
+                    Rule::of(p).text(),
+                    a.particles,
+                    paper_n,
+                    turns_text(a.last_turn),
+                    p.config.turns,
+                    a.seed,
+                    hours_minutes(a.wall_seconds),
+                    p.paper_bands,
+                    a.summary.table,
+                    a.onset_turn.map_or("-".into(), |t| format!("{t:.1}")),
+                    Verdict::judge(p, a).text()
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} ({}) | - ({:.0}) | {} | - | {} | not run ({}) | - | - |",
+                    p.id,
+                    Rule::of(p).text(),
+                    r.run.particles,
+                    paper_n,
+                    p.config.turns,
+                    r.run.seed,
+                    p.paper_bands,
+                    match r.state {
+                        RunState::Resumable { .. } => "partial",
+                        _ => "missing",
+                    }
+                );
+            }
+        }
+    }
+    s += "\nVerdict: bands agree when both end segregated with granrot's final count inside the \
+          paper's first-to-last range widened by 2, or when neither has bands. The paper's runs \
+          are longer than ours; a count above the paper's final one can still coarsen.\n\n";
+    s += &rules_section(rows);
+    s += "## Space-time plots\n\n\
+          Composition of each axial slice (vertical, length units) against turns (horizontal), \
+          as in the paper's space-time figures: dark = pure small, light = pure big.\n\n";
+    for r in rows {
+        if let (Some(a), Some(pic)) = (&r.analysis, &r.picture) {
+            let _ = writeln!(
+                s,
+                "**{}** ({}, {} turns, bands {}): ![run {} space-time]({})\n",
+                r.run.preset.id,
+                gammas(&r.run.preset),
+                turns_text(a.last_turn),
+                a.summary.table,
+                r.run.preset.id,
+                pic
+            );
+        }
+    }
+    s
+}
+
+fn rules_section(rows: &[ReportRow]) -> String {
+    let mut s = String::from("## The paper's friction rules\n\n");
+    for rule in [
+        Rule::WallFavoursBig,
+        Rule::EqualWallsBigRougher,
+        Rule::EqualWallsBigNotRougher,
+        Rule::WallFavoursSmall,
+    ] {
+        let members: Vec<&ReportRow> = rows
+            .iter()
+            .filter(|r| Rule::of(&r.run.preset) == rule)
+            .collect();
+        if members.is_empty() {
+            continue;
+        }
+        let _ = writeln!(s, "- **{}**:", rule.text());
+        for r in members {
+            let p = &r.run.preset;
+            let start = match p.config.init {
+                sim::params::InitialState::Segregated => ", segregated start",
+                sim::params::InitialState::Mixed => "",
+            };
+            let line = match &r.analysis {
+                Some(a) => {
+                    let holds = a.segregated == rule.predicts_bands();
+                    format!(
+                        "{} ({}{}): {} after {} turns: rule {}",
+                        p.id,
+                        gammas(p),
+                        start,
+                        if a.segregated {
+                            format!("{} bands", a.summary.final_count)
+                        } else {
+                            "no bands".into()
+                        },
+                        turns_text(a.last_turn),
+                        if holds { "holds" } else { "violated" }
+                    )
+                }
+                None => format!("{} ({}{}): not run", p.id, gammas(p), start),
+            };
+            let _ = writeln!(s, "  - {line}");
+        }
+    }
+    s.push('\n');
+    s
+}
+
+fn gammas(p: &Preset) -> String {
+    let c = &p.config;
+    format!(
+        "γ_bb {} γ_ss {} γ_bw {} γ_sw {}, b = {}",
+        c.gamma_bb, c.gamma_ss, c.gamma_bw, c.gamma_sw, c.big
+    )
+}
+
+fn hours_minutes(seconds: f64) -> String {
+    if seconds < 600.0 {
+        return format!("{seconds:.0} s");
+    }
+    let m = (seconds / 60.0).round() as u64;
+    format!("{}h{:02}", m / 60, m % 60)
+}
+
+/// Turns as a table shows them: whole turns for long runs, tenths for short ones.
+fn turns_text(t: f64) -> String {
+    if t >= 10.0 {
+        format!("{t:.0}")
+    } else {
+        format!("{t:.1}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_band_column_parses() {
+        assert_eq!(paper_counts("8->6"), Some((8, 6)));
+        assert_eq!(paper_counts("2-6"), Some((2, 6)));
+        assert_eq!(paper_counts("8"), Some((8, 8)));
+        assert_eq!(paper_counts("-"), None);
+    }
+
+    #[test]
+    fn rules_classify_table_one_as_the_paper_does() {
+        let rule = |id: &str| Rule::of(&presets::find(id).unwrap());
+        for id in ["A", "B", "C", "D", "L", "M"] {
+            assert_eq!(rule(id), Rule::WallFavoursBig, "{id}");
+        }
+        for id in ["E", "N"] {
+            assert_eq!(rule(id), Rule::EqualWallsBigRougher, "{id}");
+        }
+        assert_eq!(rule("W"), Rule::EqualWallsBigNotRougher);
+        for id in ["F", "G", "H"] {
+            assert_eq!(rule(id), Rule::WallFavoursSmall, "{id}");
+        }
+        // The paper's outcome column agrees with the rule for every quick-tier run.
+        for id in QUICK_RUNS {
+            let p = presets::find(id).unwrap();
+            assert_eq!(
+                paper_counts(&p.paper_bands).is_some(),
+                Rule::of(&p).predicts_bands(),
+                "{id}"
+            );
+        }
+    }
+
+    #[test]
+    fn plan_refuses_unknown_runs_and_bad_turns() {
+        let dir = Path::new("/nonexistent");
+        assert!(plan(Tier::Quick, Some(0.0), 1, None, dir).is_err());
+        assert!(plan(Tier::Quick, None, 1, Some(&["T".to_string()]), dir).is_err());
+        let runs = plan(Tier::Quick, Some(2.0), 7, Some(&["a".to_string()]), dir).unwrap();
+        assert_eq!(runs.len(), 1);
+        assert_eq!(runs[0].particles, 4664);
+        assert_eq!(runs[0].spec.output, dir.join("A.mcap"));
+        assert!(runs[0].spec.args.contains(&"7".to_string()));
+        assert_eq!(plan(Tier::Full, None, 1, None, dir).unwrap().len(), 24);
+    }
+}
