@@ -9,5 +9,6 @@
 pub mod error;
 pub mod reproduce;
 pub mod runner;
+pub mod sweep;
 
 pub use error::{CampaignError, Result};

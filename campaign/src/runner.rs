@@ -383,7 +383,8 @@ pub fn run_one(spec: &RunSpec, threads: usize, log_dir: &Path, sim: &Path) -> Re
 /// threads, logging each run's stderr to log_dir/<name>.log; complete ones are skipped. A run
 /// writes into a temporary name and is renamed to `output` only when it succeeded, so a
 /// complete-looking file is never half written; a killed run is continued with
-/// `granrot-sim --resume` next time. Outcomes are in the order of `specs`.
+/// `granrot-sim --resume` next time. Outcomes are in the order of `specs`. With `progress`,
+/// a bar on a terminal stderr, else one line on stderr per finished run.
 pub fn run_local(
     specs: &[RunSpec],
     jobs: usize,
@@ -417,7 +418,18 @@ pub fn run_local(
                     if let Some(b) = &bar {
                         b.inc(1);
                         if let Ok(o) = &r {
-                            if !o.ok {
+                            // A bar on a terminal; one line per run in a log file.
+                            if b.is_hidden() {
+                                eprintln!(
+                                    "[{}/{}] {} {} in {:.0} s: {}",
+                                    b.position(),
+                                    specs.len(),
+                                    o.name,
+                                    short(o),
+                                    o.wall_seconds,
+                                    o.message
+                                );
+                            } else if !o.ok {
                                 b.println(format!("{}: {}", o.name, o.message));
                             }
                             b.set_message(format!("last: {} {}", o.name, short(o)));

@@ -1,0 +1,158 @@
+//! `granrot-sweep`: plan, run (here or on Slurm), follow and collect a phase-diagram sweep.
+
+use anyhow::{Context, Result, bail};
+use campaign::runner;
+use campaign::sweep::Plan;
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Phase-diagram sweeps of granrot-sim: many runs from one TOML description (a base preset
+/// or config, parameters to vary over lists or ranges, seeds per point, turns, what to
+/// record), run on this machine or as a Slurm job array, and collected into one table and
+/// phase-diagram plots. See docs/SWEEP.md for the description's keys.
+///
+/// Everything a sweep writes goes into its output folder (the description's `output`, or
+/// --out, relative to the current directory; default sweep-<name>): points/<run>.toml (the
+/// resolved granrot-sim config of each run), runs/<run>.mcap, logs/<run>.log, plan.json,
+/// slurm/ (job script, job ids, task logs) and collect/ (table and plots).
+#[derive(Parser, Debug)]
+#[command(name = "granrot-sweep", version, about, long_about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Args, Debug, Clone)]
+struct Common {
+    /// The sweep description (TOML).
+    sweep: PathBuf,
+    /// Output folder; overrides the description's `output` key.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Speed of one core for cost estimates [particle-steps per second; default: the
+    /// description's [cost] speed, else 2e6, measured for A-sized drums in docs/PERFORMANCE.md].
+    #[arg(long, value_name = "PS/S")]
+    speed: Option<f64>,
+}
+
+impl Common {
+    fn plan(&self) -> Result<Plan> {
+        if let Some(s) = self.speed
+            && !(s.is_finite() && s > 0.0)
+        {
+            bail!("--speed {s}: give a positive number of particle-steps per second");
+        }
+        Ok(Plan::load(&self.sweep, self.out.as_deref(), self.speed)?)
+    }
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Print the runs, their particle counts and their estimated cost in particle-steps and
+    /// core-hours (from the speed of one core), with each run's current state.
+    Plan {
+        #[command(flatten)]
+        common: Common,
+        /// Runs at a time, for the wall-time estimate.
+        #[arg(short = 'j', long, default_value_t = 1)]
+        jobs: usize,
+        /// Print the plan as JSON instead.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Run the sweep on this machine (skipping complete runs, resuming stopped ones).
+    Run {
+        #[command(flatten)]
+        common: Common,
+        /// Run here (the only runner of this command; `submit` sends the sweep to Slurm).
+        #[arg(long)]
+        local: bool,
+        /// Runs at a time.
+        #[arg(short = 'j', long, default_value_t = 1)]
+        jobs: usize,
+        /// Worker threads per run [default: the description's `threads`, else 1].
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match real_main(cli) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("granrot-sweep: error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn real_main(cli: Cli) -> Result<ExitCode> {
+    match cli.command {
+        Command::Plan { common, jobs, json } => {
+            let plan = common.plan()?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&plan)?);
+            } else {
+                print!("{}", plan.table(jobs));
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Run {
+            common,
+            local,
+            jobs,
+            threads,
+        } => {
+            if !local {
+                bail!(
+                    "say where to run: `granrot-sweep run SWEEP --local -j N` runs here; `granrot-sweep submit SWEEP` sends it to Slurm"
+                );
+            }
+            if jobs == 0 {
+                bail!("-j 0: give at least 1 run at a time");
+            }
+            let plan = common.plan()?;
+            let threads = threads.unwrap_or(plan.threads);
+            if threads == 0 {
+                bail!("--threads 0: give at least 1 thread per run");
+            }
+            plan.write().context("writing the run configs")?;
+            let specs = plan.specs();
+            let todo = specs
+                .iter()
+                .filter(|s| runner::state(s) != runner::RunState::Complete)
+                .count();
+            eprintln!(
+                "granrot-sweep: {}: {} runs, {} to run, {} at a time with {} threads each; logs in {}",
+                plan.name,
+                specs.len(),
+                todo,
+                jobs,
+                threads,
+                plan.log_dir().display()
+            );
+            let outcomes = runner::run_local(&specs, jobs, threads, &plan.log_dir(), true)?;
+            let mut failed = 0;
+            for o in &outcomes {
+                if !o.ok {
+                    eprintln!("granrot-sweep: {} FAILED: {}", o.name, o.message);
+                }
+                failed += usize::from(!o.ok);
+            }
+            let skipped = outcomes.iter().filter(|o| o.skipped).count();
+            eprintln!(
+                "granrot-sweep: {} complete ({} already were), {} not complete",
+                outcomes.len() - failed,
+                skipped,
+                failed
+            );
+            Ok(if failed == 0 {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::FAILURE
+            })
+        }
+    }
+}

@@ -1,0 +1,718 @@
+//! Sweep descriptions: a base (preset and/or config file), parameters to vary over lists or
+//! ranges, seeds per point, turns and recording settings, expanded into one resolved
+//! `granrot-sim` config per run with its estimated cost.
+//!
+//! The varied keys are `granrot-sim` config keys (`sim::params::RunConfig`: the friction
+//! coefficients γ_s of Eq. (3), b, ρ, Ω, L, D, ...); each run's config is checked by
+//! `RunConfig::validate` before anything is written, so a sweep that cannot run is refused
+//! whole. Cost: particle-steps = N × steps (N from the filling rule, `sim::init`), core-hours
+//! = particle-steps / [`DEFAULT_SPEED`] / 3600 unless the description or the command line
+//! gives a measured speed.
+//!
+//! A description (keys and defaults in `docs/SWEEP.md`):
+//!
+//! ```toml
+//! name = "gamma"                 # used in run names and the Slurm job name
+//! output = "sweep-gamma"         # folder for everything the sweep writes (relative to the cwd)
+//! preset = "A"                   # base parameters (optional), then `config` (optional)
+//! turns = 200
+//! seeds = 1                      # a count (seeds 1..=n) or a list [1, 7, 9]
+//! threads = 1                    # worker threads per run
+//! [set]                          # fixed overrides for every run
+//! length = 32
+//! [vary]                         # the grid: every combination of these
+//! gamma_bw = [2, 10]
+//! gamma_sw = { from = 2, to = 10, step = 4 }   # or { from, to, count }
+//! [record]                       # what each run records
+//! frame_every = 10
+//! ```
+
+use crate::error::{CampaignError, Result, io};
+use crate::runner::RunSpec;
+use serde::{Deserialize, Serialize};
+use sim::RunConfig;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Particle-steps per second of one core for A-sized drums, from `docs/PERFORMANCE.md`
+/// (1.98-2.53 M particle-steps/s on one thread). Override with `[cost] speed` or `--speed`.
+pub const DEFAULT_SPEED: f64 = 2.0e6;
+
+/// An axis of the grid: a list of values or a numeric range.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(untagged)]
+enum Axis {
+    List(Vec<toml::Value>),
+    Range {
+        from: f64,
+        to: f64,
+        #[serde(default)]
+        step: Option<f64>,
+        #[serde(default)]
+        count: Option<usize>,
+    },
+}
+
+fn seeds_default() -> Seeds {
+    Seeds::Count(1)
+}
+
+fn threads_default() -> usize {
+    1
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(untagged)]
+enum Seeds {
+    Count(u64),
+    List(Vec<u64>),
+}
+
+/// Slurm settings of a sweep (`[slurm]`); every field is optional.
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SlurmOptions {
+    /// `--partition`.
+    pub partition: Option<String>,
+    /// `--time` of one task (e.g. "02:00:00"); default: 3 x the estimated time, at least 10 min.
+    pub time: Option<String>,
+    /// `--mem` of one task (e.g. "1G").
+    pub mem: Option<String>,
+    /// `--array` throttle: at most this many tasks at once (`%N`).
+    pub max_running: Option<usize>,
+    /// Further `sbatch` options, one per element (e.g. "--account=geo").
+    #[serde(default)]
+    pub extra: Vec<String>,
+    /// Commands run at the start of every task (e.g. "module load ...").
+    #[serde(default)]
+    pub setup: Vec<String>,
+}
+
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Cost {
+    /// Particle-steps per second of one core.
+    speed: Option<f64>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Description {
+    name: Option<String>,
+    output: Option<PathBuf>,
+    preset: Option<String>,
+    config: Option<PathBuf>,
+    turns: f64,
+    #[serde(default = "seeds_default")]
+    seeds: Seeds,
+    #[serde(default = "threads_default")]
+    threads: usize,
+    #[serde(default)]
+    set: toml::Table,
+    #[serde(default)]
+    vary: toml::Table,
+    #[serde(default)]
+    record: toml::Table,
+    #[serde(default)]
+    slurm: SlurmOptions,
+    #[serde(default)]
+    cost: Cost,
+}
+
+/// One run of a sweep.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Point {
+    /// Position in the plan (the Slurm array index).
+    pub index: usize,
+    /// `p<grid point>-s<seed>`, unique in the sweep.
+    pub name: String,
+    /// Index of the grid point (runs with the same parameters and other seeds share it).
+    pub grid_point: usize,
+    pub seed: u64,
+    /// The varied parameters at this point, as written in the description.
+    pub values: BTreeMap<String, toml::Value>,
+    pub particles: usize,
+    pub steps: u64,
+    pub turns: f64,
+    /// The resolved configuration.
+    pub config: RunConfig,
+}
+
+impl Point {
+    pub fn particle_steps(&self) -> f64 {
+        self.particles as f64 * self.steps as f64
+    }
+}
+
+/// A sweep expanded into its runs.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Plan {
+    pub name: String,
+    /// The sweep's folder (absolute).
+    pub dir: PathBuf,
+    /// The varied keys and their values, in grid order.
+    pub axes: Vec<(String, Vec<toml::Value>)>,
+    pub threads: usize,
+    /// Particle-steps per second of one core used for the estimates.
+    pub speed: f64,
+    pub slurm: SlurmOptions,
+    pub points: Vec<Point>,
+}
+
+fn bad(path: &Path, reason: impl Into<String>) -> CampaignError {
+    CampaignError::Description {
+        path: path.to_owned(),
+        reason: reason.into(),
+    }
+}
+
+/// Keys a description may not set through `[set]` or `[vary]`: they have their own keys or
+/// belong to the runner.
+const RESERVED: &[&str] = &["seed", "turns", "threads", "record", "name"];
+
+fn axis_values(path: &Path, key: &str, axis: toml::Value) -> Result<Vec<toml::Value>> {
+    let axis: Axis = axis.try_into().map_err(|e: toml::de::Error| {
+        bad(
+            path,
+            format!(
+                "[vary] {key}: {}; give a list [a, b, ...] or {{ from, to, step }} / {{ from, to, count }}",
+                e.message().trim()
+            ),
+        )
+    })?;
+    let values = match axis {
+        Axis::List(v) => v,
+        Axis::Range {
+            from,
+            to,
+            step,
+            count,
+        } => {
+            if !(from.is_finite() && to.is_finite()) {
+                return Err(bad(path, format!("[vary] {key}: from/to must be numbers")));
+            }
+            let xs: Vec<f64> = match (step, count) {
+                (Some(s), None) => {
+                    if !(s.is_finite() && s > 0.0) || to < from {
+                        return Err(bad(
+                            path,
+                            format!("[vary] {key}: need from <= to and step > 0"),
+                        ));
+                    }
+                    let n = ((to - from) / s + 1e-9).floor() as usize + 1;
+                    if n > 100_000 {
+                        return Err(bad(path, format!("[vary] {key}: {n} values is too many")));
+                    }
+                    (0..n).map(|i| from + i as f64 * s).collect()
+                }
+                (None, Some(n)) if n >= 1 => {
+                    if n == 1 {
+                        vec![from]
+                    } else {
+                        (0..n)
+                            .map(|i| from + (to - from) * i as f64 / (n - 1) as f64)
+                            .collect()
+                    }
+                }
+                _ => {
+                    return Err(bad(
+                        path,
+                        format!("[vary] {key}: give exactly one of step (> 0) or count (>= 1)"),
+                    ));
+                }
+            };
+            // Round away the binary noise of from + i * step (0.30000000000000004).
+            xs.into_iter()
+                .map(|x| toml::Value::Float((x * 1e9).round() / 1e9))
+                .collect()
+        }
+    };
+    if values.is_empty() {
+        return Err(bad(path, format!("[vary] {key}: the list is empty")));
+    }
+    Ok(values)
+}
+
+/// Short text of a TOML value for names, tables and plots (`10`, `2.5`, `capped`).
+pub fn value_text(v: &toml::Value) -> String {
+    match v {
+        toml::Value::String(s) => s.clone(),
+        toml::Value::Float(f) => {
+            let s = format!("{f}");
+            s.strip_suffix(".0").map(str::to_owned).unwrap_or(s)
+        }
+        other => other.to_string(),
+    }
+}
+
+/// A TOML value as a number, for axes of plots (strings and booleans are not numbers).
+pub fn value_number(v: &toml::Value) -> Option<f64> {
+    match v {
+        toml::Value::Float(f) => Some(*f),
+        toml::Value::Integer(i) => Some(*i as f64),
+        _ => None,
+    }
+}
+
+impl Plan {
+    /// Read and expand the description at `path`. `output` overrides its `output` key;
+    /// `speed` its `[cost] speed`.
+    pub fn load(path: &Path, output: Option<&Path>, speed: Option<f64>) -> Result<Plan> {
+        let text = std::fs::read_to_string(path).map_err(io(path))?;
+        let d: Description = toml::from_str(&text)
+            .map_err(|e: toml::de::Error| bad(path, e.message().trim().to_string()))?;
+        let name = d.name.clone().unwrap_or_else(|| {
+            path.file_stem()
+                .map_or("sweep".into(), |s| s.to_string_lossy().into_owned())
+        });
+        if name.is_empty()
+            || !name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+        {
+            return Err(bad(
+                path,
+                format!("name {name:?}: use letters, digits, - and _ only"),
+            ));
+        }
+        if !(d.turns.is_finite() && d.turns > 0.0) {
+            return Err(bad(path, "turns must be a positive number"));
+        }
+        if d.threads == 0 {
+            return Err(bad(
+                path,
+                "threads must be at least 1 (it is the per-run thread count)",
+            ));
+        }
+        let speed = speed.or(d.cost.speed).unwrap_or(DEFAULT_SPEED);
+        if !(speed.is_finite() && speed > 0.0) {
+            return Err(bad(
+                path,
+                "the speed must be a positive number of particle-steps/s",
+            ));
+        }
+        let seeds: Vec<u64> = match &d.seeds {
+            Seeds::Count(0) => return Err(bad(path, "seeds must be at least 1")),
+            Seeds::Count(n) => (1..=*n).collect(),
+            Seeds::List(v) if v.is_empty() => return Err(bad(path, "the seed list is empty")),
+            Seeds::List(v) => v.clone(),
+        };
+        for key in d.set.keys().chain(d.vary.keys()) {
+            if RESERVED.contains(&key.as_str()) {
+                return Err(bad(
+                    path,
+                    format!(
+                        "`{key}` cannot be set or varied; use the top-level turns/seeds/threads keys and the [record] table"
+                    ),
+                ));
+            }
+        }
+        if let Some(k) = d.set.keys().find(|k| d.vary.contains_key(*k)) {
+            return Err(bad(path, format!("`{k}` is both in [set] and [vary]")));
+        }
+        let mut axes = Vec::new();
+        for (k, v) in d.vary.clone() {
+            let values = axis_values(path, &k, v)?;
+            axes.push((k, values));
+        }
+
+        // The base: preset, then config file, then [set] and [record].
+        let mut base =
+            match &d.preset {
+                Some(id) => sim::presets::find(id)
+                    .ok_or_else(|| {
+                        bad(
+                            path,
+                            format!(
+                                "unknown preset `{id}`: use one of A-Y (see `granrot-sim presets`)"
+                            ),
+                        )
+                    })?
+                    .config,
+                None => RunConfig::default(),
+            };
+        if let Some(c) = &d.config {
+            let c = path.parent().unwrap_or(Path::new(".")).join(c);
+            let t = std::fs::read_to_string(&c).map_err(io(&c))?;
+            base = RunConfig::merge_toml(&base, &t).map_err(|e| bad(&c, e.to_string()))?;
+        }
+        let mut fixed = d.set.clone();
+        fixed.insert("record".into(), toml::Value::Table(d.record.clone()));
+        fixed.insert("turns".into(), toml::Value::Float(d.turns));
+        fixed.insert("threads".into(), toml::Value::Integer(d.threads as i64));
+        base = RunConfig::merge_toml(
+            &base,
+            &toml::to_string(&fixed).map_err(|e| bad(path, e.to_string()))?,
+        )
+        .map_err(|e| bad(path, format!("[set]/[record]: {e}")))?;
+
+        let dir = match output.map(Path::to_path_buf).or(d.output.clone()) {
+            Some(p) => p,
+            None => PathBuf::from(format!("sweep-{name}")),
+        };
+        let dir = if dir.is_absolute() {
+            dir
+        } else {
+            std::env::current_dir().map_err(io("."))?.join(dir)
+        };
+
+        // Every combination of the axes (the last axis varies fastest), times the seeds.
+        let mut combos: Vec<BTreeMap<String, toml::Value>> = vec![BTreeMap::new()];
+        for (k, values) in &axes {
+            combos = combos
+                .into_iter()
+                .flat_map(|c| {
+                    values.iter().map(move |v| {
+                        let mut c = c.clone();
+                        c.insert(k.clone(), v.clone());
+                        c
+                    })
+                })
+                .collect();
+        }
+        if combos.len() * seeds.len() > 100_000 {
+            return Err(bad(
+                path,
+                format!(
+                    "{} runs is more than 100,000; narrow the grid",
+                    combos.len() * seeds.len()
+                ),
+            ));
+        }
+        let mut points = Vec::new();
+        for (g, values) in combos.iter().enumerate() {
+            for &seed in &seeds {
+                let mut over: toml::Table = values.clone().into_iter().collect();
+                over.insert("seed".into(), toml::Value::Integer(seed as i64));
+                let pname = format!("p{g:03}-s{seed}");
+                over.insert(
+                    "name".into(),
+                    toml::Value::String(format!("{name}-{pname}")),
+                );
+                let text = toml::to_string(&over).map_err(|e| bad(path, e.to_string()))?;
+                let config = RunConfig::merge_toml(&base, &text)
+                    .map_err(|e| bad(path, format!("run {pname} ({}): {e}", describe(values))))?;
+                config
+                    .validate()
+                    .map_err(|e| bad(path, format!("run {pname} ({}): {e}", describe(values))))?;
+                points.push(Point {
+                    index: points.len(),
+                    name: pname,
+                    grid_point: g,
+                    seed,
+                    values: values.clone(),
+                    particles: sim::init::particle_count(&config),
+                    steps: config.total_steps(),
+                    turns: config.turns,
+                    config,
+                });
+            }
+        }
+        Ok(Plan {
+            name,
+            dir,
+            axes,
+            threads: d.threads,
+            speed,
+            slurm: d.slurm,
+            points,
+        })
+    }
+
+    /// The folder of the resolved per-run configs.
+    pub fn config_dir(&self) -> PathBuf {
+        self.dir.join("points")
+    }
+
+    /// The folder of the run files.
+    pub fn run_dir(&self) -> PathBuf {
+        self.dir.join("runs")
+    }
+
+    /// The folder of the per-run logs.
+    pub fn log_dir(&self) -> PathBuf {
+        self.dir.join("logs")
+    }
+
+    pub fn config_path(&self, p: &Point) -> PathBuf {
+        self.config_dir().join(format!("{}.toml", p.name))
+    }
+
+    pub fn output_path(&self, p: &Point) -> PathBuf {
+        self.run_dir().join(format!("{}.mcap", p.name))
+    }
+
+    /// The runner's view of one point: `granrot-sim --config points/<name>.toml`.
+    pub fn spec(&self, p: &Point) -> RunSpec {
+        RunSpec {
+            name: p.name.clone(),
+            output: self.output_path(p),
+            args: vec![
+                "--config".into(),
+                self.config_path(p).to_string_lossy().into_owned(),
+            ],
+            turns: p.turns,
+        }
+    }
+
+    pub fn specs(&self) -> Vec<RunSpec> {
+        self.points.iter().map(|p| self.spec(p)).collect()
+    }
+
+    /// Estimated core-seconds of one point at the plan's speed.
+    pub fn core_seconds(&self, p: &Point) -> f64 {
+        p.particle_steps() / self.speed
+    }
+
+    /// Write every point's resolved config (`points/<name>.toml`) and the plan
+    /// (`plan.json`, read by Slurm tasks). A config that exists with other contents is
+    /// refused: the sweep description changed under existing runs.
+    pub fn write(&self) -> Result<()> {
+        let cdir = self.config_dir();
+        std::fs::create_dir_all(&cdir).map_err(io(&cdir))?;
+        for p in &self.points {
+            let path = self.config_path(p);
+            let text = format!(
+                "# granrot sweep {} run {}: {}\n{}",
+                self.name,
+                p.name,
+                describe(&p.values),
+                toml::to_string(&p.config).map_err(|e| CampaignError::Invalid(e.to_string()))?
+            );
+            match std::fs::read_to_string(&path) {
+                Ok(old) if old == text => continue,
+                // Only the length changed: the runner continues the run to the new turn.
+                Ok(old) if only_turns_differ(&old, &p.config) => {
+                    write_atomic(&path, text.as_bytes())?
+                }
+                Ok(_)
+                    if self.output_path(p).exists()
+                        || crate::runner::partial_path(&self.output_path(p)).exists() =>
+                {
+                    return Err(CampaignError::Invalid(format!(
+                        "{} differs from what the description now gives, and run {} has files; \
+                         use another output folder for a changed sweep (or delete {})",
+                        path.display(),
+                        p.name,
+                        self.output_path(p).display()
+                    )));
+                }
+                _ => write_atomic(&path, text.as_bytes())?,
+            }
+        }
+        let json = serde_json::to_string_pretty(self)
+            .map_err(|e| CampaignError::Invalid(e.to_string()))?;
+        write_atomic(&self.dir.join("plan.json"), json.as_bytes())
+    }
+
+    /// Read back a plan written by [`Plan::write`].
+    pub fn read(path: &Path) -> Result<Plan> {
+        let text = std::fs::read_to_string(path).map_err(io(path))?;
+        serde_json::from_str(&text).map_err(|e| bad(path, format!("not a sweep plan: {e}")))
+    }
+}
+
+/// The config text `old` describes `new` but for its number of turns.
+fn only_turns_differ(old: &str, new: &RunConfig) -> bool {
+    RunConfig::merge_toml(&RunConfig::default(), old).is_ok_and(|o| {
+        RunConfig {
+            turns: new.turns,
+            ..o
+        } == *new
+    })
+}
+
+/// `gamma_bb=2 gamma_ss=10`.
+pub fn describe(values: &BTreeMap<String, toml::Value>) -> String {
+    if values.is_empty() {
+        return "base parameters".into();
+    }
+    values
+        .iter()
+        .map(|(k, v)| format!("{k}={}", value_text(v)))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// Short word for a run's state.
+pub fn state_word(s: &crate::runner::RunState) -> &'static str {
+    match s {
+        crate::runner::RunState::Complete => "complete",
+        crate::runner::RunState::Resumable { .. } => "resumable",
+        crate::runner::RunState::Missing => "missing",
+    }
+}
+
+/// Hours and minutes, `3 h 05 min`, or seconds under a minute.
+pub fn duration_text(seconds: f64) -> String {
+    if seconds < 60.0 {
+        return format!("{seconds:.0} s");
+    }
+    let m = (seconds / 60.0).round() as u64;
+    if m < 60 {
+        format!("{m} min")
+    } else {
+        format!("{} h {:02} min", m / 60, m % 60)
+    }
+}
+
+impl Plan {
+    /// The table `granrot-sweep plan` prints: one line per run with its varied values, N,
+    /// steps, particle-steps, estimated core-hours and current state, then the totals and
+    /// the wall time on `jobs` cores.
+    pub fn table(&self, jobs: usize) -> String {
+        use std::fmt::Write;
+        let mut s = String::new();
+        let grid = self
+            .points
+            .iter()
+            .map(|p| p.grid_point)
+            .max()
+            .map_or(0, |g| g + 1);
+        let _ = writeln!(
+            s,
+            "sweep {}: {} runs ({} grid points x {} seeds), {} threads each, in {}",
+            self.name,
+            self.points.len(),
+            grid,
+            self.points.len() / grid.max(1),
+            self.threads,
+            self.dir.display()
+        );
+        let _ = write!(s, "{:<12} {:>5}", "run", "seed");
+        for (k, _) in &self.axes {
+            let _ = write!(s, " {:>10}", k);
+        }
+        let _ = writeln!(
+            s,
+            " {:>7} {:>9} {:>9} {:>15} {:>8}  state",
+            "N", "turns", "steps", "particle-steps", "core-h"
+        );
+        let mut total = 0.0;
+        let mut todo = 0.0;
+        for p in &self.points {
+            let st = crate::runner::state(&self.spec(p));
+            let _ = write!(s, "{:<12} {:>5}", p.name, p.seed);
+            for (k, _) in &self.axes {
+                let v = p.values.get(k).map_or(String::new(), value_text);
+                let _ = write!(s, " {:>10}", v);
+            }
+            let cs = self.core_seconds(p);
+            total += cs;
+            if st != crate::runner::RunState::Complete {
+                todo += cs;
+            }
+            let _ = writeln!(
+                s,
+                " {:>7} {:>9} {:>9} {:>15.3e} {:>8.3}  {}",
+                p.particles,
+                p.turns,
+                p.steps,
+                p.particle_steps(),
+                cs / 3600.0,
+                state_word(&st)
+            );
+        }
+        let ps: f64 = self.points.iter().map(Point::particle_steps).sum();
+        let jobs = jobs.max(1);
+        let _ = writeln!(
+            s,
+            "total: {:.3e} particle-steps, {:.2} core-hours at {:.2} M particle-steps/s per core \
+             (still to run: {:.2} core-hours, about {} of wall time with {} runs at a time)",
+            ps,
+            total / 3600.0,
+            self.speed / 1e6,
+            todo / 3600.0,
+            duration_text(todo / (jobs.min(self.points.len().max(1)) as f64)),
+            jobs
+        );
+        s
+    }
+}
+
+/// Write through a temporary file and rename, so readers never see half a file.
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(io(dir))?;
+    }
+    let tmp = path.with_extension(format!(
+        "{}.tmp{}",
+        path.extension()
+            .map_or(String::new(), |e| e.to_string_lossy().into_owned()),
+        std::process::id()
+    ));
+    std::fs::write(&tmp, bytes).map_err(io(&tmp))?;
+    std::fs::rename(&tmp, path).map_err(io(path))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plan(text: &str) -> Result<Plan> {
+        let dir = std::env::temp_dir().join(format!(
+            "granrot-sweep-test-{}-{}",
+            std::process::id(),
+            text.len()
+        ));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("s.toml");
+        std::fs::write(&p, text).unwrap();
+        let r = Plan::load(&p, Some(&dir.join("out")), None);
+        let _ = std::fs::remove_dir_all(&dir);
+        r
+    }
+
+    #[test]
+    fn grid_points_seeds_and_values() {
+        let p = plan(
+            "preset = \"A\"\nturns = 2\nseeds = 2\n[set]\nlength = 12\ndiameter = 10\n[vary]\ngamma_bw = [2, 10]\ngamma_sw = { from = 2, to = 10, count = 3 }\n",
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(p.points.len(), 2 * 3 * 2);
+        let last = p.points.last().unwrap();
+        assert_eq!(last.name, "p005-s2");
+        assert_eq!(last.config.gamma_bw, 10.0);
+        assert_eq!(last.config.gamma_sw, 10.0);
+        assert_eq!(last.config.seed, 2);
+        assert_eq!(last.config.length, 12.0);
+        assert_eq!(p.points[2].config.gamma_sw, 6.0);
+        // A's other parameters are kept.
+        assert_eq!(last.config.gamma_bb, 10.0);
+        assert_eq!(
+            last.steps,
+            (2.0 * last.config.steps_per_turn()).round() as u64
+        );
+        assert!(last.particles > 100);
+    }
+
+    #[test]
+    fn bad_descriptions_are_refused_with_the_reason() {
+        for (text, needle) in [
+            ("turns = 2\n[vary]\ngama_bw = [1]\n", "gama_bw"),
+            ("turns = 2\n[vary]\ngamma_bw = []\n", "empty"),
+            (
+                "turns = 2\n[vary]\ngamma_bw = { from = 1, to = 3 }\n",
+                "exactly one",
+            ),
+            ("turns = 2\n[set]\nseed = 3\n", "cannot be set"),
+            ("turns = -1\n", "positive"),
+            ("turns = 2\nseeds = 0\n", "at least 1"),
+            ("preset = \"Z\"\nturns = 2\n", "unknown preset"),
+            ("turns = 2\n[vary]\nlength = [12, -4]\n", "p001-s1"),
+            ("turns = 2\nbogus = 1\n", "bogus"),
+        ] {
+            let e = plan(text)
+                .err()
+                .unwrap_or_else(|| panic!("{text:?} accepted"));
+            assert!(e.to_string().contains(needle), "{text:?}: {e}");
+        }
+    }
+
+    #[test]
+    fn values_print_as_written() {
+        assert_eq!(value_text(&toml::Value::Float(10.0)), "10");
+        assert_eq!(value_text(&toml::Value::Float(2.5)), "2.5");
+        assert_eq!(value_text(&toml::Value::String("capped".into())), "capped");
+    }
+}
