@@ -9,6 +9,7 @@
 pub mod error;
 pub mod reproduce;
 pub mod runner;
+pub mod slurm;
 pub mod sweep;
 
 pub use error::{CampaignError, Result};

@@ -1,8 +1,8 @@
 //! `granrot-sweep`: plan, run (here or on Slurm), follow and collect a phase-diagram sweep.
 
 use anyhow::{Context, Result, bail};
-use campaign::runner;
 use campaign::sweep::Plan;
+use campaign::{runner, slurm};
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -74,6 +74,36 @@ enum Command {
         /// Worker threads per run [default: the description's `threads`, else 1].
         #[arg(long)]
         threads: Option<usize>,
+    },
+    /// Submit the runs that are neither complete nor queued to Slurm as one job array
+    /// (`sbatch --array`), one task per run; a second submit retries failed and timed-out
+    /// runs (a timed-out run resumes from its checkpoint). Task logs: slurm/logs/ and logs/.
+    Submit {
+        #[command(flatten)]
+        common: Common,
+        /// Write the configs and the job script, print what would be submitted, submit nothing.
+        #[arg(long)]
+        dry_run: bool,
+        /// The sbatch program to call.
+        #[arg(long, default_value = "sbatch")]
+        sbatch: String,
+    },
+    /// The state of every run, from its files, `squeue` and `sacct` (or the job-completion
+    /// file when sacct has no data).
+    Status {
+        #[command(flatten)]
+        common: Common,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Run one run of a written plan (what each Slurm array task calls).
+    #[command(hide = true)]
+    Task {
+        /// plan.json in the sweep folder.
+        plan: PathBuf,
+        /// The run's index in the plan ($SLURM_ARRAY_TASK_ID).
+        index: usize,
     },
 }
 
@@ -149,6 +179,52 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
                 failed
             );
             Ok(if failed == 0 {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::FAILURE
+            })
+        }
+        Command::Submit {
+            common,
+            dry_run,
+            sbatch,
+        } => {
+            let plan = common.plan()?;
+            let me = std::env::current_exe().context("locating granrot-sweep itself")?;
+            let sim = runner::sim_binary()?;
+            let sub = slurm::submit(&plan, &me, &sim, &sbatch, dry_run)?;
+            println!("{}", slurm::describe_submission(&plan, &sub, dry_run));
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Status { common, json } => {
+            let plan = common.plan()?;
+            let st = slurm::status(&plan);
+            if json {
+                println!("{}", serde_json::to_string_pretty(&st)?);
+            } else {
+                print!("{}", st.table());
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Task { plan, index } => {
+            let plan = Plan::read(&plan)?;
+            let point = plan.points.get(index).with_context(|| {
+                format!(
+                    "index {index} is not in the plan ({} runs, 0-{})",
+                    plan.points.len(),
+                    plan.points.len().saturating_sub(1)
+                )
+            })?;
+            let sim = runner::sim_binary()?;
+            let o = runner::run_one(&plan.spec(point), plan.threads, &plan.log_dir(), &sim)?;
+            eprintln!(
+                "granrot-sweep task {index} ({}): {} in {:.0} s: {}",
+                o.name,
+                if o.ok { "ok" } else { "FAILED" },
+                o.wall_seconds,
+                o.message
+            );
+            Ok(if o.ok {
                 ExitCode::SUCCESS
             } else {
                 ExitCode::FAILURE
