@@ -340,6 +340,12 @@ impl<R: Real> Engine<R> {
     pub fn neighbor_entries(&self) -> usize {
         self.nbl.len()
     }
+    /// Largest relative overlap `1 − r/d_ij` over the contacts of the last force evaluation
+    /// (pairs and walls; what the stability guard compares with `max_overlap`), 0 if none
+    /// overlap.
+    pub fn last_max_overlap(&self) -> f64 {
+        (1.0 - self.last.min_ratio2.f64().sqrt()).max(0.0)
+    }
     /// Bytes of particle state and neighbour structures.
     pub fn memory_bytes(&self) -> usize {
         let v = std::mem::size_of::<Vec3<R>>();

@@ -7,6 +7,7 @@
 //! Runs are described by [`params::RunConfig`], from [`presets`] (Table I) or by hand, and
 //! start from [`init`].
 
+pub mod audit;
 pub mod bench;
 pub mod contact;
 pub mod container;
