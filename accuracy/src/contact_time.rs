@@ -1,0 +1,79 @@
+//! The contact time t_c of the WCA repulsion (Eq. (1)) with normal damping (Eq. (2)): a
+//! head-on collision of two grains of diameter `d` (mass d³ each, reduced mass d³/2),
+//! integrated with a step far below any the engine uses, through [`sim::contact::contact`].
+//!
+//! The WCA force is soft, so t_c falls with the impact speed (the grains get closer, where
+//! the force is stiffer); the timestep is judged against t_c at the fastest typical impacts.
+
+use sim::contact::{self, CUTOFF_FACTOR, Coefficients};
+use sim::vec::Vec3;
+
+/// One collision: time in range, restitution, closest approach in units of `d`.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Collision {
+    pub speed: f64,
+    pub contact_time: f64,
+    pub restitution: f64,
+    pub closest: f64,
+    /// Largest relative overlap `1 − r_min/d` (0 if the grains never reach r = d).
+    pub max_overlap: f64,
+}
+
+/// Head-on collision of two equal grains of diameter `d` approaching at `speed`.
+pub fn collision(d: f64, gamma_n: f64, speed: f64) -> Collision {
+    let mu = 0.5 * d * d * d;
+    let c = Coefficients {
+        gamma_n,
+        gamma_s: 0.0,
+        mu: 0.0,
+    };
+    let rc = CUTOFF_FACTOR * d;
+    let h = 1e-6 * d;
+    let (mut r, mut rd, mut t, mut rmin) = (rc, -speed, 0.0, rc);
+    // Semi-implicit Euler at h ≪ t_c; the force is evaluated at the current r and ṙ.
+    loop {
+        let f = contact::contact(
+            Vec3::new(r, 0.0, 0.0),
+            r * r,
+            d,
+            Vec3::new(rd, 0.0, 0.0),
+            Vec3::zero(),
+            c,
+        )
+        .force
+        .x;
+        rd += f / mu * h;
+        r += rd * h;
+        t += h;
+        rmin = rmin.min(r);
+        if r >= rc || t > 100.0 {
+            break;
+        }
+    }
+    Collision {
+        speed,
+        contact_time: t,
+        restitution: rd / speed,
+        closest: rmin / d,
+        max_overlap: (1.0 - rmin / d).max(0.0),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn contact_time_falls_with_speed_and_matches_the_peer_script() {
+        // bench/peers/contact_time.py: t_c 0.296 at v = 0.5 and 0.161 at v = 4 (d = 1, γ_n = 5).
+        let slow = collision(1.0, 5.0, 0.5);
+        let fast = collision(1.0, 5.0, 4.0);
+        assert!((slow.contact_time - 0.296).abs() < 0.003, "{slow:?}");
+        assert!((fast.contact_time - 0.161).abs() < 0.003, "{fast:?}");
+        assert!(fast.closest < slow.closest);
+        assert!(slow.restitution > 0.0 && slow.restitution < 1.0);
+        // Without damping the collision is elastic.
+        let elastic = collision(1.0, 0.0, 2.0);
+        assert!((elastic.restitution - 1.0).abs() < 1e-3, "{elastic:?}");
+    }
+}

@@ -1,0 +1,373 @@
+//! What the study writes: `results.json` (everything), `settings.csv` (one row per
+//! setting), `table.md` (the tables of docs/ACCURACY.md) and the PNG charts.
+//! Everything is computed before the first file is written, and each file is written under
+//! a temporary name and renamed, so an interrupted write leaves no half file.
+
+use crate::charts;
+use crate::error::{AccuracyError, Result};
+use crate::study::Report;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+fn fmt(x: f64, digits: usize) -> String {
+    if !x.is_finite() {
+        return "-".into();
+    }
+    if x != 0.0 && (x.abs() < 1e-3 || x.abs() >= 1e5) {
+        format!("{x:.*e}", digits.saturating_sub(1))
+    } else {
+        format!("{x:.*}", digits)
+    }
+}
+
+fn err(x: f64) -> String {
+    if !x.is_finite() {
+        "-".into()
+    } else if x == 0.0 {
+        "0".into()
+    } else {
+        format!("{x:.1e}")
+    }
+}
+
+/// The markdown tables.
+pub fn markdown(rep: &Report) -> String {
+    let o = &rep.options;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "Scene: {} ({} grains, D = {}, periodic), settled {} turns at dt {} (f64), then each \
+         setting runs {} turns from that state, sampled every {} turn. One thread. Load \
+         average {}. Study wall time {:.0} s.\n",
+        o.scene.name,
+        rep.particles,
+        o.scene.diameter,
+        o.settle_turns,
+        o.default_dt,
+        o.measure_turns,
+        o.sample_turns,
+        rep.load_average.as_deref().unwrap_or("unknown"),
+        rep.wall_seconds
+    );
+    let _ = writeln!(
+        s,
+        "**Cost and observables** (cost: median of {} interleaved timings of {} steps each; \
+         T = granular temperature, E_rot per grain, slope in degrees, overlaps relative, \
+         var' = growth per turn of the axial concentration variance, P in energy per time):\n",
+        o.repeats, o.timing_steps
+    );
+    s.push_str("| setting | M p-steps/s | turns/h | T | E_rot | slope | max ov | mean ov | var' | P_wall | -P_diss/P_wall | balance residual |\n");
+    s.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for r in &rep.rows {
+        let mut label = r.label.clone();
+        if r.is_default {
+            label.push_str(" **(default)**");
+        }
+        if r.is_reference {
+            label.push_str(" (reference)");
+        }
+        let c = &r.cost;
+        match (&r.observables, &r.failure) {
+            (Some(v), _) => {
+                let _ = writeln!(
+                    s,
+                    "| {label} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                    fmt(c.particle_steps_per_second / 1e6, 2),
+                    fmt(c.turns_per_hour, 0),
+                    fmt(v.temperature, 4),
+                    fmt(v.rotational_energy, 4),
+                    fmt(v.slope_deg, 2),
+                    fmt(v.max_overlap, 3),
+                    fmt(v.mean_overlap, 4),
+                    fmt(v.variance_growth, 5),
+                    fmt(v.wall_power, 1),
+                    fmt(-v.dissipation / v.wall_power, 3),
+                    fmt(v.balance_residual, 3),
+                );
+            }
+            (None, f) => {
+                let _ = writeln!(
+                    s,
+                    "| {label} | {} | {} | stopped: {} |||||||||",
+                    fmt(c.particle_steps_per_second / 1e6, 2),
+                    fmt(c.turns_per_hour, 0),
+                    f.as_deref().unwrap_or("?")
+                );
+            }
+        }
+    }
+    s.push_str("\n**Relative errors against the reference** (smallest dt, f64); *twin* is the default setting against its twin (one grain 1e-9 faster at the start), the standard errors come from 5 consecutive blocks of the reference's samples; *pass* = every error within its tolerance or within ");
+    let _ = write!(
+        s,
+        "{}x the noise, the larger of twin and standard errors:\n\n",
+        o.tolerances.noise_factor
+    );
+    s.push_str("| setting | T | E_rot | slope | max ov | mean ov | var' | bit-identical to default | pass |\n");
+    s.push_str("|---|---|---|---|---|---|---|---|---|\n");
+    let t = &o.tolerances;
+    let _ = writeln!(
+        s,
+        "| *tolerance* | {} | {} | {} | {} | {} | {} | | |",
+        t.temperature,
+        t.rotational_energy,
+        t.slope,
+        t.max_overlap,
+        t.mean_overlap,
+        t.variance_growth
+    );
+    for (name, e) in [
+        ("twin", rep.twin),
+        ("2 std. errors of the reference", rep.reference_stderr),
+        ("noise (larger of the two)", rep.noise),
+    ] {
+        if let Some(n) = e {
+            let v = n.values();
+            let _ = writeln!(
+                s,
+                "| *{name}* | {} | {} | {} | {} | {} | {} | | |",
+                err(v[0]),
+                err(v[1]),
+                err(v[2]),
+                err(v[3]),
+                err(v[4]),
+                err(v[5])
+            );
+        }
+    }
+
+    for r in &rep.rows {
+        let Some(e) = r.errors else { continue };
+        let v = e.values();
+        let _ = writeln!(
+            s,
+            "| {}{} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            r.label,
+            if r.is_default { " **(default)**" } else { "" },
+            err(v[0]),
+            err(v[1]),
+            err(v[2]),
+            err(v[3]),
+            err(v[4]),
+            err(v[5]),
+            r.identical_to_default
+                .map_or("", |b| if b { "yes" } else { "no" }),
+            r.passes.map_or("", |b| if b { "yes" } else { "no" }),
+        );
+    }
+    if let Some(d) = rep.twin_divergence {
+        let _ = writeln!(
+            s,
+            "\nThe twin's largest coordinate difference from the default run at the end: {} ({}).\n",
+            err(d),
+            if d > 0.1 {
+                "the trajectories have decorrelated, so the twin measures chance"
+            } else {
+                "the trajectories have not decorrelated yet, so the twin underestimates chance; the standard errors bound it"
+            }
+        );
+    }
+    s.push_str("\n**Contact time of the WCA force** (head-on, two d = 1 grains, γ_n = ");
+    let _ = writeln!(s, "{}):\n", o.scene.gamma_n);
+    s.push_str("| impact speed | t_c | restitution | closest r/d | steps per contact at dt 0.005 |\n|---|---|---|---|---|\n");
+    for c in &rep.collisions {
+        let _ = writeln!(
+            s,
+            "| {} | {:.3} | {:.2} | {:.3} | {:.0} |",
+            c.speed,
+            c.contact_time,
+            c.restitution,
+            c.closest,
+            c.contact_time / 0.005
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n**Stability scan** (from the settled bed: driven {} turns with the guard loosened to 0.99; \
+         undriven and damped {} turn times; energies in units of the bed's kinetic energy at the \
+         start; t_c at the fastest impact speed listed):\n",
+        o.stability_turns, o.audit_turns
+    );
+    s.push_str("| dt | t_c/dt | driven max overlap | driven stopped | undriven net dE | undriven largest rise | guard (0.4) passes | energy grows | usable |\n|---|---|---|---|---|---|---|---|---|\n");
+    for r in &rep.stability {
+        let _ = writeln!(
+            s,
+            "| {} | {:.1} | {:.3} | {} | {} | {} | {} | {} | {} |",
+            r.dt,
+            r.steps_per_contact,
+            r.driven_max_overlap,
+            r.driven_failure.as_deref().unwrap_or("no"),
+            r.undriven_failure
+                .as_deref()
+                .map_or_else(|| fmt(r.undriven_net, 3), |f| format!("stopped: {f}")),
+            fmt(r.undriven_largest_rise, 3),
+            if r.guard_passes { "yes" } else { "no" },
+            if r.energy_grows { "yes" } else { "no" },
+            if r.usable { "yes" } else { "**no**" },
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n**Energy audit** (dissipation off, drum still, from the settled bed, {} turn time(s) = {:.2} time units):\n",
+        o.audit_turns,
+        o.audit_turns * std::f64::consts::TAU / o.scene.omega.abs()
+    );
+    s.push_str(
+        "| dt | max abs(E(t)-E(0)) per grain | net drift per grain per turn |\n|---|---|---|\n",
+    );
+    for a in &rep.audit {
+        match &a.failure {
+            None => {
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} |",
+                    a.dt,
+                    err(a.worst_per_grain),
+                    err(a.drift_per_grain_per_turn)
+                );
+            }
+            Some(f) => {
+                let _ = writeln!(s, "| {} | stopped: {f} | |", a.dt);
+            }
+        }
+    }
+    if let Some(f) = rep.drift_fit {
+        let _ = writeln!(
+            s,
+            "\nFitted exponent (dt <= {}, {} points): **{:.2} ± {:.2}**.",
+            o.audit_fit_max_dt, f.points, f.exponent, f.exponent_stderr
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n**Frame precision** ({} frames: {} of the default run and one segregated start; band counts of the exact frames {:?}):\n",
+        rep.precision.first().map_or(0, |p| p.frames),
+        rep.precision
+            .first()
+            .map_or(0, |p| p.frames.saturating_sub(1)),
+        rep.precision_band_counts
+    );
+    s.push_str("| precision | keyframe bytes/particle | encode ns/particle | max position error | max abs(dc) | rms dc | band count changes | slope change (deg) |\n|---|---|---|---|---|---|---|---|\n");
+    for p in &rep.precision {
+        let _ = writeln!(
+            s,
+            "| {}{} | {:.2} | {:.0} | {} | {} | {} | {} | {} |",
+            p.precision,
+            if p.precision == o.default_precision {
+                " **(default)**"
+            } else {
+                ""
+            },
+            p.bytes_per_particle,
+            p.encode_ns_per_particle,
+            err(p.max_position_error),
+            err(p.max_concentration_change),
+            err(p.rms_concentration_change),
+            p.band_count_mismatches,
+            err(p.slope_change_deg),
+        );
+    }
+    let c = &rep.choice;
+    let _ = writeln!(
+        s,
+        "\n**Chosen by the tolerances:** dt {}, skin {}, arithmetic {:?} (f32 passes: {:?}, speed-up {}), \
+         precision {}; stability: largest usable dt {}, first unusable {}.",
+        c.dt.map_or("none".into(), |x| x.to_string()),
+        c.skin,
+        c.arithmetic,
+        c.f32_passes,
+        c.f32_speedup.map_or("-".into(), |x| format!("{x:.2}x")),
+        c.precision.map_or("none".into(), |x| x.to_string()),
+        c.stability_limit.map_or("none".into(), |x| x.to_string()),
+        c.first_unusable
+            .map_or("none (all usable)".into(), |x| x.to_string()),
+    );
+    s
+}
+
+/// One CSV row per setting.
+pub fn csv(rep: &Report) -> String {
+    let mut s = String::from(
+        "knob,dt,skin,arithmetic,default,reference,particle_steps_per_second,turns_per_hour,\
+         temperature,rotational_energy,slope_deg,max_overlap,mean_overlap,variance_growth,\
+         wall_power,dissipation,energy_rate,err_temperature,err_rotational_energy,err_slope,\
+         err_max_overlap,err_mean_overlap,err_variance_growth,failure\n",
+    );
+    for r in &rep.rows {
+        let o = r.observables.unwrap_or_default();
+        let e = r.errors.unwrap_or_default().values();
+        let v = [
+            r.cost.particle_steps_per_second,
+            r.cost.turns_per_hour,
+            o.temperature,
+            o.rotational_energy,
+            o.slope_deg,
+            o.max_overlap,
+            o.mean_overlap,
+            o.variance_growth,
+            o.wall_power,
+            o.dissipation,
+            o.energy_rate,
+        ];
+        let _ = write!(
+            s,
+            "{:?},{},{},{:?},{},{}",
+            r.setting.knob,
+            r.setting.dt,
+            r.setting.skin,
+            r.setting.arithmetic,
+            r.is_default,
+            r.is_reference
+        );
+        for x in v.iter().chain(e.iter()) {
+            let _ = write!(s, ",{x}");
+        }
+        let _ = writeln!(
+            s,
+            ",\"{}\"",
+            r.failure.as_deref().unwrap_or("").replace('"', "'")
+        );
+    }
+    s
+}
+
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = path.with_extension("part");
+    let werr = |why: std::io::Error| AccuracyError::Write {
+        path: path.display().to_string(),
+        why: why.to_string(),
+    };
+    std::fs::write(&tmp, bytes).map_err(werr)?;
+    std::fs::rename(&tmp, path).map_err(werr)
+}
+
+/// Write every output of the study into `dir` (created if missing); returns the paths.
+pub fn write_all(rep: &Report, dir: &Path) -> Result<Vec<PathBuf>> {
+    let json = serde_json::to_vec_pretty(rep).map_err(|e| AccuracyError::Write {
+        path: "results.json".into(),
+        why: e.to_string(),
+    })?;
+    let files: Vec<(&str, Vec<u8>)> = vec![
+        ("results.json", json),
+        ("settings.csv", csv(rep).into_bytes()),
+        ("table.md", markdown(rep).into_bytes()),
+        (
+            "accuracy-error-vs-cost.png",
+            charts::error_vs_cost(rep)?.to_png()?,
+        ),
+        ("accuracy-skin.png", charts::skin(rep).to_png()?),
+        ("accuracy-precision.png", charts::precision(rep).to_png()?),
+        ("accuracy-stability.png", charts::stability(rep).to_png()?),
+        ("accuracy-energy.png", charts::energy(rep).to_png()?),
+    ];
+    std::fs::create_dir_all(dir).map_err(|e| AccuracyError::Write {
+        path: dir.display().to_string(),
+        why: e.to_string(),
+    })?;
+    let mut out = Vec::new();
+    for (name, bytes) in files {
+        let p = dir.join(name);
+        write_atomic(&p, &bytes)?;
+        out.push(p);
+    }
+    Ok(out)
+}

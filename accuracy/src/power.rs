@@ -1,0 +1,184 @@
+//! The energy balance of the model in steady rotation: the power the turning wall puts into
+//! the grains and the power the contacts dissipate, evaluated with the one force law
+//! [`sim::contact::contact`] on a snapshot (positions, full-step velocities and spins).
+//!
+//! With `E = K_t + K_r + U` (U: gravity plus the WCA potential of Eq. (1)), every contact's
+//! power on its grains, `F·v_rel + τ_i·ω_i + τ_j·ω_j` with the torques `τ = I α =
+//! −(d/2) r̂ × f_s` of the paper's `m d α = −r̂ × f_s / κ`, splits into the conservative
+//! part `f_v·v_rel` (it changes U), and, for a wall contact, the work of the moving wall
+//! `F·(Ω s)` (Sec. II: wall velocity Ω s); what remains is dissipation by normal damping
+//! (Eq. (2)) and sliding friction (Eq. (3)). So `dE/dt = P_wall + P_diss` exactly in
+//! continuous time; the time average of `dE/dt` is 0 in steady rotation, and what is left
+//! of `P_wall + P_diss` measures the integrator's error and the sampling noise.
+
+use sim::contact::{self, Coefficients};
+use sim::container::Container;
+use sim::init::BIG;
+use sim::neighbor::{Bounds, NeighborList, min_image};
+use sim::params::RunConfig;
+use sim::vec::Vec3;
+
+/// Power input by the wall and power of the dissipative forces (negative), in energy per
+/// time unit, at one instant.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Power {
+    pub wall_input: f64,
+    pub dissipation: f64,
+}
+
+/// One snapshot of a run, in f64 and particle-id order.
+pub struct Snapshot<'a> {
+    pub species: &'a [u8],
+    pub diameters: &'a [f64],
+    pub positions: &'a [[f64; 3]],
+    pub velocities: &'a [[f64; 3]],
+    pub spins: &'a [[f64; 3]],
+}
+
+fn v3(a: [f64; 3]) -> Vec3<f64> {
+    Vec3::new(a[0], a[1], a[2])
+}
+
+/// `P_wall` and `P_diss` of a snapshot of a run of `cfg`.
+pub fn power(cfg: &RunConfig, s: &Snapshot) -> Power {
+    let n = s.positions.len();
+    let fr = cfg.friction();
+    let coef = |g: f64, mu: f64| Coefficients {
+        gamma_n: cfg.gamma_n,
+        gamma_s: g,
+        mu,
+    };
+    let container = Container::<f64> {
+        half_diameter: 0.5 * cfg.diameter,
+        half_length: 0.5 * cfg.length,
+        capped: !cfg.periodic(),
+        omega: cfg.omega,
+    };
+    let pos: Vec<Vec3<f64>> = s.positions.iter().map(|&p| v3(p)).collect();
+    let mut nbl = NeighborList::default();
+    let bounds = Bounds {
+        diameter: cfg.diameter,
+        length: cfg.length,
+        periodic: cfg.periodic(),
+    };
+    nbl.build(&pos, s.diameters, bounds, 0.0);
+    let (period, half) = (cfg.length, 0.5 * cfg.length);
+    let sp = |i: usize| s.species[i].min(BIG) as usize;
+    let mut p = Power::default();
+    for i in 0..n {
+        let (pi, vi, wi, di) = (pos[i], v3(s.velocities[i]), v3(s.spins[i]), s.diameters[i]);
+        for &j in nbl.of(i) {
+            let j = j as usize;
+            let mut r = pi - pos[j];
+            if cfg.periodic() {
+                r.y = min_image(r.y, period, half);
+            }
+            let r2 = r.norm2();
+            let dj = s.diameters[j];
+            let dij = 0.5 * (di + dj);
+            if !contact::in_range(r2, dij) {
+                continue;
+            }
+            let c = coef(fr.gamma_pp[sp(i)][sp(j)], fr.mu_pp[sp(i)][sp(j)]);
+            let (vj, wj) = (v3(s.velocities[j]), v3(s.spins[j]));
+            let vrel = vi - vj;
+            let cf = contact::contact(r, r2, dij, vrel, contact::pair_spin(di, wi, dj, wj), c);
+            // With no relative motion only the repulsion f_v remains.
+            let fv = contact::contact(r, r2, dij, Vec3::zero(), Vec3::zero(), c).force;
+            let spin_power = -(cf.spin_torque.dot(wi * di + wj * dj)) * 0.5;
+            p.dissipation += cf.force.dot(vrel) + spin_power - fv.dot(vrel);
+        }
+        let dw = Container::<f64>::contact_diameter(di);
+        let cw = coef(fr.gamma_w[sp(i)], fr.mu_w[sp(i)]);
+        for wc in [container.curved(pi, vi, di), container.cap(pi, vi, di)]
+            .into_iter()
+            .flatten()
+        {
+            let r2 = wc.r.norm2();
+            if !contact::in_range(r2, dw) {
+                continue;
+            }
+            let cf = contact::contact(wc.r, r2, dw, wc.v, wi, cw);
+            let fv = contact::contact(wc.r, r2, dw, Vec3::zero(), Vec3::zero(), cw).force;
+            let total = cf.force.dot(vi) - 0.5 * di * cf.spin_torque.dot(wi);
+            // v_i − v_iw = Ω s, the wall's velocity at the contact.
+            let input = cf.force.dot(vi - wc.v);
+            p.wall_input += input;
+            p.dissipation += total - input - fv.dot(vi);
+        }
+    }
+    p
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sim::engine::Engine;
+
+    fn snapshot_power(e: &Engine<f64>) -> Power {
+        let (x, v, w) = (
+            e.positions_f64(),
+            e.velocities_f64(),
+            e.angular_velocities_f64(),
+        );
+        power(
+            e.config(),
+            &Snapshot {
+                species: e.species(),
+                diameters: e.diameters(),
+                positions: &x,
+                velocities: &v,
+                spins: &w,
+            },
+        )
+    }
+
+    #[test]
+    fn power_balance_matches_the_energy_change_of_a_short_interval() {
+        let cfg = RunConfig {
+            diameter: 10.0,
+            length: 6.0,
+            threads: 1,
+            dt: 0.001,
+            ..RunConfig::default()
+        };
+        let mut e = Engine::<f64>::new(&cfg).unwrap();
+        e.run_steps(3000).unwrap();
+        // dE/dt over 20 steps against the mean of P at the ends (trapezoid).
+        let e0 = e.diagnostics().total_energy();
+        let p0 = snapshot_power(&e);
+        let mut sum = 0.5 * (p0.wall_input + p0.dissipation);
+        for k in 0..20 {
+            e.run_steps(1).unwrap();
+            let p = snapshot_power(&e);
+            let w = if k == 19 { 0.5 } else { 1.0 };
+            sum += w * (p.wall_input + p.dissipation);
+        }
+        let de = e.diagnostics().total_energy() - e0;
+        let predicted = sum * cfg.dt;
+        assert!(
+            p0.dissipation < 0.0,
+            "dissipation must remove energy: {p0:?}"
+        );
+        assert!(
+            (de - predicted).abs() < 0.05 * predicted.abs().max(1e-3),
+            "dE {de} vs integrated power {predicted}"
+        );
+    }
+
+    #[test]
+    fn a_still_drum_puts_no_power_in() {
+        let cfg = RunConfig {
+            diameter: 10.0,
+            length: 6.0,
+            threads: 1,
+            omega: 1e-12,
+            ..RunConfig::default()
+        };
+        let mut e = Engine::<f64>::new(&cfg).unwrap();
+        e.run_steps(400).unwrap();
+        let p = snapshot_power(&e);
+        assert!(p.wall_input.abs() < 1e-6, "{p:?}");
+        assert!(p.dissipation < 0.0);
+    }
+}

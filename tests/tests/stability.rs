@@ -1,0 +1,78 @@
+//! The stability guard on the small drum (tests/lib.rs `SMALL_DRUM`: L = 12, D = 10,
+//! ρ = 0.3, 160 grains, from the lattice start) as a user meets it in granrot-sim.
+//!
+//! The accuracy study (`granrot-accuracy`, docs/ACCURACY.md) finds where leapfrog stops
+//! being usable; the dt used here, 0.04, is 8x the paper's 0.005 and beyond that limit (the
+//! initial fall drives contacts past the guard's bound of 40% overlap within the first tenth
+//! of a turn). The paper's dt on the same scene passes the guard for 3 turns.
+
+use granrot_e2e::{SMALL_DRUM, run, scratch, stderr};
+use schemas::reader::RunReader;
+
+fn sim(args: &[&str]) -> std::process::Output {
+    let mut all: Vec<&str> = SMALL_DRUM.to_vec();
+    all.extend_from_slice(args);
+    run("granrot-sim", &all)
+}
+
+#[test]
+fn a_dt_beyond_the_limit_is_stopped_by_the_guard_and_its_file_stays_readable() {
+    let d = scratch("stability-too-large-dt");
+    let f = d.join("run.mcap");
+    let o = sim(&[
+        "--dt",
+        "0.04",
+        "--turns",
+        "3",
+        "--frame-every",
+        "0.01",
+        "-o",
+        f.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let err = stderr(&o);
+    let line = err.trim_end();
+    assert!(!line.contains('\n'), "more than one line: {line}");
+    assert!(
+        line.contains("unstable at step")
+            && line.contains("overlaps")
+            && line.contains("limit 40%")
+            && line.contains("reduce dt (now 0.04"),
+        "{line}"
+    );
+    // What was recorded before the failure opens and decodes.
+    let r = RunReader::open(&f).unwrap();
+    let counts = r.message_counts();
+    assert_eq!(counts.get("/granrot/particles").copied(), Some(1));
+    let frames: Vec<_> = r.frames().collect::<Result<_, _>>().unwrap();
+    assert!(
+        frames.len() >= 2,
+        "{} frames before the failure",
+        frames.len()
+    );
+    assert!(r.run_toml().is_some_and(|t| t.contains("dt = 0.04")));
+    let info = run("granrot-info", &[f.to_str().unwrap()]);
+    assert!(info.status.success(), "{}", stderr(&info));
+}
+
+#[test]
+fn the_papers_dt_passes_the_guard_for_three_turns_on_the_same_scene() {
+    let d = scratch("stability-default-dt");
+    let f = d.join("run.mcap");
+    let o = sim(&["--turns", "3", "-o", f.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r = RunReader::open(&f).unwrap();
+    assert!(r.is_complete());
+    let (_, t1) = r.time_range().unwrap();
+    // 3 turns at Ω = 0.5 are 6π time units.
+    assert!(
+        (t1 - 6.0 * std::f64::consts::PI).abs() < 0.01,
+        "ended at t = {t1}"
+    );
+    // The guard's bound is never approached: the largest overlap recorded stays far below 40%.
+    let worst = r
+        .diagnostics()
+        .map(|d| d.unwrap().max_overlap)
+        .fold(0.0f64, f64::max);
+    assert!(worst > 0.0 && worst < 0.2, "largest overlap {worst}");
+}
