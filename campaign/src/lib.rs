@@ -6,6 +6,7 @@
 //!   that runs `granrot-sim` processes with temporary names and `--resume`.
 //! - [`error`]: the crate's one error type.
 
+pub mod collect;
 pub mod error;
 pub mod reproduce;
 pub mod runner;

@@ -630,19 +630,13 @@ impl Plan {
     }
 }
 
-/// Write through a temporary file and rename, so readers never see half a file.
+/// Write through a temporary file and rename (`tools::output::write_atomic`), creating the
+/// folder, so readers never see half a file.
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(io(dir))?;
     }
-    let tmp = path.with_extension(format!(
-        "{}.tmp{}",
-        path.extension()
-            .map_or(String::new(), |e| e.to_string_lossy().into_owned()),
-        std::process::id()
-    ));
-    std::fs::write(&tmp, bytes).map_err(io(&tmp))?;
-    std::fs::rename(&tmp, path).map_err(io(path))
+    Ok(tools::output::write_atomic(path, bytes)?)
 }
 
 #[cfg(test)]

@@ -2,8 +2,9 @@
 
 use anyhow::{Context, Result, bail};
 use campaign::sweep::Plan;
-use campaign::{runner, slurm};
+use campaign::{collect, runner, slurm};
 use clap::{Args, Parser, Subcommand};
+use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -96,6 +97,26 @@ enum Command {
         /// Print JSON instead of a table.
         #[arg(long)]
         json: bool,
+    },
+    /// Run the band analysis on every finished run and write one table (table.csv,
+    /// table.json: parameters, seed, segregated yes/no, initial -> final bands, onset turn,
+    /// wavelength [length units], matching Table I run) and a phase diagram PNG over two
+    /// varied parameters, with Table I outcomes marked. Unfinished runs are listed as such.
+    Collect {
+        #[command(flatten)]
+        common: Common,
+        /// Folder for the table and plots [default: <sweep folder>/collect].
+        #[arg(short = 'o', long = "output", value_name = "DIR")]
+        output: Option<PathBuf>,
+        /// Parameter on the plot's x axis [default: the first varied one].
+        #[arg(long, requires = "y")]
+        x: Option<String>,
+        /// Parameter on the plot's y axis [default: the second varied one, or seed].
+        #[arg(long, requires = "x")]
+        y: Option<String>,
+        /// Exit with status 1 unless every run is complete.
+        #[arg(long)]
+        require_all: bool,
     },
     /// Run one run of a written plan (what each Slurm array task calls).
     #[command(hide = true)]
@@ -205,6 +226,39 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
                 print!("{}", st.table());
             }
             Ok(ExitCode::SUCCESS)
+        }
+        Command::Collect {
+            common,
+            output,
+            x,
+            y,
+            require_all,
+        } => {
+            let plan = common.plan()?;
+            let rows = collect::collect(&plan, std::io::stderr().is_terminal())?;
+            let out = output.unwrap_or_else(|| plan.dir.join("collect"));
+            let axes = x.as_deref().zip(y.as_deref());
+            let w = collect::write(&plan, &rows, &out, axes)?;
+            for r in &rows {
+                println!("{}", collect::row_line(r));
+            }
+            let done = rows.iter().filter(|r| r.bands.is_some()).count();
+            let seg = rows.iter().filter(|r| r.segregated == Some(true)).count();
+            println!(
+                "{done} of {} runs complete, {seg} segregated; wrote {} and {}{}",
+                rows.len(),
+                w.csv.display(),
+                w.json.display(),
+                w.plots
+                    .iter()
+                    .map(|p| format!(", {}", p.display()))
+                    .collect::<String>()
+            );
+            Ok(if require_all && done < rows.len() {
+                ExitCode::FAILURE
+            } else {
+                ExitCode::SUCCESS
+            })
         }
         Command::Task { plan, index } => {
             let plan = Plan::read(&plan)?;
