@@ -89,7 +89,9 @@ mod tests {
         let mut e = Engine::<f64>::new(&conservative(base.clone())).unwrap();
         let t = energy_trace(&mut e, 400, 20).unwrap();
         assert_eq!(t.samples.len(), 21);
-        assert!(t.worst < 0.01 * t.e0.abs(), "{t:?}");
+        // The bed falls and bounces: compare with the kinetic energy it then carries.
+        let k = e.diagnostics().kinetic_translational;
+        assert!(k > 10.0 && t.worst < 0.01 * k, "kinetic {k}: {t:?}");
         let mut d = Engine::<f64>::new(&RunConfig {
             omega: 1e-9,
             ..base

@@ -64,9 +64,9 @@ fn the_papers_dt_passes_the_guard_for_three_turns_on_the_same_scene() {
     let r = RunReader::open(&f).unwrap();
     assert!(r.is_complete());
     let (_, t1) = r.time_range().unwrap();
-    // 3 turns at Ω = 0.5 are 6π time units.
+    // 3 turns of 2π/Ω at Ω = 0.5 are 12π time units.
     assert!(
-        (t1 - 6.0 * std::f64::consts::PI).abs() < 0.01,
+        (t1 - 12.0 * std::f64::consts::PI).abs() < 0.01,
         "ended at t = {t1}"
     );
     // The guard's bound is never approached: the largest overlap recorded stays far below 40%.
