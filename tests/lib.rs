@@ -67,3 +67,68 @@ pub const SMALL_DRUM: &[&str] = &[
 pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
+
+/// Checks that two run files hold the same deterministic content: metadata, run.toml,
+/// particles, every frame (decoded positions), slice snapshot and checkpoint, and the
+/// diagnostics but for their wall-clock fields (`wall_seconds`, `particle_steps_per_second`),
+/// which differ between any two runs. Returns what differs first.
+pub fn same_run(a: &Path, b: &Path) -> Result<(), String> {
+    use schemas::RunReader;
+    let open = |p: &Path| RunReader::open(p).map_err(|e| format!("{}: {e}", p.display()));
+    let (ra, rb) = (open(a)?, open(b)?);
+    let what = |w: &str| format!("{} and {} differ in {w}", a.display(), b.display());
+    if ra.metadata() != rb.metadata() {
+        return Err(what("metadata"));
+    }
+    if ra.run_toml() != rb.run_toml() {
+        return Err(what("run.toml"));
+    }
+    let part = |r: &RunReader| r.particles().map_err(|e| e.to_string());
+    if part(&ra)? != part(&rb)? {
+        return Err(what("particles"));
+    }
+    fn all<T>(it: impl Iterator<Item = schemas::Result<T>>) -> Result<Vec<T>, String> {
+        it.collect::<Result<Vec<_>, _>>().map_err(|e| e.to_string())
+    }
+    type Steps = Vec<(u64, Vec<[f64; 3]>)>;
+    let frames = |r: &RunReader| -> Result<Steps, String> {
+        Ok(all(r.frames())?
+            .into_iter()
+            .map(|f| (f.step, f.positions))
+            .collect())
+    };
+    if frames(&ra)? != frames(&rb)? {
+        return Err(what("frames"));
+    }
+    if all(ra.slices())? != all(rb.slices())? {
+        return Err(what("slices"));
+    }
+    if all(ra.checkpoints())? != all(rb.checkpoints())? {
+        return Err(what("checkpoints"));
+    }
+    let diags = |r: &RunReader| -> Result<Vec<_>, String> {
+        Ok(all(r.diagnostics())?
+            .into_iter()
+            .map(|mut d| {
+                d.wall_seconds = 0.0;
+                d.particle_steps_per_second = 0.0;
+                d
+            })
+            .collect())
+    };
+    if diags(&ra)? != diags(&rb)? {
+        return Err(what("diagnostics (wall-clock fields aside)"));
+    }
+    Ok(())
+}
+
+/// Writes a copy of examples/sweep/tiny.toml (4 runs of a 10 x 12 drum) with `turns` into
+/// `dir` and returns its path.
+pub fn tiny_sweep(dir: &Path, turns: f64) -> PathBuf {
+    let text = std::fs::read_to_string(root().join("examples/sweep/tiny.toml"))
+        .expect("examples/sweep/tiny.toml");
+    let text = text.replace("turns = 0.2", &format!("turns = {turns}"));
+    let p = dir.join("tiny.toml");
+    std::fs::write(&p, text).expect("write the sweep description");
+    p
+}

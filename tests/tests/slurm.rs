@@ -1,0 +1,183 @@
+//! granrot-sweep against a real Slurm: submit a tiny sweep as a job array, wait for it,
+//! collect every run, retry a lost run with a second submit, and check that the same sweep
+//! run with `--local` gives the same runs (every deterministic message; see
+//! `granrot_e2e::same_run`).
+//!
+//! Needs a reachable cluster (`.ci/slurm-up` starts a one-node one on localhost). Without
+//! one the test fails with the reason when `CI` or `GRANROT_REQUIRE_SLURM` (.ci/run sets it) is
+//! set, and otherwise says why it is skipped.
+
+use granrot_e2e::{bin, same_run, scratch, tiny_sweep};
+use std::path::Path;
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+fn sweep(args: &[&str]) -> Output {
+    Command::new(bin("granrot-sweep"))
+        .args(args)
+        .output()
+        .expect("spawn granrot-sweep")
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+/// Why Slurm cannot be used here, if it cannot.
+fn slurm_unavailable() -> Option<String> {
+    let o = match Command::new("sinfo")
+        .args(["-h", "-N", "-o", "%t"])
+        .output()
+    {
+        Ok(o) => o,
+        Err(e) => return Some(format!("sinfo cannot be run ({e}): Slurm is not installed")),
+    };
+    if !o.status.success() {
+        return Some(format!(
+            "sinfo failed: {} (is slurmctld running? start it with .ci/slurm-up)",
+            String::from_utf8_lossy(&o.stderr).trim()
+        ));
+    }
+    let states = String::from_utf8_lossy(&o.stdout).to_string();
+    if !states
+        .lines()
+        .any(|s| s.starts_with("idle") || s.starts_with("mix") || s.starts_with("alloc"))
+    {
+        return Some(format!(
+            "no usable node (sinfo node states: {:?}); start one with .ci/slurm-up",
+            states.trim()
+        ));
+    }
+    None
+}
+
+fn required() -> Option<&'static str> {
+    ["CI", "GRANROT_REQUIRE_SLURM"]
+        .into_iter()
+        .find(|k| std::env::var_os(k).is_some_and(|v| !v.is_empty() && v != "false" && v != "0"))
+}
+
+/// True when the test may go on; panics when Slurm is missing and `CI` or
+/// `GRANROT_REQUIRE_SLURM` (set by .ci/run) is set.
+fn need_slurm() -> bool {
+    match slurm_unavailable() {
+        None => true,
+        Some(why) if required().is_some() => {
+            panic!(
+                "{} is set but Slurm is not usable: {why}",
+                required().unwrap_or_default()
+            )
+        }
+        Some(why) => {
+            eprintln!("SKIPPED: the Slurm test needs a cluster: {why}");
+            false
+        }
+    }
+}
+
+/// Waits until no task of the sweep is queued and every run is complete (or the time is up).
+fn wait_for(s: &Path, out: &Path, within: Duration) -> serde_json::Value {
+    let start = Instant::now();
+    loop {
+        let o = sweep(&[
+            "status",
+            s.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("status --json");
+        let tasks = v["tasks"].as_array().expect("tasks").clone();
+        let queued = tasks.iter().any(|t| !t["queue"].is_null());
+        let complete = tasks.iter().all(|t| t["file"] == "complete");
+        if !queued && complete {
+            return v;
+        }
+        if start.elapsed() > within {
+            let logs = std::fs::read_dir(out.join("slurm/logs"))
+                .map(|d| {
+                    d.flatten()
+                        .map(|e| std::fs::read_to_string(e.path()).unwrap_or_default())
+                        .collect::<Vec<_>>()
+                        .join("\n")
+                })
+                .unwrap_or_default();
+            panic!(
+                "the sweep did not finish within {within:?}: {}\ntask logs:\n{logs}",
+                serde_json::to_string_pretty(&v).unwrap()
+            );
+        }
+        std::thread::sleep(Duration::from_millis(500));
+    }
+}
+
+#[test]
+fn a_tiny_sweep_through_slurm_collects_every_run_and_matches_local() {
+    if !need_slurm() {
+        return;
+    }
+    let d = scratch("slurm-sweep");
+    let s = tiny_sweep(&d, 0.2);
+    let (viaslurm, local) = (d.join("slurm"), d.join("local"));
+    let sp = s.to_str().unwrap();
+    let so = viaslurm.to_str().unwrap();
+
+    let o = sweep(&["submit", sp, "--out", so]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("submitted job"), "{}", text(&o));
+    assert!(text(&o).contains("4 tasks (array 0-3)"), "{}", text(&o));
+    let status = wait_for(&s, &viaslurm, Duration::from_secs(300));
+    // Accounting: either sacct answered, or the status says where it looked instead.
+    let notes = status["notes"].to_string();
+    assert!(notes.contains("sacct"), "{notes}");
+    for i in 0..4 {
+        assert!(viaslurm.join(format!("logs/p00{i}-s1.log")).exists());
+    }
+    assert_eq!(
+        std::fs::read_dir(viaslurm.join("slurm/logs"))
+            .unwrap()
+            .count(),
+        4,
+        "one Slurm output file per task"
+    );
+
+    let o = sweep(&["collect", sp, "--out", so, "--require-all"]);
+    assert!(
+        o.status.success(),
+        "collect did not find every run: {}",
+        text(&o)
+    );
+    let csv = std::fs::read_to_string(viaslurm.join("collect/table.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 5, "{csv}");
+    assert_eq!(csv.matches(",complete,").count(), 4, "{csv}");
+
+    // A second submit has nothing to do; after losing a run it submits only that one.
+    let o = sweep(&["submit", sp, "--out", so]);
+    assert!(text(&o).contains("nothing to submit"), "{}", text(&o));
+    std::fs::remove_file(viaslurm.join("runs/p002-s1.mcap")).unwrap();
+    let o = sweep(&["submit", sp, "--out", so]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("1 tasks (array 2)"), "{}", text(&o));
+    wait_for(&s, &viaslurm, Duration::from_secs(300));
+
+    // The same sweep here gives the same runs.
+    let o = sweep(&[
+        "run",
+        sp,
+        "--local",
+        "-j",
+        "2",
+        "--out",
+        local.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    for i in 0..4 {
+        let f = format!("runs/p00{i}-s1.mcap");
+        same_run(&viaslurm.join(&f), &local.join(&f)).unwrap();
+    }
+}

@@ -1,0 +1,260 @@
+//! granrot-sweep on this machine: plan, run --local (skipping complete runs, continuing a
+//! killed one bit-identically), collect.
+
+use granrot_e2e::{bin, same_run, scratch, stderr, tiny_sweep};
+use std::path::Path;
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+fn sweep(args: &[&str]) -> Output {
+    Command::new(bin("granrot-sweep"))
+        .args(args)
+        .output()
+        .expect("spawn granrot-sweep")
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+#[test]
+fn plan_lists_every_run_with_its_cost() {
+    let d = scratch("sweep-plan");
+    let s = tiny_sweep(&d, 0.2);
+    let out = d.join("out");
+    let o = sweep(&["plan", s.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let t = text(&o);
+    assert_eq!(t.matches("missing").count(), 4, "{t}");
+    assert!(t.contains("p003-s1") && t.contains("core-hours"), "{t}");
+    // 0.2 turns = 503 steps at Ω = 0.5, dt = 0.005.
+    assert!(t.contains(" 503 "), "{t}");
+    assert!(!out.exists(), "plan must not write anything");
+}
+
+#[test]
+fn a_bad_description_is_one_line_and_exit_2() {
+    let d = scratch("sweep-bad");
+    let s = d.join("bad.toml");
+    std::fs::write(&s, "turns = 1\n[vary]\ngamma_xx = [1, 2]\n").unwrap();
+    let o = sweep(&["plan", s.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let e = stderr(&o);
+    assert_eq!(e.trim().lines().count(), 1, "{e}");
+    assert!(e.contains("gamma_xx"), "{e}");
+    let o = sweep(&["run", s.to_str().unwrap(), "-j", "1"]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn local_run_skips_complete_runs_and_collect_finds_them_all() {
+    let d = scratch("sweep-local");
+    let s = tiny_sweep(&d, 0.2);
+    let out = d.join("out");
+    let args = |cmd: &'static str| {
+        vec![
+            cmd.to_string(),
+            s.to_string_lossy().into_owned(),
+            "--out".into(),
+            out.to_string_lossy().into_owned(),
+        ]
+    };
+    let mut run = args("run");
+    run.extend(["--local".into(), "-j".into(), "2".into()]);
+    let run: Vec<&str> = run.iter().map(String::as_str).collect();
+    let o = sweep(&run);
+    assert!(o.status.success(), "{}", text(&o));
+    for i in 0..4 {
+        let f = out.join(format!("runs/p00{i}-s1.mcap"));
+        assert!(f.exists(), "{}", f.display());
+        assert!(!out.join(format!("runs/p00{i}-s1.part.mcap")).exists());
+        assert!(out.join(format!("logs/p00{i}-s1.log")).exists());
+        assert!(out.join(format!("points/p00{i}-s1.toml")).exists());
+    }
+    let o = sweep(&run);
+    assert!(o.status.success());
+    assert!(
+        text(&o).contains("4 complete (4 already were)"),
+        "{}",
+        text(&o)
+    );
+    let collect = args("collect");
+    let mut collect: Vec<&str> = collect.iter().map(String::as_str).collect();
+    collect.push("--require-all");
+    let o = sweep(&collect);
+    assert!(o.status.success(), "{}", text(&o));
+    let csv = std::fs::read_to_string(out.join("collect/table.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert_eq!(rows.len(), 4, "{csv}");
+    assert!(rows.iter().all(|r| r.contains(",complete,")), "{csv}");
+    assert!(out.join("collect/phase-gamma_bw-gamma_sw.png").exists());
+}
+
+/// Children of `pid` (any thread), from /proc.
+fn children(pid: u32) -> Vec<u32> {
+    let mut v = Vec::new();
+    if let Ok(tasks) = std::fs::read_dir(format!("/proc/{pid}/task")) {
+        for t in tasks.flatten() {
+            if let Ok(s) = std::fs::read_to_string(t.path().join("children")) {
+                v.extend(s.split_whitespace().filter_map(|c| c.parse::<u32>().ok()));
+            }
+        }
+    }
+    v
+}
+
+fn checkpoint_turn(p: &Path) -> Option<f64> {
+    let r = schemas::RunReader::open(p).ok()?;
+    r.last_checkpoint().ok().flatten().map(|c| c.turn)
+}
+
+#[test]
+fn a_killed_run_resumes_and_ends_as_an_uninterrupted_one() {
+    let d = scratch("sweep-resume");
+    // One point, long enough to be killed in the middle: 3 turns, checkpoints every 0.5.
+    let s = d.join("one.toml");
+    std::fs::write(
+        &s,
+        "name = \"one\"\npreset = \"A\"\nturns = 3\n[set]\nlength = 12\ndiameter = 10\n\
+         [record]\nframe_every = 0.5\ncheckpoint_every = 0.5\nscene_every = 0\n",
+    )
+    .unwrap();
+    let (killed, clean) = (d.join("killed"), d.join("clean"));
+    let mut child = Command::new(bin("granrot-sweep"))
+        .args(["run", s.to_str().unwrap(), "--local", "--out"])
+        .arg(&killed)
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let part = killed.join("runs/p000-s1.part.mcap");
+    let start = Instant::now();
+    // Wait for a checkpoint past the first (turn 0.5), then kill granrot-sim outright.
+    loop {
+        if checkpoint_turn(&part).is_some_and(|t| t >= 0.99) {
+            break;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "no checkpoint within 120 s"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    for c in children(child.id()) {
+        let _ = Command::new("kill").args(["-9", &c.to_string()]).status();
+    }
+    let status = child.wait().unwrap();
+    if status.success() {
+        // The run finished before the kill landed: nothing to resume, the test says so.
+        panic!("the run finished before it could be killed; make it longer");
+    }
+    assert!(
+        !killed.join("runs/p000-s1.mcap").exists(),
+        "half a run was renamed to its output"
+    );
+    let plan = sweep(&[
+        "plan",
+        s.to_str().unwrap(),
+        "--out",
+        killed.to_str().unwrap(),
+    ]);
+    assert!(text(&plan).contains("resumable"), "{}", text(&plan));
+    let o = sweep(&[
+        "run",
+        s.to_str().unwrap(),
+        "--local",
+        "--out",
+        killed.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("resumed from turn"), "{}", text(&o));
+    let o = sweep(&[
+        "run",
+        s.to_str().unwrap(),
+        "--local",
+        "--out",
+        clean.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    // The continued piece starts at the kept piece's checkpoint and ends bit-identical.
+    let seg = killed.join("runs/p000-s1.seg1.mcap");
+    assert!(seg.exists());
+    let last = |p: &Path| {
+        schemas::RunReader::open(p)
+            .unwrap()
+            .last_checkpoint()
+            .unwrap()
+            .unwrap()
+    };
+    let (a, b) = (
+        last(&killed.join("runs/p000-s1.mcap")),
+        last(&clean.join("runs/p000-s1.mcap")),
+    );
+    let differ: Vec<&str> = [
+        ("step", a.step == b.step),
+        ("positions", a.positions == b.positions),
+        ("velocities", a.velocities == b.velocities),
+        (
+            "angular_velocities",
+            a.angular_velocities == b.angular_velocities,
+        ),
+        ("accelerations", a.accelerations == b.accelerations),
+        (
+            "angular_accelerations",
+            a.angular_accelerations == b.angular_accelerations,
+        ),
+        ("rng_state", a.rng_state == b.rng_state),
+    ]
+    .into_iter()
+    .filter(|(_, same)| !same)
+    .map(|(k, _)| k)
+    .collect();
+    // `rebuilds` is not compared: it counts neighbour-list builds, and a resumed engine
+    // builds its list afresh on a schedule of its own (the trajectory does not depend on
+    // that schedule, see ARCHITECTURE.md), so the counter may differ by one.
+    assert!(
+        differ.is_empty(),
+        "the resumed run's last checkpoint differs from the clean run's in {differ:?}"
+    );
+    // The stitched history has every slice snapshot once: as many as the clean run's.
+    let o = sweep(&[
+        "collect",
+        s.to_str().unwrap(),
+        "--out",
+        killed.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let o2 = sweep(&[
+        "collect",
+        s.to_str().unwrap(),
+        "--out",
+        clean.to_str().unwrap(),
+    ]);
+    let table = |dir: &Path| std::fs::read_to_string(dir.join("collect/table.csv")).unwrap();
+    assert_eq!(table(&killed), table(&clean), "{}", text(&o2));
+}
+
+#[test]
+fn the_same_sweep_twice_gives_the_same_runs() {
+    let d = scratch("sweep-twice");
+    let s = tiny_sweep(&d, 0.2);
+    for (out, j) in [("a", "1"), ("b", "2")] {
+        let o = sweep(&[
+            "run",
+            s.to_str().unwrap(),
+            "--local",
+            "-j",
+            j,
+            "--out",
+            d.join(out).to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    for i in 0..4 {
+        let f = format!("runs/p00{i}-s1.mcap");
+        same_run(&d.join("a").join(&f), &d.join("b").join(&f)).unwrap();
+    }
+}
