@@ -6,7 +6,8 @@
 //! paper's Sec. IV measure) of all its pieces ([`crate::runner::segments`]: a continued run
 //! is several files, each cut where the next one starts) is streamed through
 //! `tools::tracking::BandTracker` with its default parameters, the same analysis as
-//! `granrot-bands`. From its report: segregated = bands at the end; initial -> final band
+//! `granrot-bands`, up to the sweep's `turns` (a run made for a longer sweep counts up to
+//! there). From its report: segregated = bands at the end; initial -> final band
 //! counts (Table I style, `BandSummary`); onset = the turn of the first confirmed band
 //! pattern; the dominant wavelength at the last sample (`tools::wavelength`).
 //!
@@ -127,7 +128,8 @@ fn analyse(plan: &Plan, p: &Point) -> Result<Row> {
             .and_then(Recording::turn_span)
             .map_or(f64::INFINITY, |(a, _)| a - 1e-9);
         rec.stream_slices(&grid, |turn, c| {
-            if turn < cut && turn > last {
+            // Runs may be longer than the sweep asks (it was shortened after they ran).
+            if turn < cut && turn > last && turn <= p.turns + 1e-6 {
                 last = turn;
                 tracker.push(turn, c)?;
             }

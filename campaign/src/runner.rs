@@ -132,14 +132,10 @@ fn reaches(turn: f64, turns: f64, steps_per_turn: f64) -> bool {
 /// [`RunState::Resumable`] from the partial file, an output that is too short, or the last
 /// stopped piece, whichever has the latest checkpoint; else [`RunState::Missing`].
 pub fn state(spec: &RunSpec) -> RunState {
-    let out = reached(&spec.output);
-    if let Some(o) = &out
-        && o.complete
-        && o.checkpoint
-            .is_some_and(|(_, t)| reaches(t, spec.turns, o.steps_per_turn))
-    {
+    if finished(&spec.output, spec.turns) {
         return RunState::Complete;
     }
+    let out = reached(&spec.output);
     let mut best: Option<(u64, f64, PathBuf)> = None;
     let mut consider = |path: PathBuf, r: Option<Reached>| {
         if let Some((step, turn)) = r.and_then(|r| r.checkpoint)
@@ -242,6 +238,12 @@ fn prepare(spec: &RunSpec, threads: usize) -> Result<Option<Attempt>> {
                 what: "fresh run".into(),
             }))
         }
+        RunState::Resumable { from, .. } if from == part && finished(&part, spec.turns) => {
+            // An earlier attempt got there but was not renamed (its runner died first, or
+            // the sweep was shortened).
+            std::fs::rename(&part, &spec.output).map_err(io(&part))?;
+            Ok(None)
+        }
         RunState::Resumable { from, turn } => {
             let segs = existing_segments(&spec.output);
             // Resume from a stopped piece as is; a partial or too-short output first becomes
@@ -267,6 +269,15 @@ fn prepare(spec: &RunSpec, threads: usize) -> Result<Option<Attempt>> {
             }))
         }
     }
+}
+
+/// The file is complete (closed by its writer) and its last checkpoint reaches `turns`.
+fn finished(path: &Path, turns: f64) -> bool {
+    reached(path).is_some_and(|r| {
+        r.complete
+            && r.checkpoint
+                .is_some_and(|(_, t)| reaches(t, turns, r.steps_per_turn))
+    })
 }
 
 fn remove_if_exists(p: &Path) -> Result<()> {
@@ -419,7 +430,7 @@ pub fn run_local(
                         b.inc(1);
                         if let Ok(o) = &r {
                             // A bar on a terminal; one line per run in a log file.
-                            if b.is_hidden() {
+                            if b.is_hidden() && !o.skipped {
                                 eprintln!(
                                     "[{}/{}] {} {} in {:.0} s: {}",
                                     b.position(),

@@ -258,3 +258,47 @@ fn the_same_sweep_twice_gives_the_same_runs() {
         same_run(&d.join("a").join(&f), &d.join("b").join(&f)).unwrap();
     }
 }
+
+#[test]
+fn a_shortened_sweep_keeps_longer_runs_and_analyses_them_up_to_its_turns() {
+    let d = scratch("sweep-shortened");
+    let long = tiny_sweep(&d, 0.4);
+    let out = d.join("out");
+    let o = sweep(&[
+        "run",
+        long.to_str().unwrap(),
+        "--local",
+        "-j",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let short = tiny_sweep(&d, 0.2);
+    let o = sweep(&[
+        "run",
+        short.to_str().unwrap(),
+        "--local",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("4 complete (4 already were)"),
+        "{}",
+        text(&o)
+    );
+    let o = sweep(&[
+        "collect",
+        short.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let csv = std::fs::read_to_string(out.join("collect/table.csv")).unwrap();
+    // last_turn is the last analysed slice snapshot: 0.2, not the files' 0.4.
+    assert!(
+        csv.lines().skip(1).all(|l| l.contains(",complete,0.20,")),
+        "{csv}"
+    );
+}
