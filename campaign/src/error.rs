@@ -5,12 +5,12 @@ use std::path::PathBuf;
 /// Everything that can go wrong while planning, running, submitting or collecting a campaign.
 #[derive(Debug, thiserror::Error)]
 pub enum CampaignError {
-    /// Reading or writing a file or folder failed.
-    #[error("{path}: {source}")]
+    /// Reading or writing a file or folder failed (the message carries the cause, so it is
+    /// not also a `source`, which would print it twice in an error chain).
+    #[error("{path}: {cause}")]
     Io {
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// The `granrot-sim` binary could not be found or started.
     #[error("granrot-sim: {0}")]
@@ -41,5 +41,5 @@ pub type Result<T, E = CampaignError> = std::result::Result<T, E>;
 /// Attach a path to an I/O error.
 pub(crate) fn io(path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) -> CampaignError {
     let path = path.into();
-    move |source| CampaignError::Io { path, source }
+    move |cause| CampaignError::Io { path, cause }
 }
