@@ -64,15 +64,12 @@ pub fn contact<R: Real>(
     let f_n = r * (fn_r * inv_r2);
     let v_s = v - r * (rv * inv_r2) - spin.cross(r);
     let vs2 = v_s.norm2();
-    if vs2 <= R::zero() {
-        return ContactForce {
-            force: f_n,
-            spin_torque: Vec3::zero(),
-        };
-    }
+    // Written without early returns so that a loop over a batch of contacts compiles to
+    // branch-free vector code: both branches are computed and one is selected, which gives
+    // the same bits as branching would.
     let vs = vs2.sqrt();
     let inv_r = inv_r2.sqrt();
-    // min(γ_s |v_s|, μ |f_n|) / |v_s|, without dividing when the viscous branch wins.
+    // min(γ_s |v_s|, μ |f_n|) / |v_s|.
     let cap = c.mu * fn_r.abs() * inv_r;
     let coef = if c.gamma_s * vs <= cap {
         c.gamma_s
@@ -80,9 +77,17 @@ pub fn contact<R: Real>(
         cap / vs
     };
     let f_s = v_s * (-coef);
+    // Not `vs2 > 0`: a NaN sliding speed must take the sliding branch, as it always has, so
+    // that a blown-up contact stays visible to the stability guard.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    let sliding = !(vs2 <= R::zero());
     ContactForce {
-        force: f_n + f_s,
-        spin_torque: r.cross(f_s) * inv_r,
+        force: if sliding { f_n + f_s } else { f_n },
+        spin_torque: if sliding {
+            r.cross(f_s) * inv_r
+        } else {
+            Vec3::zero()
+        },
     }
 }
 

@@ -699,24 +699,125 @@ struct PairPass<'a, R> {
     half: R,
 }
 
+/// Contacts evaluated together by [`PairPass::batch`]: enough independent lanes for the
+/// compiler to turn the contact law into vector code (4 f64 lanes with AVX2, twice over).
+const BATCH: usize = 8;
+
+/// The in-range pairs of a batch, gathered into lanes (structure of arrays).
+#[derive(Clone, Copy)]
+struct Lanes<R> {
+    slot: [usize; BATCH],
+    /// The row (particle i) of each lane's pair.
+    row: [usize; BATCH],
+    r: [[R; BATCH]; 3],
+    r2: [R; BATCH],
+    dij: [R; BATCH],
+    v: [[R; BATCH]; 3],
+    wi: [[R; BATCH]; 3],
+    wj: [[R; BATCH]; 3],
+    di: [R; BATCH],
+    dj: [R; BATCH],
+    gamma_n: [R; BATCH],
+    gamma_s: [R; BATCH],
+    mu: [R; BATCH],
+}
+
+impl<R: Real> Lanes<R> {
+    fn new() -> Self {
+        // Idle lanes hold a harmless contact (unit separation, no motion), so the batch loop
+        // never meets 0/0 in lanes whose results are discarded.
+        let one = [R::one(); BATCH];
+        let zero = [R::zero(); BATCH];
+        Lanes {
+            slot: [0; BATCH],
+            row: [0; BATCH],
+            r: [one, zero, zero],
+            r2: one,
+            dij: one,
+            v: [zero; 3],
+            wi: [zero; 3],
+            wj: [zero; 3],
+            di: one,
+            dj: one,
+            gamma_n: zero,
+            gamma_s: zero,
+            mu: zero,
+        }
+    }
+}
+
 impl<R: Real> PairPass<'_, R> {
-    /// Forces of the listed pairs of rows `first..`, into the rows' slots of `f` and `t`;
+    /// Forces of the listed pairs of rows `first..last`, into the rows' slots of `f` and `t`;
     /// returns the smallest `r²/d_ij²` met and its particle.
+    ///
+    /// Two stages: a scan of the list that zeroes every slot and collects the pairs in range
+    /// into lanes, and [`PairPass::batch`], which evaluates the contact law on full lanes.
+    /// Vector and scalar code give the same bits (IEEE operations in the same order, no fused
+    /// multiply-add), so the choice made at run time does not change trajectories.
     #[inline(never)]
     fn rows(&self, first: usize, last: usize, f: &mut [Vec3<R>], t: &mut [Vec3<R>]) -> (R, usize) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2, checked just above.
+            return unsafe { self.rows_avx2(first, last, f, t) };
+        }
+        self.rows_body(first, last, f, t)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn rows_avx2(
+        &self,
+        first: usize,
+        last: usize,
+        f: &mut [Vec3<R>],
+        t: &mut [Vec3<R>],
+    ) -> (R, usize) {
+        self.rows_body(first, last, f, t)
+    }
+
+    #[inline(always)]
+    fn rows_body(
+        &self,
+        first: usize,
+        last: usize,
+        f: &mut [Vec3<R>],
+        t: &mut [Vec3<R>],
+    ) -> (R, usize) {
+        if self.periodic {
+            self.scan::<true>(first, last, f, t)
+        } else {
+            self.scan::<false>(first, last, f, t)
+        }
+    }
+
+    /// The scan of [`PairPass::rows`], compiled once for periodic and once for capped ends.
+    /// (A branch-free variant that wrote every pair into a lane and kept the touching ones
+    /// measured slower: the stores cost more than the mispredicted branches they avoid.)
+    #[inline(always)]
+    fn scan<const PERIODIC: bool>(
+        &self,
+        first: usize,
+        last: usize,
+        f: &mut [Vec3<R>],
+        t: &mut [Vec3<R>],
+    ) -> (R, usize) {
         let base = self.nbl.first_slot(first);
         let cut2 = R::of(CUTOFF2_FACTOR);
         let h = R::of(0.5);
         let mut best = (R::infinity(), usize::MAX);
+        let mut lanes = Lanes::new();
+        // Always below BATCH; masking it says so to the compiler (no bounds checks).
+        let mut n = 0usize;
+        const MASK: usize = BATCH - 1;
         for i in first..last {
             let row = self.nbl.first_slot(i) - base;
             let (pi, vi, wi, di) = (self.pos[i], self.vel[i], self.omega[i], self.diam[i]);
             let ci = self.species[i] as usize;
-            let mut low = R::infinity();
             for (m, &j) in self.nbl.of(i).iter().enumerate() {
                 let j = j as usize;
                 let mut r = pi - self.pos[j];
-                if self.periodic {
+                if PERIODIC {
                     r.y = min_image(r.y, self.period, self.half);
                 }
                 let r2 = r.norm2();
@@ -725,28 +826,68 @@ impl<R: Real> PairPass<'_, R> {
                 let dd = dij * dij;
                 let slot = row + m;
                 if r2 < cut2 * dd {
-                    let spin = contact::pair_spin(di, wi, dj, self.omega[j]);
-                    let cf = contact::contact(
-                        r,
-                        r2,
-                        dij,
-                        vi - self.vel[j],
-                        spin,
-                        self.coef_pp[ci][self.species[j] as usize],
-                    );
-                    f[slot] = cf.force;
-                    t[slot] = cf.spin_torque;
-                    low = low.min(r2 / dd);
+                    let (v, wj) = (vi - self.vel[j], self.omega[j]);
+                    let c = self.coef_pp[ci][self.species[j] as usize & 1];
+                    let k = n & MASK;
+                    (lanes.slot[k], lanes.row[k]) = (slot, i);
+                    (lanes.r[0][k], lanes.r[1][k], lanes.r[2][k]) = (r.x, r.y, r.z);
+                    (lanes.r2[k], lanes.dij[k]) = (r2, dij);
+                    (lanes.v[0][k], lanes.v[1][k], lanes.v[2][k]) = (v.x, v.y, v.z);
+                    (lanes.wi[0][k], lanes.wi[1][k], lanes.wi[2][k]) = (wi.x, wi.y, wi.z);
+                    (lanes.wj[0][k], lanes.wj[1][k], lanes.wj[2][k]) = (wj.x, wj.y, wj.z);
+                    (lanes.di[k], lanes.dj[k]) = (di, dj);
+                    (lanes.gamma_n[k], lanes.gamma_s[k], lanes.mu[k]) =
+                        (c.gamma_n, c.gamma_s, c.mu);
+                    n += 1;
+                    if n == BATCH {
+                        Self::batch(&lanes, BATCH, f, t, &mut best);
+                        n = 0;
+                    }
                 } else {
                     f[slot] = Vec3::zero();
                     t[slot] = Vec3::zero();
                 }
             }
-            if low < best.0 {
-                best = (low, i);
-            }
         }
+        Self::batch(&lanes, n, f, t, &mut best);
         best
+    }
+
+    /// The contact law on every lane (a fixed trip count the compiler vectorises), stored for
+    /// the first `n`; `best` becomes the smallest `r²/d_ij²` so far and its row (the first
+    /// row to reach it, as lanes are filled in row order).
+    #[inline(always)]
+    fn batch(l: &Lanes<R>, n: usize, f: &mut [Vec3<R>], t: &mut [Vec3<R>], best: &mut (R, usize)) {
+        let mut out = [[R::zero(); BATCH]; 6];
+        let mut ratio = [R::zero(); BATCH];
+        for k in 0..BATCH {
+            ratio[k] = l.r2[k] / (l.dij[k] * l.dij[k]);
+            let lane = |a: &[[R; BATCH]; 3]| Vec3::new(a[0][k], a[1][k], a[2][k]);
+            let spin = contact::pair_spin(l.di[k], lane(&l.wi), l.dj[k], lane(&l.wj));
+            let cf = contact::contact(
+                lane(&l.r),
+                l.r2[k],
+                l.dij[k],
+                lane(&l.v),
+                spin,
+                Coefficients {
+                    gamma_n: l.gamma_n[k],
+                    gamma_s: l.gamma_s[k],
+                    mu: l.mu[k],
+                },
+            );
+            (out[0][k], out[1][k], out[2][k]) = (cf.force.x, cf.force.y, cf.force.z);
+            (out[3][k], out[4][k], out[5][k]) =
+                (cf.spin_torque.x, cf.spin_torque.y, cf.spin_torque.z);
+        }
+        for k in 0..n.min(BATCH) {
+            if ratio[k] < best.0 {
+                *best = (ratio[k], l.row[k]);
+            }
+            let s = l.slot[k];
+            f[s] = Vec3::new(out[0][k], out[1][k], out[2][k]);
+            t[s] = Vec3::new(out[3][k], out[4][k], out[5][k]);
+        }
     }
 }
 
