@@ -3,7 +3,10 @@
 
 use crate::error::Result;
 use crate::study::{Errors, Knob, Report};
-use tools::plot::{ChartSpec, FitLine, Series, chart};
+use tools::plot::{
+    ChartSpec, FitLine, MARGIN_BOTTOM, MARGIN_LEFT, MARGIN_RIGHT, MARGIN_TOP, PlotArea, Series,
+    chart,
+};
 use tools::raster::{Raster, Rgb};
 
 const BLUE: Rgb = [40, 90, 200];
@@ -25,11 +28,81 @@ fn series(label: &str, color: Rgb, r: f64, points: Vec<(f64, f64)>) -> Series {
     }
 }
 
+/// `series` plus an invisible one that leaves room above the data for the legend.
+fn with_headroom(mut s: Vec<Series>) -> Vec<Series> {
+    let ys: Vec<f64> = s
+        .iter()
+        .flat_map(|x| x.points.iter())
+        .filter(|p| p.0.is_finite() && p.1.is_finite())
+        .map(|p| p.1)
+        .collect();
+    let (a, b) = ys
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &y| {
+            (a.min(y), b.max(y))
+        });
+    let x = s
+        .iter()
+        .flat_map(|x| x.points.iter())
+        .map(|p| p.0)
+        .find(|x| x.is_finite());
+    if let (true, Some(x)) = (a.is_finite(), x) {
+        let span = (b - a).max(0.2);
+        s.push(series(
+            "",
+            [255, 255, 255],
+            0.0,
+            vec![(x, b + 0.25 * span * s.len() as f64 / 4.0)],
+        ));
+    }
+    s
+}
+
+/// The plot area [`chart`] uses for `series` (same margins, x range, 5% y padding).
+fn area_of(w: usize, h: usize, x_range: (f64, f64), series: &[Series]) -> PlotArea {
+    let (ya, yb) = series
+        .iter()
+        .flat_map(|s| s.points.iter())
+        .filter(|p| p.0.is_finite() && p.1.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p.1), b.max(p.1))
+        });
+    let (ya, yb) = if ya.is_finite() && yb > ya {
+        (ya, yb)
+    } else {
+        (ya - 1.0, ya + 1.0)
+    };
+    let pad = 0.05 * (yb - ya);
+    PlotArea {
+        x0: MARGIN_LEFT,
+        y0: MARGIN_TOP,
+        width: w as i64 - MARGIN_LEFT - MARGIN_RIGHT,
+        height: h as i64 - MARGIN_TOP - MARGIN_BOTTOM,
+        x_range,
+        y_range: (ya - pad, yb + pad),
+    }
+}
+
+/// Writes `text` beside each point (pixel offsets chosen to clear the marker).
+fn label_points(img: &mut Raster, area: &PlotArea, pts: &[((f64, f64), String)]) {
+    for ((x, y), t) in pts {
+        if x.is_finite() && y.is_finite() {
+            img.text(
+                area.px(*x).round() as i64 + 6,
+                area.py(*y).round() as i64 - 10,
+                t,
+                1,
+                [60, 60, 60],
+            );
+        }
+    }
+}
+
 /// Error against cost, one panel per observable: the δt curve, f32, the default, the
 /// reference's cost and the twin's noise floor.
 pub fn error_vs_cost(rep: &Report) -> Result<Raster> {
     let (w, h) = (460usize, 320usize);
-    let mut img = Raster::new(3 * w, 2 * h, [255, 255, 255]);
+    let mut img = Raster::new(4 * w, 2 * h, [255, 255, 255]);
     let ok = |k: Knob| {
         rep.rows
             .iter()
@@ -39,7 +112,7 @@ pub fn error_vs_cost(rep: &Report) -> Result<Raster> {
         .rows
         .iter()
         .filter(|r| r.errors.is_some())
-        .map(|r| lg(r.cost.seconds_per_turn))
+        .map(|r| lg(r.cost.cpu_seconds_per_turn))
         .filter(|x| x.is_finite())
         .collect();
     let (xa, xb) = xs
@@ -51,7 +124,7 @@ pub fn error_vs_cost(rep: &Report) -> Result<Raster> {
     for (k, name) in Errors::NAMES.iter().enumerate() {
         let pick = |r: &crate::study::Row| {
             (
-                lg(r.cost.seconds_per_turn),
+                lg(r.cost.cpu_seconds_per_turn),
                 lg(r.errors.map_or(f64::NAN, |e| e.values()[k])),
             )
         };
@@ -78,27 +151,96 @@ pub fn error_vs_cost(rep: &Report) -> Result<Raster> {
         if let Some(n) = rep.noise {
             let y = lg(n.values()[k]);
             s.push(series(
-                "noise: default vs its twin",
+                "noise floor: twin or 2 std. errors",
                 GREY,
                 0.0,
                 vec![(xa - pad, y), (xb + pad, y)],
             ));
         }
+        let labels: Vec<((f64, f64), String)> = dts
+            .iter()
+            .map(|r| (pick(r), format!("{}", r.setting.dt)))
+            .collect();
+        let s = with_headroom(s);
         let title = format!("{name}: log10 relative error");
-        let panel = chart(
+        let mut panel = chart(
             &ChartSpec {
                 width: w,
                 height: h,
                 title: &title,
-                x_title: "log10 wall seconds per turn (1 thread)",
+                x_title: "log10 CPU seconds per turn (1 thread)",
                 y_title: "log10 |x - x_ref| / x_ref",
                 x_range: Some((xa - pad, xb + pad)),
             },
             &s,
             &[],
         );
-        img.blit(&panel, (k % 3 * w) as i64, (k / 3 * h) as i64);
+        label_points(
+            &mut panel,
+            &area_of(w, h, (xa - pad, xb + pad), &s),
+            &labels,
+        );
+        img.blit(&panel, (k % 4 * w) as i64, (k / 4 * h) as i64);
     }
+    // The power balance needs no reference: its residual is the integrator's error itself.
+    let mut dts: Vec<&crate::study::Row> = rep
+        .rows
+        .iter()
+        .filter(|r| r.setting.knob == Knob::Dt && r.observables.is_some())
+        .collect();
+    dts.sort_by(|a, b| a.setting.dt.total_cmp(&b.setting.dt));
+    let res = |r: &crate::study::Row| {
+        (
+            lg(r.cost.cpu_seconds_per_turn),
+            lg(r.observables.map_or(f64::NAN, |o| o.balance_residual.abs())),
+        )
+    };
+    let labels: Vec<((f64, f64), String)> = dts
+        .iter()
+        .map(|r| (res(r), format!("{}", r.setting.dt)))
+        .collect();
+    let ps = with_headroom(vec![
+        series(
+            "dt sweep, reference included",
+            BLUE,
+            3.5,
+            dts.iter().map(|r| res(r)).collect(),
+        ),
+        series(
+            "f32 at the default dt",
+            RED,
+            4.5,
+            rep.rows
+                .iter()
+                .filter(|r| r.setting.knob == Knob::Arithmetic && r.observables.is_some())
+                .map(res)
+                .collect(),
+        ),
+        series(
+            "default",
+            BLACK,
+            6.0,
+            rep.rows.iter().filter(|r| r.is_default).map(res).collect(),
+        ),
+    ]);
+    let mut panel = chart(
+        &ChartSpec {
+            width: w,
+            height: h,
+            title: "power balance: log10 |P_wall + P_diss - dE/dt| / P_wall",
+            x_title: "log10 CPU seconds per turn (1 thread)",
+            y_title: "log10 residual",
+            x_range: Some((xa - pad, xb + pad)),
+        },
+        &ps,
+        &[],
+    );
+    label_points(
+        &mut panel,
+        &area_of(w, h, (xa - pad, xb + pad), &ps),
+        &labels,
+    );
+    img.blit(&panel, (2 * w) as i64, h as i64);
     Ok(img)
 }
 
@@ -113,7 +255,7 @@ pub fn skin(rep: &Report) -> Raster {
     let pts = |f: &dyn Fn(&&crate::study::Row) -> bool| {
         rows.iter()
             .filter(|r| f(r))
-            .map(|r| (r.setting.skin, r.cost.turns_per_hour))
+            .map(|r| (r.setting.skin, r.cost.cpu_turns_per_hour))
             .collect::<Vec<_>>()
     };
     chart(
@@ -122,7 +264,7 @@ pub fn skin(rep: &Report) -> Raster {
             height: 360,
             title: "neighbour skin: cost only (runs bit-identical for every skin)",
             x_title: "skin (length units)",
-            y_title: "simulated turns per hour",
+            y_title: "simulated turns per CPU hour",
             x_range: None,
         },
         &[

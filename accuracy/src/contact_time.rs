@@ -59,6 +59,36 @@ pub fn collision(d: f64, gamma_n: f64, speed: f64) -> Collision {
     }
 }
 
+/// Stiffness `−df/dr` of the WCA repulsion between grains of contact diameter `d` at
+/// separation `r` (central difference of the force law).
+pub fn stiffness(d: f64, r: f64) -> f64 {
+    let c = Coefficients {
+        gamma_n: 0.0,
+        gamma_s: 0.0,
+        mu: 0.0,
+    };
+    let f = |x: f64| {
+        contact::contact(
+            Vec3::new(x, 0.0, 0.0),
+            x * x,
+            d,
+            Vec3::zero(),
+            Vec3::zero(),
+            c,
+        )
+        .force
+        .x
+    };
+    let h = 1e-6 * d;
+    -(f(r + h) - f(r - h)) / (2.0 * h)
+}
+
+/// Leapfrog is stable for a harmonic contact of stiffness `k` and reduced mass `mu` while
+/// `ω δt < 2`, `ω = √(k/μ)`: the largest stable δt.
+pub fn leapfrog_limit(k: f64, mu: f64) -> f64 {
+    2.0 * (mu / k).sqrt()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -72,6 +102,9 @@ mod tests {
         assert!((fast.contact_time - 0.161).abs() < 0.003, "{fast:?}");
         assert!(fast.closest < slow.closest);
         assert!(slow.restitution > 0.0 && slow.restitution < 1.0);
+        // bench/peers/contact_time.py: −df/dr = 456 at r = d.
+        assert!((stiffness(1.0, 1.0) - 456.0).abs() < 0.01);
+        assert!((leapfrog_limit(456.0, 0.5) - 2.0 * (0.5f64 / 456.0).sqrt()).abs() < 1e-15);
         // Without damping the collision is elastic.
         let elastic = collision(1.0, 0.0, 2.0);
         assert!((elastic.restitution - 1.0).abs() < 1e-3, "{elastic:?}");

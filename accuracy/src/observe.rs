@@ -184,6 +184,9 @@ pub fn measure<R: Real>(
 ) -> std::result::Result<Result<Measured>, SimError> {
     let mut ck = s.checkpoint.clone();
     ck.arithmetic = R::NAME;
+    // Count steps (and so time, `step × δt`, in the guard's messages) from the settled state:
+    // the settling steps were taken at another δt.
+    ck.step = 0;
     if sampling.perturb != 0.0
         && let Some(v) = ck.velocities.first_mut()
     {

@@ -56,8 +56,8 @@ pub fn markdown(rep: &Report) -> String {
          var' = growth per turn of the axial concentration variance, P in energy per time):\n",
         o.repeats, o.timing_steps
     );
-    s.push_str("| setting | M p-steps/s | turns/h | T | E_rot | slope | max ov | mean ov | var' | P_wall | -P_diss/P_wall | balance residual |\n");
-    s.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    s.push_str("| setting | M p-steps/s wall | turns/h wall | M p-steps/s CPU | turns/h CPU | T | E_rot | slope | max ov | mean ov | var' | P_wall | -P_diss/P_wall | balance residual |\n");
+    s.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for r in &rep.rows {
         let mut label = r.label.clone();
         if r.is_default {
@@ -71,9 +71,11 @@ pub fn markdown(rep: &Report) -> String {
             (Some(v), _) => {
                 let _ = writeln!(
                     s,
-                    "| {label} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                    "| {label} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                     fmt(c.particle_steps_per_second / 1e6, 2),
                     fmt(c.turns_per_hour, 0),
+                    fmt(c.cpu_particle_steps_per_second / 1e6, 2),
+                    fmt(c.cpu_turns_per_hour, 0),
                     fmt(v.temperature, 4),
                     fmt(v.rotational_energy, 4),
                     fmt(v.slope_deg, 2),
@@ -88,9 +90,11 @@ pub fn markdown(rep: &Report) -> String {
             (None, f) => {
                 let _ = writeln!(
                     s,
-                    "| {label} | {} | {} | stopped: {} |||||||||",
+                    "| {label} | {} | {} | {} | {} | stopped: {} |||||||||",
                     fmt(c.particle_steps_per_second / 1e6, 2),
                     fmt(c.turns_per_hour, 0),
+                    fmt(c.cpu_particle_steps_per_second / 1e6, 2),
+                    fmt(c.cpu_turns_per_hour, 0),
                     f.as_deref().unwrap_or("?")
                 );
             }
@@ -178,6 +182,14 @@ pub fn markdown(rep: &Report) -> String {
             c.restitution,
             c.closest,
             c.contact_time / 0.005
+        );
+    }
+    if let Some(l) = rep.leapfrog_estimate {
+        let _ = writeln!(
+            s,
+            "\nLeapfrog is stable while ω dt < 2, ω = √(k/μ): at the reference run's largest overlap, {:.3}, \
+             the WCA stiffness -df/dr is {:.0}, and for two d = 1 grains (μ = 1/2) the bound is dt < {:.4}.",
+            l.overlap, l.stiffness, l.dt_limit
         );
     }
     let _ = writeln!(
@@ -269,8 +281,10 @@ pub fn markdown(rep: &Report) -> String {
     let c = &rep.choice;
     let _ = writeln!(
         s,
-        "\n**Chosen by the tolerances:** dt {}, skin {}, arithmetic {:?} (f32 passes: {:?}, speed-up {}), \
+        "\n**Chosen by the tolerances** (dt at most 1/{} of the first unusable dt; a skin or f32 only when more than {}x faster by CPU time): dt {}, skin {}, arithmetic {:?} (f32 passes: {:?}, speed-up {}), \
          precision {}; stability: largest usable dt {}, first unusable {}.",
+        o.stability_margin,
+        crate::study::SPEED_NOISE,
         c.dt.map_or("none".into(), |x| x.to_string()),
         c.skin,
         c.arithmetic,
@@ -288,6 +302,7 @@ pub fn markdown(rep: &Report) -> String {
 pub fn csv(rep: &Report) -> String {
     let mut s = String::from(
         "knob,dt,skin,arithmetic,default,reference,particle_steps_per_second,turns_per_hour,\
+         cpu_particle_steps_per_second,cpu_turns_per_hour,\
          temperature,rotational_energy,slope_deg,max_overlap,mean_overlap,variance_growth,\
          wall_power,dissipation,energy_rate,err_temperature,err_rotational_energy,err_slope,\
          err_max_overlap,err_mean_overlap,err_variance_growth,failure\n",
@@ -298,6 +313,8 @@ pub fn csv(rep: &Report) -> String {
         let v = [
             r.cost.particle_steps_per_second,
             r.cost.turns_per_hour,
+            r.cost.cpu_particle_steps_per_second,
+            r.cost.cpu_turns_per_hour,
             o.temperature,
             o.rotational_energy,
             o.slope_deg,

@@ -111,6 +111,9 @@ pub struct StudyOptions {
     pub audit_fit_max_dt: f64,
     /// Audit length, in units of the scene's turn time 2π/Ω.
     pub audit_turns: f64,
+    /// The chosen δt stays this factor below the first unusable δt of the stability scan
+    /// (a few turns show fewer hard impacts than a long run meets).
+    pub stability_margin: f64,
     pub precisions: Vec<f64>,
     pub default_precision: f64,
     pub keep_frames: usize,
@@ -149,12 +152,15 @@ impl StudyOptions {
             skins: vec![0.1, 0.2, 0.3, 0.6, 0.8, 1.2],
             include_f32: true,
             timing_steps: 1000,
-            repeats: 3,
-            stability_dts: vec![0.005, 0.01, 0.015, 0.02, 0.025, 0.03, 0.04, 0.05, 0.06],
+            repeats: 5,
+            stability_dts: vec![
+                0.005, 0.01, 0.015, 0.02, 0.0225, 0.025, 0.03, 0.04, 0.05, 0.06,
+            ],
             stability_turns: 2.0,
             audit_dts: vec![0.00125, 0.0025, 0.005, 0.01, 0.02, 0.03],
             audit_fit_max_dt: 0.01,
             audit_turns: 1.0,
+            stability_margin: 2.0,
             precisions: vec![1e-4, 3e-4, 1e-3, 3e-3, 1e-2, 3e-2, 0.1],
             default_precision: 1e-3,
             keep_frames: 10,
@@ -357,14 +363,19 @@ impl Errors {
     }
 }
 
-/// Cost of one setting, medians over the interleaved repeats.
+/// Cost of one setting, medians over the interleaved repeats, by wall time and by the
+/// process's CPU time.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct Cost {
     pub particle_steps_per_second: f64,
     pub turns_per_hour: f64,
     /// Wall seconds per simulated turn.
     pub seconds_per_turn: f64,
+    pub cpu_particle_steps_per_second: f64,
+    pub cpu_turns_per_hour: f64,
+    pub cpu_seconds_per_turn: f64,
     pub samples: Vec<f64>,
+    pub cpu_samples: Vec<f64>,
 }
 
 /// One row of the table.
@@ -404,6 +415,16 @@ pub struct StabilityRow {
     pub usable: bool,
 }
 
+/// The stability bound of leapfrog for the stiffest contact seen.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct LeapfrogEstimate {
+    pub overlap: f64,
+    /// `−df/dr` of the WCA repulsion there.
+    pub stiffness: f64,
+    /// `2 / ω` with `ω = √(k/μ)`, μ = 1/2.
+    pub dt_limit: f64,
+}
+
 /// One δt of the energy audit (dissipation off, drum still, from the settled bed).
 #[derive(Clone, Debug, Serialize)]
 pub struct AuditRow {
@@ -418,7 +439,8 @@ pub struct AuditRow {
 /// The defaults the chart supports.
 #[derive(Clone, Debug, Serialize)]
 pub struct Choice {
-    /// The largest δt whose errors, and those of every smaller δt, pass the tolerances.
+    /// The largest δt whose errors, and those of every smaller δt, pass the tolerances, and
+    /// that stays `stability_margin` below the first unusable δt.
     pub dt: Option<f64>,
     /// The skin with the highest turns per hour (all skins give bit-identical runs).
     pub skin: f64,
@@ -454,6 +476,8 @@ pub struct Report {
     pub twin_divergence: Option<f64>,
     pub stability: Vec<StabilityRow>,
     pub collisions: Vec<Collision>,
+    /// Leapfrog's bound ω δt < 2 for two d = 1 grains at the reference run's largest overlap.
+    pub leapfrog_estimate: Option<LeapfrogEstimate>,
     pub audit: Vec<AuditRow>,
     pub drift_fit: Option<PowerLaw>,
     pub precision: Vec<PrecisionRow>,
@@ -501,7 +525,21 @@ fn measure_setting(
     }
 }
 
-fn time_setting(opts: &StudyOptions, settled: &Settled, s: &Setting) -> Result<f64> {
+/// CPU time of this process so far (user + system, Linux `/proc/self/stat`, clock ticks of
+/// 1/100 s), if known. The study's engine runs on one thread and nothing else works meanwhile,
+/// so CPU time measures the cost on a loaded machine better than wall time.
+pub fn process_cpu_seconds() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the command name (which is in parentheses and may hold spaces).
+    let rest = &s[s.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let utime: f64 = f.get(11)?.parse().ok()?;
+    let stime: f64 = f.get(12)?.parse().ok()?;
+    Some((utime + stime) / 100.0)
+}
+
+/// Particle-steps per second of wall time and of CPU time.
+fn time_setting(opts: &StudyOptions, settled: &Settled, s: &Setting) -> Result<(f64, f64)> {
     let cfg = opts.config(s);
     let mut ck = settled.checkpoint.clone();
     fn go<R: sim::real::Real>(
@@ -509,13 +547,18 @@ fn time_setting(opts: &StudyOptions, settled: &Settled, s: &Setting) -> Result<f
         st: &Settled,
         ck: &mut sim::Checkpoint,
         steps: u64,
-    ) -> Result<f64> {
+    ) -> Result<(f64, f64)> {
         ck.arithmetic = R::NAME;
+        ck.step = 0;
         let mut e = Engine::<R>::from_checkpoint(cfg, &st.species, &st.diameters, ck)?;
-        let t = Instant::now();
+        let (t, cpu) = (Instant::now(), process_cpu_seconds());
+        let ps = steps as f64 * e.len() as f64;
         match e.run_steps(steps) {
-            Ok(()) => Ok(steps as f64 * e.len() as f64 / t.elapsed().as_secs_f64()),
-            Err(SimError::Unstable { .. }) => Ok(f64::NAN),
+            Ok(()) => Ok((
+                ps / t.elapsed().as_secs_f64(),
+                process_cpu_seconds().map_or(f64::NAN, |c| ps / (c - cpu.unwrap_or(0.0))),
+            )),
+            Err(SimError::Unstable { .. }) => Ok((f64::NAN, f64::NAN)),
             Err(err) => Err(err.into()),
         }
     }
@@ -672,9 +715,18 @@ pub fn run(opts: &StudyOptions, progress: &mut dyn Progress) -> Result<Report> {
 
     progress.stage("timing (interleaved)");
     let mut samples = vec![Vec::new(); settings.len()];
-    for _ in 0..opts.repeats {
-        for (k, s) in settings.iter().enumerate() {
-            samples[k].push(time_setting(opts, &settled, s)?);
+    let mut cpu_samples = vec![Vec::new(); settings.len()];
+    for r in 0..opts.repeats {
+        // Forward, then backward: a drift of the machine's load does not favour one end.
+        let order: Vec<usize> = if r % 2 == 0 {
+            (0..settings.len()).collect()
+        } else {
+            (0..settings.len()).rev().collect()
+        };
+        for k in order {
+            let (wall, cpu) = time_setting(opts, &settled, &settings[k])?;
+            samples[k].push(wall);
+            cpu_samples[k].push(cpu);
             progress.advance(opts.timing_steps);
         }
     }
@@ -753,14 +805,19 @@ pub fn run(opts: &StudyOptions, progress: &mut dyn Progress) -> Result<Report> {
         }
     });
     let mut rows = Vec::new();
-    for ((s, m), samp) in settings.iter().zip(&measured).zip(samples) {
+    for (((s, m), samp), cpu) in settings.iter().zip(&measured).zip(samples).zip(cpu_samples) {
         let ps = fit::median(&samp);
+        let cps = fit::median(&cpu);
         let spt = opts.config(s).steps_per_turn();
         let cost = Cost {
             particle_steps_per_second: ps,
             turns_per_hour: 3600.0 * ps / (particles as f64 * spt),
             seconds_per_turn: particles as f64 * spt / ps,
+            cpu_particle_steps_per_second: cps,
+            cpu_turns_per_hour: 3600.0 * cps / (particles as f64 * spt),
+            cpu_seconds_per_turn: particles as f64 * spt / cps,
             samples: samp,
+            cpu_samples: cpu,
         };
         let (observables, failure) = match m {
             Ok(m) => (Some(m.observables), None),
@@ -805,6 +862,14 @@ pub fn run(opts: &StudyOptions, progress: &mut dyn Progress) -> Result<Report> {
         .map(|c| c.contact_time)
         .fold(f64::INFINITY, f64::min);
 
+    let leapfrog_estimate = reference.map(|r| {
+        let k = contact_time::stiffness(1.0, 1.0 - r.max_overlap);
+        LeapfrogEstimate {
+            overlap: r.max_overlap,
+            stiffness: k,
+            dt_limit: contact_time::leapfrog_limit(k, 0.5),
+        }
+    });
     let mut stability = Vec::new();
     for &dt in &opts.stability_dts {
         progress.stage(&format!("stability dt {dt}"));
@@ -884,6 +949,7 @@ pub fn run(opts: &StudyOptions, progress: &mut dyn Progress) -> Result<Report> {
         twin_divergence,
         stability,
         collisions,
+        leapfrog_estimate,
         audit: audit_rows,
         drift_fit,
         precision: precision_rows,
@@ -897,22 +963,17 @@ pub fn run(opts: &StudyOptions, progress: &mut dyn Progress) -> Result<Report> {
     })
 }
 
+/// A setting is only called faster when it beats the default by more than this factor (the
+/// spread of repeated timings on the shared machine).
+pub const SPEED_NOISE: f64 = 1.05;
+
 fn choose(
     opts: &StudyOptions,
     rows: &[Row],
     stability: &[StabilityRow],
     precision: &[PrecisionRow],
 ) -> Choice {
-    let mut dt_rows: Vec<&Row> = rows.iter().filter(|r| r.setting.knob == Knob::Dt).collect();
-    dt_rows.sort_by(|a, b| a.setting.dt.total_cmp(&b.setting.dt));
-    let mut dt = None;
-    for r in &dt_rows {
-        if r.passes == Some(true) {
-            dt = Some(r.setting.dt);
-        } else {
-            break;
-        }
-    }
+    let default_row = rows.iter().find(|r| r.is_default);
     let skin_rows: Vec<&Row> = rows
         .iter()
         .filter(|r| {
@@ -921,18 +982,26 @@ fn choose(
         .collect();
     let skin = skin_rows
         .iter()
-        .max_by(|a, b| a.cost.turns_per_hour.total_cmp(&b.cost.turns_per_hour))
+        .max_by(|a, b| {
+            a.cost
+                .cpu_turns_per_hour
+                .total_cmp(&b.cost.cpu_turns_per_hour)
+        })
+        .filter(|r| {
+            default_row.is_some_and(|d| {
+                r.cost.cpu_turns_per_hour > SPEED_NOISE * d.cost.cpu_turns_per_hour
+            })
+        })
         .map_or(opts.default_skin, |r| r.setting.skin);
     let f32_row = rows.iter().find(|r| r.setting.knob == Knob::Arithmetic);
-    let default_row = rows.iter().find(|r| r.is_default);
     let f32_speedup = match (f32_row, default_row) {
         (Some(a), Some(b)) => {
-            Some(a.cost.particle_steps_per_second / b.cost.particle_steps_per_second)
+            Some(a.cost.cpu_particle_steps_per_second / b.cost.cpu_particle_steps_per_second)
         }
         _ => None,
     };
     let f32_passes = f32_row.and_then(|r| r.passes);
-    let arithmetic = if f32_passes == Some(true) && f32_speedup.is_some_and(|s| s > 1.0) {
+    let arithmetic = if f32_passes == Some(true) && f32_speedup.is_some_and(|s| s > SPEED_NOISE) {
         Arithmetic::F32
     } else {
         Arithmetic::F64
@@ -947,6 +1016,8 @@ fn choose(
         })
         .map(|p| p.precision)
         .fold(None, |m: Option<f64>, p| Some(m.map_or(p, |m| m.max(p))));
+    let mut dt_rows: Vec<&Row> = rows.iter().filter(|r| r.setting.knob == Knob::Dt).collect();
+    dt_rows.sort_by(|a, b| a.setting.dt.total_cmp(&b.setting.dt));
     let mut st: Vec<&StabilityRow> = stability.iter().collect();
     st.sort_by(|a, b| a.dt.total_cmp(&b.dt));
     let mut stability_limit = None;
@@ -956,6 +1027,15 @@ fn choose(
             stability_limit = Some(r.dt);
         } else if !r.usable && first_unusable.is_none() {
             first_unusable = Some(r.dt);
+        }
+    }
+    let safe = first_unusable.map_or(f64::INFINITY, |u| u / opts.stability_margin);
+    let mut dt = None;
+    for r in &dt_rows {
+        if r.passes == Some(true) && r.setting.dt <= safe {
+            dt = Some(r.setting.dt);
+        } else if r.passes != Some(true) {
+            break;
         }
     }
     Choice {
