@@ -121,6 +121,8 @@ fn analyse(plan: &Plan, p: &Point) -> Result<Row> {
     })?;
     let mut tracker = BandTracker::new(TrackerParams::default(), grid)?;
     let mut last = f64::NEG_INFINITY;
+    // The last step is the rounded turns x steps per turn: up to half a step either side.
+    let end = p.turns + 0.5 / p.config.steps_per_turn() + 1e-9;
     for (i, rec) in recs.iter().enumerate() {
         // A piece's messages from the next piece's first step on are repeated there.
         let cut = recs
@@ -129,7 +131,7 @@ fn analyse(plan: &Plan, p: &Point) -> Result<Row> {
             .map_or(f64::INFINITY, |(a, _)| a - 1e-9);
         rec.stream_slices(&grid, |turn, c| {
             // Runs may be longer than the sweep asks (it was shortened after they ran).
-            if turn < cut && turn > last && turn <= p.turns + 1e-6 {
+            if turn < cut && turn > last && turn <= end {
                 last = turn;
                 tracker.push(turn, c)?;
             }
