@@ -358,6 +358,40 @@ pub struct ReportContext {
     pub commit: Option<String>,
     /// Wall-clock seconds this invocation spent running simulations.
     pub suite_wall_seconds: Option<f64>,
+    /// Speed the cost estimates assume [particle-steps per second per core].
+    pub speed: f64,
+}
+
+/// The cost of a set of runs: particle-steps and hours on 2, 16 and 64 cores at `speed`
+/// particle-steps per second per core, assuming runs are spread over the cores perfectly.
+pub fn cost_table(runs: &[PlannedRun], speed: f64) -> String {
+    let mut s = String::from(
+        "| run | particles | turns | particle-steps | core-hours |\n|---|---|---|---|---|\n",
+    );
+    let mut total = 0.0;
+    for r in runs {
+        let ps = r.particle_steps();
+        total += ps;
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {:.3e} | {:.1} |",
+            r.preset.id,
+            r.particles,
+            turns_text(r.turns),
+            ps,
+            ps / speed / 3600.0
+        );
+    }
+    let hours = total / speed / 3600.0;
+    let _ = writeln!(
+        s,
+        "\nTotal {total:.3e} particle-steps = {hours:.1} core-hours at {speed:.2e} particle-steps/s \
+         per core: {:.1} h on 2 cores, {:.2} h on 16, {:.2} h on 64.",
+        hours / 2.0,
+        hours / 16.0,
+        hours / 64.0
+    );
+    s
 }
 
 /// The markdown of `docs/REPRODUCTION.md`.
@@ -454,6 +488,18 @@ pub fn report(ctx: &ReportContext, rows: &[ReportRow]) -> String {
           paper's first-to-last range widened by 2, or when neither has bands. The paper's runs \
           are longer than ours; a count above the paper's final one can still coarsen.\n\n";
     s += &rules_section(rows);
+    if ctx.tier == Tier::Quick
+        && let Ok(full) = plan(Tier::Full, None, 1, None, &ctx.data_dir)
+    {
+        let _ = writeln!(
+            s,
+            "## Tier full\n\nEvery run of Table I at the paper's length \
+             (`granrot-reproduce --tier full`; not run here). Its cost at the speed assumed \
+             here (`--speed`; see docs/PERFORMANCE.md for the measured figures):\n"
+        );
+        s += &cost_table(&full, ctx.speed);
+        s.push('\n');
+    }
     s += "## Space-time plots\n\n\
           Composition of each axial slice (vertical, length units) against turns (horizontal), \
           as in the paper's space-time figures: dark = pure small, light = pure big.\n\n";

@@ -80,12 +80,16 @@ fn the_plan_prices_the_full_tier() {
     let o = run("granrot-reproduce", &["--tier", "full", "--plan"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = String::from_utf8_lossy(&o.stdout);
-    assert_eq!(text.lines().filter(|l| l.len() > 1).count(), 26, "{text}");
+    assert_eq!(
+        text.lines().filter(|l| l.starts_with("| ")).count(),
+        25,
+        "{text}"
+    );
     // Table I adds up to about 5.0e12 particle-steps.
     let total: f64 = text
         .lines()
-        .last()
-        .and_then(|l| l.split_whitespace().nth(1))
+        .find_map(|l| l.strip_prefix("Total "))
+        .and_then(|l| l.split_whitespace().next())
         .and_then(|v| v.parse().ok())
         .unwrap();
     assert!((4.5e12..5.5e12).contains(&total), "{total}");

@@ -88,32 +88,7 @@ fn run(a: Args) -> Result<()> {
     };
     let runs = reproduce::plan(tier, a.turns, a.seed, a.runs.as_deref(), &a.data)?;
     if a.plan {
-        let mut s = String::from("run  particles   turns  particle-steps  core-hours\n");
-        let mut total = 0.0;
-        for r in &runs {
-            let ps = r.particle_steps();
-            total += ps;
-            s += &format!(
-                "{:<4} {:>9} {:>7.0} {:>15.3e} {:>11.1}\n",
-                r.preset.id,
-                r.particles,
-                r.turns,
-                ps,
-                ps / a.speed / 3600.0
-            );
-        }
-        let hours = total / a.speed / 3600.0;
-        s += &format!(
-            "total {:.3e} particle-steps: {:.1} core-hours; {:.1} h on 2 cores, {:.1} h on 16, \
-             {:.2} h on 64 (at {:.2e} particle-steps/s per core, perfect scaling)\n",
-            total,
-            hours,
-            hours / 2.0,
-            hours / 16.0,
-            hours / 64.0,
-            a.speed
-        );
-        cli::print(&s)?;
+        cli::print(&reproduce::cost_table(&runs, a.speed))?;
         return Ok(());
     }
     std::fs::create_dir_all(&a.data)
@@ -178,6 +153,7 @@ fn run(a: Args) -> Result<()> {
         data_dir: a.data.clone(),
         commit: git_commit(),
         suite_wall_seconds: suite_wall,
+        speed: a.speed,
     };
     let text = reproduce::report(&ctx, &rows);
     if let Some(dir) = a.report.parent().filter(|p| !p.as_os_str().is_empty()) {
