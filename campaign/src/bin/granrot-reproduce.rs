@@ -17,7 +17,7 @@ use tools::cli;
 /// and a run interrupted after a checkpoint is resumed, so the command can be stopped and
 /// restarted. With --report-only nothing is simulated: the report covers the files there.
 ///
-/// Tiers. quick: the 128 × 16 drums A-H, L-N, V and W, 300 turns each by default (about 5 h
+/// Tiers. quick: the 128 × 16 drums A-H, L-N, V and W, 300 turns each by default (about 3 h
 /// on 2 cores at 2 M particle-steps/s; --turns sets another length). full: all 24 runs of
 /// Table I at the paper's lengths (5.0e12 particle-steps; see --plan for the cost).
 #[derive(Debug, Parser)]
