@@ -618,13 +618,15 @@ impl Plan {
         let _ = writeln!(
             s,
             "total: {:.3e} particle-steps, {:.2} core-hours at {:.2} M particle-steps/s per core \
-             (still to run: {:.2} core-hours, about {} of wall time with {} runs at a time)",
+             (still to run: {:.2} core-hours, about {} of wall time with {} runs at a time of {} \
+             threads, if the threads scale and the cores are free)",
             ps,
             total / 3600.0,
             self.speed / 1e6,
             todo / 3600.0,
-            duration_text(todo / (jobs.min(self.points.len().max(1)) as f64)),
-            jobs
+            duration_text(todo / (jobs.min(self.points.len().max(1)) * self.threads.max(1)) as f64),
+            jobs,
+            self.threads
         );
         s
     }
