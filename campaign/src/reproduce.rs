@@ -73,7 +73,7 @@ impl PlannedRun {
 }
 
 /// The runs of `tier` into `dir`, `turns` overriding the tier's length when given, and
-/// `only` restricting them to some preset ids.
+/// `only` restricting them to some preset ids, in that order.
 pub fn plan(
     tier: Tier,
     turns: Option<f64>,
@@ -105,7 +105,12 @@ pub fn plan(
                 )));
             }
         }
-        runs.retain(|p| only.iter().any(|id| p.id.eq_ignore_ascii_case(id)));
+        // In the order asked for, so that a user can run the most telling runs first.
+        runs = only
+            .iter()
+            .filter_map(|id| runs.iter().find(|p| p.id.eq_ignore_ascii_case(id)).cloned())
+            .collect();
+        runs.dedup_by(|a, b| a.id == b.id);
     }
     Ok(runs
         .into_iter()
@@ -634,6 +639,12 @@ mod tests {
         let dir = Path::new("/nonexistent");
         assert!(plan(Tier::Quick, Some(0.0), 1, None, dir).is_err());
         assert!(plan(Tier::Quick, None, 1, Some(&["T".to_string()]), dir).is_err());
+        let ids = |v: &[PlannedRun]| v.iter().map(|r| r.preset.id.clone()).collect::<String>();
+        let only: Vec<String> = ["W", "a", "F"].iter().map(|s| s.to_string()).collect();
+        assert_eq!(
+            ids(&plan(Tier::Quick, None, 1, Some(&only), dir).unwrap()),
+            "WAF"
+        );
         let runs = plan(Tier::Quick, Some(2.0), 7, Some(&["a".to_string()]), dir).unwrap();
         assert_eq!(runs.len(), 1);
         assert_eq!(runs[0].particles, 4664);

@@ -29,7 +29,7 @@ struct Args {
     /// Turns per run, overriding the tier's (quick: 300; full: the paper's).
     #[arg(long, value_name = "TURNS")]
     turns: Option<f64>,
-    /// Only these runs of the tier (comma separated ids).
+    /// Only these runs of the tier (comma separated ids), run and reported in this order.
     #[arg(long, value_delimiter = ',', value_name = "IDS")]
     runs: Option<Vec<String>>,
     /// Seed of every run's initial state.
