@@ -340,6 +340,15 @@ pub fn stability(rep: &Report) -> Raster {
                 0.0,
                 vec![(a, bound), (b, bound)],
             ),
+            series(
+                "overlap at which leapfrog is unstable (omega dt = 2, d = 1 pair)",
+                GREEN,
+                0.0,
+                rep.stability
+                    .iter()
+                    .map(|r| (r.dt, r.critical_overlap))
+                    .collect(),
+            ),
         ],
         &[],
     )

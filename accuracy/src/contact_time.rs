@@ -89,6 +89,24 @@ pub fn leapfrog_limit(k: f64, mu: f64) -> f64 {
     2.0 * (mu / k).sqrt()
 }
 
+/// The relative overlap `1 − r/d` at which leapfrog at `dt` reaches its bound `ω δt = 2`
+/// for grains of contact diameter `d` and reduced mass `mu`: contacts that overlap more are
+/// integrated unstably.
+pub fn critical_overlap(d: f64, mu: f64, dt: f64) -> f64 {
+    let k_max = mu * (2.0 / dt).powi(2);
+    // The stiffness grows monotonically as the grains overlap: bisect on r in (0.5 d, d).
+    let (mut lo, mut hi) = (0.5 * d, CUTOFF_FACTOR * d);
+    for _ in 0..80 {
+        let mid = 0.5 * (lo + hi);
+        if stiffness(d, mid) > k_max {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    1.0 - 0.5 * (lo + hi) / d
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -105,6 +123,12 @@ mod tests {
         // bench/peers/contact_time.py: −df/dr = 456 at r = d.
         assert!((stiffness(1.0, 1.0) - 456.0).abs() < 0.01);
         assert!((leapfrog_limit(456.0, 0.5) - 2.0 * (0.5f64 / 456.0).sqrt()).abs() < 1e-15);
+        // The bound and the critical overlap are inverse to each other.
+        let ov = critical_overlap(1.0, 0.5, 0.005);
+        assert!((0.25..0.35).contains(&ov), "{ov}");
+        let k = stiffness(1.0, 1.0 - ov);
+        assert!((leapfrog_limit(k, 0.5) - 0.005).abs() < 1e-9);
+        assert!(critical_overlap(1.0, 0.5, 0.02) < ov);
         // Without damping the collision is elastic.
         let elastic = collision(1.0, 0.0, 2.0);
         assert!((elastic.restitution - 1.0).abs() < 1e-3, "{elastic:?}");

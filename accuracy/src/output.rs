@@ -199,13 +199,14 @@ pub fn markdown(rep: &Report) -> String {
          start; t_c at the fastest impact speed listed):\n",
         o.stability_turns, o.audit_turns
     );
-    s.push_str("| dt | t_c/dt | driven max overlap | driven stopped | undriven net dE | undriven largest rise | guard (0.4) passes | energy grows | usable |\n|---|---|---|---|---|---|---|---|---|\n");
+    s.push_str("| dt | t_c/dt | overlap at ω dt = 2 | driven max overlap | driven stopped | undriven net dE | undriven largest rise | guard (0.4) passes | energy grows | usable |\n|---|---|---|---|---|---|---|---|---|---|\n");
     for r in &rep.stability {
         let _ = writeln!(
             s,
-            "| {} | {:.1} | {:.3} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {:.1} | {:.3} | {:.3} | {} | {} | {} | {} | {} | {} |",
             r.dt,
             r.steps_per_contact,
+            r.critical_overlap,
             r.driven_max_overlap,
             r.driven_failure.as_deref().unwrap_or("no"),
             r.undriven_failure

@@ -401,6 +401,8 @@ pub struct StabilityRow {
     pub dt: f64,
     /// `t_c / δt` at the fastest impact speed listed.
     pub steps_per_contact: f64,
+    /// Overlap beyond which leapfrog at this δt is unstable for two d = 1 grains (`ω δt = 2`).
+    pub critical_overlap: f64,
     /// Driven bed (guard loosened to 0.99 to see the overlaps): largest overlap, or the
     /// error that stopped it.
     pub driven_max_overlap: f64,
@@ -638,6 +640,7 @@ fn stability_row(
     Ok(StabilityRow {
         dt,
         steps_per_contact: t_c / dt,
+        critical_overlap: contact_time::critical_overlap(1.0, 0.5, dt),
         driven_max_overlap: ov,
         driven_failure: failure,
         undriven_net: net,
