@@ -596,8 +596,10 @@ fn stability_row(
         ..opts.scene.clone()
     };
     let steps = (opts.stability_turns * driven.steps_per_turn()).round() as u64;
-    let mut e =
-        Engine::<f64>::from_checkpoint(&driven, &st.species, &st.diameters, &st.checkpoint)?;
+    // Steps (and the time in the guard's message) counted from the settled state.
+    let mut ck = st.checkpoint.clone();
+    ck.step = 0;
+    let mut e = Engine::<f64>::from_checkpoint(&driven, &st.species, &st.diameters, &ck)?;
     let (mut ov, mut failure) = (0.0f64, None);
     let mut done = 0;
     for _ in 0..steps {
