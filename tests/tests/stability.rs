@@ -76,3 +76,48 @@ fn the_papers_dt_passes_the_guard_for_three_turns_on_the_same_scene() {
         .fold(0.0f64, f64::max);
     assert!(worst > 0.0 && worst < 0.2, "largest overlap {worst}");
 }
+
+#[test]
+fn the_accuracy_study_runs_quick_and_writes_its_table_and_charts() {
+    let d = scratch("accuracy-quick");
+    let o = run(
+        "granrot-accuracy",
+        &["--quick", "-q", "-o", d.to_str().unwrap()],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in [
+        "results.json",
+        "settings.csv",
+        "table.md",
+        "accuracy-error-vs-cost.png",
+        "accuracy-skin.png",
+        "accuracy-precision.png",
+        "accuracy-stability.png",
+        "accuracy-energy.png",
+    ] {
+        let p = d.join(f);
+        assert!(
+            p.metadata().is_ok_and(|m| m.len() > 100),
+            "{f} missing or empty"
+        );
+    }
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("results.json")).unwrap()).unwrap();
+    // Leapfrog's energy error with dissipation off scales as dt².
+    let p = v["drift_fit"]["exponent"].as_f64().unwrap();
+    assert!((1.7..2.3).contains(&p), "drift exponent {p}");
+    // A larger skin changes the cost, never the trajectory.
+    let rows = v["rows"].as_array().unwrap();
+    let skins: Vec<_> = rows
+        .iter()
+        .filter(|r| r["setting"]["knob"] == "skin")
+        .collect();
+    assert!(!skins.is_empty());
+    assert!(skins.iter().all(|r| r["identical_to_default"] == true));
+    // dt = 0.04 is beyond the limit on this scene too.
+    let st = v["stability"].as_array().unwrap();
+    let far = st.iter().find(|r| r["dt"] == 0.04).unwrap();
+    assert_eq!(far["usable"], false);
+    let paper = st.iter().find(|r| r["dt"] == 0.005).unwrap();
+    assert_eq!(paper["usable"], true);
+}
