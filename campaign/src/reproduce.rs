@@ -314,12 +314,19 @@ pub enum Verdict {
     NoBands,
     /// The paper has none, granrot has bands.
     SpuriousBands,
+    /// A segregated start the paper sees mix is still segregated (in a shorter run).
+    NotMixedYet,
+}
+
+fn segregated_start(p: &Preset) -> bool {
+    p.config.init == sim::params::InitialState::Segregated
 }
 
 impl Verdict {
     pub fn judge(preset: &Preset, a: &RunAnalysis) -> Verdict {
         match (paper_counts(&preset.paper_bands), a.segregated) {
             (None, false) => Verdict::Agrees,
+            (None, true) if segregated_start(preset) => Verdict::NotMixedYet,
             (None, true) => Verdict::SpuriousBands,
             (Some(_), false) => Verdict::NoBands,
             (Some((first, last)), true) => {
@@ -338,8 +345,9 @@ impl Verdict {
         match self {
             Verdict::Agrees => "agrees",
             Verdict::CountDiffers => "count differs",
-            Verdict::NoBands => "no bands (paper: bands)",
+            Verdict::NoBands => "no bands yet (paper: bands, in a longer run)",
             Verdict::SpuriousBands => "bands (paper: none)",
+            Verdict::NotMixedYet => "not mixed yet (paper: mixes, in a longer run)",
         }
     }
 }
@@ -543,15 +551,29 @@ fn rules_section(rows: &[ReportRow]) -> String {
         let _ = writeln!(s, "- **{}**:", rule.text());
         for r in members {
             let p = &r.run.preset;
-            let start = match p.config.init {
-                sim::params::InitialState::Segregated => ", segregated start",
-                sim::params::InitialState::Mixed => "",
+            let start = if segregated_start(p) {
+                ", segregated start"
+            } else {
+                ""
             };
             let line = match &r.analysis {
                 Some(a) => {
-                    let holds = a.segregated == rule.predicts_bands();
+                    let judgement = match (rule.predicts_bands(), a.segregated) {
+                        (p, s) if p == s => "rule holds".to_string(),
+                        // Bands take time: absence in a run shorter than the paper's is
+                        // not evidence against the rule.
+                        (true, false) => format!(
+                            "not confirmed: no bands yet (the paper ran {:.0} turns)",
+                            p.config.turns
+                        ),
+                        (false, true) if segregated_start(p) => format!(
+                            "not confirmed: not mixed yet (the paper ran {:.0} turns)",
+                            p.config.turns
+                        ),
+                        _ => "rule violated".to_string(),
+                    };
                     format!(
-                        "{} ({}{}): {} after {} turns: rule {}",
+                        "{} ({}{}): {} after {} turns: {}",
                         p.id,
                         gammas(p),
                         start,
@@ -561,7 +583,7 @@ fn rules_section(rows: &[ReportRow]) -> String {
                             "no bands".into()
                         },
                         turns_text(a.last_turn),
-                        if holds { "holds" } else { "violated" }
+                        judgement
                     )
                 }
                 None => format!("{} ({}{}): not run", p.id, gammas(p), start),
@@ -632,6 +654,48 @@ mod tests {
                 "{id}"
             );
         }
+    }
+
+    fn analysis(id: &str, bands: usize) -> RunAnalysis {
+        RunAnalysis {
+            id: id.into(),
+            particles: 0,
+            first_turn: 0.0,
+            last_turn: 40.0,
+            seed: 1,
+            wall_seconds: 0.0,
+            summary: BandSummary {
+                initial: bands,
+                final_count: bands,
+                min: bands,
+                max: bands,
+                table: bands.to_string(),
+                stable_from_turn: None,
+                final_wavelength: None,
+            },
+            onset_turn: None,
+            segregated: bands > 0,
+        }
+    }
+
+    #[test]
+    fn verdicts_follow_the_papers_outcome_column() {
+        let judge = |id: &str, bands: usize| {
+            Verdict::judge(&presets::find(id).unwrap(), &analysis(id, bands))
+        };
+        // A: 8 -> 6 in the paper; 4 to 10 agree.
+        assert_eq!(judge("A", 8), Verdict::Agrees);
+        assert_eq!(judge("A", 4), Verdict::Agrees);
+        assert_eq!(judge("A", 10), Verdict::Agrees);
+        assert_eq!(judge("A", 12), Verdict::CountDiffers);
+        assert_eq!(judge("A", 2), Verdict::CountDiffers);
+        assert_eq!(judge("A", 0), Verdict::NoBands);
+        assert_eq!(judge("F", 0), Verdict::Agrees);
+        assert_eq!(judge("F", 2), Verdict::SpuriousBands);
+        // W starts segregated and the paper sees it mix.
+        assert_eq!(judge("W", 2), Verdict::NotMixedYet);
+        assert_eq!(judge("W", 0), Verdict::Agrees);
+        assert_eq!(judge("V", 2), Verdict::Agrees);
     }
 
     #[test]
