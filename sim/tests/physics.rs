@@ -1,6 +1,7 @@
 //! Physics tests of the engine as a whole: conservation laws where they hold, the signs and
 //! sizes of torques and wall drag, the free surface, and reproducibility.
 
+use sim::audit::{conservative, energy_trace};
 use sim::engine::Engine;
 use sim::init::{BIG, SMALL};
 use sim::params::{Ends, RunConfig};
@@ -17,16 +18,6 @@ fn drum(d: f64, l: f64, ends: Ends) -> RunConfig {
         threads: 1,
         ..RunConfig::default()
     }
-}
-
-fn conservative(mut c: RunConfig) -> RunConfig {
-    c.gamma_n = 0.0;
-    c.gamma_bb = 0.0;
-    c.gamma_ss = 0.0;
-    c.gamma_bw = 0.0;
-    c.gamma_sw = 0.0;
-    c.omega = 1e-9;
-    c
 }
 
 fn momentum(e: &Engine<f64>) -> [f64; 3] {
@@ -124,15 +115,10 @@ fn energy_drift(dt: f64, time: f64) -> (f64, f64) {
     cfg.dt = dt;
     cfg.init_speed = 0.5;
     let mut e = Engine::<f64>::new(&cfg).unwrap();
-    let e0 = e.diagnostics().total_energy();
     let kinetic0 = e.diagnostics().kinetic_translational;
     let steps = (time / dt).round() as u64;
     let sample = (0.02 / dt).round() as u64;
-    let mut worst: f64 = 0.0;
-    for _ in 0..steps / sample {
-        e.run_steps(sample).unwrap();
-        worst = worst.max((e.diagnostics().total_energy() - e0).abs());
-    }
+    let worst = energy_trace(&mut e, steps, sample).unwrap().worst;
     (worst, kinetic0)
 }
 
