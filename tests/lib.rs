@@ -64,6 +64,15 @@ pub const SMALL_DRUM: &[&str] = &[
     "-q",
 ];
 
+/// Standard output followed by standard error, for assertions on what a user sees.
+pub fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
 pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }

@@ -75,13 +75,7 @@ pub fn study(
     frames: &[Vec<[f64; 3]>],
     precisions: &[f64],
 ) -> Result<Vec<PrecisionRow>> {
-    let n_slices = slices::slice_count(cfg.length, 1.0);
-    let grid = AxialGrid::new(
-        -0.5 * cfg.length,
-        cfg.length / n_slices as f64,
-        n_slices,
-        cfg.periodic(),
-    )?;
+    let grid = slice_grid(cfg)?;
     let params = BandParams::default();
     let periodic_y = cfg.periodic().then_some((-0.5 * cfg.length, cfg.length));
     let exact_slope = slope(cfg, species, diameters, frames)?;
@@ -151,19 +145,24 @@ pub fn band_count(
     diameters: &[f64],
     frame: &[[f64; 3]],
 ) -> Result<usize> {
-    let n_slices = slices::slice_count(cfg.length, 1.0);
-    let grid = AxialGrid::new(
-        -0.5 * cfg.length,
-        cfg.length / n_slices as f64,
-        n_slices,
-        cfg.periodic(),
-    )?;
+    let grid = slice_grid(cfg)?;
     Ok(detect_bands(
         &fractions(cfg, species, diameters, frame),
         &grid,
         &BandParams::default(),
     )?
     .len())
+}
+
+/// The unit-width axial slices of the scene, as the recorder writes them.
+fn slice_grid(cfg: &RunConfig) -> Result<AxialGrid> {
+    let n_slices = slices::slice_count(cfg.length, 1.0);
+    Ok(AxialGrid::new(
+        -0.5 * cfg.length,
+        cfg.length / n_slices as f64,
+        n_slices,
+        cfg.periodic(),
+    )?)
 }
 
 #[cfg(test)]

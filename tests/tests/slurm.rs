@@ -7,24 +7,13 @@
 //! one the test fails with the reason when `CI` or `GRANROT_REQUIRE_SLURM` (.ci/run sets it) is
 //! set, and otherwise says why it is skipped.
 
-use granrot_e2e::{bin, same_run, scratch, tiny_sweep};
+use granrot_e2e::{run, same_run, scratch, text, tiny_sweep};
 use std::path::Path;
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
 fn sweep(args: &[&str]) -> Output {
-    Command::new(bin("granrot-sweep"))
-        .args(args)
-        .output()
-        .expect("spawn granrot-sweep")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
+    run("granrot-sweep", args)
 }
 
 /// Why Slurm cannot be used here, if it cannot.

@@ -1,24 +1,13 @@
 //! granrot-sweep on this machine: plan, run --local (skipping complete runs, continuing a
 //! killed one bit-identically), collect.
 
-use granrot_e2e::{bin, same_run, scratch, stderr, tiny_sweep};
+use granrot_e2e::{bin, run, same_run, scratch, stderr, text, tiny_sweep};
 use std::path::Path;
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
 fn sweep(args: &[&str]) -> Output {
-    Command::new(bin("granrot-sweep"))
-        .args(args)
-        .output()
-        .expect("spawn granrot-sweep")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
+    run("granrot-sweep", args)
 }
 
 #[test]
