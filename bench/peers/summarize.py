@@ -1,10 +1,14 @@
 #!/usr/bin/env python3
 """Reads the peer benchmark's logs, checks each run, prints the table and writes results.json.
 
+One directory per preset under --work (A/, J/, T/), each with the meta.json run.sh wrote.
 A peer number is reported only if its run exited 0, its log has the code's own timing line
 ("Loop time of X on P procs for S steps with N atoms"), it kept all N atoms, and the bed
 tumbled: the particles' mean x (granrot's frame) averaged over the timed segment is above
 TUMBLE_MIN_MEAN_X. A bed that lies still at the bottom has |mean x| < 0.03.
+
+results.json has one entry per preset under "presets"; when A was run, its entry's fields
+(scene, peers, granrot, ratios) are also at the top level, where they were before J and T.
 """
 
 import argparse
@@ -22,22 +26,68 @@ TUMBLE_MIN_MEAN_X = 0.5
 CODES = {"lammps": "LAMMPS", "liggghts": "LIGGGHTS"}
 
 
-def last_thermo_block(text):
-    """Rows (dicts) of the last thermo table in a LAMMPS-family log."""
-    rows, header = [], None
+def thermo_blocks(text):
+    """Rows (dicts) of each thermo table in a LAMMPS-family log, one list per run."""
+    blocks, header = [], None
     for line in text.splitlines():
         words = line.split()
         if words[:2] == ["Step", "Time"]:
-            header, rows = words, []
+            header = words
+            blocks.append([])
         elif header and words[:2] == ["Loop", "time"]:
             header = None
         elif header and len(words) == len(header):
             # Warnings can sit between the rows; anything that is not numbers is skipped.
             try:
-                rows.append(dict(zip(header, map(float, words))))
+                blocks[-1].append(dict(zip(header, map(float, words))))
             except ValueError:
                 pass
-    return rows
+    return blocks
+
+
+def last_thermo_block(text):
+    """Rows (dicts) of the last thermo table in a LAMMPS-family log."""
+    blocks = thermo_blocks(text)
+    return blocks[-1] if blocks else []
+
+
+def key(row, name):
+    # Thermo keys differ by code: LAMMPS prints c_mx, LIGGGHTS mx.
+    return row.get(f"c_{name}", row.get(name))
+
+
+def settle_run(work, code, atoms_expected, capped_steps):
+    """What the untimed settling segment did: reported, not a condition for the numbers.
+
+    The fall from the lattice has landed when the bed's mean z has stopped sinking by the end
+    of the capped-speed phase: fall_mean_z_change_per_1000_steps (over its last >= 250 steps)
+    is not clearly negative. A bed still falling at the capped speed 3 sinks by up to 15 per
+    1000 steps; a landed bed is carried up the rising wall, +1.5 per 1000 steps in A.
+    """
+    stem = os.path.join(work, f"{code}_settle")
+    text = read_text(stem + ".log") or ""
+    rc_text = read_text(stem + ".rc")
+    out = {"code": CODES[code],
+           "exit_code": int(rc_text) if rc_text and rc_text.strip().lstrip("-").isdigit() else None}
+    loops = LOOP.findall(text)
+    if loops:
+        out["atoms_at_end"] = int(loops[-1][3])
+        out["all_atoms_kept"] = int(loops[-1][3]) == atoms_expected
+    blocks = [b for b in thermo_blocks(text) if b]
+    if capped_steps > 0 and blocks:
+        fall = blocks[0]
+        out["fall_mean_z_end"] = key(fall[-1], "mz")
+        out["fall_kinetic_energy_end"] = fall[-1].get("KinEng")
+        end = fall[-1]["Step"]
+        before = [r for r in fall if r["Step"] <= end - 250]
+        if before:
+            r0 = before[-1]
+            out["fall_mean_z_change_per_1000_steps"] = (
+                1000 * (key(fall[-1], "mz") - key(r0, "mz")) / (end - r0["Step"]))
+    if blocks:
+        out["mean_x_end"] = key(blocks[-1][-1], "mx")
+        out["mean_z_end"] = key(blocks[-1][-1], "mz")
+    return out
 
 
 def bed_tilt_degrees(path, frame):
@@ -111,8 +161,6 @@ def peer_run(work, code, procs, atoms_expected):
         run["cpu_use_percent"] = float(cpu[-1])
     rows = last_thermo_block(text)
     if rows:
-        # Thermo keys differ by code: LAMMPS prints c_mx, LIGGGHTS mx.
-        key = lambda r, k: r.get(f"c_{k}", r.get(k))
         mean_x = [key(r, "mx") for r in rows]
         run["mean_x_start"] = mean_x[0]
         run["mean_x_end"] = mean_x[-1]
@@ -140,7 +188,7 @@ def peer_run(work, code, procs, atoms_expected):
     return run
 
 
-def granrot_entry(path, note):
+def granrot_entry(path, note, preset):
     if not path:
         return {"ran": False, "note": note, "runs": []}
     text = read_text(path) or ""
@@ -151,35 +199,19 @@ def granrot_entry(path, note):
         return {"ran": False, "note": f"{note}; could not parse its JSON: {e}", "runs": []}
     rows = data if isinstance(data, list) else [data]
     rows = [r for r in rows if isinstance(r, dict) and "particle_steps_per_second" in r]
-    rows = [r for r in rows if r.get("scene", "A") == "A"]
+    rows = [r for r in rows if r.get("scene", preset) == preset]
     if not rows:
         return {"ran": False, "note": f"{note}; no particle_steps_per_second in its output", "runs": []}
     return {"ran": True, "note": note, "runs": rows}
 
 
-def main():
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--work", required=True)
-    p.add_argument("--out", required=True)
-    p.add_argument("--procs", default="1 2")
-    p.add_argument("--atoms", type=int, required=True)
-    p.add_argument("--kn", type=float, required=True)
-    p.add_argument("--omega", type=float, required=True)
-    p.add_argument("--settle-capped", type=int, required=True)
-    p.add_argument("--settle-free", type=int, required=True)
-    p.add_argument("--steps", type=int, required=True)
-    p.add_argument("--granrot-json", default="")
-    p.add_argument("--granrot-note", default="")
-    p.add_argument("--granrot-command", default="")
-    p.add_argument("--version", action="append", default=[], help="NAME=VERSION")
-    p.add_argument("--mpirun", default="")
-    args = p.parse_args()
-
-    procs = [int(x) for x in args.procs.split()]
-    runs = [peer_run(args.work, code, n, args.atoms) for code in CODES for n in procs]
-    granrot = granrot_entry(args.granrot_json, args.granrot_note)
-    if args.granrot_command:
-        granrot["command"] = args.granrot_command
+def preset_entry(work, meta, procs, kn, omega):
+    """Checks, granrot rows and ratios of one preset (the fields A's results.json had)."""
+    atoms = meta["atoms"]
+    runs = [peer_run(work, code, n, atoms) for code in CODES for n in procs]
+    granrot = granrot_entry(meta.get("granrot_json", ""), meta.get("granrot_note", ""), meta["preset"])
+    if meta.get("granrot_command"):
+        granrot["command"] = meta["granrot_command"]
 
     ratios = {}
     ok_peers = [r for r in runs if r["ok"]]
@@ -195,57 +227,98 @@ def main():
             peer = [r["particle_steps_per_second"] for r in ok_peers if r["code"] == code]
             if peer:
                 ratios[f"granrot best/{code} best"] = best / max(peer)
+    return {
+        "scene": {
+            "preset": meta["preset"],
+            "length": meta["length"],
+            "diameter": meta["diameter"],
+            "ends": meta["ends"],
+            "atoms": atoms,
+            "kn": kn,
+            "gamma_n": 5.0,
+            "settle_steps_capped_speed": meta["settle_capped"],
+            "settle_steps_free": meta["settle_free"],
+            "timed_steps": meta["steps"],
+            "dt": 0.005,
+            "omega": omega,
+        },
+        "settle": [settle_run(work, code, atoms, meta["settle_capped"]) for code in CODES],
+        "peers": runs,
+        "granrot": granrot,
+        "ratios": ratios,
+    }
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--work", required=True, help="holds one directory per preset")
+    p.add_argument("--out", required=True)
+    p.add_argument("--procs", default="1 2")
+    p.add_argument("--presets", default="A J T")
+    p.add_argument("--kn", type=float, required=True)
+    p.add_argument("--omega", type=float, required=True)
+    p.add_argument("--version", action="append", default=[], help="NAME=VERSION")
+    p.add_argument("--mpirun", default="")
+    args = p.parse_args()
+
+    procs = [int(x) for x in args.procs.split()]
+    entries = {}
+    for preset in args.presets.split():
+        pw = os.path.join(args.work, preset)
+        with open(os.path.join(pw, "meta.json")) as f:
+            meta = json.load(f)
+        entries[preset] = preset_entry(pw, meta, procs, args.kn, args.omega)
 
     summary = {
         "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "machine": {"cores": os.cpu_count(), "load_average_at_end": os.getloadavg()[0]},
         "versions": dict(v.split("=", 1) for v in args.version),
         "mpirun": args.mpirun,
-        "scene": {
-            "preset": "A",
-            "atoms": args.atoms,
-            "kn": args.kn,
-            "gamma_n": 5.0,
-            "settle_steps_capped_speed": args.settle_capped,
-            "settle_steps_free": args.settle_free,
-            "timed_steps": args.steps,
-            "dt": 0.005,
-            "omega": args.omega,
-        },
         "tumble_check": f"time-averaged mean x over the timed segment > {TUMBLE_MIN_MEAN_X}",
-        "peers": runs,
-        "granrot": granrot,
-        "ratios": ratios,
     }
+    # Readers of the A-only results.json find A where it was.
+    if "A" in entries:
+        summary.update(entries["A"])
+    summary["presets"] = entries
     with open(args.out, "w") as f:
         json.dump(summary, f, indent=2)
         f.write("\n")
 
-    print(f"{'code':<9} {'procs':>5} {'steps':>6} {'atoms':>6} {'loop s':>8} "
+    print(f"{'preset':<6} {'code':<9} {'procs':>5} {'steps':>6} {'atoms':>6} {'loop s':>8} "
           f"{'particle-steps/s':>17} {'<x> avg':>8} {'tilt deg':>8} {'load':>5} {'cpu%':>5}  status")
-    for r in runs:
-        pss = f"{r['particle_steps_per_second']:.4g}" if r["ok"] else "-"
-        tilt = r.get("final_bed_tilt_degrees")
-        print(f"{r['code']:<9} {r['procs']:>5} {r.get('steps', '-'):>6} {r.get('atoms', '-'):>6} "
-              f"{r.get('loop_seconds', float('nan')):>8.2f} {pss:>17} "
-              f"{r.get('mean_x_time_average', float('nan')):>8.3f} "
-              f"{(tilt if tilt is not None else float('nan')):>8.1f} "
-              f"{r['load_average_before'] or float('nan'):>5.2f} "
-              f"{r.get('cpu_use_percent', float('nan')):>5.1f}  "
-              f"{'ok' if r['ok'] else 'NOT REPORTED: ' + '; '.join(r['problems'])}")
-    for g in granrot["runs"]:
-        print(f"{'granrot':<9} {g.get('threads', '?'):>5} {g.get('steps', '-'):>6} "
-              f"{g.get('particles', '-'):>6} {g.get('wall_seconds', float('nan')):>8.2f} "
-              f"{g['particle_steps_per_second']:>17.4g}   (threads)")
-    if granrot["ran"]:
-        for name, value in ratios.items():
-            print(f"ratio {name}: {value:.2f}")
-        if not ratios:
-            print("no ratio: no peer run passed its checks")
-    else:
-        print(f"granrot: not run ({granrot['note']})")
+    for preset, e in entries.items():
+        for r in e["peers"]:
+            pss = f"{r['particle_steps_per_second']:.4g}" if r["ok"] else "-"
+            tilt = r.get("final_bed_tilt_degrees")
+            print(f"{preset:<6} {r['code']:<9} {r['procs']:>5} {r.get('steps', '-'):>6} "
+                  f"{r.get('atoms', '-'):>6} "
+                  f"{r.get('loop_seconds', float('nan')):>8.2f} {pss:>17} "
+                  f"{r.get('mean_x_time_average', float('nan')):>8.3f} "
+                  f"{(tilt if tilt is not None else float('nan')):>8.1f} "
+                  f"{r['load_average_before'] or float('nan'):>5.2f} "
+                  f"{r.get('cpu_use_percent', float('nan')):>5.1f}  "
+                  f"{'ok' if r['ok'] else 'NOT REPORTED: ' + '; '.join(r['problems'])}")
+        for g in e["granrot"]["runs"]:
+            print(f"{preset:<6} {'granrot':<9} {g.get('threads', '?'):>5} {g.get('steps', '-'):>6} "
+                  f"{g.get('particles', '-'):>6} {g.get('wall_seconds', float('nan')):>8.2f} "
+                  f"{g['particle_steps_per_second']:>17.4g}   (threads)")
+    for preset, e in entries.items():
+        for s in e["settle"]:
+            dz = s.get("fall_mean_z_change_per_1000_steps")
+            if dz is not None:
+                print(f"{preset:<6} {s['code']:<9} settling: mean z {s['fall_mean_z_end']:.3f} at the end "
+                      f"of the capped fall (changing by {dz:+.3f} per 1000 steps), "
+                      f"{s.get('atoms_at_end', '?')} atoms at the end of settling")
+    for preset, e in entries.items():
+        if e["granrot"]["ran"]:
+            for name, value in e["ratios"].items():
+                print(f"ratio {preset} {name}: {value:.2f}")
+            if not e["ratios"]:
+                print(f"{preset}: no ratio: no peer run passed its checks")
+        else:
+            print(f"{preset} granrot: not run ({e['granrot']['note']})")
     print(f"wrote {args.out}")
-    return 0 if all(r["ok"] for r in runs) else 1
+    return 0 if all(r["ok"] for e in entries.values() for r in e["peers"]) else 1
 
 
 if __name__ == "__main__":
