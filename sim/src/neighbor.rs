@@ -70,10 +70,16 @@ impl Grid {
         self.n[0] * self.n[1] * self.n[2]
     }
 
-    /// The distinct cells adjacent to `c` (itself included), wrapping along y if periodic.
-    fn stencil(&self, c: [usize; 3], periodic: bool, out: &mut Vec<usize>) {
+    /// The cells adjacent to `c` (itself included) as runs of consecutive cell indices
+    /// `first..=last` (neighbours along x are adjacent in the index), one run per distinct
+    /// (y, z) row, wrapping along y if periodic. The runs' order does not matter: each row of
+    /// the list is sorted.
+    fn runs(&self, c: [usize; 3], periodic: bool, out: &mut Vec<(usize, usize)>) {
         out.clear();
-        let (nx, ny, nz) = (self.n[0] as isize, self.n[1] as isize, self.n[2] as isize);
+        let (nx, ny, nz) = (self.n[0], self.n[1] as isize, self.n[2]);
+        let (x0, x1) = (c[0].saturating_sub(1), (c[0] + 1).min(nx - 1));
+        let mut ys = [0usize; 3];
+        let mut n_y = 0;
         for dy in -1..=1isize {
             let mut y = c[1] as isize + dy;
             if periodic {
@@ -81,22 +87,161 @@ impl Grid {
             } else if y < 0 || y >= ny {
                 continue;
             }
-            for dz in -1..=1isize {
-                let z = c[2] as isize + dz;
-                if z < 0 || z >= nz {
-                    continue;
-                }
-                for dx in -1..=1isize {
-                    let x = c[0] as isize + dx;
-                    if x < 0 || x >= nx {
-                        continue;
-                    }
-                    out.push(self.index([x as usize, y as usize, z as usize]));
-                }
+            // With fewer than 3 cells along a periodic y the wrap meets itself.
+            if !ys[..n_y].contains(&(y as usize)) {
+                ys[n_y] = y as usize;
+                n_y += 1;
             }
         }
-        out.sort_unstable();
-        out.dedup();
+        for &y in &ys[..n_y] {
+            for z in c[2].saturating_sub(1)..=(c[2] + 1).min(nz - 1) {
+                out.push((self.index([x0, y, z]), self.index([x1, y, z])));
+            }
+        }
+    }
+}
+
+/// Candidates tested together by [`Search::row`]: a fixed trip count the compiler turns into
+/// vector code.
+const PROBE: usize = 8;
+
+/// The particles in cell order (structure of arrays), padded with `PROBE` far-away entries
+/// so that a probe may read past a run's end.
+struct ByCell<R> {
+    x: Vec<R>,
+    y: Vec<R>,
+    z: Vec<R>,
+    d: Vec<R>,
+    id: Vec<u32>,
+}
+
+impl<R: Real> ByCell<R> {
+    fn new(items: &[u32], pos: &[Vec3<R>], diam: &[R]) -> Self {
+        let far = R::of(1e15);
+        let pad = |v: Vec<R>, fill: R| {
+            let mut v = v;
+            v.resize(items.len() + PROBE, fill);
+            v
+        };
+        let get = |f: &dyn Fn(usize) -> R| items.iter().map(|&j| f(j as usize)).collect();
+        let mut id = items.to_vec();
+        id.resize(items.len() + PROBE, 0);
+        ByCell {
+            x: pad(get(&|j| pos[j].x), far),
+            y: pad(get(&|j| pos[j].y), far),
+            z: pad(get(&|j| pos[j].z), far),
+            d: pad(get(&|j| diam[j]), R::one()),
+            id,
+        }
+    }
+}
+
+/// Inputs of the row search of one build.
+struct Search<'a, R> {
+    grid: &'a Grid,
+    coords: &'a [[usize; 3]],
+    cell_start: &'a [u32],
+    by_cell: &'a ByCell<R>,
+    pos: &'a [Vec3<R>],
+    diam: &'a [R],
+    periodic: bool,
+    period: R,
+    half: R,
+    cutoff_factor: R,
+    skin: R,
+}
+
+impl<R: Real> Search<'_, R> {
+    /// Rows of particles `first..first + counts.len()` into `rows` (`cap` slots each) and
+    /// their lengths into `counts` (at most `cap`); returns the longest row found.
+    fn rows(&self, first: usize, cap: usize, rows: &mut [u32], counts: &mut [u32]) -> usize {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2, checked just above.
+            return unsafe { self.rows_avx2(first, cap, rows, counts) };
+        }
+        self.rows_body(first, cap, rows, counts)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn rows_avx2(&self, first: usize, cap: usize, rows: &mut [u32], counts: &mut [u32]) -> usize {
+        self.rows_body(first, cap, rows, counts)
+    }
+
+    #[inline(always)]
+    fn rows_body(&self, first: usize, cap: usize, rows: &mut [u32], counts: &mut [u32]) -> usize {
+        let mut runs = Vec::with_capacity(9);
+        let mut found: Vec<u32> = Vec::new();
+        let mut most = 0usize;
+        for (k, count) in counts.iter_mut().enumerate() {
+            let i = first + k;
+            self.grid.runs(self.coords[i], self.periodic, &mut runs);
+            let m = if self.periodic {
+                self.row::<true>(i, &runs, &mut found)
+            } else {
+                self.row::<false>(i, &runs, &mut found)
+            };
+            let row = &mut rows[k * cap..(k + 1) * cap];
+            if m <= cap {
+                row[..m].copy_from_slice(&found[..m]);
+                row[..m].sort_unstable();
+            }
+            *count = m.min(cap) as u32;
+            most = most.max(m);
+        }
+        most
+    }
+
+    /// The partners `j > i` within reach of `i` among the cells of `runs`, into `found[..m]`
+    /// (unordered); returns `m`. Each probe tests `PROBE` consecutive candidates without
+    /// branches and appends the hits by advancing the write position by the test's outcome.
+    #[inline(always)]
+    fn row<const PERIODIC: bool>(
+        &self,
+        i: usize,
+        runs: &[(usize, usize)],
+        found: &mut Vec<u32>,
+    ) -> usize {
+        let b = self.by_cell;
+        let (pi, di) = (self.pos[i], self.diam[i]);
+        let h = R::of(0.5);
+        let mut m = 0usize;
+        for &(c0, c1) in runs {
+            let (lo, hi) = (
+                self.cell_start[c0] as usize,
+                self.cell_start[c1 + 1] as usize,
+            );
+            if found.len() < m + (hi - lo) + PROBE {
+                found.resize(m + (hi - lo) + PROBE + 64, 0);
+            }
+            let mut s = lo;
+            while s < hi {
+                let (x, y, z) = (&b.x[s..s + PROBE], &b.y[s..s + PROBE], &b.z[s..s + PROBE]);
+                let (d, id) = (&b.d[s..s + PROBE], &b.id[s..s + PROBE]);
+                // Arithmetic only (vector code), then the tests and the appends (scalar).
+                let mut r2 = [R::zero(); PROBE];
+                let mut reach2 = [R::zero(); PROBE];
+                for q in 0..PROBE {
+                    let mut r = Vec3::new(pi.x - x[q], pi.y - y[q], pi.z - z[q]);
+                    if PERIODIC {
+                        r.y = min_image_select(r.y, self.period, self.half);
+                    }
+                    let reach = self.cutoff_factor * h * (di + d[q]) + self.skin;
+                    r2[q] = r.norm2();
+                    reach2[q] = reach * reach;
+                }
+                let out = &mut found[m..m + PROBE];
+                let mut w = 0usize;
+                for q in 0..PROBE {
+                    out[w & (PROBE - 1)] = id[q];
+                    w += ((r2[q] < reach2[q]) & (id[q] as usize > i) & (s + q < hi)) as usize;
+                }
+                m += w;
+                s += PROBE;
+            }
+        }
+        m
     }
 }
 
@@ -168,10 +313,8 @@ impl NeighborList {
         let n = pos.len();
         let dmax = diam.iter().fold(0.0f64, |m, d| m.max(d.f64()));
         let grid = Grid::new(bounds, CUTOFF_FACTOR * dmax + skin);
-        let cells: Vec<usize> = pos
-            .iter()
-            .map(|p| grid.index(grid.coord(p.to_f64())))
-            .collect();
+        let coords: Vec<[usize; 3]> = pos.par_iter().map(|p| grid.coord(p.to_f64())).collect();
+        let cells: Vec<usize> = coords.iter().map(|&c| grid.index(c)).collect();
         // Counting sort of particles by cell; ids ascend within a cell.
         self.cell_start.clear();
         self.cell_start.resize(grid.count() + 1, 0);
@@ -187,60 +330,34 @@ impl NeighborList {
             self.cell_items[fill[c] as usize] = i as u32;
             fill[c] += 1;
         }
+        // Candidates in cell order, so that a run of cells is read from consecutive memory.
+        let by_cell = ByCell::new(&self.cell_items, pos, diam);
         if self.cap == 0 {
             self.cap = 32;
         }
         self.counts.resize(n, 0);
-        let period = R::of(bounds.length);
-        let half = R::of(0.5 * bounds.length);
-        let periodic = bounds.periodic;
-        let cf = R::of(CUTOFF_FACTOR);
-        let skin_r = R::of(skin);
+        let search = Search {
+            grid: &grid,
+            coords: &coords,
+            cell_start: &self.cell_start,
+            by_cell: &by_cell,
+            pos,
+            diam,
+            periodic: bounds.periodic,
+            period: R::of(bounds.length),
+            half: R::of(0.5 * bounds.length),
+            cutoff_factor: R::of(CUTOFF_FACTOR),
+            skin: R::of(skin),
+        };
         loop {
             self.rows.resize(n * self.cap, 0);
             let cap = self.cap;
-            let (start, items) = (&self.cell_start, &self.cell_items);
             let needed = self
                 .rows
                 .par_chunks_mut(cap * CHUNK)
                 .zip(self.counts.par_chunks_mut(CHUNK))
                 .enumerate()
-                .map(|(chunk, (rows, counts))| {
-                    let mut stencil = Vec::with_capacity(27);
-                    let mut most = 0usize;
-                    for (k, count) in counts.iter_mut().enumerate() {
-                        let i = chunk * CHUNK + k;
-                        let (pi, di) = (pos[i], diam[i]);
-                        grid.stencil(grid.coord(pi.to_f64()), periodic, &mut stencil);
-                        let row = &mut rows[k * cap..(k + 1) * cap];
-                        let mut m = 0usize;
-                        for &c in &stencil {
-                            for &j in &items[start[c] as usize..start[c + 1] as usize] {
-                                let j = j as usize;
-                                if j <= i {
-                                    continue;
-                                }
-                                let mut r = pi - pos[j];
-                                if periodic {
-                                    r.y = min_image(r.y, period, half);
-                                }
-                                let reach = cf * R::of(0.5) * (di + diam[j]) + skin_r;
-                                if r.norm2() < reach * reach {
-                                    if m < cap {
-                                        row[m] = j as u32;
-                                    }
-                                    m += 1;
-                                }
-                            }
-                        }
-                        if m <= cap {
-                            row[..m].sort_unstable();
-                        }
-                        *count = m.min(cap) as u32;
-                        most = most.max(m);
-                    }
-                    most
-                })
+                .map(|(chunk, (rows, counts))| search.rows(chunk * CHUNK, cap, rows, counts))
                 .max()
                 .unwrap_or(0);
             if needed <= self.cap {
@@ -290,6 +407,16 @@ pub fn min_image<R: Real>(d: R, period: R, half: R) -> R {
     }
 }
 
+/// [`min_image`] computed without branches: both candidates, then a selection. The same
+/// value; it keeps loops over many separations vector code (the neighbour search), while the
+/// pair pass, where the branch is well predicted, is faster with [`min_image`].
+#[inline(always)]
+fn min_image_select<R: Real>(d: R, period: R, half: R) -> R {
+    let (down, up) = (d - period, d + period);
+    let d = if d > half { down } else { d };
+    if d < -half { up } else { d }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -312,6 +439,27 @@ mod tests {
                     .collect()
             })
             .collect()
+    }
+
+    #[test]
+    fn both_minimum_images_agree_bit_for_bit() {
+        let mut rng = Rng::new(9);
+        for _ in 0..10_000 {
+            let period = 1.0 + 200.0 * rng.uniform();
+            let d = period * (2.0 * rng.uniform() - 1.0);
+            for d in [d, 0.5 * period, -0.5 * period, 0.0] {
+                let (a, b) = (
+                    min_image(d, period, 0.5 * period),
+                    min_image_select(d, period, 0.5 * period),
+                );
+                assert_eq!(a.to_bits(), b.to_bits(), "d {d}, period {period}");
+                let (a, b) = (
+                    min_image(d as f32, period as f32, 0.5 * period as f32),
+                    min_image_select(d as f32, period as f32, 0.5 * period as f32),
+                );
+                assert_eq!(a.to_bits(), b.to_bits(), "f32 d {d}, period {period}");
+            }
+        }
     }
 
     #[test]
