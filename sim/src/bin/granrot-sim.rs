@@ -73,6 +73,14 @@ struct BenchArgs {
     /// Neighbour-list skin override [length units].
     #[arg(long)]
     skin: Option<f64>,
+    /// Cylinder length L of every timed scene instead of its preset's [length units]; the
+    /// scene is then named e.g. `T@L1280`. With the preset's D this scales N in proportion,
+    /// e.g. `--preset T --length 1280` for a drum of about 250,000 grains.
+    #[arg(long)]
+    length: Option<f64>,
+    /// Cylinder diameter D of every timed scene instead of its preset's [length units].
+    #[arg(long)]
+    diameter: Option<f64>,
     /// Arithmetic of the engine: f64 or f32.
     #[arg(long, default_value = "f64")]
     arithmetic: Arithmetic,
@@ -285,6 +293,14 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
         };
         if let Some(s) = b.skin {
             cfg.skin = s;
+        }
+        if let Some(l) = b.length {
+            cfg.length = l;
+            cfg.name = format!("{}@L{l}", cfg.name);
+        }
+        if let Some(d) = b.diameter {
+            cfg.diameter = d;
+            cfg.name = format!("{}@D{d}", cfg.name);
         }
         cfg.validate().map_err(input)?;
         if !b.json {
