@@ -11,6 +11,7 @@
 //! - [`profile`]: free-surface height across the cylinder per species and its slope.
 //! - [`render`]: software renderer of a configuration.
 //! - [`export`]: the run's frames in the formats of OVITO, ParaView, LAMMPS and numpy.
+//! - [`scaling`]: benchmark timings against particle count (reads `granrot-sim bench --json`).
 //!
 //! [`recording`] is the one module that reads run files (through `schemas`) and feeds the
 //! analyses; the binaries in `src/bin` are thin wrappers around it. Lengths are in
@@ -28,6 +29,7 @@ pub mod profile;
 pub mod raster;
 pub mod recording;
 pub mod render;
+pub mod scaling;
 pub mod scene;
 pub mod spacetime;
 pub mod synthetic;

@@ -1,0 +1,86 @@
+//! granrot-scaling: cost against particle count from `granrot-sim bench --json` outputs.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::Parser;
+use tools::cli;
+use tools::output::write_atomic;
+use tools::scaling::{self, BenchRow};
+
+/// Time per step against particle count N, from one or more files written by
+/// `granrot-sim bench --json` (e.g. one per scene, such as presets A, I, J, T and
+/// `--preset T --length 1280`). Prints a table (N, threads, ms per step, ns per
+/// particle-step, memory per particle) and, per thread count, the least-squares fit
+/// t = c N through the origin with its worst relative residual: a cost that grows linearly
+/// with N has small residuals. --output draws the time per step with the fitted lines
+/// beside the cost per particle-step (flat when linear).
+#[derive(Debug, Parser)]
+#[command(version)]
+struct Args {
+    /// Files holding `granrot-sim bench --json` output (JSON arrays of timing rows).
+    #[arg(required = true)]
+    bench: Vec<PathBuf>,
+    /// Write the chart to this PNG file.
+    #[arg(short, long, value_name = "FILE")]
+    output: Option<PathBuf>,
+    /// Title of the chart.
+    #[arg(
+        long,
+        default_value = "granrot-sim bench: wall time per step against N"
+    )]
+    title: String,
+}
+
+fn run(a: Args) -> Result<()> {
+    let mut rows: Vec<BenchRow> = Vec::new();
+    for p in &a.bench {
+        let text = std::fs::read_to_string(p).with_context(|| format!("{}", p.display()))?;
+        rows.extend(scaling::parse(&text, &p.display().to_string())?);
+    }
+    if rows.is_empty() {
+        bail!("the bench files hold no timing rows");
+    }
+    rows.sort_by_key(|r| (r.threads, r.particles));
+    let mut out = String::new();
+    writeln!(
+        out,
+        "scene          N        threads  ms/step    ns/particle-step  rebuilds/1k  engine B/p  peak RSS B/p"
+    )?;
+    for r in &rows {
+        writeln!(
+            out,
+            "{:<14} {:<8} {:>7} {:>9.3} {:>17.1} {:>12.1} {:>11.0} {:>13.0}",
+            r.scene,
+            r.particles,
+            r.threads,
+            r.ms_per_step(),
+            r.ns_per_particle_step,
+            r.rebuilds_per_1000_steps,
+            r.engine_bytes_per_particle,
+            r.peak_rss_bytes_per_particle
+        )?;
+    }
+    for f in scaling::fits(&rows) {
+        writeln!(
+            out,
+            "fit, {} thread(s), {} scenes: t = {:.1} ns x N per step; worst relative residual {:.1}%",
+            f.threads,
+            f.rows,
+            f.slope * 1e6,
+            100.0 * f.worst_relative_residual
+        )?;
+    }
+    if let Some(path) = &a.output {
+        let png = scaling::chart_png(&rows, &a.title).to_png()?;
+        write_atomic(path, &png)?;
+    }
+    cli::print(&out)?;
+    Ok(())
+}
+
+fn main() -> std::process::ExitCode {
+    let args: Args = cli::parse();
+    cli::finish("granrot-scaling", run(args))
+}
