@@ -23,6 +23,8 @@ pub struct Settled {
 pub struct BenchResult {
     pub scene: String,
     pub arithmetic: &'static str,
+    /// List builds between re-sorts of the particle arrays by cell (0: never).
+    pub rearrange_every: u64,
     pub particles: usize,
     pub threads: usize,
     pub steps: u64,
@@ -61,13 +63,44 @@ pub fn peak_rss_bytes() -> Option<u64> {
     Some(kb * 1024)
 }
 
-/// Time `steps` steps from the settled state on `threads` threads.
-pub fn measure<R: Real>(s: &Settled, threads: usize, steps: u64) -> Result<BenchResult, SimError> {
+/// The same bed with its particles renumbered at random (a fixed permutation): the memory
+/// order of a bed that has tumbled for many turns, whose ids no longer follow space the way
+/// the initial lattice's do.
+pub fn shuffled(s: &Settled, seed: u64) -> Settled {
+    let mut perm: Vec<usize> = (0..s.species.len()).collect();
+    crate::rng::Rng::new(seed).shuffle(&mut perm);
+    let p = |v: &[[f64; 3]]| perm.iter().map(|&k| v[k]).collect::<Vec<_>>();
+    let c = &s.checkpoint;
+    Settled {
+        config: s.config.clone(),
+        species: perm.iter().map(|&k| s.species[k]).collect(),
+        diameters: perm.iter().map(|&k| s.diameters[k]).collect(),
+        checkpoint: Checkpoint {
+            positions: p(&c.positions),
+            velocities: p(&c.velocities),
+            angular_velocities: p(&c.angular_velocities),
+            accelerations: p(&c.accelerations),
+            angular_accelerations: p(&c.angular_accelerations),
+            ..c.clone()
+        },
+        settle_seconds: s.settle_seconds,
+    }
+}
+
+/// Time `steps` steps from the settled state on `threads` threads, re-sorting the arrays by
+/// cell every `rearrange_every` list builds (0: never).
+pub fn measure<R: Real>(
+    s: &Settled,
+    threads: usize,
+    steps: u64,
+    rearrange_every: u64,
+) -> Result<BenchResult, SimError> {
     let cfg = RunConfig {
         threads,
         ..s.config.clone()
     };
     let mut e = Engine::<R>::from_checkpoint(&cfg, &s.species, &s.diameters, &s.checkpoint)?;
+    e.set_rearrange_every(rearrange_every);
     let builds0 = e.rebuilds();
     let t = Instant::now();
     e.run_steps(steps)?;
@@ -78,6 +111,7 @@ pub fn measure<R: Real>(s: &Settled, threads: usize, steps: u64) -> Result<Bench
     Ok(BenchResult {
         scene: cfg.name.clone(),
         arithmetic: R::NAME,
+        rearrange_every,
         particles: n,
         threads,
         steps,

@@ -10,7 +10,11 @@
 //! `α = −(Σ r̂ × f_s)/(κ m d)` with `m = d³`.
 //!
 //! Every parallel loop works on fixed chunks of particles and each particle's sums are
-//! ordered by particle id, so results are bit-identical for any thread count.
+//! ordered by particle id, so results are bit-identical for any thread count. The arrays
+//! hold the particles in cell order, re-sorted at every neighbour-list build so that
+//! neighbours in space are neighbours in memory; `id` names each place's particle, sums and
+//! reductions follow the ids, and everything the engine hands out is in id order, so the
+//! arrangement never changes a result.
 
 use crate::contact::{self, CUTOFF2_FACTOR, Coefficients};
 use crate::container::Container;
@@ -22,6 +26,11 @@ use crate::real::Real;
 use crate::vec::Vec3;
 use rayon::prelude::*;
 use std::sync::Arc;
+
+/// List builds between re-sorts of the particle arrays by cell. Particles drift apart slowly
+/// compared with the list's life, so sorting at every build (a copy of every array) costs
+/// more than the locality it restores.
+pub const REARRANGE_EVERY: u64 = 8;
 
 /// Full state needed to continue a run bit-exactly, in f64 and particle-id order.
 #[derive(Clone, Debug, PartialEq)]
@@ -70,11 +79,17 @@ struct StepStats<R> {
 
 pub struct Engine<R: Real> {
     cfg: RunConfig,
-    pub(crate) pos: Vec<Vec3<R>>,
-    pub(crate) vel: Vec<Vec3<R>>,
-    pub(crate) omega: Vec<Vec3<R>>,
+    // Per-particle arrays, in cell order (place `i` holds particle `id[i]`).
+    pos: Vec<Vec3<R>>,
+    vel: Vec<Vec3<R>>,
+    omega: Vec<Vec3<R>>,
     acc: Vec<Vec3<R>>,
     alpha: Vec<Vec3<R>>,
+    place_species: Vec<u8>,
+    /// The particle at each place, and the place of each particle.
+    id: Vec<u32>,
+    at: Vec<u32>,
+    // In id order, as handed out.
     species: Vec<u8>,
     diameters_f64: Vec<f64>,
     diam: Vec<R>,
@@ -92,6 +107,10 @@ pub struct Engine<R: Real> {
     step: u64,
     rng_state: u64,
     rebuilds_before: u64,
+    /// Re-sort the arrays by cell at every this many list builds (0: never), counting builds
+    /// since the last sort (the first build keeps the given order).
+    rearrange_every: u64,
+    builds_since_sort: u64,
     last: StepStats<R>,
     pool: Arc<rayon::ThreadPool>,
 }
@@ -170,16 +189,12 @@ impl<R: Real> Engine<R> {
             &ck.angular_velocities,
             ck.rng_state,
         )?;
-        e.acc = ck
-            .accelerations
-            .iter()
-            .map(|&a| Vec3::from_f64(a))
-            .collect();
-        e.alpha = ck
-            .angular_accelerations
-            .iter()
-            .map(|&a| Vec3::from_f64(a))
-            .collect();
+        // The arrays are in cell order by now; the checkpoint is in id order.
+        let by_place = |v: &[[f64; 3]], id: &[u32]| -> Vec<Vec3<R>> {
+            id.iter().map(|&o| Vec3::from_f64(v[o as usize])).collect()
+        };
+        e.acc = by_place(&ck.accelerations, &e.id);
+        e.alpha = by_place(&ck.angular_accelerations, &e.id);
         e.step = ck.step;
         e.rebuilds_before = ck.rebuilds.saturating_sub(1);
         Ok(e)
@@ -247,13 +262,17 @@ impl<R: Real> Engine<R> {
         let diam: Vec<R> = diameters.iter().map(|&d| R::of(d)).collect();
         let pos: Vec<Vec3<R>> = positions.iter().map(|&p| Vec3::from_f64(p)).collect();
         let n = pos.len();
+        let species: Vec<u8> = species.iter().map(|&s| s.min(BIG)).collect();
         Ok(Self {
             cfg: cfg.clone(),
             vel: velocities.iter().map(|&v| Vec3::from_f64(v)).collect(),
             omega: spins.iter().map(|&w| Vec3::from_f64(w)).collect(),
             acc: vec![Vec3::zero(); n],
             alpha: vec![Vec3::zero(); n],
-            species: species.iter().map(|&s| s.min(BIG)).collect(),
+            place_species: species.clone(),
+            species,
+            id: (0..n as u32).collect(),
+            at: (0..n as u32).collect(),
             diameters_f64: diameters.to_vec(),
             inv_mass: diameters
                 .iter()
@@ -285,6 +304,8 @@ impl<R: Real> Engine<R> {
             step: 0,
             rng_state,
             rebuilds_before: 0,
+            rearrange_every: REARRANGE_EVERY,
+            builds_since_sort: 0,
             last: StepStats {
                 min_ratio2: R::infinity(),
                 min_ratio_particle: 0,
@@ -301,9 +322,48 @@ impl<R: Real> Engine<R> {
     }
 
     fn rebuild(&mut self) {
+        if self.rearrange_every > 0 && self.builds_since_sort >= self.rearrange_every {
+            let order = self
+                .nbl
+                .cell_order(&self.pos, &self.diam, self.bounds, self.cfg.skin);
+            self.rearrange(&order);
+            self.builds_since_sort = 0;
+        }
+        self.builds_since_sort += 1;
         self.nbl
-            .build(&self.pos, &self.diam, self.bounds, self.cfg.skin);
+            .build(&self.pos, &self.diam, &self.id, self.bounds, self.cfg.skin);
         self.ref_pos.copy_from_slice(&self.pos);
+    }
+
+    /// How often the arrays are re-sorted by cell: at every `k`-th list build, never if 0
+    /// (default [`REARRANGE_EVERY`]). Results do not depend on it; only speed does.
+    pub fn set_rearrange_every(&mut self, k: u64) {
+        self.rearrange_every = k;
+    }
+
+    /// Moves the particle at place `order[k]` to place `k`, in every per-particle array.
+    fn rearrange(&mut self, order: &[u32]) {
+        fn by<T: Copy>(v: &mut Vec<T>, order: &[u32]) {
+            *v = order.iter().map(|&k| v[k as usize]).collect();
+        }
+        by(&mut self.pos, order);
+        by(&mut self.vel, order);
+        by(&mut self.omega, order);
+        by(&mut self.acc, order);
+        by(&mut self.alpha, order);
+        by(&mut self.place_species, order);
+        by(&mut self.diam, order);
+        by(&mut self.inv_mass, order);
+        by(&mut self.inv_kmd, order);
+        by(&mut self.id, order);
+        for (i, &id) in self.id.iter().enumerate() {
+            self.at[id as usize] = i as u32;
+        }
+    }
+
+    /// A per-particle array in id order.
+    fn by_id(&self, v: &[Vec3<R>]) -> Vec<[f64; 3]> {
+        self.at.iter().map(|&i| v[i as usize].to_f64()).collect()
     }
 
     pub fn config(&self) -> &RunConfig {
@@ -350,39 +410,41 @@ impl<R: Real> Engine<R> {
     pub fn memory_bytes(&self) -> usize {
         let v = std::mem::size_of::<Vec3<R>>();
         let s = std::mem::size_of::<R>();
-        self.len() * (6 * v + 3 * s + 1 + 8)
+        self.len() * (6 * v + 3 * s + 2 + 8 + 8)
             + self.nbl.memory_bytes()
             + (self.pair_f.capacity() + self.pair_t.capacity()) * v
     }
     pub fn positions_f64(&self) -> Vec<[f64; 3]> {
-        self.pos.iter().map(|p| p.to_f64()).collect()
+        self.by_id(&self.pos)
     }
     /// Positions as one flat xyz-interleaved slice, for the frame codec.
     pub fn positions_xyz(&self) -> Vec<f64> {
-        self.pos.iter().flat_map(|p| p.to_f64()).collect()
+        self.at
+            .iter()
+            .flat_map(|&i| self.pos[i as usize].to_f64())
+            .collect()
     }
     pub fn accelerations_f64(&self) -> Vec<[f64; 3]> {
-        self.acc.iter().map(|p| p.to_f64()).collect()
+        self.by_id(&self.acc)
     }
     pub fn angular_accelerations_f64(&self) -> Vec<[f64; 3]> {
-        self.alpha.iter().map(|p| p.to_f64()).collect()
+        self.by_id(&self.alpha)
     }
     pub fn velocities_f64(&self) -> Vec<[f64; 3]> {
-        self.vel.iter().map(|p| p.to_f64()).collect()
+        self.by_id(&self.vel)
     }
     pub fn angular_velocities_f64(&self) -> Vec<[f64; 3]> {
-        self.omega.iter().map(|p| p.to_f64()).collect()
+        self.by_id(&self.omega)
     }
 
     pub fn checkpoint(&self) -> Checkpoint {
-        let f = |v: &[Vec3<R>]| v.iter().map(|p| p.to_f64()).collect();
         Checkpoint {
             step: self.step,
-            positions: f(&self.pos),
-            velocities: f(&self.vel),
-            angular_velocities: f(&self.omega),
-            accelerations: f(&self.acc),
-            angular_accelerations: f(&self.alpha),
+            positions: self.by_id(&self.pos),
+            velocities: self.by_id(&self.vel),
+            angular_velocities: self.by_id(&self.omega),
+            accelerations: self.by_id(&self.acc),
+            angular_accelerations: self.by_id(&self.alpha),
             rng_state: self.rng_state,
             rebuilds: self.rebuilds(),
             arithmetic: R::NAME,
@@ -414,6 +476,7 @@ impl<R: Real> Engine<R> {
         let (period, half) = (R::of(self.cfg.length), R::of(0.5 * self.cfg.length));
         // Kick and drift, tracking the largest move since the last list build and the first
         // particle (by id) that left the container or became non-finite.
+        let id = &self.id;
         let (max_d2, bad) = self
             .pos
             .par_chunks_mut(CHUNK)
@@ -437,10 +500,8 @@ impl<R: Real> Engine<R> {
                         }
                     }
                     p[k] = q;
-                    if !(q.is_finite() && container.contains(q) && w[k].is_finite())
-                        && bad == usize::MAX
-                    {
-                        bad = c * CHUNK + k;
+                    if !(q.is_finite() && container.contains(q) && w[k].is_finite()) {
+                        bad = bad.min(id[c * CHUNK + k] as usize);
                     }
                     let mut d = q - rp[k];
                     if periodic {
@@ -488,9 +549,11 @@ impl<R: Real> Engine<R> {
         }
     }
 
+    /// The error for particle (id) `i`.
     fn escaped(&self, i: usize) -> SimError {
-        let p = self.pos[i].to_f64();
-        let what = if !self.pos[i].is_finite() || !self.omega[i].is_finite() {
+        let place = self.at[i] as usize;
+        let p = self.pos[place].to_f64();
+        let what = if !self.pos[place].is_finite() || !self.omega[place].is_finite() {
             format!("particle {i} has a non-finite position or spin")
         } else {
             let rho = (p[0] * p[0] + p[2] * p[2]).sqrt();
@@ -513,11 +576,12 @@ impl<R: Real> Engine<R> {
         self.pair_f.resize(slots, Vec3::zero());
         self.pair_t.resize(slots, Vec3::zero());
         let pairs = PairPass {
+            id: &self.id,
             pos: &self.pos,
             vel: &self.vel,
             omega: &self.omega,
             diam: &self.diam,
-            species: &self.species,
+            species: &self.place_species,
             nbl: &self.nbl,
             coef_pp: self.coef_pp,
             periodic: self.bounds.periodic,
@@ -540,9 +604,10 @@ impl<R: Real> Engine<R> {
             .map(|(first, last, f, t)| pairs.rows(first, last, f, t))
             .reduce(|| (R::infinity(), usize::MAX), lowest);
         let gather = Gather {
+            id: &self.id,
             pos: &self.pos,
             diam: &self.diam,
-            species: &self.species,
+            species: &self.place_species,
             inv_mass: &self.inv_mass,
             inv_kmd: &self.inv_kmd,
             nbl: &self.nbl,
@@ -606,8 +671,10 @@ impl<R: Real> Engine<R> {
             .into_par_iter()
             .map(|c| {
                 let mut a = Acc::default();
-                for i in c * CHUNK..((c + 1) * CHUNK).min(self.len()) {
-                    let d = self.diameters_f64[i];
+                // In id order (the sums' order), whatever the arrangement of the arrays.
+                for o in c * CHUNK..((c + 1) * CHUNK).min(self.len()) {
+                    let i = self.at[o] as usize;
+                    let d = self.diameters_f64[o];
                     let m = d * d * d;
                     let (p, v, w) = (
                         self.pos[i].to_f64(),
@@ -636,7 +703,10 @@ impl<R: Real> Engine<R> {
                         if periodic {
                             r.y = min_image(r.y, period, half);
                         }
-                        overlap(r.norm2(), 0.5 * (d + self.diameters_f64[j]));
+                        overlap(
+                            r.norm2(),
+                            0.5 * (d + self.diameters_f64[self.id[j] as usize]),
+                        );
                     }
                     let dw = Container::<f64>::contact_diameter(d);
                     for wc in [
@@ -678,15 +748,18 @@ impl<R: Real> Engine<R> {
 
 /// The smaller contact ratio of two (ratio, particle) candidates; NaN wins, then the lower id.
 fn lowest<R: Real>(a: (R, usize), b: (R, usize)) -> (R, usize) {
-    if b.0.is_nan() || b.0 < a.0 || (b.0 == a.0 && b.1 < a.1) {
-        b
-    } else {
-        a
+    match (a.0.is_nan(), b.0.is_nan()) {
+        (true, true) if b.1 < a.1 => b,
+        (true, _) => a,
+        (false, true) => b,
+        (false, false) if b.0 < a.0 || (b.0 == a.0 && b.1 < a.1) => b,
+        (false, false) => a,
     }
 }
 
 /// Inputs of the pair pass.
 struct PairPass<'a, R> {
+    id: &'a [u32],
     pos: &'a [Vec3<R>],
     vel: &'a [Vec3<R>],
     omega: &'a [Vec3<R>],
@@ -707,7 +780,7 @@ const BATCH: usize = 8;
 #[derive(Clone, Copy)]
 struct Lanes<R> {
     slot: [usize; BATCH],
-    /// The row (particle i) of each lane's pair.
+    /// The id of each lane's row particle.
     row: [usize; BATCH],
     r: [[R; BATCH]; 3],
     r2: [R; BATCH],
@@ -829,7 +902,7 @@ impl<R: Real> PairPass<'_, R> {
                     let (v, wj) = (vi - self.vel[j], self.omega[j]);
                     let c = self.coef_pp[ci][self.species[j] as usize & 1];
                     let k = n & MASK;
-                    (lanes.slot[k], lanes.row[k]) = (slot, i);
+                    (lanes.slot[k], lanes.row[k]) = (slot, self.id[i] as usize);
                     (lanes.r[0][k], lanes.r[1][k], lanes.r[2][k]) = (r.x, r.y, r.z);
                     (lanes.r2[k], lanes.dij[k]) = (r2, dij);
                     (lanes.v[0][k], lanes.v[1][k], lanes.v[2][k]) = (v.x, v.y, v.z);
@@ -854,8 +927,8 @@ impl<R: Real> PairPass<'_, R> {
     }
 
     /// The contact law on every lane (a fixed trip count the compiler vectorises), stored for
-    /// the first `n`; `best` becomes the smallest `r²/d_ij²` so far and its row (the first
-    /// row to reach it, as lanes are filled in row order).
+    /// the first `n`; `best` becomes the smallest `r²/d_ij²` so far and its row's id (the
+    /// lowest id among equals).
     #[inline(always)]
     fn batch(l: &Lanes<R>, n: usize, f: &mut [Vec3<R>], t: &mut [Vec3<R>], best: &mut (R, usize)) {
         let mut out = [[R::zero(); BATCH]; 6];
@@ -881,7 +954,7 @@ impl<R: Real> PairPass<'_, R> {
                 (cf.spin_torque.x, cf.spin_torque.y, cf.spin_torque.z);
         }
         for k in 0..n.min(BATCH) {
-            if ratio[k] < best.0 {
+            if ratio[k] < best.0 || (ratio[k] == best.0 && l.row[k] < best.1) {
                 *best = (ratio[k], l.row[k]);
             }
             let s = l.slot[k];
@@ -893,6 +966,7 @@ impl<R: Real> PairPass<'_, R> {
 
 /// Inputs of the gather pass.
 struct Gather<'a, R> {
+    id: &'a [u32],
     pos: &'a [Vec3<R>],
     diam: &'a [R],
     species: &'a [u8],
@@ -958,8 +1032,10 @@ impl<R: Real> Gather<'_, R> {
                 vel[k] += acc[k] * h;
                 omega[k] += alpha[k] * h;
             }
-            if low < best.0 || low.is_nan() {
-                best = (low, i);
+            let id = self.id[i] as usize;
+            if low < best.0 || (low == best.0 && low < R::infinity() && id < best.1) || low.is_nan()
+            {
+                best = (low, id);
             }
         }
         best

@@ -1,12 +1,16 @@
 //! Neighbour finding: a cell list over the cylinder's bounding box feeding a Verlet list
 //! with a skin, rebuilt when some particle has moved more than half the skin.
 //!
-//! The list is a *half* list: row `i` holds the partners `j > i`, ascending, so each pair is
+//! Particles are addressed by their place in the engine's arrays, which the engine keeps
+//! sorted by cell for memory locality ([`NeighborList::cell_order`]); each also has a
+//! permanent *id* (its place in the run's files). The list is a *half* list ordered by id:
+//! row `i` holds the partners `j` with `id[j] > id[i]`, ascending in id, so each pair is
 //! evaluated once. A reverse index gives, for each `i`, the slots of the pairs `(j, i)` with
-//! `j < i`, ascending in `j`. A particle's forces are summed over its partners in ascending id
-//! order (reverse slots, then its own row), an order fixed by the ids alone: forces, and
-//! hence trajectories, are bit-identical for any number of threads and do not depend on when
-//! the list was rebuilt (a listed pair beyond the cutoff contributes an exact zero).
+//! `id[j] < id[i]`, ascending in id. A particle's forces are summed over its partners in
+//! ascending id order (reverse slots, then its own row), an order fixed by the ids alone:
+//! forces, and hence trajectories, are bit-identical for any number of threads, do not
+//! depend on when the list was rebuilt (a listed pair beyond the cutoff contributes an exact
+//! zero) and do not depend on where the particles sit in the arrays.
 
 use crate::contact::CUTOFF_FACTOR;
 use crate::real::Real;
@@ -106,17 +110,18 @@ impl Grid {
 const PROBE: usize = 8;
 
 /// The particles in cell order (structure of arrays), padded with `PROBE` far-away entries
-/// so that a probe may read past a run's end.
+/// so that a probe may read past a run's end: place in the arrays (`at`) and id.
 struct ByCell<R> {
     x: Vec<R>,
     y: Vec<R>,
     z: Vec<R>,
     d: Vec<R>,
+    at: Vec<u32>,
     id: Vec<u32>,
 }
 
 impl<R: Real> ByCell<R> {
-    fn new(items: &[u32], pos: &[Vec3<R>], diam: &[R]) -> Self {
+    fn new(items: &[u32], pos: &[Vec3<R>], diam: &[R], ids: &[u32]) -> Self {
         let far = R::of(1e15);
         let pad = |v: Vec<R>, fill: R| {
             let mut v = v;
@@ -124,13 +129,16 @@ impl<R: Real> ByCell<R> {
             v
         };
         let get = |f: &dyn Fn(usize) -> R| items.iter().map(|&j| f(j as usize)).collect();
-        let mut id = items.to_vec();
+        let mut at = items.to_vec();
+        at.resize(items.len() + PROBE, 0);
+        let mut id: Vec<u32> = items.iter().map(|&j| ids[j as usize]).collect();
         id.resize(items.len() + PROBE, 0);
         ByCell {
             x: pad(get(&|j| pos[j].x), far),
             y: pad(get(&|j| pos[j].y), far),
             z: pad(get(&|j| pos[j].z), far),
             d: pad(get(&|j| diam[j]), R::one()),
+            at,
             id,
         }
     }
@@ -144,6 +152,7 @@ struct Search<'a, R> {
     by_cell: &'a ByCell<R>,
     pos: &'a [Vec3<R>],
     diam: &'a [R],
+    ids: &'a [u32],
     periodic: bool,
     period: R,
     half: R,
@@ -172,7 +181,7 @@ impl<R: Real> Search<'_, R> {
     #[inline(always)]
     fn rows_body(&self, first: usize, cap: usize, rows: &mut [u32], counts: &mut [u32]) -> usize {
         let mut runs = Vec::with_capacity(9);
-        let mut found: Vec<u32> = Vec::new();
+        let mut found: Vec<u64> = Vec::new();
         let mut most = 0usize;
         for (k, count) in counts.iter_mut().enumerate() {
             let i = first + k;
@@ -184,8 +193,11 @@ impl<R: Real> Search<'_, R> {
             };
             let row = &mut rows[k * cap..(k + 1) * cap];
             if m <= cap {
-                row[..m].copy_from_slice(&found[..m]);
-                row[..m].sort_unstable();
+                // Ascending id; the key's low half is the partner's place.
+                found[..m].sort_unstable();
+                for (r, &key) in row.iter_mut().zip(&found[..m]) {
+                    *r = key as u32;
+                }
             }
             *count = m.min(cap) as u32;
             most = most.max(m);
@@ -193,18 +205,18 @@ impl<R: Real> Search<'_, R> {
         most
     }
 
-    /// The partners `j > i` within reach of `i` among the cells of `runs`, into `found[..m]`
-    /// (unordered); returns `m`. Each probe tests `PROBE` consecutive candidates without
+    /// The partners `j` of higher id within reach of `i` among the cells of `runs`, into
+    /// `found[..m]` as `id << 32 | place` (unordered); returns `m`. Each probe tests `PROBE` consecutive candidates without
     /// branches and appends the hits by advancing the write position by the test's outcome.
     #[inline(always)]
     fn row<const PERIODIC: bool>(
         &self,
         i: usize,
         runs: &[(usize, usize)],
-        found: &mut Vec<u32>,
+        found: &mut Vec<u64>,
     ) -> usize {
         let b = self.by_cell;
-        let (pi, di) = (self.pos[i], self.diam[i]);
+        let (pi, di, oi) = (self.pos[i], self.diam[i], self.ids[i]);
         let h = R::of(0.5);
         let mut m = 0usize;
         for &(c0, c1) in runs {
@@ -218,7 +230,7 @@ impl<R: Real> Search<'_, R> {
             let mut s = lo;
             while s < hi {
                 let (x, y, z) = (&b.x[s..s + PROBE], &b.y[s..s + PROBE], &b.z[s..s + PROBE]);
-                let (d, id) = (&b.d[s..s + PROBE], &b.id[s..s + PROBE]);
+                let (d, at, id) = (&b.d[s..s + PROBE], &b.at[s..s + PROBE], &b.id[s..s + PROBE]);
                 // Arithmetic only (vector code), then the tests and the appends (scalar).
                 let mut r2 = [R::zero(); PROBE];
                 let mut reach2 = [R::zero(); PROBE];
@@ -234,8 +246,8 @@ impl<R: Real> Search<'_, R> {
                 let out = &mut found[m..m + PROBE];
                 let mut w = 0usize;
                 for q in 0..PROBE {
-                    out[w & (PROBE - 1)] = id[q];
-                    w += ((r2[q] < reach2[q]) & (id[q] as usize > i) & (s + q < hi)) as usize;
+                    out[w & (PROBE - 1)] = (id[q] as u64) << 32 | at[q] as u64;
+                    w += ((r2[q] < reach2[q]) & (id[q] > oi) & (s + q < hi)) as usize;
                 }
                 m += w;
                 s += PROBE;
@@ -264,7 +276,7 @@ pub struct NeighborList {
 }
 
 impl NeighborList {
-    /// The partners `j > i` of `i`, ascending by id.
+    /// The partners of `i` with higher ids, ascending by id (as places in the arrays).
     #[inline(always)]
     pub fn of(&self, i: usize) -> &[u32] {
         &self.pairs[self.start[i] as usize..self.start[i + 1] as usize]
@@ -281,7 +293,7 @@ impl NeighborList {
         self.start.len().saturating_sub(1)
     }
 
-    /// Flat slots of the pairs `(j, i)` with `j < i`, ascending in `j`.
+    /// Flat slots of the pairs `(j, i)` with `id[j] < id[i]`, ascending in id.
     #[inline(always)]
     pub fn reverse(&self, i: usize) -> &[u32] {
         &self.rev_slots[self.rev_start[i] as usize..self.rev_start[i + 1] as usize]
@@ -308,30 +320,66 @@ impl NeighborList {
             + self.cell_items.capacity())
     }
 
-    /// Rebuild from positions: every pair closer than `2^(1/6) d_ij + skin` is listed once.
-    pub fn build<R: Real>(&mut self, pos: &[Vec3<R>], diam: &[R], bounds: Bounds, skin: f64) {
-        let n = pos.len();
+    /// Counting sort of the particles into the cells of the grid for this build: fills
+    /// `cell_start` and `cell_items` (places ascending within a cell) and returns the grid
+    /// and each particle's cell coordinates.
+    fn sort_into_cells<R: Real>(
+        &mut self,
+        pos: &[Vec3<R>],
+        diam: &[R],
+        bounds: Bounds,
+        skin: f64,
+    ) -> (Grid, Vec<[usize; 3]>) {
         let dmax = diam.iter().fold(0.0f64, |m, d| m.max(d.f64()));
         let grid = Grid::new(bounds, CUTOFF_FACTOR * dmax + skin);
         let coords: Vec<[usize; 3]> = pos.par_iter().map(|p| grid.coord(p.to_f64())).collect();
-        let cells: Vec<usize> = coords.iter().map(|&c| grid.index(c)).collect();
-        // Counting sort of particles by cell; ids ascend within a cell.
         self.cell_start.clear();
         self.cell_start.resize(grid.count() + 1, 0);
-        for &c in &cells {
-            self.cell_start[c + 1] += 1;
+        for &c in &coords {
+            self.cell_start[grid.index(c) + 1] += 1;
         }
         for k in 0..grid.count() {
             self.cell_start[k + 1] += self.cell_start[k];
         }
         let mut fill = self.cell_start.clone();
-        self.cell_items.resize(n, 0);
-        for (i, &c) in cells.iter().enumerate() {
+        self.cell_items.resize(pos.len(), 0);
+        for (i, &c) in coords.iter().enumerate() {
+            let c = grid.index(c);
             self.cell_items[fill[c] as usize] = i as u32;
             fill[c] += 1;
         }
+        (grid, coords)
+    }
+
+    /// The particles' places in cell order (the grid of [`NeighborList::build`]): the engine
+    /// reorders its arrays by it before each build, so that particles near in space are near
+    /// in memory.
+    pub fn cell_order<R: Real>(
+        &mut self,
+        pos: &[Vec3<R>],
+        diam: &[R],
+        bounds: Bounds,
+        skin: f64,
+    ) -> Vec<u32> {
+        self.sort_into_cells(pos, diam, bounds, skin);
+        self.cell_items.clone()
+    }
+
+    /// Rebuild from positions: every pair closer than `2^(1/6) d_ij + skin` is listed once,
+    /// in the row of its particle of lower id (`ids[i]` is the id of the particle at `i`, a
+    /// permutation of `0..n`).
+    pub fn build<R: Real>(
+        &mut self,
+        pos: &[Vec3<R>],
+        diam: &[R],
+        ids: &[u32],
+        bounds: Bounds,
+        skin: f64,
+    ) {
+        let n = pos.len();
+        let (grid, coords) = self.sort_into_cells(pos, diam, bounds, skin);
         // Candidates in cell order, so that a run of cells is read from consecutive memory.
-        let by_cell = ByCell::new(&self.cell_items, pos, diam);
+        let by_cell = ByCell::new(&self.cell_items, pos, diam, ids);
         if self.cap == 0 {
             self.cap = 32;
         }
@@ -343,6 +391,7 @@ impl NeighborList {
             by_cell: &by_cell,
             pos,
             diam,
+            ids,
             periodic: bounds.periodic,
             period: R::of(bounds.length),
             half: R::of(0.5 * bounds.length),
@@ -366,7 +415,7 @@ impl NeighborList {
             self.cap = needed + needed / 4 + 4;
         }
         // Compress the rows, then build the reverse index by a counting pass; scanning rows in
-        // ascending i keeps each reverse row ascending in its partner id.
+        // ascending id keeps each reverse row ascending in its partner's id.
         self.start.clear();
         self.start.push(0);
         self.pairs.clear();
@@ -386,9 +435,17 @@ impl NeighborList {
         }
         self.rev_slots.resize(self.pairs.len(), 0);
         let mut fill: Vec<u32> = self.rev_start[..n].to_vec();
-        for (slot, &j) in self.pairs.iter().enumerate() {
-            self.rev_slots[fill[j as usize] as usize] = slot as u32;
-            fill[j as usize] += 1;
+        let mut by_id = vec![0u32; n];
+        for (i, &id) in ids.iter().enumerate() {
+            by_id[id as usize] = i as u32;
+        }
+        for &i in &by_id {
+            let i = i as usize;
+            for slot in self.start[i] as usize..self.start[i + 1] as usize {
+                let j = self.pairs[slot] as usize;
+                self.rev_slots[fill[j] as usize] = slot as u32;
+                fill[j] += 1;
+            }
         }
         self.builds += 1;
     }
@@ -490,36 +547,58 @@ mod tests {
                     }
                 })
                 .collect();
-            let mut nl = NeighborList::default();
-            nl.build(&pos, &diam, b, 0.4);
             let want = brute(&pos, &diam, b, 0.4);
-            for (i, w) in want.iter().enumerate() {
-                assert_eq!(
-                    nl.of(i),
-                    w.as_slice(),
-                    "particle {i}, periodic {periodic}, L {length}"
-                );
-                // Reverse slots name exactly the rows that list i, ascending.
-                let back: Vec<usize> = nl
-                    .reverse(i)
-                    .iter()
-                    .map(|&s| {
-                        (0..n)
-                            .find(|&j| {
-                                nl.first_slot(j) <= s as usize
-                                    && (s as usize) < nl.first_slot(j) + nl.of(j).len()
-                            })
-                            .unwrap()
-                    })
-                    .collect();
-                let want_back: Vec<usize> =
-                    (0..i).filter(|&j| want[j].contains(&(i as u32))).collect();
-                assert_eq!(back, want_back);
-                for &s in nl.reverse(i) {
-                    assert_eq!(nl.pairs[s as usize] as usize, i);
+            // Ids in place order, then the particles shuffled in the arrays: the rows, read
+            // as ids, must be the same.
+            let mut place: Vec<usize> = (0..n).collect();
+            for (arrangement, shuffle) in [("in id order", false), ("shuffled", true)] {
+                if shuffle {
+                    for k in (1..n).rev() {
+                        place.swap(k, (rng.uniform() * (k + 1) as f64) as usize % (k + 1));
+                    }
                 }
+                // The particle of id o sits at place[o].
+                let mut ids = vec![0u32; n];
+                let (mut p2, mut d2) = (pos.clone(), diam.clone());
+                for o in 0..n {
+                    ids[place[o]] = o as u32;
+                    p2[place[o]] = pos[o];
+                    d2[place[o]] = diam[o];
+                }
+                let mut nl = NeighborList::default();
+                nl.build(&p2, &d2, &ids, b, 0.4);
+                let id_of = |i: usize| ids[i] as usize;
+                for (o, w) in want.iter().enumerate() {
+                    let i = place[o];
+                    let row: Vec<u32> = nl.of(i).iter().map(|&j| ids[j as usize]).collect();
+                    assert_eq!(
+                        row, *w,
+                        "particle {o}, periodic {periodic}, L {length}, {arrangement}"
+                    );
+                    // Reverse slots name exactly the rows that list o, ascending in id.
+                    let back: Vec<usize> = nl
+                        .reverse(i)
+                        .iter()
+                        .map(|&s| {
+                            id_of(
+                                (0..n)
+                                    .find(|&j| {
+                                        nl.first_slot(j) <= s as usize
+                                            && (s as usize) < nl.first_slot(j) + nl.of(j).len()
+                                    })
+                                    .unwrap(),
+                            )
+                        })
+                        .collect();
+                    let want_back: Vec<usize> =
+                        (0..o).filter(|&j| want[j].contains(&(o as u32))).collect();
+                    assert_eq!(back, want_back, "{arrangement}");
+                    for &s in nl.reverse(i) {
+                        assert_eq!(nl.pairs[s as usize] as usize, i);
+                    }
+                }
+                assert!(nl.len() > n / 2, "test scene too sparse");
             }
-            assert!(nl.len() > n / 2, "test scene too sparse");
         }
     }
 }

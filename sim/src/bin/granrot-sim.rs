@@ -84,6 +84,13 @@ struct BenchArgs {
     /// Arithmetic of the engine: f64 or f32.
     #[arg(long, default_value = "f64")]
     arithmetic: Arithmetic,
+    /// Renumber the settled bed's particles at random before timing (scene `ID+shuffled`):
+    /// the memory order of a bed that has tumbled for many turns, unlike a fresh lattice's.
+    #[arg(long)]
+    shuffle: bool,
+    /// Re-sort the particle arrays by cell every K neighbour-list builds; 0 never does.
+    #[arg(long, value_name = "K", default_value_t = sim::engine::REARRANGE_EVERY)]
+    rearrange_every: u64,
     /// Print JSON instead of a table.
     #[arg(long)]
     json: bool,
@@ -314,11 +321,22 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
             Arithmetic::F32 => bench::settle::<f32>(&cfg, b.settle),
         }
         .map_err(|e| Failure::Run(e.into()))?;
+        let settled = if b.shuffle {
+            let mut s = bench::shuffled(&settled, 1);
+            s.config.name = format!("{}+shuffled", s.config.name);
+            s
+        } else {
+            settled
+        };
         for &t in &b.threads {
             let mut runs: Vec<bench::BenchResult> = (0..b.repeat.max(1))
                 .map(|_| match b.arithmetic {
-                    Arithmetic::F64 => bench::measure::<f64>(&settled, t, b.steps),
-                    Arithmetic::F32 => bench::measure::<f32>(&settled, t, b.steps),
+                    Arithmetic::F64 => {
+                        bench::measure::<f64>(&settled, t, b.steps, b.rearrange_every)
+                    }
+                    Arithmetic::F32 => {
+                        bench::measure::<f32>(&settled, t, b.steps, b.rearrange_every)
+                    }
                 })
                 .collect::<Result<_, _>>()
                 .map_err(|e| Failure::Run(e.into()))?;
