@@ -352,7 +352,8 @@ impl Verdict {
     }
 }
 
-/// One line of the report: the plan, and the analysis when the file is complete.
+/// One line of the report: the plan, and the analysis of what the run's files hold (complete
+/// or stopped short).
 #[derive(Clone, Debug)]
 pub struct ReportRow {
     pub run: PlannedRun,
@@ -426,17 +427,38 @@ pub fn report(ctx: &ReportContext, rows: &[ReportRow]) -> String {
         let _ = writeln!(s, "Source: commit `{c}`.\n");
     }
     let done: Vec<&ReportRow> = rows.iter().filter(|r| r.analysis.is_some()).collect();
+    let complete = rows
+        .iter()
+        .filter(|r| r.state == RunState::Complete)
+        .count();
+    let partial = done.len() - complete.min(done.len());
     let wall: f64 = done
         .iter()
         .map(|r| r.analysis.as_ref().map_or(0.0, |a| a.wall_seconds))
         .sum();
-    let psteps: f64 = done.iter().map(|r| r.run.particle_steps()).sum();
+    // Particle-steps actually simulated: a partial run counts as far as it got.
+    let psteps: f64 = done
+        .iter()
+        .map(|r| {
+            let reached = r.analysis.as_ref().map_or(0.0, |a| a.last_turn);
+            r.run.particle_steps() * (reached / r.run.turns).min(1.0)
+        })
+        .sum();
+    let partial_text = if partial > 0 {
+        format!(
+            " ({partial} more stopped short of {} turns and reported as far as they got)",
+            rows.first().map_or(0.0, |r| r.run.turns)
+        )
+    } else {
+        String::new()
+    };
     let _ = writeln!(
         s,
-        "{} of {} runs complete; {:.3e} particle-steps; simulation wall time {:.2} h summed \
+        "{} of {} runs complete{}; {:.3e} particle-steps; simulation wall time {:.2} h summed \
          over runs (runs may have shared the machine, so this is not elapsed time).\n",
-        done.len(),
+        complete,
         rows.len(),
+        partial_text,
         psteps,
         wall / 3600.0
     );
@@ -468,7 +490,11 @@ pub fn report(ctx: &ReportContext, rows: &[ReportRow]) -> String {
                     Rule::of(p).text(),
                     a.particles,
                     paper_n,
-                    turns_text(a.last_turn),
+                    if r.state == RunState::Complete {
+                        turns_text(a.last_turn)
+                    } else {
+                        format!("{} of {}, stopped", turns_text(a.last_turn), r.run.turns)
+                    },
                     p.config.turns,
                     a.seed,
                     hours_minutes(a.wall_seconds),

@@ -95,6 +95,22 @@ pub fn segments(spec: &RunSpec) -> Vec<PathBuf> {
     v
 }
 
+/// The files holding a run's history so far, oldest first, whether or not it is complete:
+/// its stopped pieces, then the output or the partial file (whichever exists). Empty when the
+/// run never started.
+pub fn history(spec: &RunSpec) -> Vec<PathBuf> {
+    if state(spec) == RunState::Complete {
+        return segments(spec);
+    }
+    let mut v = existing_segments(&spec.output);
+    for p in [spec.output.clone(), partial_path(&spec.output)] {
+        if reached(&p).is_some_and(|r| r.checkpoint.is_some()) {
+            v.push(p);
+        }
+    }
+    v
+}
+
 /// What a file says about how far its run got.
 struct Reached {
     complete: bool,

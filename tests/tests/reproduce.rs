@@ -49,6 +49,20 @@ fn a_short_tier_writes_its_report_and_skips_complete_runs_when_rerun() {
     let o = run("granrot-reproduce", &args);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(before, (stamp("A"), stamp("W")));
+    // Asked about a longer tier without running it, the report keeps both runs, marked as
+    // stopped short, and counts only the particle-steps they simulated.
+    let mut longer = args.to_vec();
+    longer[3] = "0.5";
+    longer.push("--report-only");
+    let o = run("granrot-reproduce", &longer);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&report).unwrap();
+    assert!(
+        text.contains("0 of 2 runs complete (2 more stopped short of 0.5 turns"),
+        "{text}"
+    );
+    assert!(text.contains("| 0.2 of 0.5, stopped (4300) |"), "{text}");
+    assert_eq!(before, (stamp("A"), stamp("W")));
 }
 
 #[test]

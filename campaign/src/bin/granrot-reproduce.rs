@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use campaign::reproduce::{self, ReportContext, ReportRow, Tier};
-use campaign::runner::{self, RunState};
+use campaign::runner;
 use clap::{Parser, ValueEnum};
 use tools::cli;
 
@@ -129,13 +129,15 @@ fn run(a: Args) -> Result<()> {
     let mut rows = Vec::new();
     for r in runs {
         let state = runner::state(&r.spec);
-        let (analysis, picture) = if matches!(state, RunState::Complete) {
+        // A stopped run is reported too, as far as it got (the report says it is partial).
+        let history = runner::history(&r.spec);
+        let (analysis, picture) = if history.is_empty() {
+            (None, None)
+        } else {
             let png = a.images.join(format!("{}-spacetime.png", r.preset.id));
-            let analysis = reproduce::analyse(&runner::segments(&r.spec), Some(&png))
+            let analysis = reproduce::analyse(&history, Some(&png))
                 .with_context(|| format!("analysing {}", r.spec.output.display()))?;
             (Some(analysis), Some(relative(&png, &report_dir)))
-        } else {
-            (None, None)
         };
         rows.push(ReportRow {
             run: r,
