@@ -61,7 +61,9 @@ pub fn power(cfg: &RunConfig, s: &Snapshot) -> Power {
         length: cfg.length,
         periodic: cfg.periodic(),
     };
-    nbl.build(&pos, s.diameters, bounds, 0.0);
+    // Places are ids here: the snapshot is in id order.
+    let ids: Vec<u32> = (0..n as u32).collect();
+    nbl.build(&pos, s.diameters, &ids, bounds, 0.0);
     let (period, half) = (cfg.length, 0.5 * cfg.length);
     let sp = |i: usize| s.species[i].min(BIG) as usize;
     let mut p = Power::default();
