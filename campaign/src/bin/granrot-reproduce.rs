@@ -148,8 +148,18 @@ fn run(a: Args) -> Result<()> {
     }
     let ctx = ReportContext {
         tier,
+        // The program by its name, not the path it was started by (e.g. ./target/release/...).
         command: std::env::args()
-            .map(|s| if s.contains(' ') { format!("'{s}'") } else { s })
+            .enumerate()
+            .map(|(k, s)| {
+                if k == 0 {
+                    "granrot-reproduce".to_string()
+                } else if s.contains(' ') {
+                    format!("'{s}'")
+                } else {
+                    s
+                }
+            })
             .collect::<Vec<_>>()
             .join(" "),
         data_dir: a.data.clone(),
