@@ -11,8 +11,8 @@
 //!
 //! Every parallel loop works on fixed chunks of particles and each particle's sums are
 //! ordered by particle id, so results are bit-identical for any thread count. The arrays
-//! hold the particles in cell order, re-sorted at every neighbour-list build so that
-//! neighbours in space are neighbours in memory; `id` names each place's particle, sums and
+//! hold the particles in cell order, re-sorted every [`REARRANGE_EVERY`] neighbour-list
+//! builds so that neighbours in space stay neighbours in memory; `id` names each place's particle, sums and
 //! reductions follow the ids, and everything the engine hands out is in id order, so the
 //! arrangement never changes a result.
 
