@@ -60,8 +60,9 @@ pub struct Fit {
     pub rows: usize,
 }
 
-/// Least-squares fits through the origin, one per thread count (ascending), weighting each
-/// row by 1/t² so that small and large scenes count alike (relative errors).
+/// Least-squares fits through the origin, one per thread count (ascending). Unweighted, so
+/// the largest scenes set the slope: the asymptotic cost per particle-step, against which
+/// the smaller scenes' residuals show how far from linear the cost is.
 pub fn fits(rows: &[BenchRow]) -> Vec<Fit> {
     let mut threads: Vec<usize> = rows.iter().map(|r| r.threads).collect();
     threads.sort_unstable();
@@ -70,12 +71,12 @@ pub fn fits(rows: &[BenchRow]) -> Vec<Fit> {
         .into_iter()
         .map(|t| {
             let sel: Vec<&BenchRow> = rows.iter().filter(|r| r.threads == t).collect();
-            // Minimise Σ (t_k - c N_k)² / t_k²  =>  c = Σ (N/t) / Σ (N/t)².
+            // Minimise Σ (t_k - c N_k)²  =>  c = Σ N t / Σ N².
             let (mut a, mut b) = (0.0, 0.0);
             for r in &sel {
-                let q = r.particles as f64 / r.ms_per_step();
-                a += q;
-                b += q * q;
+                let n = r.particles as f64;
+                a += n * r.ms_per_step();
+                b += n * n;
             }
             let slope = a / b;
             let worst = sel

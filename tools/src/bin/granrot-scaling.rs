@@ -13,8 +13,8 @@ use tools::scaling::{self, BenchRow};
 /// `granrot-sim bench --json` (e.g. one per scene, such as presets A, I, J, T and
 /// `--preset T --length 1280`). Prints a table (N, threads, ms per step, ns per
 /// particle-step, memory per particle) and, per thread count, the least-squares fit
-/// t = c N through the origin with its worst relative residual: a cost that grows linearly
-/// with N has small residuals. --output draws the time per step with the fitted lines
+/// t = c N through the origin (set by the largest scenes) with its worst relative residual:
+/// a cost that grows linearly with N has small residuals. --output draws the time per step with the fitted lines
 /// beside the cost per particle-step (flat when linear).
 #[derive(Debug, Parser)]
 #[command(version)]
@@ -26,10 +26,7 @@ struct Args {
     #[arg(short, long, value_name = "FILE")]
     output: Option<PathBuf>,
     /// Title of the chart.
-    #[arg(
-        long,
-        default_value = "granrot-sim bench: wall time per step against N"
-    )]
+    #[arg(long, default_value = "wall time per step against N")]
     title: String,
 }
 
