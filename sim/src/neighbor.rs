@@ -122,24 +122,20 @@ struct ByCell<R> {
 
 impl<R: Real> ByCell<R> {
     fn new(items: &[u32], pos: &[Vec3<R>], diam: &[R], ids: &[u32]) -> Self {
-        let far = R::of(1e15);
-        let pad = |v: Vec<R>, fill: R| {
-            let mut v = v;
+        // One array per property, in the order of `items`, then `PROBE` copies of `fill`.
+        fn padded<T: Copy>(items: &[u32], f: impl Fn(usize) -> T, fill: T) -> Vec<T> {
+            let mut v: Vec<T> = items.iter().map(|&j| f(j as usize)).collect();
             v.resize(items.len() + PROBE, fill);
             v
-        };
-        let get = |f: &dyn Fn(usize) -> R| items.iter().map(|&j| f(j as usize)).collect();
-        let mut at = items.to_vec();
-        at.resize(items.len() + PROBE, 0);
-        let mut id: Vec<u32> = items.iter().map(|&j| ids[j as usize]).collect();
-        id.resize(items.len() + PROBE, 0);
+        }
+        let far = R::of(1e15);
         ByCell {
-            x: pad(get(&|j| pos[j].x), far),
-            y: pad(get(&|j| pos[j].y), far),
-            z: pad(get(&|j| pos[j].z), far),
-            d: pad(get(&|j| diam[j]), R::one()),
-            at,
-            id,
+            x: padded(items, |j| pos[j].x, far),
+            y: padded(items, |j| pos[j].y, far),
+            z: padded(items, |j| pos[j].z, far),
+            d: padded(items, |j| diam[j], R::one()),
+            at: padded(items, |j| j as u32, 0),
+            id: padded(items, |j| ids[j], 0),
         }
     }
 }
