@@ -400,6 +400,13 @@ impl<R: Real> Engine<R> {
     pub fn neighbor_entries(&self) -> usize {
         self.nbl.len()
     }
+    /// Partners in the longest row of the neighbour list.
+    pub fn longest_neighbor_row(&self) -> usize {
+        (0..self.len())
+            .map(|i| self.nbl.of(i).len())
+            .max()
+            .unwrap_or(0)
+    }
     /// Largest relative overlap `1 − r/d_ij` over the contacts of the last force evaluation
     /// (pairs and walls; what the stability guard compares with `max_overlap`), 0 if none
     /// overlap.
@@ -776,6 +783,9 @@ struct PairPass<'a, R> {
 /// compiler to turn the contact law into vector code (4 f64 lanes with AVX2, twice over).
 const BATCH: usize = 8;
 
+/// Partners of one row tested together by the scan of [`PairPass::rows`] (a power of two).
+const PIECE: usize = 32;
+
 /// The in-range pairs of a batch, gathered into lanes (structure of arrays).
 #[derive(Clone, Copy)]
 struct Lanes<R> {
@@ -865,8 +875,13 @@ impl<R: Real> PairPass<'_, R> {
     }
 
     /// The scan of [`PairPass::rows`], compiled once for periodic and once for capped ends.
-    /// (A branch-free variant that wrote every pair into a lane and kept the touching ones
-    /// measured slower: the stores cost more than the mispredicted branches they avoid.)
+    ///
+    /// Each row is read in pieces of [`PIECE`] partners, twice. The first sweep computes every
+    /// separation and keeps the in-range ones without branching (the index advances by the
+    /// test's outcome), so the third of the pairs that are not touching costs no mispredicted
+    /// branch; the second sweep loads the touching pairs' velocities into lanes. (Writing all
+    /// of a pair's lane data without branching measured slower: it stores three times as much
+    /// per pair.) The touching pairs reach [`PairPass::batch`] in list order, as before.
     #[inline(always)]
     fn scan<const PERIODIC: bool>(
         &self,
@@ -880,35 +895,52 @@ impl<R: Real> PairPass<'_, R> {
         let h = R::of(0.5);
         let mut best = (R::infinity(), usize::MAX);
         let mut lanes = Lanes::new();
+        // Slots that hold no touching pair stay zero.
+        f.fill(Vec3::zero());
+        t.fill(Vec3::zero());
         // Always below BATCH; masking it says so to the compiler (no bounds checks).
         let mut n = 0usize;
         const MASK: usize = BATCH - 1;
+        let mut hit_m = [0usize; PIECE];
+        let mut hit_r = [[R::zero(); PIECE]; 4];
+        let mut hit_d = [[R::zero(); PIECE]; 2];
         for i in first..last {
             let row = self.nbl.first_slot(i) - base;
             let (pi, vi, wi, di) = (self.pos[i], self.vel[i], self.omega[i], self.diam[i]);
             let ci = self.species[i] as usize;
-            for (m, &j) in self.nbl.of(i).iter().enumerate() {
-                let j = j as usize;
-                let mut r = pi - self.pos[j];
-                if PERIODIC {
-                    r.y = min_image(r.y, self.period, self.half);
+            let id_i = self.id[i] as usize;
+            for (p, piece) in self.nbl.of(i).chunks(PIECE).enumerate() {
+                let mut hits = 0usize;
+                for (m, &j) in piece.iter().enumerate() {
+                    let j = j as usize;
+                    let mut r = pi - self.pos[j];
+                    if PERIODIC {
+                        r.y = min_image(r.y, self.period, self.half);
+                    }
+                    let r2 = r.norm2();
+                    let dj = self.diam[j];
+                    let dij = h * (di + dj);
+                    // `hits <= m < PIECE` here; the mask only tells the compiler so.
+                    let k = hits & (PIECE - 1);
+                    hit_m[k] = m;
+                    (hit_r[0][k], hit_r[1][k], hit_r[2][k], hit_r[3][k]) = (r.x, r.y, r.z, r2);
+                    (hit_d[0][k], hit_d[1][k]) = (dj, dij);
+                    hits += (r2 < cut2 * (dij * dij)) as usize;
                 }
-                let r2 = r.norm2();
-                let dj = self.diam[j];
-                let dij = h * (di + dj);
-                let dd = dij * dij;
-                let slot = row + m;
-                if r2 < cut2 * dd {
+                for q in 0..hits.min(PIECE) {
+                    let m = hit_m[q] & (PIECE - 1);
+                    let j = piece[m] as usize;
                     let (v, wj) = (vi - self.vel[j], self.omega[j]);
                     let c = self.coef_pp[ci][self.species[j] as usize & 1];
                     let k = n & MASK;
-                    (lanes.slot[k], lanes.row[k]) = (slot, self.id[i] as usize);
-                    (lanes.r[0][k], lanes.r[1][k], lanes.r[2][k]) = (r.x, r.y, r.z);
-                    (lanes.r2[k], lanes.dij[k]) = (r2, dij);
+                    (lanes.slot[k], lanes.row[k]) = (row + p * PIECE + m, id_i);
+                    (lanes.r[0][k], lanes.r[1][k], lanes.r[2][k]) =
+                        (hit_r[0][q], hit_r[1][q], hit_r[2][q]);
+                    (lanes.r2[k], lanes.dij[k]) = (hit_r[3][q], hit_d[1][q]);
                     (lanes.v[0][k], lanes.v[1][k], lanes.v[2][k]) = (v.x, v.y, v.z);
                     (lanes.wi[0][k], lanes.wi[1][k], lanes.wi[2][k]) = (wi.x, wi.y, wi.z);
                     (lanes.wj[0][k], lanes.wj[1][k], lanes.wj[2][k]) = (wj.x, wj.y, wj.z);
-                    (lanes.di[k], lanes.dj[k]) = (di, dj);
+                    (lanes.di[k], lanes.dj[k]) = (di, hit_d[0][q]);
                     (lanes.gamma_n[k], lanes.gamma_s[k], lanes.mu[k]) =
                         (c.gamma_n, c.gamma_s, c.mu);
                     n += 1;
@@ -916,9 +948,6 @@ impl<R: Real> PairPass<'_, R> {
                         Self::batch(&lanes, BATCH, f, t, &mut best);
                         n = 0;
                     }
-                } else {
-                    f[slot] = Vec3::zero();
-                    t[slot] = Vec3::zero();
                 }
             }
         }

@@ -313,6 +313,30 @@ fn trajectories_are_bit_identical_for_any_thread_count() {
 }
 
 #[test]
+fn the_skin_changes_the_work_but_not_the_trajectory() {
+    // Pairs beyond the interaction range contribute nothing, whichever list holds them, and
+    // the arrays' arrangement (re-sorted at different builds) never enters a sum. A 1.8 skin
+    // makes rows longer than the pair pass's pieces of 32 partners.
+    let run = |skin: f64| {
+        let mut cfg = drum(10.0, 12.0, Ends::Periodic);
+        cfg.skin = skin;
+        let mut e = Engine::<f64>::new(&cfg).unwrap();
+        e.run_steps(800).unwrap();
+        (e.checkpoint(), e.rebuilds(), e.longest_neighbor_row())
+    };
+    let (thin, thin_builds, _) = run(0.2);
+    let (thick, thick_builds, longest) = run(1.8);
+    assert!(longest > 32, "rows too short to span pieces: {longest}");
+    assert!(
+        thin_builds > 2 * thick_builds,
+        "{thin_builds} vs {thick_builds} builds"
+    );
+    assert!(thin.positions == thick.positions);
+    assert!(thin.velocities == thick.velocities);
+    assert!(thin.angular_velocities == thick.angular_velocities);
+}
+
+#[test]
 fn a_run_continued_from_a_checkpoint_is_bit_identical() {
     let mut cfg = drum(10.0, 12.0, Ends::Periodic);
     cfg.threads = 2;
