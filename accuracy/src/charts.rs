@@ -1,11 +1,11 @@
 //! The study's PNG charts, drawn with the project's chart code ([`tools::plot::chart`]).
-//! Log axes are drawn as log10 of the values (the axis titles say so).
+//! Log axes take log10 of the values and are labelled with the values ([`Scale::Log10`]).
 
 use crate::error::Result;
 use crate::study::{Errors, Knob, Report};
 use tools::plot::{
-    ChartSpec, FitLine, MARGIN_BOTTOM, MARGIN_LEFT, MARGIN_RIGHT, MARGIN_TOP, PlotArea, Series,
-    chart,
+    ChartSpec, FitLine, MARGIN_BOTTOM, MARGIN_LEFT, MARGIN_RIGHT, MARGIN_TOP, PlotArea, Scale,
+    Series, chart,
 };
 use tools::raster::{Raster, Rgb};
 
@@ -162,15 +162,16 @@ pub fn error_vs_cost(rep: &Report) -> Result<Raster> {
             .map(|r| (pick(r), format!("{}", r.setting.dt)))
             .collect();
         let s = with_headroom(s);
-        let title = format!("{name}: log10 relative error");
+        let title = format!("{name}: relative error");
         let mut panel = chart(
             &ChartSpec {
                 width: w,
                 height: h,
                 title: &title,
-                x_title: "log10 CPU seconds per turn (1 thread)",
-                y_title: "log10 |x - x_ref| / x_ref",
+                x_title: "CPU seconds per turn (1 thread)",
+                y_title: "|x - x_ref| / x_ref",
                 x_range: Some((xa - pad, xb + pad)),
+                scales: (Scale::Log10, Scale::Log10),
             },
             &s,
             &[],
@@ -227,10 +228,11 @@ pub fn error_vs_cost(rep: &Report) -> Result<Raster> {
         &ChartSpec {
             width: w,
             height: h,
-            title: "power balance: log10 |P_wall + P_diss - dE/dt| / P_wall",
-            x_title: "log10 CPU seconds per turn (1 thread)",
-            y_title: "log10 residual",
+            title: "power balance: |P_wall + P_diss - dE/dt| / P_wall",
+            x_title: "CPU seconds per turn (1 thread)",
+            y_title: "relative residual",
             x_range: Some((xa - pad, xb + pad)),
+            scales: (Scale::Log10, Scale::Log10),
         },
         &ps,
         &[],
@@ -266,6 +268,7 @@ pub fn skin(rep: &Report) -> Raster {
             x_title: "skin (length units)",
             y_title: "simulated turns per CPU hour",
             x_range: None,
+            scales: (Scale::Linear, Scale::Linear),
         },
         &[
             series("skin sweep (dt 0.005, f64)", GREEN, 4.0, pts(&|_| true)),
@@ -290,9 +293,10 @@ pub fn precision(rep: &Report) -> Raster {
             width: 640,
             height: 360,
             title: "frame precision 1e-4 .. 0.1: largest change of a slice concentration",
-            x_title: "log10 keyframe bytes per particle",
-            y_title: "log10 max |c - c_exact|",
+            x_title: "keyframe bytes per particle",
+            y_title: "max |c - c_exact|",
             x_range: None,
+            scales: (Scale::Log10, Scale::Log10),
         },
         &[
             series("precision sweep", BLUE, 4.0, p(&|_| true)),
@@ -325,6 +329,7 @@ pub fn stability(rep: &Report) -> Raster {
             x_title: "dt",
             y_title: "max relative overlap 1 - r/d",
             x_range: None,
+            scales: (Scale::Linear, Scale::Linear),
         },
         &[
             series("completed", BLUE, 4.0, pts(&|r| r.driven_failure.is_none())),
@@ -397,9 +402,10 @@ pub fn energy(rep: &Report) -> Raster {
             width: 640,
             height: 360,
             title: "energy error over one turn time, dissipation off, still drum",
-            x_title: "log10 dt",
-            y_title: "log10 max |dE| per grain",
+            x_title: "dt",
+            y_title: "max |dE| per grain",
             x_range: None,
+            scales: (Scale::Log10, Scale::Log10),
         },
         &s,
         &lines,

@@ -9,7 +9,7 @@ use sim::contact::{self, CUTOFF_FACTOR, Coefficients};
 use sim::vec::Vec3;
 
 /// One collision: time in range, restitution, closest approach in units of `d`.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Collision {
     pub speed: f64,
     pub contact_time: f64,

@@ -16,6 +16,8 @@ pub enum AccuracyError {
     Invalid(String),
     #[error("cannot write {path}: {why}")]
     Write { path: String, why: String },
+    #[error("cannot read {path}: {why}")]
+    Read { path: String, why: String },
 }
 
 pub type Result<T> = std::result::Result<T, AccuracyError>;

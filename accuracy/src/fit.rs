@@ -2,7 +2,7 @@
 //! against δt (a straight line in log-log), and the slope of a time series.
 
 /// A fitted power law `y = prefactor · x^exponent`.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PowerLaw {
     pub exponent: f64,
     pub prefactor: f64,

@@ -16,7 +16,7 @@
 use crate::error::Result;
 use crate::fit;
 use crate::power::{self, Snapshot};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use sim::SimError;
 use sim::bench::Settled;
 use sim::engine::Engine;
@@ -30,7 +30,7 @@ use tools::scene::{Container, FrameView, Species};
 pub const TEMPERATURE_CELL: f64 = 2.0;
 
 /// What one run measured (means over the samples unless said otherwise).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Observables {
     pub temperature: f64,
     pub rotational_energy: f64,
@@ -57,7 +57,7 @@ pub const BLOCKS: usize = 5;
 
 /// Standard errors (absolute) of the time-averaged observables: the spread of the means of
 /// [`BLOCKS`] consecutive blocks over √BLOCKS; for the variance growth, the fit's.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct StdErrors {
     pub temperature: f64,
     pub rotational_energy: f64,

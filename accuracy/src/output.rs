@@ -359,6 +359,20 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 }
 
 /// Write every output of the study into `dir` (created if missing); returns the paths.
+/// A study's `results.json`, as [`write_all`] wrote it.
+pub fn read_results(path: &Path) -> Result<Report> {
+    let err = |why: String| AccuracyError::Read {
+        path: path.display().to_string(),
+        why,
+    };
+    let bytes = std::fs::read(path).map_err(|e| err(e.to_string()))?;
+    serde_json::from_slice(&bytes).map_err(|e| {
+        err(format!(
+            "not the results.json of a granrot-accuracy study of this version ({e})"
+        ))
+    })
+}
+
 pub fn write_all(rep: &Report, dir: &Path) -> Result<Vec<PathBuf>> {
     let json = serde_json::to_vec_pretty(rep).map_err(|e| AccuracyError::Write {
         path: "results.json".into(),

@@ -20,7 +20,7 @@ use sim::vec::Vec3;
 
 /// Power input by the wall and power of the dissipative forces (negative), in energy per
 /// time unit, at one instant.
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Power {
     pub wall_input: f64,
     pub dissipation: f64,

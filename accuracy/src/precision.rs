@@ -9,7 +9,7 @@
 
 use crate::error::Result;
 use crate::observe::tool_species;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use sim::params::RunConfig;
 use sim::slices;
 use std::time::Instant;
@@ -18,7 +18,7 @@ use tools::profile::{ProfileParams, SurfaceAccumulator};
 use tools::scene::{AxialGrid, Container, FrameView};
 
 /// What one precision changes.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PrecisionRow {
     pub precision: f64,
     pub bytes_per_particle: f64,

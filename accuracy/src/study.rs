@@ -12,7 +12,7 @@ use crate::error::{AccuracyError, Result};
 use crate::fit::{self, PowerLaw};
 use crate::observe::{self, Measured, Observables, Sampling};
 use crate::precision::{self, PrecisionRow};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use sim::SimError;
 use sim::audit;
 use sim::bench::Settled;
@@ -20,8 +20,13 @@ use sim::engine::Engine;
 use sim::params::{Arithmetic, InitialState, RunConfig};
 use std::time::Instant;
 
+/// serde_json writes a NaN (a value that could not be measured) as null; read it back as NaN.
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
 /// Which knob a setting turns.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Knob {
     Dt,
@@ -31,7 +36,7 @@ pub enum Knob {
 }
 
 /// One combination of the engine's speed knobs.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Setting {
     pub knob: Knob,
     pub dt: f64,
@@ -51,7 +56,7 @@ impl Setting {
 }
 
 /// Largest acceptable errors (relative to the reference) for choosing defaults.
-#[derive(Clone, Copy, Debug, Serialize)]
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 pub struct Tolerances {
     pub temperature: f64,
     pub rotational_energy: f64,
@@ -84,7 +89,7 @@ impl Default for Tolerances {
 }
 
 /// Everything that defines a study.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct StudyOptions {
     /// The scene; its dt, skin and arithmetic are replaced by each setting's.
     pub scene: RunConfig,
@@ -302,13 +307,19 @@ impl StudyOptions {
 }
 
 /// Relative errors of one setting against the reference.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Errors {
+    #[serde(deserialize_with = "nan_if_null")]
     pub temperature: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub rotational_energy: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub slope: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub max_overlap: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub mean_overlap: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub variance_growth: f64,
 }
 
@@ -365,7 +376,7 @@ impl Errors {
 
 /// Cost of one setting, medians over the interleaved repeats, by wall time and by the
 /// process's CPU time.
-#[derive(Clone, Debug, Default, Serialize)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Cost {
     pub particle_steps_per_second: f64,
     pub turns_per_hour: f64,
@@ -379,7 +390,7 @@ pub struct Cost {
 }
 
 /// One row of the table.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Row {
     pub setting: Setting,
     pub label: String,
@@ -396,20 +407,26 @@ pub struct Row {
 }
 
 /// One δt of the stability scan.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct StabilityRow {
+    #[serde(deserialize_with = "nan_if_null")]
     pub dt: f64,
     /// `t_c / δt` at the fastest impact speed listed.
+    #[serde(deserialize_with = "nan_if_null")]
     pub steps_per_contact: f64,
     /// Overlap beyond which leapfrog at this δt is unstable for two d = 1 grains (`ω δt = 2`).
+    #[serde(deserialize_with = "nan_if_null")]
     pub critical_overlap: f64,
     /// Driven bed (guard loosened to 0.99 to see the overlaps): largest overlap, or the
     /// error that stopped it.
+    #[serde(deserialize_with = "nan_if_null")]
     pub driven_max_overlap: f64,
     pub driven_failure: Option<String>,
     /// Undriven, damped bed: net energy change and largest rise between samples, in units
     /// of the bed's kinetic energy at the start.
+    #[serde(deserialize_with = "nan_if_null")]
     pub undriven_net: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub undriven_largest_rise: f64,
     pub undriven_failure: Option<String>,
     pub guard_passes: bool,
@@ -418,7 +435,7 @@ pub struct StabilityRow {
 }
 
 /// The stability bound of leapfrog for the stiffest contact seen.
-#[derive(Clone, Copy, Debug, Serialize)]
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 pub struct LeapfrogEstimate {
     pub overlap: f64,
     /// `−df/dr` of the WCA repulsion there.
@@ -428,18 +445,21 @@ pub struct LeapfrogEstimate {
 }
 
 /// One δt of the energy audit (dissipation off, drum still, from the settled bed).
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct AuditRow {
+    #[serde(deserialize_with = "nan_if_null")]
     pub dt: f64,
     /// Largest `|E(t) − E(0)|` per grain over the audit.
+    #[serde(deserialize_with = "nan_if_null")]
     pub worst_per_grain: f64,
     /// `(E(end) − E(0))` per grain per turn time.
+    #[serde(deserialize_with = "nan_if_null")]
     pub drift_per_grain_per_turn: f64,
     pub failure: Option<String>,
 }
 
 /// The defaults the chart supports.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Choice {
     /// The largest δt whose errors, and those of every smaller δt, pass the tolerances, and
     /// that stays `stability_margin` below the first unusable δt.
@@ -459,7 +479,7 @@ pub struct Choice {
 }
 
 /// Everything the study measured.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Report {
     pub options: StudyOptions,
     pub particles: usize,

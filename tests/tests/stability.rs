@@ -120,4 +120,47 @@ fn the_accuracy_study_runs_quick_and_writes_its_table_and_charts() {
     assert_eq!(far["usable"], false);
     let paper = st.iter().find(|r| r["dt"] == 0.005).unwrap();
     assert_eq!(paper["usable"], true);
+    // --redraw rewrites the tables and charts from results.json alone, byte for byte.
+    let again = scratch("accuracy-redraw");
+    let src = d.join("results.json");
+    let o = run(
+        "granrot-accuracy",
+        &[
+            "--redraw",
+            src.to_str().unwrap(),
+            "-q",
+            "-o",
+            again.to_str().unwrap(),
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in [
+        "results.json",
+        "settings.csv",
+        "table.md",
+        "accuracy-energy.png",
+    ] {
+        assert!(
+            std::fs::read(d.join(f)).unwrap() == std::fs::read(again.join(f)).unwrap(),
+            "{f} differs after --redraw"
+        );
+    }
+    // A file that is not a study's results: one line, non-zero exit, nothing written.
+    let bad = scratch("accuracy-redraw-bad");
+    let junk = bad.join("junk.json");
+    std::fs::write(&junk, b"{\"rows\": 3}").unwrap();
+    let out = bad.join("out");
+    let o = run(
+        "granrot-accuracy",
+        &[
+            "--redraw",
+            junk.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("junk.json") && e.lines().count() == 1, "{e}");
+    assert!(!out.exists());
 }

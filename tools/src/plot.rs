@@ -33,6 +33,71 @@ fn nice_step(raw: f64) -> f64 {
     nice * mag
 }
 
+/// Ticks of an axis whose coordinate is `log10` of the value: positions (in log10 units)
+/// and whether each is labelled. Spans of a decade or more get a labelled tick per decade
+/// (every 2nd or 5th when there are many) and unlabelled ones at 2..9 times it; shorter
+/// spans get labelled ticks at 1, 2 and 5 times a power of ten, or at every integer
+/// multiple if those are too few.
+pub fn log_ticks(min: f64, max: f64, target: usize) -> Vec<(f64, bool)> {
+    if !(min.is_finite() && max.is_finite()) || max <= min {
+        return Vec::new();
+    }
+    let (lo, hi) = (min.floor() as i64, max.ceil() as i64);
+    let inside = |t: f64| t >= min - 1e-9 && t <= max + 1e-9;
+    let at = |mantissas: &[u32]| -> Vec<f64> {
+        (lo..=hi)
+            .flat_map(|k| {
+                mantissas
+                    .iter()
+                    .map(move |&m| k as f64 + f64::from(m).log10())
+            })
+            .filter(|&t| inside(t))
+            .collect()
+    };
+    let decades = at(&[1]);
+    if decades.len() >= 2 {
+        let every: usize = [1, 2, 5, 10, 20, 50]
+            .into_iter()
+            .find(|&e| decades.len().div_ceil(e) <= target.max(2))
+            .unwrap_or(100);
+        let mut ticks: Vec<(f64, bool)> = decades
+            .iter()
+            .map(|&t| (t, (t.round() as i64).rem_euclid(every as i64) == 0))
+            .collect();
+        if every == 1 {
+            ticks.extend(
+                at(&[2, 3, 4, 5, 6, 7, 8, 9])
+                    .into_iter()
+                    .map(|t| (t, false)),
+            );
+        }
+        return ticks;
+    }
+    let coarse = at(&[1, 2, 5]);
+    let chosen = if coarse.len() >= 2 {
+        coarse
+    } else {
+        at(&[1, 2, 3, 4, 5, 6, 7, 8, 9])
+    };
+    chosen.into_iter().map(|t| (t, true)).collect()
+}
+
+/// The label of the value `10^t` at a log tick: a plain number from 0.001 to 1000,
+/// otherwise `m e k` (e.g. `2e-5`).
+pub fn power_label(t: f64) -> String {
+    let mut k = t.floor() as i32;
+    let mut m = 10f64.powf(t - f64::from(k)).round() as i64;
+    if m >= 10 {
+        m = 1;
+        k += 1;
+    }
+    match k {
+        0..=3 => format!("{}", m * 10i64.pow(k as u32)),
+        -3..=-1 => format!("{:.*}", (-k) as usize, m as f64 * 10f64.powi(k)),
+        _ => format!("{m}e{k}"),
+    }
+}
+
 /// A tick label with as many decimals as the tick spacing needs.
 pub fn tick_label(v: f64, ticks: &[f64]) -> String {
     let step = if ticks.len() >= 2 {
@@ -88,9 +153,44 @@ pub const MARGIN_RIGHT: i64 = 16;
 pub const MARGIN_TOP: i64 = 24;
 pub const MARGIN_BOTTOM: i64 = 44;
 
+/// How an axis maps values to its coordinate.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Scale {
+    #[default]
+    Linear,
+    /// The coordinate is `log10` of the value (callers pass log10 values); ticks are labelled
+    /// with the values.
+    Log10,
+}
+
+/// Ticks of an axis over `range`: (position, label if any).
+fn axis_ticks(scale: Scale, range: (f64, f64), target: usize) -> Vec<(f64, Option<String>)> {
+    match scale {
+        Scale::Linear => {
+            let t = nice_ticks(range.0, range.1, target);
+            t.iter().map(|&v| (v, Some(tick_label(v, &t)))).collect()
+        }
+        Scale::Log10 => log_ticks(range.0, range.1, target)
+            .into_iter()
+            .map(|(v, labelled)| (v, labelled.then(|| power_label(v))))
+            .collect(),
+    }
+}
+
 /// Draws the frame of `area`, ticks on the left and bottom with labels, and the two axis
 /// titles.
 pub fn draw_axes(img: &mut Raster, area: &PlotArea, x_title: &str, y_title: &str) {
+    draw_scaled_axes(img, area, x_title, y_title, (Scale::Linear, Scale::Linear));
+}
+
+/// [`draw_axes`] with the scale of each axis (x, y); unlabelled log ticks are shorter.
+pub fn draw_scaled_axes(
+    img: &mut Raster,
+    area: &PlotArea,
+    x_title: &str,
+    y_title: &str,
+    scales: (Scale, Scale),
+) {
     img.stroke_rect(
         area.x0 - 1,
         area.y0 - 1,
@@ -98,30 +198,26 @@ pub fn draw_axes(img: &mut Raster, area: &PlotArea, x_title: &str, y_title: &str
         area.height + 2,
         INK,
     );
-    let xt = nice_ticks(
-        area.x_range.0,
-        area.x_range.1,
-        (area.width / 90).max(2) as usize,
-    );
-    for &t in &xt {
-        let x = area.px(t).round() as i64;
+    let xt = axis_ticks(scales.0, area.x_range, (area.width / 90).max(2) as usize);
+    for (t, label) in &xt {
+        let x = area.px(*t).round() as i64;
         let yb = area.y0 + area.height;
-        img.line(x, yb, x, yb + 4, INK);
-        let label = tick_label(t, &xt);
-        let w = Raster::text_width(&label, 1);
-        img.text(x - w / 2, yb + 7, &label, 1, INK);
+        let len = if label.is_some() { 4 } else { 2 };
+        img.line(x, yb, x, yb + len, INK);
+        if let Some(label) = label {
+            let w = Raster::text_width(label, 1);
+            img.text(x - w / 2, yb + 7, label, 1, INK);
+        }
     }
-    let yt = nice_ticks(
-        area.y_range.0,
-        area.y_range.1,
-        (area.height / 50).max(2) as usize,
-    );
-    for &t in &yt {
-        let y = area.py(t).round() as i64;
-        img.line(area.x0 - 5, y, area.x0 - 1, y, INK);
-        let label = tick_label(t, &yt);
-        let w = Raster::text_width(&label, 1);
-        img.text(area.x0 - 8 - w, y - GLYPH as i64 / 2, &label, 1, INK);
+    let yt = axis_ticks(scales.1, area.y_range, (area.height / 50).max(2) as usize);
+    for (t, label) in &yt {
+        let y = area.py(*t).round() as i64;
+        let len = if label.is_some() { 5 } else { 3 };
+        img.line(area.x0 - len, y, area.x0 - 1, y, INK);
+        if let Some(label) = label {
+            let w = Raster::text_width(label, 1);
+            img.text(area.x0 - 8 - w, y - GLYPH as i64 / 2, label, 1, INK);
+        }
     }
     let w = Raster::text_width(x_title, 1);
     img.text(
@@ -165,6 +261,9 @@ pub struct ChartSpec<'a> {
     pub y_title: &'a str,
     /// Shown x range; None takes it from the data.
     pub x_range: Option<(f64, f64)>,
+    /// Scales of the x and y axes; on a [`Scale::Log10`] axis the points, ranges and fit
+    /// lines are given as log10 of the values.
+    pub scales: (Scale, Scale),
 }
 
 /// A chart of several series with axes, a legend in the top-left corner and a title.
@@ -255,7 +354,7 @@ pub fn chart(spec: &ChartSpec, series: &[Series], lines: &[FitLine]) -> Raster {
         height as i64,
         PAPER,
     );
-    draw_axes(&mut img, &area, spec.x_title, spec.y_title);
+    draw_scaled_axes(&mut img, &area, spec.x_title, spec.y_title, spec.scales);
     img.text(area.x0, 6, spec.title, 1, INK);
     for (k, s) in series.iter().enumerate() {
         let y = area.y0 + 8 + k as i64 * 14;
@@ -285,6 +384,35 @@ mod tests {
         assert_eq!(tick_label(0.5, &t), "0.5");
         assert_eq!(tick_label(-0.0, &t), "0.0");
         assert_eq!(tick_label(20.0, &[0.0, 20.0]), "20");
+    }
+
+    #[test]
+    fn log_ticks_label_decades_and_mark_the_multiples_between() {
+        // 0.001 .. 3: decades 1e-3 .. 1 labelled, 2..9 times each unlabelled.
+        let t = log_ticks(-3.0, 3f64.log10(), 6);
+        let labelled: Vec<String> = t.iter().filter(|x| x.1).map(|x| power_label(x.0)).collect();
+        assert_eq!(labelled, ["0.001", "0.01", "0.1", "1"]);
+        let minor = t.iter().filter(|x| !x.1).count();
+        assert_eq!(minor, 3 * 8 + 2, "2..9 in three decades, then 2 and 3");
+        // Many decades: every other one labelled.
+        let t = log_ticks(-12.0, 0.0, 8);
+        assert!(t.iter().all(|x| x.1 == (x.0.round() as i64 % 2 == 0)));
+        assert_eq!(power_label(-12.0), "1e-12");
+        // Less than a decade: 1, 2 and 5 times powers of ten.
+        let t: Vec<String> = log_ticks(0.2, 1.5, 6)
+            .iter()
+            .map(|x| power_label(x.0))
+            .collect();
+        assert_eq!(t, ["2", "5", "10", "20"]);
+        // Too narrow for 1-2-5: every integer multiple.
+        let t: Vec<String> = log_ticks(2f64.log10(), 4.5f64.log10(), 6)
+            .iter()
+            .map(|x| power_label(x.0))
+            .collect();
+        assert_eq!(t, ["2", "3", "4"]);
+        assert!(log_ticks(1.0, 1.0, 5).is_empty());
+        assert_eq!(power_label(4f64.log10() + 5.0), "4e5");
+        assert_eq!(power_label(0.999_999_999_9), "10");
     }
 
     #[test]

@@ -4,7 +4,7 @@
 //! through the origin in the first chart and a flat line in the second.
 
 use crate::error::{Result, ToolsError};
-use crate::plot::{ChartSpec, FitLine, Series, chart};
+use crate::plot::{ChartSpec, FitLine, Scale, Series, chart};
 use crate::raster::{Raster, Rgb};
 use serde::Deserialize;
 
@@ -144,6 +144,7 @@ pub fn chart_png(rows: &[BenchRow], title: &str) -> Raster {
             x_title: "particles N [thousands]",
             y_title: "wall time per step [ms]",
             x_range,
+            scales: (Scale::Linear, Scale::Linear),
         },
         &by_threads(rows, &f, BenchRow::ms_per_step),
         &lines,
@@ -169,6 +170,7 @@ pub fn chart_png(rows: &[BenchRow], title: &str) -> Raster {
             x_title: "particles N [thousands]",
             y_title: "ns per particle-step",
             x_range,
+            scales: (Scale::Linear, Scale::Linear),
         },
         &with_zero,
         &[],

@@ -37,6 +37,10 @@ struct Args {
     /// Cylinder length L of the scene [length units; default 32; quick 8]
     #[arg(long)]
     length: Option<f64>,
+    /// Run nothing: redraw the tables and charts into --out from the results.json of an
+    /// earlier study (e.g. after a change to the charts)
+    #[arg(long, value_name = "RESULTS.json")]
+    redraw: Option<PathBuf>,
     /// No progress bar
     #[arg(short, long)]
     quiet: bool,
@@ -71,6 +75,18 @@ fn main() {
 
 fn run() -> anyhow::Result<()> {
     let a = Args::parse();
+    if let Some(src) = &a.redraw {
+        let report = accuracy::output::read_results(src)?;
+        // Read fully before writing: --out may be the folder it came from.
+        let files = accuracy::output::write_all(&report, &a.out)?;
+        if !a.quiet {
+            eprintln!("redrew from {}:", src.display());
+            for f in files {
+                eprintln!("  {}", f.display());
+            }
+        }
+        return Ok(());
+    }
     let mut opts = if a.quick {
         StudyOptions::quick()
     } else {

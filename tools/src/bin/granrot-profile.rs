@@ -8,7 +8,7 @@ use clap::Parser;
 use serde_json::json;
 use tools::cli;
 use tools::output::write_atomic;
-use tools::plot::{self, ChartSpec, FitLine, Series};
+use tools::plot::{self, ChartSpec, FitLine, Scale, Series};
 use tools::profile::{ProfileParams, SlopeFit, SurfaceAccumulator, SurfaceProfile};
 use tools::recording::Recording;
 use tools::render::{BIG_COLOR, SMALL_COLOR};
@@ -97,6 +97,7 @@ fn chart(p: &SurfaceProfile, title: &str, radius: f64) -> tools::raster::Raster 
             x_title: "x across the cylinder (small diameters)",
             y_title: "surface height z",
             x_range: Some((-radius, radius)),
+            scales: (Scale::Linear, Scale::Linear),
         },
         &series,
         &lines,
