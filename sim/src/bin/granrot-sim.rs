@@ -360,16 +360,24 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
         );
         return Ok(());
     }
+    // Scene names such as `T@L1280+shuffled` set the first column's width.
+    let w = rows.iter().map(|r| r.scene.len()).max().unwrap_or(0).max(5);
     println!(
-        "scene   arith  N       threads  Mpart-steps/s  ns/part-step  rebuilds/1k  contacts/p  neighbours/p  engine B/p  peak RSS B/p"
+        "{:<w$} arith  N       threads  re-sort  Mpart-steps/s  ns/part-step  rebuilds/1k  contacts/p  neighbours/p  engine B/p  peak RSS B/p",
+        "scene"
     );
     for r in rows {
+        let resort = match r.rearrange_every {
+            0 => "never".to_string(),
+            k => format!("/{k}"),
+        };
         println!(
-            "{:<7} {:<6} {:<7} {:>7} {:>14.2} {:>13.1} {:>12.1} {:>11.2} {:>13.1} {:>11.0} {:>13.0}",
+            "{:<w$} {:<6} {:<7} {:>7} {:>8} {:>14.2} {:>13.1} {:>12.1} {:>11.2} {:>13.1} {:>11.0} {:>13.0}",
             r.scene,
             r.arithmetic,
             r.particles,
             r.threads,
+            resort,
             r.particle_steps_per_second / 1e6,
             r.ns_per_particle_step,
             r.rebuilds_per_1000_steps,
