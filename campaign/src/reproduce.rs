@@ -462,6 +462,19 @@ pub fn report(ctx: &ReportContext, rows: &[ReportRow]) -> String {
         psteps,
         wall / 3600.0
     );
+    // What the tier costs on a machine to itself, at the stated speed: the summed wall time
+    // above mixes quiet and loaded hours.
+    let tier_psteps: f64 = rows.iter().map(|r| r.run.particle_steps()).sum();
+    let core_hours = tier_psteps / ctx.speed / 3600.0;
+    let _ = writeln!(
+        s,
+        "The whole tier is {:.3e} particle-steps: at {:.2e} particle-steps/s per core \
+         (`--speed`), {:.1} core-hours, i.e. {:.1} h on 2 cores running two runs at a time.\n",
+        tier_psteps,
+        ctx.speed,
+        core_hours,
+        core_hours / 2.0
+    );
     if let Some(w) = ctx.suite_wall_seconds {
         let _ = writeln!(
             s,

@@ -61,7 +61,9 @@ struct Args {
     /// Do not simulate; write the report from the files already there.
     #[arg(long)]
     report_only: bool,
-    /// Measured speed for --plan's estimates [particle-steps per second per core].
+    /// Speed the cost estimates of --plan and of the report assume [particle-steps per second
+    /// per core]. The default suits the full tier's mix of drums (J and T run at 1.9-2.3e6 on
+    /// one quiet core); the quick tier's 128 x 16 drums run at about 2.8e6.
     #[arg(long, default_value_t = 2.0e6, value_name = "RATE")]
     speed: f64,
     /// No progress output.
