@@ -547,7 +547,10 @@ pub fn report(ctx: &ReportContext, rows: &[ReportRow]) -> String {
             s,
             "## Tier full\n\nEvery run of Table I at the paper's length \
              (`granrot-reproduce --tier full`; not run here). Its cost at the speed assumed \
-             here (`--speed`; see docs/PERFORMANCE.md for the measured figures):\n"
+             here (`--speed`; see docs/PERFORMANCE.md for the measured figures). The drums \
+             larger than 128 x 16 (I-K, O-U) cost 30-60% more per particle-step than the \
+             small ones on one core, so with a small drum's speed these hours are a lower \
+             bound:\n"
         );
         s += &cost_table(&full, ctx.speed);
         s.push('\n');
