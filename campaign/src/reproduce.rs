@@ -547,9 +547,9 @@ pub fn report(ctx: &ReportContext, rows: &[ReportRow]) -> String {
             s,
             "## Tier full\n\nEvery run of Table I at the paper's length \
              (`granrot-reproduce --tier full`; not run here). Its cost at the speed assumed \
-             here (`--speed`; see docs/PERFORMANCE.md for the measured figures). The drums \
-             larger than 128 x 16 (I-K, O-U) cost 30-60% more per particle-step than the \
-             small ones on one core, so with a small drum's speed these hours are a lower \
+             here (`--speed`; see docs/PERFORMANCE.md for the measured figures). The wider \
+             drums (J and K, D = 24; T, D = 32) cost 30-60% more per particle-step on one \
+             core than the D = 16 ones, so at a 128 x 16 drum's speed these hours are a lower \
              bound:\n"
         );
         s += &cost_table(&full, ctx.speed);
