@@ -77,6 +77,49 @@ pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// Checks that two run files end in the same state: their last checkpoints agree in step,
+/// positions, velocities, spins, accelerations and RNG state. (`rebuilds` is not compared:
+/// a resumed engine builds its neighbour list afresh on a schedule of its own, which the
+/// trajectory does not depend on, so the counter may differ by one.) Returns what differs.
+pub fn same_end(a: &Path, b: &Path) -> Result<(), String> {
+    let last = |p: &Path| {
+        schemas::RunReader::open(p)
+            .map_err(|e| format!("{}: {e}", p.display()))?
+            .last_checkpoint()
+            .map_err(|e| format!("{}: {e}", p.display()))?
+            .ok_or_else(|| format!("{} has no checkpoint", p.display()))
+    };
+    let (x, y) = (last(a)?, last(b)?);
+    let differ: Vec<&str> = [
+        ("step", x.step == y.step),
+        ("positions", x.positions == y.positions),
+        ("velocities", x.velocities == y.velocities),
+        (
+            "angular_velocities",
+            x.angular_velocities == y.angular_velocities,
+        ),
+        ("accelerations", x.accelerations == y.accelerations),
+        (
+            "angular_accelerations",
+            x.angular_accelerations == y.angular_accelerations,
+        ),
+        ("rng_state", x.rng_state == y.rng_state),
+    ]
+    .into_iter()
+    .filter(|(_, same)| !same)
+    .map(|(k, _)| k)
+    .collect();
+    if differ.is_empty() {
+        Ok(())
+    } else {
+        Err(format!(
+            "the last checkpoints of {} and {} differ in {differ:?}",
+            a.display(),
+            b.display()
+        ))
+    }
+}
+
 /// Checks that two run files hold the same deterministic content: metadata, run.toml,
 /// particles, every frame (decoded positions), slice snapshot and checkpoint, and the
 /// diagnostics but for their wall-clock fields (`wall_seconds`, `particle_steps_per_second`),

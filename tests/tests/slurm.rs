@@ -7,7 +7,7 @@
 //! one the test fails with the reason when `CI` or `GRANROT_REQUIRE_SLURM` (.ci/run sets it) is
 //! set, and otherwise says why it is skipped.
 
-use granrot_e2e::{run, same_run, scratch, text, tiny_sweep};
+use granrot_e2e::{run, same_end, same_run, scratch, text, tiny_sweep};
 use std::path::Path;
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
@@ -168,5 +168,130 @@ fn a_tiny_sweep_through_slurm_collects_every_run_and_matches_local() {
     for i in 0..4 {
         let f = format!("runs/p00{i}-s1.mcap");
         same_run(&viaslurm.join(&f), &local.join(&f)).unwrap();
+    }
+}
+
+/// Polls `granrot-sweep status` until `done` holds for its JSON (or the time is up).
+fn poll(
+    s: &Path,
+    out: &Path,
+    within: Duration,
+    done: impl Fn(&serde_json::Value) -> bool,
+) -> serde_json::Value {
+    let start = Instant::now();
+    loop {
+        let o = sweep(&[
+            "status",
+            s.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("status --json");
+        if done(&v) {
+            return v;
+        }
+        assert!(
+            start.elapsed() < within,
+            "status did not reach the expected state within {within:?}: {}",
+            serde_json::to_string_pretty(&v).unwrap()
+        );
+        std::thread::sleep(Duration::from_millis(300));
+    }
+}
+
+#[test]
+fn a_task_stopped_as_at_its_time_limit_is_resumed_by_the_next_submit_bit_identically() {
+    // At its time limit Slurm sends SIGTERM to every process of the job (and SIGKILL only
+    // after KillWait, 30 s here). `scancel --signal=TERM --full` delivers the same signal
+    // now, without waiting a minute for the smallest limit Slurm accepts.
+    if !need_slurm() {
+        return;
+    }
+    let d = scratch("slurm-time-limit");
+    // About 3 s per run on one core: long enough to be stopped mid-run.
+    let s = tiny_sweep(&d, 30.0);
+    let (viaslurm, local) = (d.join("slurm"), d.join("local"));
+    let (sp, so) = (s.to_str().unwrap(), viaslurm.to_str().unwrap());
+    let o = sweep(&["submit", sp, "--out", so]);
+    assert!(o.status.success(), "{}", text(&o));
+    let out = text(&o);
+    let job = out
+        .split("submitted job ")
+        .nth(1)
+        .and_then(|r| r.split(':').next())
+        .unwrap_or_else(|| panic!("no job id in: {out}"))
+        .to_string();
+    // Wait until a run has simulated a while (its log reports progress), then stop the job.
+    let started = Instant::now();
+    while !(0..4).any(|i| {
+        std::fs::read_to_string(viaslurm.join(format!("logs/p00{i}-s1.log")))
+            .is_ok_and(|l| l.contains("turn "))
+    }) {
+        assert!(
+            started.elapsed() < Duration::from_secs(120),
+            "no task started"
+        );
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    // Its exit status is not checked: scancel fails for the array's pending tasks, which
+    // cannot be signalled, while it signals the running ones.
+    let signalled = Command::new("scancel")
+        .args(["--signal=TERM", "--full", &job])
+        .output()
+        .expect("scancel");
+    // The stopped tasks end; the tasks not yet started run to the end.
+    let after = poll(&s, &viaslurm, Duration::from_secs(300), |v| {
+        v["tasks"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|t| t["queue"].is_null())
+    });
+    let stopped: Vec<usize> = after["tasks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .enumerate()
+        .filter(|(_, t)| t["file"] == "resumable")
+        .map(|(i, _)| i)
+        .collect();
+    assert!(
+        !stopped.is_empty(),
+        "no run was left resumable (scancel: {}): {}",
+        text(&signalled),
+        serde_json::to_string_pretty(&after).unwrap()
+    );
+    // The next submit sends exactly the stopped runs, which continue from their checkpoints.
+    let o = sweep(&["submit", sp, "--out", so]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains(&format!("{} tasks", stopped.len())),
+        "{}",
+        text(&o)
+    );
+    wait_for(&s, &viaslurm, Duration::from_secs(300));
+    let o = sweep(&[
+        "run",
+        sp,
+        "--local",
+        "-j",
+        "2",
+        "--out",
+        local.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    // Runs never stopped are the same files; a stopped one kept its first piece and its
+    // continuation ends in the uninterrupted run's state.
+    for i in 0..4 {
+        let f = format!("runs/p00{i}-s1.mcap");
+        if stopped.contains(&i) {
+            assert!(viaslurm.join(format!("runs/p00{i}-s1.seg1.mcap")).exists());
+            same_end(&viaslurm.join(&f), &local.join(&f)).unwrap();
+        } else {
+            same_run(&viaslurm.join(&f), &local.join(&f)).unwrap();
+        }
     }
 }

@@ -1,7 +1,7 @@
 //! granrot-sweep on this machine: plan, run --local (skipping complete runs, continuing a
 //! killed one bit-identically), collect.
 
-use granrot_e2e::{bin, run, same_run, scratch, stderr, text, tiny_sweep};
+use granrot_e2e::{bin, run, same_end, same_run, scratch, stderr, text, tiny_sweep};
 use std::path::Path;
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
@@ -171,43 +171,11 @@ fn a_killed_run_resumes_and_ends_as_an_uninterrupted_one() {
     // The continued piece starts at the kept piece's checkpoint and ends bit-identical.
     let seg = killed.join("runs/p000-s1.seg1.mcap");
     assert!(seg.exists());
-    let last = |p: &Path| {
-        schemas::RunReader::open(p)
-            .unwrap()
-            .last_checkpoint()
-            .unwrap()
-            .unwrap()
-    };
-    let (a, b) = (
-        last(&killed.join("runs/p000-s1.mcap")),
-        last(&clean.join("runs/p000-s1.mcap")),
-    );
-    let differ: Vec<&str> = [
-        ("step", a.step == b.step),
-        ("positions", a.positions == b.positions),
-        ("velocities", a.velocities == b.velocities),
-        (
-            "angular_velocities",
-            a.angular_velocities == b.angular_velocities,
-        ),
-        ("accelerations", a.accelerations == b.accelerations),
-        (
-            "angular_accelerations",
-            a.angular_accelerations == b.angular_accelerations,
-        ),
-        ("rng_state", a.rng_state == b.rng_state),
-    ]
-    .into_iter()
-    .filter(|(_, same)| !same)
-    .map(|(k, _)| k)
-    .collect();
-    // `rebuilds` is not compared: it counts neighbour-list builds, and a resumed engine
-    // builds its list afresh on a schedule of its own (the trajectory does not depend on
-    // that schedule, see ARCHITECTURE.md), so the counter may differ by one.
-    assert!(
-        differ.is_empty(),
-        "the resumed run's last checkpoint differs from the clean run's in {differ:?}"
-    );
+    same_end(
+        &killed.join("runs/p000-s1.mcap"),
+        &clean.join("runs/p000-s1.mcap"),
+    )
+    .unwrap();
     // The stitched history has every slice snapshot once: as many as the clean run's.
     let o = sweep(&[
         "collect",
