@@ -68,8 +68,14 @@ fn need_slurm() -> bool {
     }
 }
 
-/// Waits until no task of the sweep is queued and every run is complete (or the time is up).
-fn wait_for(s: &Path, out: &Path, within: Duration) -> serde_json::Value {
+/// Polls `granrot-sweep status --json` until `done` holds for it; past `within` it fails
+/// with the status and the Slurm task logs.
+fn poll(
+    s: &Path,
+    out: &Path,
+    within: Duration,
+    done: impl Fn(&serde_json::Value) -> bool,
+) -> serde_json::Value {
     let start = Instant::now();
     loop {
         let o = sweep(&[
@@ -81,10 +87,7 @@ fn wait_for(s: &Path, out: &Path, within: Duration) -> serde_json::Value {
         ]);
         assert!(o.status.success(), "{}", text(&o));
         let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("status --json");
-        let tasks = v["tasks"].as_array().expect("tasks").clone();
-        let queued = tasks.iter().any(|t| !t["queue"].is_null());
-        let complete = tasks.iter().all(|t| t["file"] == "complete");
-        if !queued && complete {
+        if done(&v) {
             return v;
         }
         if start.elapsed() > within {
@@ -97,12 +100,32 @@ fn wait_for(s: &Path, out: &Path, within: Duration) -> serde_json::Value {
                 })
                 .unwrap_or_default();
             panic!(
-                "the sweep did not finish within {within:?}: {}\ntask logs:\n{logs}",
+                "the sweep did not reach the expected state within {within:?}: {}\ntask logs:\n{logs}",
                 serde_json::to_string_pretty(&v).unwrap()
             );
         }
-        std::thread::sleep(Duration::from_millis(500));
+        std::thread::sleep(Duration::from_millis(300));
     }
+}
+
+fn none_queued(v: &serde_json::Value) -> bool {
+    v["tasks"]
+        .as_array()
+        .expect("tasks")
+        .iter()
+        .all(|t| t["queue"].is_null())
+}
+
+/// Waits until no task of the sweep is queued and every run is complete (or the time is up).
+fn wait_for(s: &Path, out: &Path, within: Duration) -> serde_json::Value {
+    poll(s, out, within, |v| {
+        none_queued(v)
+            && v["tasks"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .all(|t| t["file"] == "complete")
+    })
 }
 
 #[test]
@@ -171,36 +194,6 @@ fn a_tiny_sweep_through_slurm_collects_every_run_and_matches_local() {
     }
 }
 
-/// Polls `granrot-sweep status` until `done` holds for its JSON (or the time is up).
-fn poll(
-    s: &Path,
-    out: &Path,
-    within: Duration,
-    done: impl Fn(&serde_json::Value) -> bool,
-) -> serde_json::Value {
-    let start = Instant::now();
-    loop {
-        let o = sweep(&[
-            "status",
-            s.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--json",
-        ]);
-        assert!(o.status.success(), "{}", text(&o));
-        let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("status --json");
-        if done(&v) {
-            return v;
-        }
-        assert!(
-            start.elapsed() < within,
-            "status did not reach the expected state within {within:?}: {}",
-            serde_json::to_string_pretty(&v).unwrap()
-        );
-        std::thread::sleep(Duration::from_millis(300));
-    }
-}
-
 #[test]
 fn a_task_stopped_as_at_its_time_limit_is_resumed_by_the_next_submit_bit_identically() {
     // At its time limit Slurm sends SIGTERM to every process of the job (and SIGKILL only
@@ -243,13 +236,7 @@ fn a_task_stopped_as_at_its_time_limit_is_resumed_by_the_next_submit_bit_identic
         .output()
         .expect("scancel");
     // The stopped tasks end; the tasks not yet started run to the end.
-    let after = poll(&s, &viaslurm, Duration::from_secs(300), |v| {
-        v["tasks"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .all(|t| t["queue"].is_null())
-    });
+    let after = poll(&s, &viaslurm, Duration::from_secs(300), none_queued);
     let stopped: Vec<usize> = after["tasks"]
         .as_array()
         .unwrap()
