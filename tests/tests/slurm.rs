@@ -108,6 +108,20 @@ fn poll(
     }
 }
 
+/// The same sweep run here instead of through Slurm, into `out`.
+fn run_locally(sweep_file: &str, out: &Path) {
+    let o = sweep(&[
+        "run",
+        sweep_file,
+        "--local",
+        "-j",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+}
+
 fn none_queued(v: &serde_json::Value) -> bool {
     v["tasks"]
         .as_array()
@@ -178,16 +192,7 @@ fn a_tiny_sweep_through_slurm_collects_every_run_and_matches_local() {
     wait_for(&s, &viaslurm, Duration::from_secs(300));
 
     // The same sweep here gives the same runs.
-    let o = sweep(&[
-        "run",
-        sp,
-        "--local",
-        "-j",
-        "2",
-        "--out",
-        local.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", text(&o));
+    run_locally(sp, &local);
     for i in 0..4 {
         let f = format!("runs/p00{i}-s1.mcap");
         same_run(&viaslurm.join(&f), &local.join(&f)).unwrap();
@@ -260,16 +265,7 @@ fn a_task_stopped_as_at_its_time_limit_is_resumed_by_the_next_submit_bit_identic
         text(&o)
     );
     wait_for(&s, &viaslurm, Duration::from_secs(300));
-    let o = sweep(&[
-        "run",
-        sp,
-        "--local",
-        "-j",
-        "2",
-        "--out",
-        local.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", text(&o));
+    run_locally(sp, &local);
     // Runs never stopped are the same files; a stopped one kept its first piece and its
     // continuation ends in the uninterrupted run's state.
     for i in 0..4 {
