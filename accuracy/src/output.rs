@@ -358,7 +358,6 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     std::fs::rename(&tmp, path).map_err(werr)
 }
 
-/// Write every output of the study into `dir` (created if missing); returns the paths.
 /// A study's `results.json`, as [`write_all`] wrote it.
 pub fn read_results(path: &Path) -> Result<Report> {
     let err = |why: String| AccuracyError::Read {
@@ -373,6 +372,7 @@ pub fn read_results(path: &Path) -> Result<Report> {
     })
 }
 
+/// Write every output of the study into `dir` (created if missing); returns the paths.
 pub fn write_all(rep: &Report, dir: &Path) -> Result<Vec<PathBuf>> {
     let json = serde_json::to_vec_pretty(rep).map_err(|e| AccuracyError::Write {
         path: "results.json".into(),
