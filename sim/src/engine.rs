@@ -16,6 +16,7 @@
 //! reductions follow the ids, and everything the engine hands out is in id order, so the
 //! arrangement never changes a result.
 
+use crate::chunks::{self, Team};
 use crate::contact::{self, CUTOFF2_FACTOR, Coefficients};
 use crate::container::Container;
 use crate::error::SimError;
@@ -460,14 +461,12 @@ impl<R: Real> Engine<R> {
 
     /// Advance one timestep.
     pub fn step(&mut self) -> Result<(), SimError> {
-        let pool = Arc::clone(&self.pool);
-        pool.install(|| self.step_inner())
+        self.run_steps(1)
     }
 
     /// Advance `n` timesteps, stopping at the first failure.
     pub fn run_steps(&mut self, n: u64) -> Result<(), SimError> {
-        let pool = Arc::clone(&self.pool);
-        pool.install(|| {
+        Team::scope(self.cfg.threads, || {
             for _ in 0..n {
                 self.step_inner()?;
             }
@@ -484,44 +483,42 @@ impl<R: Real> Engine<R> {
         // Kick and drift, tracking the largest move since the last list build and the first
         // particle (by id) that left the container or became non-finite.
         let id = &self.id;
-        let (max_d2, bad) = self
+        let tasks: Vec<_> = self
             .pos
-            .par_chunks_mut(CHUNK)
-            .zip(self.vel.par_chunks_mut(CHUNK))
-            .zip(self.omega.par_chunks_mut(CHUNK))
-            .zip(self.acc.par_chunks(CHUNK).zip(self.alpha.par_chunks(CHUNK)))
-            .zip(self.ref_pos.par_chunks(CHUNK))
-            .enumerate()
-            .map(|(c, ((((p, v), w), (a, al)), rp))| {
-                let mut m = R::zero();
-                let mut bad = usize::MAX;
-                for k in 0..p.len() {
-                    v[k] += a[k] * hdt;
-                    w[k] += al[k] * hdt;
-                    let mut q = p[k] + v[k] * dt;
-                    if periodic {
-                        if q.y >= half {
-                            q.y -= period;
-                        } else if q.y < -half {
-                            q.y += period;
-                        }
+            .chunks_mut(CHUNK)
+            .zip(self.vel.chunks_mut(CHUNK))
+            .zip(self.omega.chunks_mut(CHUNK))
+            .zip(self.acc.chunks(CHUNK).zip(self.alpha.chunks(CHUNK)))
+            .zip(self.ref_pos.chunks(CHUNK))
+            .collect();
+        let (max_d2, bad) = chunks::run(tasks, |c, ((((p, v), w), (a, al)), rp)| {
+            let mut m = R::zero();
+            let mut bad = usize::MAX;
+            for k in 0..p.len() {
+                v[k] += a[k] * hdt;
+                w[k] += al[k] * hdt;
+                let mut q = p[k] + v[k] * dt;
+                if periodic {
+                    if q.y >= half {
+                        q.y -= period;
+                    } else if q.y < -half {
+                        q.y += period;
                     }
-                    p[k] = q;
-                    if !(q.is_finite() && container.contains(q) && w[k].is_finite()) {
-                        bad = bad.min(id[c * CHUNK + k] as usize);
-                    }
-                    let mut d = q - rp[k];
-                    if periodic {
-                        d.y = min_image(d.y, period, half);
-                    }
-                    m = m.max(d.norm2());
                 }
-                (m, bad)
-            })
-            .reduce(
-                || (R::zero(), usize::MAX),
-                |a, b| (a.0.max(b.0), a.1.min(b.1)),
-            );
+                p[k] = q;
+                if !(q.is_finite() && container.contains(q) && w[k].is_finite()) {
+                    bad = bad.min(id[c * CHUNK + k] as usize);
+                }
+                let mut d = q - rp[k];
+                if periodic {
+                    d.y = min_image(d.y, period, half);
+                }
+                m = m.max(d.norm2());
+            }
+            (m, bad)
+        })
+        .into_iter()
+        .fold((R::zero(), usize::MAX), |a, b| (a.0.max(b.0), a.1.min(b.1)));
         self.step += 1;
         if bad != usize::MAX {
             return Err(self.escaped(bad));
@@ -606,10 +603,11 @@ impl<R: Real> Engine<R> {
             (f_rest, t_rest) = (fr, tr);
             tasks.push((first, last, f, t));
         }
-        let pair_best = tasks
-            .into_par_iter()
-            .map(|(first, last, f, t)| pairs.rows(first, last, f, t))
-            .reduce(|| (R::infinity(), usize::MAX), lowest);
+        let pair_best = chunks::run(tasks, |_, (first, last, f, t)| {
+            pairs.rows(first, last, f, t)
+        })
+        .into_iter()
+        .fold((R::infinity(), usize::MAX), lowest);
         let gather = Gather {
             id: &self.id,
             pos: &self.pos,
@@ -625,20 +623,17 @@ impl<R: Real> Engine<R> {
             g: Vec3::new(R::zero(), R::zero(), -R::of(self.cfg.gravity)),
             kick,
         };
-        let wall_best = self
+        let tasks: Vec<_> = self
             .acc
-            .par_chunks_mut(CHUNK)
-            .zip(self.alpha.par_chunks_mut(CHUNK))
-            .zip(
-                self.vel
-                    .par_chunks_mut(CHUNK)
-                    .zip(self.omega.par_chunks_mut(CHUNK)),
-            )
-            .enumerate()
-            .map(|(c, ((acc, alpha), (vel, omega)))| {
-                gather.particles(c * CHUNK, acc, alpha, vel, omega)
-            })
-            .reduce(|| (R::infinity(), usize::MAX), lowest);
+            .chunks_mut(CHUNK)
+            .zip(self.alpha.chunks_mut(CHUNK))
+            .zip(self.vel.chunks_mut(CHUNK).zip(self.omega.chunks_mut(CHUNK)))
+            .collect();
+        let wall_best = chunks::run(tasks, |c, ((acc, alpha), (vel, omega))| {
+            gather.particles(c * CHUNK, acc, alpha, vel, omega)
+        })
+        .into_iter()
+        .fold((R::infinity(), usize::MAX), lowest);
         let (min_ratio2, min_ratio_particle) = lowest(pair_best, wall_best);
         self.last = StepStats {
             min_ratio2,

@@ -9,6 +9,7 @@
 
 pub mod audit;
 pub mod bench;
+mod chunks;
 pub mod contact;
 pub mod container;
 pub mod engine;

@@ -12,10 +12,10 @@
 //! depend on when the list was rebuilt (a listed pair beyond the cutoff contributes an exact
 //! zero) and do not depend on where the particles sit in the arrays.
 
+use crate::chunks;
 use crate::contact::CUTOFF_FACTOR;
 use crate::real::Real;
 use crate::vec::Vec3;
-use rayon::prelude::*;
 
 /// Rows handed to one rayon task; fixed so that the work split never depends on threads.
 pub const CHUNK: usize = 256;
@@ -328,7 +328,12 @@ impl NeighborList {
     ) -> (Grid, Vec<[usize; 3]>) {
         let dmax = diam.iter().fold(0.0f64, |m, d| m.max(d.f64()));
         let grid = Grid::new(bounds, CUTOFF_FACTOR * dmax + skin);
-        let coords: Vec<[usize; 3]> = pos.par_iter().map(|p| grid.coord(p.to_f64())).collect();
+        let coords: Vec<[usize; 3]> = chunks::run(pos.chunks(CHUNK).collect(), |_, ps| {
+            ps.iter()
+                .map(|p| grid.coord(p.to_f64()))
+                .collect::<Vec<_>>()
+        })
+        .concat();
         self.cell_start.clear();
         self.cell_start.resize(grid.count() + 1, 0);
         for &c in &coords {
@@ -397,14 +402,17 @@ impl NeighborList {
         loop {
             self.rows.resize(n * self.cap, 0);
             let cap = self.cap;
-            let needed = self
+            let tasks: Vec<_> = self
                 .rows
-                .par_chunks_mut(cap * CHUNK)
-                .zip(self.counts.par_chunks_mut(CHUNK))
-                .enumerate()
-                .map(|(chunk, (rows, counts))| search.rows(chunk * CHUNK, cap, rows, counts))
-                .max()
-                .unwrap_or(0);
+                .chunks_mut(cap * CHUNK)
+                .zip(self.counts.chunks_mut(CHUNK))
+                .collect();
+            let needed = chunks::run(tasks, |chunk, (rows, counts)| {
+                search.rows(chunk * CHUNK, cap, rows, counts)
+            })
+            .into_iter()
+            .max()
+            .unwrap_or(0);
             if needed <= self.cap {
                 break;
             }
