@@ -2,10 +2,10 @@
 //!
 //! A pass (kick-drift, pair forces, gather, list build) is cut into tasks of [`CHUNK`]
 //! consecutive places, the same cut in every pass. While the engine steps, a [`Team`] of
-//! threads stays awake: between passes the helpers spin (then yield) instead of sleeping,
-//! because on this kind of host a sleeping thread takes tens of microseconds to wake, and a
-//! step has three passes in about a millisecond. (With rayon, whose idle threads sleep after a
-//! few microseconds, two threads spent ~15% of their time asleep between passes.)
+//! threads stays awake: between passes the helpers spin, then yield, and park only after
+//! 200 µs, because on this kind of host a parked thread takes tens of microseconds to wake,
+//! and a step has three passes in about a millisecond. (With rayon, whose idle threads sleep
+//! after a few microseconds, two threads spent ~15% of their time asleep between passes.)
 //!
 //! Thread `k` of `T` has a home: the `k`-th of `T` runs of consecutive tasks. It takes its
 //! home tasks first, front to back, then helps the other threads from the back of their runs,
@@ -87,7 +87,7 @@ thread_local! {
 /// The job of one pass, called once on every thread of the team with the thread's index.
 type Job<'a> = dyn Fn(usize) + Sync + 'a;
 
-/// Threads that stay awake between passes for the length of [`Team::scope`].
+/// Threads that stay awake between the passes of [`Team::scope`] (see [`Idle`]).
 pub(crate) struct Team {
     threads: usize,
     /// Bumped once per pass; helpers start the pass when they see it change.
@@ -97,6 +97,9 @@ pub(crate) struct Team {
     done: AtomicUsize,
     panicked: AtomicBool,
     stop: AtomicBool,
+    /// Helpers that gave up waiting awake and are parked (see [`Idle`]).
+    parked: AtomicUsize,
+    helpers: Mutex<Vec<std::thread::Thread>>,
 }
 
 /// A job borrowed for one pass. `Team::each` does not return before every helper is done with
@@ -119,6 +122,8 @@ impl Team {
             done: AtomicUsize::new(0),
             panicked: AtomicBool::new(false),
             stop: AtomicBool::new(false),
+            parked: AtomicUsize::new(0),
+            helpers: Mutex::new(Vec::new()),
         };
         let previous = CURRENT.with(|c| c.replace(&team));
         struct Restore(*const Team);
@@ -134,12 +139,14 @@ impl Team {
         std::thread::scope(|s| {
             for k in 1..threads {
                 let team = &team;
-                s.spawn(move || team.help(k));
+                let h = s.spawn(move || team.help(k));
+                lock(&team.helpers).push(h.thread().clone());
             }
             struct Stop<'a>(&'a Team);
             impl Drop for Stop<'_> {
                 fn drop(&mut self) {
-                    self.0.stop.store(true, Ordering::Release);
+                    self.0.stop.store(true, Ordering::SeqCst);
+                    self.0.wake();
                 }
             }
             let _stop = Stop(&team);
@@ -154,11 +161,20 @@ impl Team {
             let mut now = self.pass.load(Ordering::Acquire);
             let mut idle = Idle::default();
             while now == seen {
-                if self.stop.load(Ordering::Acquire) {
+                if self.stop.load(Ordering::SeqCst) {
                     return;
                 }
-                idle.wait();
-                now = self.pass.load(Ordering::Acquire);
+                if idle.wait() {
+                    // Announce, then look again: `each` bumps `pass` before it reads `parked`
+                    // (all SeqCst), so either this sees the new pass or `each` unparks us.
+                    self.parked.fetch_add(1, Ordering::SeqCst);
+                    if self.pass.load(Ordering::SeqCst) == seen && !self.stop.load(Ordering::SeqCst)
+                    {
+                        std::thread::park_timeout(std::time::Duration::from_millis(100));
+                    }
+                    self.parked.fetch_sub(1, Ordering::SeqCst);
+                }
+                now = self.pass.load(Ordering::SeqCst);
             }
             seen = now;
             let job = lock(&self.job).expect("a pass has a job");
@@ -178,11 +194,15 @@ impl Team {
         let erased: *const Job<'static> = unsafe { std::mem::transmute(job as *const Job<'_>) };
         *lock(&self.job) = Some(JobRef(erased));
         self.done.store(0, Ordering::Release);
-        self.pass.fetch_add(1, Ordering::AcqRel);
+        self.pass.fetch_add(1, Ordering::SeqCst);
+        if self.parked.load(Ordering::SeqCst) > 0 {
+            self.wake();
+        }
         let mine = catch_unwind(AssertUnwindSafe(|| job(0)));
         let mut idle = Idle::default();
         while self.done.load(Ordering::Acquire) < self.threads - 1 {
-            idle.wait();
+            // The helpers are working, so this thread never parks; it keeps yielding.
+            let _ = idle.wait();
         }
         *lock(&self.job) = None;
         if let Err(p) = mine {
@@ -192,21 +212,49 @@ impl Team {
             panic!("a thread of the team panicked");
         }
     }
+
+    fn wake(&self) {
+        for t in lock(&self.helpers).iter() {
+            t.unpark();
+        }
+    }
 }
 
-/// Waiting without sleeping: spin a little, then yield the core (so that a host running more
-/// threads than cores still makes progress) but never block.
+/// Waiting between passes: spin for [`SPIN`], then yield the core, and after [`PARK`] say it is
+/// time to park. The gaps between the passes of a step are a few to a few tens of
+/// microseconds, so the team stays awake through a step; a longer wait (the serial part of a
+/// list build, the time between calls to `run_steps`, or a host running more threads than it
+/// has cores) parks the helper, so an oversubscribed host does not spend its cores spinning.
 #[derive(Default)]
-struct Idle(u32);
+struct Idle {
+    spins: u32,
+    since: Option<std::time::Instant>,
+}
+
+/// How long a waiting thread spins before it yields.
+const SPIN: std::time::Duration = std::time::Duration::from_micros(SPIN_US);
+/// How long a waiting helper stays awake before it parks.
+const PARK: std::time::Duration = std::time::Duration::from_micros(PARK_US);
+const SPIN_US: u64 = 50;
+const PARK_US: u64 = 200;
 
 impl Idle {
-    fn wait(&mut self) {
-        if self.0 < 1 << 12 {
-            self.0 += 1;
+    /// Waits a moment; true once the wait has lasted [`PARK`].
+    fn wait(&mut self) -> bool {
+        self.spins = self.spins.wrapping_add(1);
+        let since = *self.since.get_or_insert_with(std::time::Instant::now);
+        // Reading the clock costs about as much as a few dozen spins.
+        if !self.spins.is_multiple_of(32) {
             spin_loop();
-        } else {
-            std::thread::yield_now();
+            return false;
         }
+        let waited = since.elapsed();
+        if waited < SPIN {
+            spin_loop();
+            return false;
+        }
+        std::thread::yield_now();
+        waited > PARK
     }
 }
 
@@ -282,6 +330,23 @@ mod tests {
             });
         });
         assert_eq!(lock(&seen).len(), 2);
+    }
+
+    #[test]
+    fn a_parked_helper_is_woken_by_the_next_pass() {
+        Team::scope(2, || {
+            for gap_us in [0, 50, 150, 400, 3000, 20000] {
+                // Longer than PARK from 400 µs on: the helper parks in the gap.
+                std::thread::sleep(std::time::Duration::from_micros(gap_us));
+                let seen = Mutex::new(std::collections::HashSet::new());
+                // 16 ms of work, far less than the 100 ms a parked helper waits unless woken.
+                run((0..32).collect(), |_, _: usize| {
+                    lock(&seen).insert(std::thread::current().id());
+                    std::thread::sleep(std::time::Duration::from_micros(500));
+                });
+                assert_eq!(lock(&seen).len(), 2, "after a gap of {gap_us} µs");
+            }
+        });
     }
 
     #[test]

@@ -376,6 +376,10 @@ impl<R: Real> Engine<R> {
     pub fn is_empty(&self) -> bool {
         self.pos.is_empty()
     }
+    /// Threads the engine steps on: `threads` of the configuration, or every core for 0.
+    pub fn threads(&self) -> usize {
+        self.pool.current_num_threads()
+    }
     pub fn step_count(&self) -> u64 {
         self.step
     }
@@ -459,14 +463,16 @@ impl<R: Real> Engine<R> {
         }
     }
 
-    /// Advance one timestep.
+    /// Advance one timestep. With several threads, each call starts and stops the engine's
+    /// team of threads; [`Engine::run_steps`] keeps it for all its steps.
     pub fn step(&mut self) -> Result<(), SimError> {
         self.run_steps(1)
     }
 
-    /// Advance `n` timesteps, stopping at the first failure.
+    /// Advance `n` timesteps, stopping at the first failure. The team of `threads` threads
+    /// (`chunks::Team`) stays awake between passes until it returns.
     pub fn run_steps(&mut self, n: u64) -> Result<(), SimError> {
-        Team::scope(self.cfg.threads, || {
+        Team::scope(self.threads(), || {
             for _ in 0..n {
                 self.step_inner()?;
             }

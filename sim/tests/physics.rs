@@ -313,6 +313,17 @@ fn trajectories_are_bit_identical_for_any_thread_count() {
 }
 
 #[test]
+fn zero_threads_means_every_core() {
+    let mut cfg = drum(10.0, 12.0, Ends::Periodic);
+    cfg.threads = 0;
+    let e = Engine::<f64>::new(&cfg).unwrap();
+    let cores = std::thread::available_parallelism().unwrap().get();
+    assert_eq!(e.threads(), cores);
+    cfg.threads = 3;
+    assert_eq!(Engine::<f64>::new(&cfg).unwrap().threads(), 3);
+}
+
+#[test]
 fn the_skin_changes_the_work_but_not_the_trajectory() {
     // Pairs beyond the interaction range contribute nothing, whichever list holds them, and
     // the arrays' arrangement (re-sorted at different builds) never enters a sum. A 1.8 skin
