@@ -25,6 +25,16 @@ fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f6
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
+/// [`nan_if_null`] for each element of a list.
+fn nans_if_null<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<Vec<f64>, D::Error> {
+    Ok(Vec::<Option<f64>>::deserialize(d)?
+        .into_iter()
+        .map(|x| x.unwrap_or(f64::NAN))
+        .collect())
+}
+
 /// Which knob a setting turns.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -378,14 +388,23 @@ impl Errors {
 /// process's CPU time.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Cost {
+    #[serde(deserialize_with = "nan_if_null")]
     pub particle_steps_per_second: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub turns_per_hour: f64,
     /// Wall seconds per simulated turn.
+    #[serde(deserialize_with = "nan_if_null")]
     pub seconds_per_turn: f64,
+    /// NaN when the timed segment took less CPU time than the clock resolves (1/100 s).
+    #[serde(deserialize_with = "nan_if_null")]
     pub cpu_particle_steps_per_second: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub cpu_turns_per_hour: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub cpu_seconds_per_turn: f64,
+    #[serde(deserialize_with = "nans_if_null")]
     pub samples: Vec<f64>,
+    #[serde(deserialize_with = "nans_if_null")]
     pub cpu_samples: Vec<f64>,
 }
 
@@ -578,7 +597,11 @@ fn time_setting(opts: &StudyOptions, settled: &Settled, s: &Setting) -> Result<(
         match e.run_steps(steps) {
             Ok(()) => Ok((
                 ps / t.elapsed().as_secs_f64(),
-                process_cpu_seconds().map_or(f64::NAN, |c| ps / (c - cpu.unwrap_or(0.0))),
+                // Under one clock tick of CPU time the rate is unknown, not infinite.
+                match (process_cpu_seconds(), cpu) {
+                    (Some(c), Some(c0)) if c > c0 => ps / (c - c0),
+                    _ => f64::NAN,
+                },
             )),
             Err(SimError::Unstable { .. }) => Ok((f64::NAN, f64::NAN)),
             Err(err) => Err(err.into()),
@@ -1072,5 +1095,30 @@ fn choose(
         precision,
         stability_limit,
         first_unusable,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_cost_that_could_not_be_measured_reads_back_as_nan() {
+        let cost = Cost {
+            particle_steps_per_second: 1e6,
+            cpu_particle_steps_per_second: f64::NAN,
+            cpu_seconds_per_turn: f64::INFINITY,
+            samples: vec![1e6, f64::NAN],
+            cpu_samples: vec![f64::NAN],
+            ..Cost::default()
+        };
+        let json = serde_json::to_string(&cost).unwrap();
+        assert!(json.contains("null"), "{json}");
+        let back: Cost = serde_json::from_str(&json).unwrap();
+        assert_eq!(back.particle_steps_per_second, 1e6);
+        assert!(back.cpu_particle_steps_per_second.is_nan());
+        assert!(back.cpu_seconds_per_turn.is_nan());
+        assert_eq!(back.samples[0], 1e6);
+        assert!(back.samples[1].is_nan() && back.cpu_samples[0].is_nan());
     }
 }
