@@ -11,11 +11,16 @@ use sim::vec::Vec3;
 /// One collision: time in range, restitution, closest approach in units of `d`.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Collision {
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub speed: f64,
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub contact_time: f64,
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub restitution: f64,
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub closest: f64,
     /// Largest relative overlap `1 − r_min/d` (0 if the grains never reach r = d).
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub max_overlap: f64,
 }
 

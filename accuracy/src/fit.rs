@@ -4,9 +4,12 @@
 /// A fitted power law `y = prefactor · x^exponent`.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PowerLaw {
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub exponent: f64,
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub prefactor: f64,
     /// Standard error of the exponent (NaN with fewer than three points).
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub exponent_stderr: f64,
     pub points: usize,
 }

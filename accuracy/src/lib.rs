@@ -22,6 +22,7 @@ pub mod charts;
 pub mod contact_time;
 pub mod error;
 pub mod fit;
+mod json;
 pub mod observe;
 pub mod output;
 pub mod power;

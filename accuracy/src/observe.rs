@@ -32,21 +32,32 @@ pub const TEMPERATURE_CELL: f64 = 2.0;
 /// What one run measured (means over the samples unless said otherwise).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Observables {
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub temperature: f64,
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub rotational_energy: f64,
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub slope_deg: f64,
     /// Largest over every step.
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub max_overlap: f64,
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub mean_overlap: f64,
     /// Slope of the axial concentration variance against turns.
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub variance_growth: f64,
     /// Variance at the first sample.
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub variance_start: f64,
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub wall_power: f64,
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub dissipation: f64,
     /// `(E_end − E_start)/(t_end − t_start)`.
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub energy_rate: f64,
     /// `(⟨P_wall⟩ + ⟨P_diss⟩ − dE/dt) / ⟨P_wall⟩`.
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub balance_residual: f64,
     /// Standard errors of the time averages, from [`BLOCKS`] consecutive blocks.
     pub stderr: StdErrors,
@@ -59,10 +70,15 @@ pub const BLOCKS: usize = 5;
 /// [`BLOCKS`] consecutive blocks over √BLOCKS; for the variance growth, the fit's.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct StdErrors {
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub temperature: f64,
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub rotational_energy: f64,
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub slope_deg: f64,
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub mean_overlap: f64,
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub variance_growth: f64,
 }
 

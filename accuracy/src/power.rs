@@ -22,7 +22,9 @@ use sim::vec::Vec3;
 /// time unit, at one instant.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Power {
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub wall_input: f64,
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub dissipation: f64,
 }
 

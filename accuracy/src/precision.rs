@@ -20,18 +20,25 @@ use tools::scene::{AxialGrid, Container, FrameView};
 /// What one precision changes.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PrecisionRow {
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub precision: f64,
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub bytes_per_particle: f64,
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub encode_ns_per_particle: f64,
     /// Largest coordinate error after decoding.
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub max_position_error: f64,
     /// Largest change of a slice's small-particle fraction over all frames and slices.
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub max_concentration_change: f64,
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub rms_concentration_change: f64,
     /// Frames whose band count differs from the exact frame's.
     pub band_count_mismatches: usize,
     pub frames: usize,
     /// Change of the surface slope angle (degrees) averaged over the frames.
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub slope_change_deg: f64,
 }
 

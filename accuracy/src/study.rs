@@ -20,21 +20,6 @@ use sim::engine::Engine;
 use sim::params::{Arithmetic, InitialState, RunConfig};
 use std::time::Instant;
 
-/// serde_json writes a NaN (a value that could not be measured) as null; read it back as NaN.
-fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f64, D::Error> {
-    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
-}
-
-/// [`nan_if_null`] for each element of a list.
-fn nans_if_null<'de, D: serde::Deserializer<'de>>(
-    d: D,
-) -> std::result::Result<Vec<f64>, D::Error> {
-    Ok(Vec::<Option<f64>>::deserialize(d)?
-        .into_iter()
-        .map(|x| x.unwrap_or(f64::NAN))
-        .collect())
-}
-
 /// Which knob a setting turns.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -319,17 +304,17 @@ impl StudyOptions {
 /// Relative errors of one setting against the reference.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Errors {
-    #[serde(deserialize_with = "nan_if_null")]
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub temperature: f64,
-    #[serde(deserialize_with = "nan_if_null")]
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub rotational_energy: f64,
-    #[serde(deserialize_with = "nan_if_null")]
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub slope: f64,
-    #[serde(deserialize_with = "nan_if_null")]
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub max_overlap: f64,
-    #[serde(deserialize_with = "nan_if_null")]
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub mean_overlap: f64,
-    #[serde(deserialize_with = "nan_if_null")]
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub variance_growth: f64,
 }
 
@@ -388,23 +373,23 @@ impl Errors {
 /// process's CPU time.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Cost {
-    #[serde(deserialize_with = "nan_if_null")]
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub particle_steps_per_second: f64,
-    #[serde(deserialize_with = "nan_if_null")]
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub turns_per_hour: f64,
     /// Wall seconds per simulated turn.
-    #[serde(deserialize_with = "nan_if_null")]
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub seconds_per_turn: f64,
     /// NaN when the timed segment took less CPU time than the clock resolves (1/100 s).
-    #[serde(deserialize_with = "nan_if_null")]
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub cpu_particle_steps_per_second: f64,
-    #[serde(deserialize_with = "nan_if_null")]
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub cpu_turns_per_hour: f64,
-    #[serde(deserialize_with = "nan_if_null")]
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub cpu_seconds_per_turn: f64,
-    #[serde(deserialize_with = "nans_if_null")]
+    #[serde(deserialize_with = "crate::json::nans_if_null")]
     pub samples: Vec<f64>,
-    #[serde(deserialize_with = "nans_if_null")]
+    #[serde(deserialize_with = "crate::json::nans_if_null")]
     pub cpu_samples: Vec<f64>,
 }
 
@@ -428,24 +413,24 @@ pub struct Row {
 /// One δt of the stability scan.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct StabilityRow {
-    #[serde(deserialize_with = "nan_if_null")]
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub dt: f64,
     /// `t_c / δt` at the fastest impact speed listed.
-    #[serde(deserialize_with = "nan_if_null")]
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub steps_per_contact: f64,
     /// Overlap beyond which leapfrog at this δt is unstable for two d = 1 grains (`ω δt = 2`).
-    #[serde(deserialize_with = "nan_if_null")]
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub critical_overlap: f64,
     /// Driven bed (guard loosened to 0.99 to see the overlaps): largest overlap, or the
     /// error that stopped it.
-    #[serde(deserialize_with = "nan_if_null")]
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub driven_max_overlap: f64,
     pub driven_failure: Option<String>,
     /// Undriven, damped bed: net energy change and largest rise between samples, in units
     /// of the bed's kinetic energy at the start.
-    #[serde(deserialize_with = "nan_if_null")]
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub undriven_net: f64,
-    #[serde(deserialize_with = "nan_if_null")]
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub undriven_largest_rise: f64,
     pub undriven_failure: Option<String>,
     pub guard_passes: bool,
@@ -456,23 +441,26 @@ pub struct StabilityRow {
 /// The stability bound of leapfrog for the stiffest contact seen.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 pub struct LeapfrogEstimate {
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub overlap: f64,
     /// `−df/dr` of the WCA repulsion there.
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub stiffness: f64,
     /// `2 / ω` with `ω = √(k/μ)`, μ = 1/2.
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub dt_limit: f64,
 }
 
 /// One δt of the energy audit (dissipation off, drum still, from the settled bed).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct AuditRow {
-    #[serde(deserialize_with = "nan_if_null")]
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub dt: f64,
     /// Largest `|E(t) − E(0)|` per grain over the audit.
-    #[serde(deserialize_with = "nan_if_null")]
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub worst_per_grain: f64,
     /// `(E(end) − E(0))` per grain per turn time.
-    #[serde(deserialize_with = "nan_if_null")]
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub drift_per_grain_per_turn: f64,
     pub failure: Option<String>,
 }
@@ -484,6 +472,7 @@ pub struct Choice {
     /// that stays `stability_margin` below the first unusable δt.
     pub dt: Option<f64>,
     /// The skin with the highest turns per hour (all skins give bit-identical runs).
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub skin: f64,
     /// f32 when it passes and is faster.
     pub arithmetic: Arithmetic,
@@ -502,7 +491,9 @@ pub struct Choice {
 pub struct Report {
     pub options: StudyOptions,
     pub particles: usize,
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub steps_per_turn_default: f64,
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub settle_seconds: f64,
     pub rows: Vec<Row>,
     /// The noise floor of each error: the larger of the twin's difference and two standard
@@ -525,6 +516,7 @@ pub struct Report {
     /// Band count of each frame the precision study used (exact positions).
     pub precision_band_counts: Vec<usize>,
     pub choice: Choice,
+    #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub wall_seconds: f64,
     pub load_average: Option<String>,
 }
@@ -1120,5 +1112,28 @@ mod tests {
         assert!(back.cpu_seconds_per_turn.is_nan());
         assert_eq!(back.samples[0], 1e6);
         assert!(back.samples[1].is_nan() && back.cpu_samples[0].is_nan());
+    }
+
+    #[test]
+    fn observables_and_errors_that_could_not_be_measured_read_back_as_nan() {
+        let o = crate::observe::Observables {
+            temperature: 0.25,
+            balance_residual: f64::NAN,
+            stderr: crate::observe::StdErrors {
+                slope_deg: f64::NAN,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let back: crate::observe::Observables =
+            serde_json::from_str(&serde_json::to_string(&o).unwrap()).unwrap();
+        assert_eq!(back.temperature, 0.25);
+        assert!(back.balance_residual.is_nan() && back.stderr.slope_deg.is_nan());
+        let e = Errors {
+            max_overlap: f64::NAN,
+            ..Default::default()
+        };
+        let back: Errors = serde_json::from_str(&serde_json::to_string(&e).unwrap()).unwrap();
+        assert!(back.max_overlap.is_nan());
     }
 }
