@@ -99,8 +99,7 @@ pub struct Engine<R: Real> {
     ref_pos: Vec<Vec3<R>>,
     nbl: NeighborList,
     /// Force and spin torque of each listed pair, on its lower-id particle.
-    pair_f: Vec<Vec3<R>>,
-    pair_t: Vec<Vec3<R>>,
+    pair: Vec<PairForce<R>>,
     container: Container<R>,
     bounds: Bounds,
     coef_pp: [[Coefficients<R>; 2]; 2],
@@ -287,8 +286,7 @@ impl<R: Real> Engine<R> {
             ref_pos: pos.clone(),
             pos,
             nbl: NeighborList::default(),
-            pair_f: Vec::new(),
-            pair_t: Vec::new(),
+            pair: Vec::new(),
             container: Container {
                 half_diameter: R::of(0.5 * cfg.diameter),
                 half_length: R::of(0.5 * cfg.length),
@@ -424,7 +422,7 @@ impl<R: Real> Engine<R> {
         let s = std::mem::size_of::<R>();
         self.len() * (6 * v + 3 * s + 2 + 8 + 8)
             + self.nbl.memory_bytes()
-            + (self.pair_f.capacity() + self.pair_t.capacity()) * v
+            + self.pair.capacity() * 2 * v
     }
     pub fn positions_f64(&self) -> Vec<[f64; 3]> {
         self.by_id(&self.pos)
@@ -583,8 +581,7 @@ impl<R: Real> Engine<R> {
     /// pass also applies the step's closing half kick (one pass over the particles fewer).
     fn compute_forces(&mut self, kick: Option<R>) {
         let slots = self.nbl.len();
-        self.pair_f.resize(slots, Vec3::zero());
-        self.pair_t.resize(slots, Vec3::zero());
+        self.pair.resize(slots, PairForce::default());
         let pairs = PairPass {
             id: &self.id,
             pos: &self.pos,
@@ -600,20 +597,17 @@ impl<R: Real> Engine<R> {
         };
         // Split the pair buffers at chunk boundaries of rows, so tasks never depend on threads.
         let mut tasks = Vec::with_capacity(self.len().div_ceil(CHUNK));
-        let (mut f_rest, mut t_rest) = (&mut self.pair_f[..], &mut self.pair_t[..]);
+        let mut rest = &mut self.pair[..];
         for first in (0..self.pos.len()).step_by(CHUNK) {
             let last = (first + CHUNK).min(self.pos.len());
             let len = self.nbl.first_slot(last) - self.nbl.first_slot(first);
-            let (f, fr) = f_rest.split_at_mut(len);
-            let (t, tr) = t_rest.split_at_mut(len);
-            (f_rest, t_rest) = (fr, tr);
-            tasks.push((first, last, f, t));
+            let (ft, r) = rest.split_at_mut(len);
+            rest = r;
+            tasks.push((first, last, ft));
         }
-        let pair_best = chunks::run(tasks, |_, (first, last, f, t)| {
-            pairs.rows(first, last, f, t)
-        })
-        .into_iter()
-        .fold((R::infinity(), usize::MAX), lowest);
+        let pair_best = chunks::run(tasks, |_, (first, last, ft)| pairs.rows(first, last, ft))
+            .into_iter()
+            .fold((R::infinity(), usize::MAX), lowest);
         let gather = Gather {
             id: &self.id,
             pos: &self.pos,
@@ -622,8 +616,7 @@ impl<R: Real> Engine<R> {
             inv_mass: &self.inv_mass,
             inv_kmd: &self.inv_kmd,
             nbl: &self.nbl,
-            pair_f: &self.pair_f,
-            pair_t: &self.pair_t,
+            pair: &self.pair,
             container: self.container,
             coef_w: self.coef_w,
             g: Vec3::new(R::zero(), R::zero(), -R::of(self.cfg.gravity)),
@@ -765,6 +758,16 @@ fn lowest<R: Real>(a: (R, usize), b: (R, usize)) -> (R, usize) {
     }
 }
 
+/// What one listed pair does to its lower-id particle: force and spin torque side by side,
+/// so that the gather's read of a pair (from the partner's side, in no memory order) meets
+/// one stretch of memory rather than two.
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(C)]
+struct PairForce<R> {
+    f: Vec3<R>,
+    t: Vec3<R>,
+}
+
 /// Inputs of the pair pass.
 struct PairPass<'a, R> {
     id: &'a [u32],
@@ -839,39 +842,27 @@ impl<R: Real> PairPass<'_, R> {
     /// Vector and scalar code give the same bits (IEEE operations in the same order, no fused
     /// multiply-add), so the choice made at run time does not change trajectories.
     #[inline(never)]
-    fn rows(&self, first: usize, last: usize, f: &mut [Vec3<R>], t: &mut [Vec3<R>]) -> (R, usize) {
+    fn rows(&self, first: usize, last: usize, ft: &mut [PairForce<R>]) -> (R, usize) {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2, checked just above.
-            return unsafe { self.rows_avx2(first, last, f, t) };
+            return unsafe { self.rows_avx2(first, last, ft) };
         }
-        self.rows_body(first, last, f, t)
+        self.rows_body(first, last, ft)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn rows_avx2(
-        &self,
-        first: usize,
-        last: usize,
-        f: &mut [Vec3<R>],
-        t: &mut [Vec3<R>],
-    ) -> (R, usize) {
-        self.rows_body(first, last, f, t)
+    fn rows_avx2(&self, first: usize, last: usize, ft: &mut [PairForce<R>]) -> (R, usize) {
+        self.rows_body(first, last, ft)
     }
 
     #[inline(always)]
-    fn rows_body(
-        &self,
-        first: usize,
-        last: usize,
-        f: &mut [Vec3<R>],
-        t: &mut [Vec3<R>],
-    ) -> (R, usize) {
+    fn rows_body(&self, first: usize, last: usize, ft: &mut [PairForce<R>]) -> (R, usize) {
         if self.periodic {
-            self.scan::<true>(first, last, f, t)
+            self.scan::<true>(first, last, ft)
         } else {
-            self.scan::<false>(first, last, f, t)
+            self.scan::<false>(first, last, ft)
         }
     }
 
@@ -888,8 +879,7 @@ impl<R: Real> PairPass<'_, R> {
         &self,
         first: usize,
         last: usize,
-        f: &mut [Vec3<R>],
-        t: &mut [Vec3<R>],
+        ft: &mut [PairForce<R>],
     ) -> (R, usize) {
         let base = self.nbl.first_slot(first);
         let cut2 = R::of(CUTOFF2_FACTOR);
@@ -897,8 +887,7 @@ impl<R: Real> PairPass<'_, R> {
         let mut best = (R::infinity(), usize::MAX);
         let mut lanes = Lanes::new();
         // Slots that hold no touching pair stay zero.
-        f.fill(Vec3::zero());
-        t.fill(Vec3::zero());
+        ft.fill(PairForce::default());
         // Always below BATCH; masking it says so to the compiler (no bounds checks).
         let mut n = 0usize;
         const MASK: usize = BATCH - 1;
@@ -946,13 +935,13 @@ impl<R: Real> PairPass<'_, R> {
                         (c.gamma_n, c.gamma_s, c.mu);
                     n += 1;
                     if n == BATCH {
-                        Self::batch(&lanes, BATCH, f, t, &mut best);
+                        Self::batch(&lanes, BATCH, ft, &mut best);
                         n = 0;
                     }
                 }
             }
         }
-        Self::batch(&lanes, n, f, t, &mut best);
+        Self::batch(&lanes, n, ft, &mut best);
         best
     }
 
@@ -960,7 +949,7 @@ impl<R: Real> PairPass<'_, R> {
     /// the first `n`; `best` becomes the smallest `r²/d_ij²` so far and its row's id (the
     /// lowest id among equals).
     #[inline(always)]
-    fn batch(l: &Lanes<R>, n: usize, f: &mut [Vec3<R>], t: &mut [Vec3<R>], best: &mut (R, usize)) {
+    fn batch(l: &Lanes<R>, n: usize, ft: &mut [PairForce<R>], best: &mut (R, usize)) {
         let mut out = [[R::zero(); BATCH]; 6];
         let mut ratio = [R::zero(); BATCH];
         for k in 0..BATCH {
@@ -988,8 +977,10 @@ impl<R: Real> PairPass<'_, R> {
                 *best = (ratio[k], l.row[k]);
             }
             let s = l.slot[k];
-            f[s] = Vec3::new(out[0][k], out[1][k], out[2][k]);
-            t[s] = Vec3::new(out[3][k], out[4][k], out[5][k]);
+            ft[s] = PairForce {
+                f: Vec3::new(out[0][k], out[1][k], out[2][k]),
+                t: Vec3::new(out[3][k], out[4][k], out[5][k]),
+            };
         }
     }
 }
@@ -1003,8 +994,7 @@ struct Gather<'a, R> {
     inv_mass: &'a [R],
     inv_kmd: &'a [R],
     nbl: &'a NeighborList,
-    pair_f: &'a [Vec3<R>],
-    pair_t: &'a [Vec3<R>],
+    pair: &'a [PairForce<R>],
     container: Container<R>,
     coef_w: [Coefficients<R>; 2],
     g: Vec3<R>,
@@ -1029,13 +1019,15 @@ impl<R: Real> Gather<'_, R> {
             let mut f = Vec3::zero();
             let mut t = Vec3::zero();
             for &s in self.nbl.reverse(i) {
-                f -= self.pair_f[s as usize];
-                t += self.pair_t[s as usize];
+                let p = self.pair[s as usize];
+                f -= p.f;
+                t += p.t;
             }
             let row = self.nbl.first_slot(i);
             for s in row..row + self.nbl.of(i).len() {
-                f += self.pair_f[s];
-                t += self.pair_t[s];
+                let p = self.pair[s];
+                f += p.f;
+                t += p.t;
             }
             let (pi, vi, wi, di) = (self.pos[i], vel[k], omega[k], self.diam[i]);
             let ci = self.species[i] as usize;
