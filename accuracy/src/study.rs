@@ -1034,9 +1034,12 @@ fn choose(
         })
         .map_or(opts.default_skin, |r| r.setting.skin);
     let f32_row = rows.iter().find(|r| r.setting.knob == Knob::Arithmetic);
+    // Not measured when either CPU rate is (a timing shorter than one clock tick is NaN):
+    // None, not Some(NaN), which JSON would bring back as None and redraw differently.
     let f32_speedup = match (f32_row, default_row) {
         (Some(a), Some(b)) => {
             Some(a.cost.cpu_particle_steps_per_second / b.cost.cpu_particle_steps_per_second)
+                .filter(|s| s.is_finite())
         }
         _ => None,
     };
@@ -1112,6 +1115,48 @@ mod tests {
         assert!(back.cpu_seconds_per_turn.is_nan());
         assert_eq!(back.samples[0], 1e6);
         assert!(back.samples[1].is_nan() && back.cpu_samples[0].is_nan());
+    }
+
+    #[test]
+    fn an_f32_speedup_that_could_not_be_measured_is_none_and_redraws_alike() {
+        let opts = StudyOptions::quick();
+        let row = |setting: Setting, is_default: bool, cpu_rate: f64| Row {
+            setting,
+            label: setting.label(),
+            is_default,
+            is_reference: false,
+            cost: Cost {
+                cpu_particle_steps_per_second: cpu_rate,
+                ..Cost::default()
+            },
+            observables: None,
+            failure: None,
+            errors: None,
+            identical_to_default: None,
+            passes: Some(true),
+        };
+        let at = |knob, arithmetic| Setting {
+            knob,
+            dt: opts.default_dt,
+            skin: opts.default_skin,
+            arithmetic,
+        };
+        let f64_row = row(at(Knob::Dt, Arithmetic::F64), true, 2e5);
+        for f32_rate in [f64::NAN, f64::INFINITY] {
+            let rows = [
+                f64_row.clone(),
+                row(at(Knob::Arithmetic, Arithmetic::F32), false, f32_rate),
+            ];
+            let c = choose(&opts, &rows, &[], &[]);
+            assert_eq!(c.f32_speedup, None, "f32 rate {f32_rate}");
+            let back: Choice = serde_json::from_str(&serde_json::to_string(&c).unwrap()).unwrap();
+            assert_eq!(back.f32_speedup, c.f32_speedup);
+        }
+        let rows = [
+            f64_row.clone(),
+            row(at(Knob::Arithmetic, Arithmetic::F32), false, 3e5),
+        ];
+        assert_eq!(choose(&opts, &rows, &[], &[]).f32_speedup, Some(1.5));
     }
 
     #[test]
