@@ -525,7 +525,14 @@ mod tests {
 
     #[test]
     fn cell_list_finds_exactly_the_brute_force_pairs() {
-        for &(periodic, length) in &[(true, 12.0), (false, 12.0), (true, 3.0)] {
+        for &(periodic, length) in &[
+            (true, 12.0),
+            (false, 12.0),
+            (true, 3.0),
+            (true, 4.5),
+            (true, 6.0),
+            (false, 4.5),
+        ] {
             let b = Bounds {
                 diameter: 8.0,
                 length,
