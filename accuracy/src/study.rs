@@ -380,7 +380,7 @@ pub struct Cost {
     /// Wall seconds per simulated turn.
     #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub seconds_per_turn: f64,
-    /// NaN when the timed segment took less CPU time than the clock resolves (1/100 s).
+    /// NaN when the timed segment took no CPU time the clock resolves (or there is no clock).
     #[serde(deserialize_with = "crate::json::nan_if_null")]
     pub cpu_particle_steps_per_second: f64,
     #[serde(deserialize_with = "crate::json::nan_if_null")]
@@ -558,17 +558,25 @@ fn measure_setting(
     }
 }
 
-/// CPU time of this process so far (user + system, Linux `/proc/self/stat`, clock ticks of
-/// 1/100 s), if known. The study's engine runs on one thread and nothing else works meanwhile,
-/// so CPU time measures the cost on a loaded machine better than wall time.
+/// CPU time of this process so far (user + system), if known: `CLOCK_PROCESS_CPUTIME_ID`
+/// (nanoseconds) on Unix. The study's engine runs on one thread and nothing else works
+/// meanwhile, so CPU time measures the cost on a loaded machine better than wall time.
+///
+/// (It read `/proc/self/stat` before, in ticks of 1/100 s: the quick study's timed segments
+/// sometimes took less than one tick, and their rates could not be measured.)
 pub fn process_cpu_seconds() -> Option<f64> {
-    let s = std::fs::read_to_string("/proc/self/stat").ok()?;
-    // Fields after the command name (which is in parentheses and may hold spaces).
-    let rest = &s[s.rfind(')')? + 2..];
-    let f: Vec<&str> = rest.split_whitespace().collect();
-    let utime: f64 = f.get(11)?.parse().ok()?;
-    let stime: f64 = f.get(12)?.parse().ok()?;
-    Some((utime + stime) / 100.0)
+    #[cfg(unix)]
+    {
+        let mut ts = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: `ts` is a valid, writable timespec; the call writes nothing else.
+        if unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) } == 0 {
+            return Some(ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9);
+        }
+    }
+    None
 }
 
 /// Particle-steps per second of wall time and of CPU time.
@@ -589,7 +597,7 @@ fn time_setting(opts: &StudyOptions, settled: &Settled, s: &Setting) -> Result<(
         match e.run_steps(steps) {
             Ok(()) => Ok((
                 ps / t.elapsed().as_secs_f64(),
-                // Under one clock tick of CPU time the rate is unknown, not infinite.
+                // With no CPU time resolved the rate is unknown, not infinite.
                 match (process_cpu_seconds(), cpu) {
                     (Some(c), Some(c0)) if c > c0 => ps / (c - c0),
                     _ => f64::NAN,
@@ -1034,7 +1042,7 @@ fn choose(
         })
         .map_or(opts.default_skin, |r| r.setting.skin);
     let f32_row = rows.iter().find(|r| r.setting.knob == Knob::Arithmetic);
-    // Not measured when either CPU rate is (a timing shorter than one clock tick is NaN):
+    // Not measured when either CPU rate is not (a timing the clock did not resolve is NaN):
     // None, not Some(NaN), which JSON would bring back as None and redraw differently.
     let f32_speedup = match (f32_row, default_row) {
         (Some(a), Some(b)) => {
@@ -1115,6 +1123,22 @@ mod tests {
         assert!(back.cpu_seconds_per_turn.is_nan());
         assert_eq!(back.samples[0], 1e6);
         assert!(back.samples[1].is_nan() && back.cpu_samples[0].is_nan());
+    }
+
+    #[test]
+    fn the_cpu_clock_resolves_far_less_than_a_tick_of_the_old_one() {
+        // Spin until the process CPU time changes: its first step is the clock's
+        // resolution, which must be well under the 10 ms tick of /proc/self/stat (whose
+        // coarseness made short timings unmeasurable). CPU time does not advance while the
+        // thread is descheduled, so the step does not depend on the machine's load.
+        let c0 = process_cpu_seconds().expect("a CPU clock on this platform");
+        let start = std::time::Instant::now();
+        let mut c = c0;
+        while c == c0 && start.elapsed() < std::time::Duration::from_secs(2) {
+            c = process_cpu_seconds().unwrap();
+        }
+        assert!(c > c0, "CPU time never advanced");
+        assert!(c - c0 < 1e-3, "CPU clock step {} s", c - c0);
     }
 
     #[test]
