@@ -52,7 +52,7 @@ struct Block<R> {
 }
 
 const LANES: usize = 8;
-/// Contacts per timed call: 256 of them (32 blocks, 36 KB in f64) stay in the L1 cache, so
+/// Contacts per timed call: 256 of them (32 blocks, 30 KB in f64) stay in the L1 cache, so
 /// the bench times the arithmetic of the force law and nothing of the memory.
 const CONTACTS: usize = 256;
 
