@@ -422,7 +422,7 @@ impl<R: Real> Engine<R> {
         let s = std::mem::size_of::<R>();
         self.len() * (6 * v + 3 * s + 2 + 8 + 8)
             + self.nbl.memory_bytes()
-            + self.pair.capacity() * 2 * v
+            + self.pair.capacity() * std::mem::size_of::<PairForce<R>>()
     }
     pub fn positions_f64(&self) -> Vec<[f64; 3]> {
         self.by_id(&self.pos)
@@ -595,7 +595,7 @@ impl<R: Real> Engine<R> {
             period: R::of(self.cfg.length),
             half: R::of(0.5 * self.cfg.length),
         };
-        // Split the pair buffers at chunk boundaries of rows, so tasks never depend on threads.
+        // Split the pair buffer at chunk boundaries of rows, so tasks never depend on threads.
         let mut tasks = Vec::with_capacity(self.len().div_ceil(CHUNK));
         let mut rest = &mut self.pair[..];
         for first in (0..self.pos.len()).step_by(CHUNK) {
