@@ -5,17 +5,16 @@
 //! evaluated with these half-step `v` and `ω` (damping and friction see them); finally
 //! `v += δt/2 a`, `ω += δt/2 α`. No rotational coordinates are kept.
 //!
-//! Forces: for each particle, pairs from the neighbour list (ascending id), then the curved
-//! wall, then the nearer end cap, all through [`contact::contact`]; `a = F/m − g ẑ`,
-//! `α = −(Σ r̂ × f_s)/(κ m d)` with `m = d³`.
+//! Forces: each touching pair of the neighbour list once, through [`contact::contact`],
+//! added into both particles' sums; then, per particle, the curved wall and the nearer end
+//! cap; `a = F/m − g ẑ`, `α = −(Σ r̂ × f_s)/(κ m d)` with `m = d³`.
 //!
-//! Every parallel loop works on fixed chunks of particles and each particle's sums are
-//! ordered by particle id, so results are bit-identical for any thread count. The arrays
-//! hold the particles in cell order, re-sorted every [`REARRANGE_EVERY`] neighbour-list
-//! builds so that neighbours in space stay neighbours in memory; `id` names each place's particle, sums and
-//! reductions follow the ids, and everything the engine hands out is in id order, so the
-//! arrangement never changes a result.
-
+//! Every parallel loop works on fixed tasks, and every particle's sum is taken in an order
+//! fixed by the positions and ids at that step ([`Slabs`]), so results are bit-identical for
+//! any thread count, rebuild schedule or arrangement of the arrays. The arrays hold the
+//! particles in cell order, re-sorted every [`REARRANGE_EVERY`] neighbour-list builds so that
+//! neighbours in space stay neighbours in memory; `id` names each place's particle,
+//! reductions follow the ids, and everything the engine hands out is in id order.
 use crate::chunks::{self, Team};
 use crate::contact::{self, CUTOFF2_FACTOR, Coefficients};
 use crate::container::Container;
@@ -98,8 +97,10 @@ pub struct Engine<R: Real> {
     inv_kmd: Vec<R>,
     ref_pos: Vec<Vec3<R>>,
     nbl: NeighborList,
-    /// Force and spin torque of each listed pair, on its lower-id particle.
-    pair: Vec<PairForce<R>>,
+    /// Sum of the pair forces and spin torques on each place, filled by the pair pass and
+    /// read (and zeroed) by the gather pass.
+    load: Vec<PairForce<R>>,
+    slabs: Slabs,
     container: Container<R>,
     bounds: Bounds,
     coef_pp: [[Coefficients<R>; 2]; 2],
@@ -286,7 +287,8 @@ impl<R: Real> Engine<R> {
             ref_pos: pos.clone(),
             pos,
             nbl: NeighborList::default(),
-            pair: Vec::new(),
+            load: vec![PairForce::default(); n],
+            slabs: Slabs::new(cfg, diameters),
             container: Container {
                 half_diameter: R::of(0.5 * cfg.diameter),
                 half_length: R::of(0.5 * cfg.length),
@@ -422,7 +424,8 @@ impl<R: Real> Engine<R> {
         let s = std::mem::size_of::<R>();
         self.len() * (6 * v + 3 * s + 2 + 8 + 8)
             + self.nbl.memory_bytes()
-            + self.pair.capacity() * std::mem::size_of::<PairForce<R>>()
+            + self.load.capacity() * std::mem::size_of::<PairForce<R>>()
+            + self.slabs.memory_bytes()
     }
     pub fn positions_f64(&self) -> Vec<[f64; 3]> {
         self.by_id(&self.pos)
@@ -575,13 +578,12 @@ impl<R: Real> Engine<R> {
         self.unstable(what)
     }
 
-    /// Evaluate every force at the current positions and (half-step) velocities, in two
-    /// passes: each listed pair once into the pair buffer, then each particle gathers its
-    /// pairs in ascending partner id and adds its walls. With `kick = Some(δt/2)` the gather
-    /// pass also applies the step's closing half kick (one pass over the particles fewer).
+    /// Evaluate every force at the current positions and (half-step) velocities: each
+    /// touching pair once, added straight into both particles' sums, slab by slab in three
+    /// rounds ([`Slabs`]); then each particle adds its walls. With `kick = Some(δt/2)` the
+    /// gather pass also applies the step's closing half kick (one pass over the particles fewer).
     fn compute_forces(&mut self, kick: Option<R>) {
-        let slots = self.nbl.len();
-        self.pair.resize(slots, PairForce::default());
+        self.slabs.sort(&self.pos, &self.at);
         let pairs = PairPass {
             id: &self.id,
             pos: &self.pos,
@@ -594,20 +596,18 @@ impl<R: Real> Engine<R> {
             periodic: self.bounds.periodic,
             period: R::of(self.cfg.length),
             half: R::of(0.5 * self.cfg.length),
+            load: LoadPtr(self.load.as_mut_ptr()),
         };
-        // Split the pair buffer at chunk boundaries of rows, so tasks never depend on threads.
-        let mut tasks = Vec::with_capacity(self.len().div_ceil(CHUNK));
-        let mut rest = &mut self.pair[..];
-        for first in (0..self.pos.len()).step_by(CHUNK) {
-            let last = (first + CHUNK).min(self.pos.len());
-            let len = self.nbl.first_slot(last) - self.nbl.first_slot(first);
-            let (ft, r) = rest.split_at_mut(len);
-            rest = r;
-            tasks.push((first, last, ft));
+        let slabs = &self.slabs;
+        let mut pair_best = (R::infinity(), usize::MAX);
+        for round in 0..slabs.rounds() {
+            let tasks: Vec<usize> = (round..slabs.count).step_by(slabs.rounds()).collect();
+            // SAFETY: the slabs of one round are at least three apart, so no particle is
+            // written by two tasks of a round (see `Slabs`); `load` has a slot per place.
+            pair_best = chunks::run(tasks, |_, s| unsafe { pairs.rows(slabs.places(s)) })
+                .into_iter()
+                .fold(pair_best, lowest);
         }
-        let pair_best = chunks::run(tasks, |_, (first, last, ft)| pairs.rows(first, last, ft))
-            .into_iter()
-            .fold((R::infinity(), usize::MAX), lowest);
         let gather = Gather {
             id: &self.id,
             pos: &self.pos,
@@ -615,8 +615,6 @@ impl<R: Real> Engine<R> {
             species: &self.place_species,
             inv_mass: &self.inv_mass,
             inv_kmd: &self.inv_kmd,
-            nbl: &self.nbl,
-            pair: &self.pair,
             container: self.container,
             coef_w: self.coef_w,
             g: Vec3::new(R::zero(), R::zero(), -R::of(self.cfg.gravity)),
@@ -627,9 +625,10 @@ impl<R: Real> Engine<R> {
             .chunks_mut(CHUNK)
             .zip(self.alpha.chunks_mut(CHUNK))
             .zip(self.vel.chunks_mut(CHUNK).zip(self.omega.chunks_mut(CHUNK)))
+            .zip(self.load.chunks_mut(CHUNK))
             .collect();
-        let wall_best = chunks::run(tasks, |c, ((acc, alpha), (vel, omega))| {
-            gather.particles(c * CHUNK, acc, alpha, vel, omega)
+        let wall_best = chunks::run(tasks, |c, (((acc, alpha), (vel, omega)), load)| {
+            gather.particles(c * CHUNK, acc, alpha, vel, omega, load)
         })
         .into_iter()
         .fold((R::infinity(), usize::MAX), lowest);
@@ -758,14 +757,160 @@ fn lowest<R: Real>(a: (R, usize), b: (R, usize)) -> (R, usize) {
     }
 }
 
-/// What one listed pair does to its lower-id particle: force and spin torque side by side,
-/// so that the gather's read of a pair (from the partner's side, in no memory order) meets
-/// one stretch of memory rather than two.
+/// A force and a spin torque side by side: what the pairs do to one particle, summed.
 #[derive(Clone, Copy, Debug, Default)]
 #[repr(C)]
 struct PairForce<R> {
     f: Vec3<R>,
     t: Vec3<R>,
+}
+
+/// Where the pair pass adds its forces: the engine's `load`, one slot per place.
+#[derive(Clone, Copy)]
+struct LoadPtr<R>(*mut PairForce<R>);
+// SAFETY: the pair pass's tasks write disjoint slots (see `Slabs`), and the slots outlive it.
+unsafe impl<R: Send> Send for LoadPtr<R> {}
+unsafe impl<R: Sync> Sync for LoadPtr<R> {}
+
+/// How much wider than the longest contact (`2^(1/6) d_max`) a slab is, so that rounding in
+/// the slab index can never put two touching particles two slabs apart.
+const SLAB_MARGIN: f64 = 1.05;
+
+/// Particles (by id) per task of [`Slabs::sort`].
+const SORT_CHUNK: usize = 1024;
+
+/// The drum cut across its axis into slabs, for adding each pair's force straight into both
+/// particles' sums without two threads ever adding into the same particle, and in an order
+/// that depends on nothing but the particles' positions.
+///
+/// Each slab is wider than any contact, so a touching pair's particles lie in the same or in
+/// adjacent slabs. The pair pass goes over the slabs in three rounds (slabs `s ≡ 0, 1, 2`
+/// mod 3; the slabs of a periodic drum are a multiple of 3, or one), and the slabs of one
+/// round, three apart, touch disjoint particles: they run in parallel. Within a slab the
+/// rows come in ascending id of the particle in the slab *now*, each row's touching
+/// partners in ascending id, whatever list holds them. So every particle's sum is taken in an
+/// order fixed by the positions at this step alone: the same for any number of threads,
+/// rebuild schedule or arrangement of the arrays, as the tests pin.
+#[derive(Clone, Debug)]
+struct Slabs {
+    count: usize,
+    /// `count / L`, and `L / 2`, in f64 whatever the arithmetic.
+    per_length: f64,
+    half: f64,
+    /// Places of the particles of slab `s`: `order[start[s]..start[s + 1]]`, ascending id.
+    order: Vec<u32>,
+    start: Vec<u32>,
+    /// Scratch of [`Slabs::sort`]: the slab of each particle (by id), and for each task of
+    /// [`SORT_CHUNK`] ids its count in each slab, then where its first one goes in `order`.
+    of: Vec<u32>,
+    table: Vec<u32>,
+}
+
+/// [`Slabs::sort`]'s tasks write disjoint stretches of `order` through this.
+#[derive(Clone, Copy)]
+struct OrderPtr(*mut u32);
+// SAFETY: see above; `order` outlives the pass.
+unsafe impl Send for OrderPtr {}
+unsafe impl Sync for OrderPtr {}
+
+impl OrderPtr {
+    /// (A method, so that closures capture the whole wrapper, not its raw field.)
+    fn at(self, k: usize) -> *mut u32 {
+        self.0.wrapping_add(k)
+    }
+}
+
+impl Slabs {
+    fn new(cfg: &RunConfig, diameters: &[f64]) -> Self {
+        let d_max = diameters.iter().copied().fold(0.0, f64::max);
+        let width = SLAB_MARGIN * CUTOFF2_FACTOR.sqrt() * d_max;
+        let fit = if width > 0.0 {
+            (cfg.length / width).floor().min(u32::MAX as f64) as usize
+        } else {
+            1
+        };
+        let count = match (cfg.periodic(), fit) {
+            // Slab `count - 1` touches slab 0 across the period: the rounds must not wrap.
+            (true, 0..3) => 1,
+            (true, f) => f - f % 3,
+            (false, f) => f.max(1),
+        };
+        let n = diameters.len();
+        Slabs {
+            count,
+            per_length: count as f64 / cfg.length,
+            half: 0.5 * cfg.length,
+            order: vec![0; n],
+            start: vec![0; count + 1],
+            of: vec![0; n],
+            table: vec![0; n.div_ceil(SORT_CHUNK) * count],
+        }
+    }
+
+    /// Rounds of the pair pass: 3, or fewer when there are fewer slabs.
+    fn rounds(&self) -> usize {
+        self.count.min(3)
+    }
+
+    fn memory_bytes(&self) -> usize {
+        4 * (self.order.capacity()
+            + self.start.capacity()
+            + self.of.capacity()
+            + self.table.capacity())
+    }
+
+    /// Sorts the particles into their slabs, ascending id within each: a counting sort in
+    /// two parallel passes over fixed tasks of ids (count, then place) around a short serial
+    /// prefix sum over slabs and tasks.
+    fn sort<R: Real>(&mut self, pos: &[Vec3<R>], at: &[u32]) {
+        let (count, last) = (self.count, self.count - 1);
+        let (half, per_length) = (self.half, self.per_length);
+        let tasks: Vec<_> = self
+            .of
+            .chunks_mut(SORT_CHUNK)
+            .zip(at.chunks(SORT_CHUNK))
+            .zip(self.table.chunks_mut(count))
+            .collect();
+        chunks::run(tasks, |_, ((of, at), counts)| {
+            counts.fill(0);
+            for (s, &place) in of.iter_mut().zip(at) {
+                let u = (pos[place as usize].y.f64() + half) * per_length;
+                // Saturating: below 0 (and NaN) is slab 0, the far end the last slab.
+                *s = (u as usize).min(last) as u32;
+                counts[*s as usize] += 1;
+            }
+        });
+        let tasks = self.table.len() / count;
+        let mut next = 0u32;
+        for s in 0..count {
+            self.start[s] = next;
+            for t in 0..tasks {
+                let c = &mut self.table[t * count + s];
+                (*c, next) = (next, next + *c);
+            }
+        }
+        self.start[count] = next;
+        let order = OrderPtr(self.order.as_mut_ptr());
+        let tasks: Vec<_> = self
+            .of
+            .chunks(SORT_CHUNK)
+            .zip(at.chunks(SORT_CHUNK))
+            .zip(self.table.chunks_mut(count))
+            .collect();
+        chunks::run(tasks, |_, ((of, at), first)| {
+            for (&s, &place) in of.iter().zip(at) {
+                let slot = &mut first[s as usize];
+                // SAFETY: each task's slots for slab `s` are its own stretch of `order`, as
+                // the prefix sum laid them out, all below `order.len()`.
+                unsafe { *order.at(*slot as usize) = place };
+                *slot += 1;
+            }
+        });
+    }
+
+    fn places(&self, s: usize) -> &[u32] {
+        &self.order[self.start[s] as usize..self.start[s + 1] as usize]
+    }
 }
 
 /// Inputs of the pair pass.
@@ -781,6 +926,7 @@ struct PairPass<'a, R> {
     periodic: bool,
     period: R,
     half: R,
+    load: LoadPtr<R>,
 }
 
 /// Contacts evaluated together by [`PairPass::batch`]: enough independent lanes for the
@@ -793,7 +939,9 @@ const PIECE: usize = 32;
 /// The in-range pairs of a batch, gathered into lanes (structure of arrays).
 #[derive(Clone, Copy)]
 struct Lanes<R> {
-    slot: [usize; BATCH],
+    /// The places of each lane's two particles.
+    pi: [usize; BATCH],
+    pj: [usize; BATCH],
     /// The id of each lane's row particle.
     row: [usize; BATCH],
     r: [[R; BATCH]; 3],
@@ -816,7 +964,8 @@ impl<R: Real> Lanes<R> {
         let one = [R::one(); BATCH];
         let zero = [R::zero(); BATCH];
         Lanes {
-            slot: [0; BATCH],
+            pi: [0; BATCH],
+            pj: [0; BATCH],
             row: [0; BATCH],
             r: [one, zero, zero],
             r2: one,
@@ -834,35 +983,40 @@ impl<R: Real> Lanes<R> {
 }
 
 impl<R: Real> PairPass<'_, R> {
-    /// Forces of the listed pairs of rows `first..last`, into the rows' slots of `f` and `t`;
-    /// returns the smallest `r²/d_ij²` met and its particle.
+    /// Forces of the touching pairs in the rows of `places`, in that order, added into both
+    /// particles' slots of `load`; returns the smallest `r²/d_ij²` met and its particle.
     ///
-    /// Two stages: a scan of the list that zeroes every slot and collects the pairs in range
-    /// into lanes, and [`PairPass::batch`], which evaluates the contact law on full lanes.
-    /// Vector and scalar code give the same bits (IEEE operations in the same order, no fused
-    /// multiply-add), so the choice made at run time does not change trajectories.
+    /// Two stages: a scan of the list that collects the pairs in range into lanes, and
+    /// [`PairPass::batch`], which evaluates the contact law on full lanes and adds the
+    /// results in lane order. Vector and scalar code give the same bits (IEEE operations in
+    /// the same order, no fused multiply-add), so the choice made at run time does not change
+    /// trajectories.
+    ///
+    /// # Safety
+    /// No other call may run at the same time on rows that share a particle with these
+    /// (the rows of one slab's particles touch only that slab and its two neighbours).
     #[inline(never)]
-    fn rows(&self, first: usize, last: usize, ft: &mut [PairForce<R>]) -> (R, usize) {
+    unsafe fn rows(&self, places: &[u32]) -> (R, usize) {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2, checked just above.
-            return unsafe { self.rows_avx2(first, last, ft) };
+            return unsafe { self.rows_avx2(places) };
         }
-        self.rows_body(first, last, ft)
+        self.rows_body(places)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn rows_avx2(&self, first: usize, last: usize, ft: &mut [PairForce<R>]) -> (R, usize) {
-        self.rows_body(first, last, ft)
+    fn rows_avx2(&self, places: &[u32]) -> (R, usize) {
+        self.rows_body(places)
     }
 
     #[inline(always)]
-    fn rows_body(&self, first: usize, last: usize, ft: &mut [PairForce<R>]) -> (R, usize) {
+    fn rows_body(&self, places: &[u32]) -> (R, usize) {
         if self.periodic {
-            self.scan::<true>(first, last, ft)
+            self.scan::<true>(places)
         } else {
-            self.scan::<false>(first, last, ft)
+            self.scan::<false>(places)
         }
     }
 
@@ -873,33 +1027,25 @@ impl<R: Real> PairPass<'_, R> {
     /// test's outcome), so the third of the pairs that are not touching costs no mispredicted
     /// branch; the second sweep loads the touching pairs' velocities into lanes. (Writing all
     /// of a pair's lane data without branching measured slower: it stores three times as much
-    /// per pair.) The touching pairs reach [`PairPass::batch`] in list order, as before.
+    /// per pair.) The touching pairs reach [`PairPass::batch`] in list order.
     #[inline(always)]
-    fn scan<const PERIODIC: bool>(
-        &self,
-        first: usize,
-        last: usize,
-        ft: &mut [PairForce<R>],
-    ) -> (R, usize) {
-        let base = self.nbl.first_slot(first);
+    fn scan<const PERIODIC: bool>(&self, places: &[u32]) -> (R, usize) {
         let cut2 = R::of(CUTOFF2_FACTOR);
         let h = R::of(0.5);
         let mut best = (R::infinity(), usize::MAX);
         let mut lanes = Lanes::new();
-        // Slots that hold no touching pair stay zero.
-        ft.fill(PairForce::default());
         // Always below BATCH; masking it says so to the compiler (no bounds checks).
         let mut n = 0usize;
         const MASK: usize = BATCH - 1;
         let mut hit_m = [0usize; PIECE];
         let mut hit_r = [[R::zero(); PIECE]; 4];
         let mut hit_d = [[R::zero(); PIECE]; 2];
-        for i in first..last {
-            let row = self.nbl.first_slot(i) - base;
+        for &i in places {
+            let i = i as usize;
             let (pi, vi, wi, di) = (self.pos[i], self.vel[i], self.omega[i], self.diam[i]);
             let ci = self.species[i] as usize;
             let id_i = self.id[i] as usize;
-            for (p, piece) in self.nbl.of(i).chunks(PIECE).enumerate() {
+            for piece in self.nbl.of(i).chunks(PIECE) {
                 let mut hits = 0usize;
                 for (m, &j) in piece.iter().enumerate() {
                     let j = j as usize;
@@ -923,7 +1069,7 @@ impl<R: Real> PairPass<'_, R> {
                     let (v, wj) = (vi - self.vel[j], self.omega[j]);
                     let c = self.coef_pp[ci][self.species[j] as usize & 1];
                     let k = n & MASK;
-                    (lanes.slot[k], lanes.row[k]) = (row + p * PIECE + m, id_i);
+                    (lanes.pi[k], lanes.pj[k], lanes.row[k]) = (i, j, id_i);
                     (lanes.r[0][k], lanes.r[1][k], lanes.r[2][k]) =
                         (hit_r[0][q], hit_r[1][q], hit_r[2][q]);
                     (lanes.r2[k], lanes.dij[k]) = (hit_r[3][q], hit_d[1][q]);
@@ -935,21 +1081,22 @@ impl<R: Real> PairPass<'_, R> {
                         (c.gamma_n, c.gamma_s, c.mu);
                     n += 1;
                     if n == BATCH {
-                        Self::batch(&lanes, BATCH, ft, &mut best);
+                        self.batch(&lanes, BATCH, &mut best);
                         n = 0;
                     }
                 }
             }
         }
-        Self::batch(&lanes, n, ft, &mut best);
+        self.batch(&lanes, n, &mut best);
         best
     }
 
-    /// The contact law on every lane (a fixed trip count the compiler vectorises), stored for
-    /// the first `n`; `best` becomes the smallest `r²/d_ij²` so far and its row's id (the
+    /// The contact law on every lane (a fixed trip count the compiler vectorises), added for
+    /// the first `n` in lane order (`+f` on the row's particle, `−f` on its partner, the spin
+    /// torque on both); `best` becomes the smallest `r²/d_ij²` so far and its row's id (the
     /// lowest id among equals).
     #[inline(always)]
-    fn batch(l: &Lanes<R>, n: usize, ft: &mut [PairForce<R>], best: &mut (R, usize)) {
+    fn batch(&self, l: &Lanes<R>, n: usize, best: &mut (R, usize)) {
         let mut out = [[R::zero(); BATCH]; 6];
         let mut ratio = [R::zero(); BATCH];
         for k in 0..BATCH {
@@ -976,11 +1123,18 @@ impl<R: Real> PairPass<'_, R> {
             if ratio[k] < best.0 || (ratio[k] == best.0 && l.row[k] < best.1) {
                 *best = (ratio[k], l.row[k]);
             }
-            let s = l.slot[k];
-            ft[s] = PairForce {
-                f: Vec3::new(out[0][k], out[1][k], out[2][k]),
-                t: Vec3::new(out[3][k], out[4][k], out[5][k]),
-            };
+            let f = Vec3::new(out[0][k], out[1][k], out[2][k]);
+            let t = Vec3::new(out[3][k], out[4][k], out[5][k]);
+            // SAFETY: both are places of the engine's arrays, which `load` covers, and no
+            // other task adds into them now (the caller of `rows` guarantees it).
+            unsafe {
+                let a = &mut *self.load.0.add(l.pi[k]);
+                a.f += f;
+                a.t += t;
+                let b = &mut *self.load.0.add(l.pj[k]);
+                b.f -= f;
+                b.t += t;
+            }
         }
     }
 }
@@ -993,8 +1147,6 @@ struct Gather<'a, R> {
     species: &'a [u8],
     inv_mass: &'a [R],
     inv_kmd: &'a [R],
-    nbl: &'a NeighborList,
-    pair: &'a [PairForce<R>],
     container: Container<R>,
     coef_w: [Coefficients<R>; 2],
     g: Vec3<R>,
@@ -1002,8 +1154,8 @@ struct Gather<'a, R> {
 }
 
 impl<R: Real> Gather<'_, R> {
-    /// Accelerations of particles `first..`: pairs in ascending partner id (those with lower
-    /// ids from the reverse index, with the force negated), then the walls.
+    /// Accelerations of particles `first..`: their pair sums from `load` (left zeroed for the
+    /// next step), then the walls.
     #[inline(never)]
     fn particles(
         &self,
@@ -1012,23 +1164,12 @@ impl<R: Real> Gather<'_, R> {
         alpha: &mut [Vec3<R>],
         vel: &mut [Vec3<R>],
         omega: &mut [Vec3<R>],
+        load: &mut [PairForce<R>],
     ) -> (R, usize) {
         let mut best = (R::infinity(), usize::MAX);
         for k in 0..acc.len() {
             let i = first + k;
-            let mut f = Vec3::zero();
-            let mut t = Vec3::zero();
-            for &s in self.nbl.reverse(i) {
-                let p = self.pair[s as usize];
-                f -= p.f;
-                t += p.t;
-            }
-            let row = self.nbl.first_slot(i);
-            for s in row..row + self.nbl.of(i).len() {
-                let p = self.pair[s];
-                f += p.f;
-                t += p.t;
-            }
+            let PairForce { mut f, mut t } = std::mem::take(&mut load[k]);
             let (pi, vi, wi, di) = (self.pos[i], vel[k], omega[k], self.diam[i]);
             let ci = self.species[i] as usize;
             let dw = Container::<R>::contact_diameter(di);
@@ -1061,5 +1202,107 @@ impl<R: Real> Gather<'_, R> {
             }
         }
         best
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::Ends;
+    use crate::rng::Rng;
+
+    fn drum(length: f64, ends: Ends) -> RunConfig {
+        RunConfig {
+            length,
+            ends,
+            ..RunConfig::default()
+        }
+    }
+
+    #[test]
+    fn slabs_are_wider_than_a_contact_and_a_periodic_drum_has_a_multiple_of_three() {
+        let reach = CUTOFF2_FACTOR.sqrt() * 1.3;
+        let diam = [1.0, 1.3, 1.0];
+        for (length, ends, want) in [
+            (128.0, Ends::Periodic, 81),
+            (128.0, Ends::Capped, 83),
+            (4.5, Ends::Periodic, 1),
+            (4.5, Ends::Capped, 2),
+            (1.0, Ends::Capped, 1),
+        ] {
+            let s = Slabs::new(&drum(length, ends), &diam);
+            assert_eq!(s.count, want, "L {length} {ends:?}");
+            assert!(
+                s.count == 1 || length / s.count as f64 >= SLAB_MARGIN * reach,
+                "L {length}: slabs {} wide",
+                length / s.count as f64
+            );
+        }
+        assert_eq!(Slabs::new(&drum(10.0, Ends::Periodic), &[]).count, 1);
+    }
+
+    #[test]
+    fn slabs_hold_each_particle_once_in_ascending_id_and_touching_ones_at_most_one_apart() {
+        let length = 40.0;
+        let d = 1.3;
+        let reach = CUTOFF2_FACTOR.sqrt() * d;
+        for ends in [Ends::Periodic, Ends::Capped] {
+            let cfg = drum(length, ends);
+            let mut rng = Rng::new(5);
+            // Pairs closer than the longest contact, many straddling slab boundaries.
+            let n = 3 * SORT_CHUNK + 77;
+            let mut y = vec![0.0; n];
+            for k in (0..n).step_by(2) {
+                y[k] = length * (rng.uniform() - 0.5);
+                if k + 1 < n {
+                    let mut o = y[k] + reach * (2.0 * rng.uniform() - 1.0);
+                    if ends == Ends::Periodic {
+                        o -= length * (o / length + 0.5).floor();
+                    } else {
+                        o = o.clamp(-0.5 * length, 0.5 * length);
+                    }
+                    y[k + 1] = o;
+                }
+            }
+            // The particle of id k sits at place at[k].
+            let mut at: Vec<u32> = (0..n as u32).collect();
+            rng.shuffle(&mut at);
+            let mut pos = vec![Vec3::<f64>::zero(); n];
+            for k in 0..n {
+                pos[at[k] as usize] = Vec3::new(0.0, y[k], 0.0);
+            }
+            let mut slabs = Slabs::new(&cfg, &vec![d; n]);
+            assert!(slabs.count >= 20, "{} slabs", slabs.count);
+            slabs.sort(&pos, &at);
+            let mut id = vec![0usize; n];
+            for (k, &p) in at.iter().enumerate() {
+                id[p as usize] = k;
+            }
+            let mut slab_of = vec![usize::MAX; n];
+            for s in 0..slabs.count {
+                let ids: Vec<usize> = slabs.places(s).iter().map(|&p| id[p as usize]).collect();
+                assert!(
+                    ids.windows(2).all(|w| w[0] < w[1]),
+                    "slab {s} not ascending"
+                );
+                for &k in &ids {
+                    assert_eq!(slab_of[k], usize::MAX, "particle {k} twice");
+                    slab_of[k] = s;
+                }
+            }
+            assert!(slab_of.iter().all(|&s| s != usize::MAX));
+            for k in (0..n - 1).step_by(2) {
+                let apart = slab_of[k].abs_diff(slab_of[k + 1]);
+                let apart = match ends {
+                    Ends::Periodic => apart.min(slabs.count - apart),
+                    Ends::Capped => apart,
+                };
+                assert!(apart <= 1, "{ends:?}: y {} and {}", y[k], y[k + 1]);
+            }
+            // The same sort on a team of threads.
+            let mut team = Slabs::new(&cfg, &vec![d; n]);
+            Team::scope(3, || team.sort(&pos, &at));
+            assert_eq!((team.order, team.start), (slabs.order, slabs.start));
+        }
     }
 }

@@ -5,12 +5,10 @@
 //! sorted by cell for memory locality ([`NeighborList::cell_order`]); each also has a
 //! permanent *id* (its place in the run's files). The list is a *half* list ordered by id:
 //! row `i` holds the partners `j` with `id[j] > id[i]`, ascending in id, so each pair is
-//! evaluated once. A reverse index gives, for each `i`, the slots of the pairs `(j, i)` with
-//! `id[j] < id[i]`, ascending in id. A particle's forces are summed over its partners in
-//! ascending id order (reverse slots, then its own row), an order fixed by the ids alone:
-//! forces, and hence trajectories, are bit-identical for any number of threads, do not
-//! depend on when the list was rebuilt (a listed pair beyond the cutoff contributes an exact
-//! zero) and do not depend on where the particles sit in the arrays.
+//! evaluated once, and the rows' contents do not depend on where the particles sit in the
+//! arrays. Which listed pairs touch does not depend on when the list was built (a listed
+//! pair beyond the cutoff contributes nothing); the engine's order of summation (its
+//! `Slabs`) builds on both.
 
 use crate::chunks;
 use crate::contact::CUTOFF_FACTOR;
@@ -253,7 +251,7 @@ impl<R: Real> Search<'_, R> {
     }
 }
 
-/// A half Verlet list in compressed rows, with a reverse index.
+/// A half Verlet list in compressed rows.
 #[derive(Clone, Debug, Default)]
 pub struct NeighborList {
     /// Scratch of the parallel build: fixed-capacity rows and their fill counts.
@@ -263,8 +261,6 @@ pub struct NeighborList {
     /// Row `i` is `pairs[start[i]..start[i + 1]]`; a pair's slot is its index in `pairs`.
     start: Vec<u32>,
     pairs: Vec<u32>,
-    rev_start: Vec<u32>,
-    rev_slots: Vec<u32>,
     cell_start: Vec<u32>,
     cell_items: Vec<u32>,
     /// How many times the list has been built.
@@ -278,21 +274,9 @@ impl NeighborList {
         &self.pairs[self.start[i] as usize..self.start[i + 1] as usize]
     }
 
-    /// Slot of the first pair of row `i`; row `i`'s pairs occupy consecutive slots.
-    #[inline(always)]
-    pub fn first_slot(&self, i: usize) -> usize {
-        self.start[i] as usize
-    }
-
     /// Number of particles the list was built for.
     pub fn particles(&self) -> usize {
         self.start.len().saturating_sub(1)
-    }
-
-    /// Flat slots of the pairs `(j, i)` with `id[j] < id[i]`, ascending in id.
-    #[inline(always)]
-    pub fn reverse(&self, i: usize) -> &[u32] {
-        &self.rev_slots[self.rev_start[i] as usize..self.rev_start[i + 1] as usize]
     }
 
     /// Number of listed pairs.
@@ -310,8 +294,6 @@ impl NeighborList {
             + self.rows.capacity()
             + self.start.capacity()
             + self.pairs.capacity()
-            + self.rev_start.capacity()
-            + self.rev_slots.capacity()
             + self.cell_start.capacity()
             + self.cell_items.capacity())
     }
@@ -418,8 +400,6 @@ impl NeighborList {
             }
             self.cap = needed + needed / 4 + 4;
         }
-        // Compress the rows, then build the reverse index by a counting pass; scanning rows in
-        // ascending id keeps each reverse row ascending in its partner's id.
         self.start.clear();
         self.start.push(0);
         self.pairs.clear();
@@ -428,28 +408,6 @@ impl NeighborList {
                 &self.rows[i * self.cap..i * self.cap + self.counts[i] as usize],
             );
             self.start.push(self.pairs.len() as u32);
-        }
-        self.rev_start.clear();
-        self.rev_start.resize(n + 1, 0);
-        for &j in &self.pairs {
-            self.rev_start[j as usize + 1] += 1;
-        }
-        for i in 0..n {
-            self.rev_start[i + 1] += self.rev_start[i];
-        }
-        self.rev_slots.resize(self.pairs.len(), 0);
-        let mut fill: Vec<u32> = self.rev_start[..n].to_vec();
-        let mut by_id = vec![0u32; n];
-        for (i, &id) in ids.iter().enumerate() {
-            by_id[id as usize] = i as u32;
-        }
-        for &i in &by_id {
-            let i = i as usize;
-            for slot in self.start[i] as usize..self.start[i + 1] as usize {
-                let j = self.pairs[slot] as usize;
-                self.rev_slots[fill[j] as usize] = slot as u32;
-                fill[j] += 1;
-            }
         }
         self.builds += 1;
     }
@@ -578,7 +536,6 @@ mod tests {
                 }
                 let mut nl = NeighborList::default();
                 nl.build(&p2, &d2, &ids, b, 0.4);
-                let id_of = |i: usize| ids[i] as usize;
                 for (o, w) in want.iter().enumerate() {
                     let i = place[o];
                     let row: Vec<u32> = nl.of(i).iter().map(|&j| ids[j as usize]).collect();
@@ -586,27 +543,6 @@ mod tests {
                         row, *w,
                         "particle {o}, periodic {periodic}, L {length}, {arrangement}"
                     );
-                    // Reverse slots name exactly the rows that list o, ascending in id.
-                    let back: Vec<usize> = nl
-                        .reverse(i)
-                        .iter()
-                        .map(|&s| {
-                            id_of(
-                                (0..n)
-                                    .find(|&j| {
-                                        nl.first_slot(j) <= s as usize
-                                            && (s as usize) < nl.first_slot(j) + nl.of(j).len()
-                                    })
-                                    .unwrap(),
-                            )
-                        })
-                        .collect();
-                    let want_back: Vec<usize> =
-                        (0..o).filter(|&j| want[j].contains(&(o as u32))).collect();
-                    assert_eq!(back, want_back, "{arrangement}");
-                    for &s in nl.reverse(i) {
-                        assert_eq!(nl.pairs[s as usize] as usize, i);
-                    }
                 }
                 assert!(nl.len() > n / 2, "test scene too sparse");
             }
