@@ -1153,9 +1153,47 @@ struct Gather<'a, R> {
     kick: Option<R>,
 }
 
+/// Wall contacts evaluated together by [`Gather::walls`], like [`Lanes`] for pairs.
+#[derive(Clone, Copy)]
+struct WallLanes<R> {
+    /// The particle of each lane, as an index into the task's chunk.
+    k: [usize; BATCH],
+    r: [[R; BATCH]; 3],
+    r2: [R; BATCH],
+    dw: [R; BATCH],
+    v: [[R; BATCH]; 3],
+    w: [[R; BATCH]; 3],
+    gamma_n: [R; BATCH],
+    gamma_s: [R; BATCH],
+    mu: [R; BATCH],
+}
+
+impl<R: Real> WallLanes<R> {
+    fn new() -> Self {
+        // Idle lanes: a harmless contact, as in `Lanes::new`.
+        let one = [R::one(); BATCH];
+        let zero = [R::zero(); BATCH];
+        WallLanes {
+            k: [0; BATCH],
+            r: [one, zero, zero],
+            r2: one,
+            dw: one,
+            v: [zero; 3],
+            w: [zero; 3],
+            gamma_n: zero,
+            gamma_s: zero,
+            mu: zero,
+        }
+    }
+}
+
 impl<R: Real> Gather<'_, R> {
     /// Accelerations of particles `first..`: their pair sums from `load` (left zeroed for the
-    /// next step), then the walls.
+    /// next step), then the curved wall, then the end cap.
+    ///
+    /// Two sweeps over the chunk: the first finds the wall contacts and evaluates them in
+    /// lanes of [`BATCH`] (vector code, as the pair pass), adding each into its particle's
+    /// `load` in the order found; the second turns the sums into accelerations and kicks.
     #[inline(never)]
     fn particles(
         &self,
@@ -1166,14 +1204,46 @@ impl<R: Real> Gather<'_, R> {
         omega: &mut [Vec3<R>],
         load: &mut [PairForce<R>],
     ) -> (R, usize) {
-        let mut best = (R::infinity(), usize::MAX);
-        for k in 0..acc.len() {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2, checked just above.
+            return unsafe { self.particles_avx2(first, acc, alpha, vel, omega, load) };
+        }
+        self.particles_body(first, acc, alpha, vel, omega, load)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn particles_avx2(
+        &self,
+        first: usize,
+        acc: &mut [Vec3<R>],
+        alpha: &mut [Vec3<R>],
+        vel: &mut [Vec3<R>],
+        omega: &mut [Vec3<R>],
+        load: &mut [PairForce<R>],
+    ) -> (R, usize) {
+        self.particles_body(first, acc, alpha, vel, omega, load)
+    }
+
+    #[inline(always)]
+    fn particles_body(
+        &self,
+        first: usize,
+        acc: &mut [Vec3<R>],
+        alpha: &mut [Vec3<R>],
+        vel: &mut [Vec3<R>],
+        omega: &mut [Vec3<R>],
+        load: &mut [PairForce<R>],
+    ) -> (R, usize) {
+        let len = acc.len().min(CHUNK);
+        let mut low = [R::infinity(); CHUNK];
+        let mut lanes = WallLanes::new();
+        let mut n = 0usize;
+        for k in 0..len {
             let i = first + k;
-            let PairForce { mut f, mut t } = std::mem::take(&mut load[k]);
-            let (pi, vi, wi, di) = (self.pos[i], vel[k], omega[k], self.diam[i]);
-            let ci = self.species[i] as usize;
+            let (pi, vi, di) = (self.pos[i], vel[k], self.diam[i]);
             let dw = Container::<R>::contact_diameter(di);
-            let mut low = R::infinity();
             for w in [
                 self.container.curved(pi, vi, di),
                 self.container.cap(pi, vi, di),
@@ -1183,25 +1253,76 @@ impl<R: Real> Gather<'_, R> {
             {
                 let r2 = w.r.norm2();
                 if contact::in_range(r2, dw) {
-                    let cf = contact::contact(w.r, r2, dw, w.v, wi, self.coef_w[ci]);
-                    f += cf.force;
-                    t += cf.spin_torque;
-                    low = low.min(r2 / (dw * dw));
+                    let c = self.coef_w[self.species[i] as usize & 1];
+                    let q = n & (BATCH - 1);
+                    let wi = omega[k];
+                    lanes.k[q] = k;
+                    (lanes.r[0][q], lanes.r[1][q], lanes.r[2][q]) = (w.r.x, w.r.y, w.r.z);
+                    (lanes.r2[q], lanes.dw[q]) = (r2, dw);
+                    (lanes.v[0][q], lanes.v[1][q], lanes.v[2][q]) = (w.v.x, w.v.y, w.v.z);
+                    (lanes.w[0][q], lanes.w[1][q], lanes.w[2][q]) = (wi.x, wi.y, wi.z);
+                    (lanes.gamma_n[q], lanes.gamma_s[q], lanes.mu[q]) =
+                        (c.gamma_n, c.gamma_s, c.mu);
+                    n += 1;
+                    if n == BATCH {
+                        Self::walls(&lanes, BATCH, load, &mut low);
+                        n = 0;
+                    }
                 }
             }
+        }
+        Self::walls(&lanes, n, load, &mut low);
+        let mut best = (R::infinity(), usize::MAX);
+        for k in 0..len {
+            let i = first + k;
+            let PairForce { f, t } = std::mem::take(&mut load[k]);
             acc[k] = f * self.inv_mass[i] + self.g;
             alpha[k] = t * (-self.inv_kmd[i]);
             if let Some(h) = self.kick {
                 vel[k] += acc[k] * h;
                 omega[k] += alpha[k] * h;
             }
-            let id = self.id[i] as usize;
+            let (id, low) = (self.id[i] as usize, low[k]);
             if low < best.0 || (low == best.0 && low < R::infinity() && id < best.1) || low.is_nan()
             {
                 best = (low, id);
             }
         }
         best
+    }
+
+    /// The contact law on every lane, added for the first `n` in lane order into their
+    /// particles' `load`; `low` keeps each particle's smallest `r²/d_iw²`.
+    #[inline(always)]
+    fn walls(l: &WallLanes<R>, n: usize, load: &mut [PairForce<R>], low: &mut [R; CHUNK]) {
+        let mut out = [[R::zero(); BATCH]; 6];
+        let mut ratio = [R::zero(); BATCH];
+        for q in 0..BATCH {
+            ratio[q] = l.r2[q] / (l.dw[q] * l.dw[q]);
+            let lane = |a: &[[R; BATCH]; 3]| Vec3::new(a[0][q], a[1][q], a[2][q]);
+            let cf = contact::contact(
+                lane(&l.r),
+                l.r2[q],
+                l.dw[q],
+                lane(&l.v),
+                lane(&l.w),
+                Coefficients {
+                    gamma_n: l.gamma_n[q],
+                    gamma_s: l.gamma_s[q],
+                    mu: l.mu[q],
+                },
+            );
+            (out[0][q], out[1][q], out[2][q]) = (cf.force.x, cf.force.y, cf.force.z);
+            (out[3][q], out[4][q], out[5][q]) =
+                (cf.spin_torque.x, cf.spin_torque.y, cf.spin_torque.z);
+        }
+        for q in 0..n.min(BATCH) {
+            let k = l.k[q] & (CHUNK - 1);
+            let p = &mut load[k];
+            p.f += Vec3::new(out[0][q], out[1][q], out[2][q]);
+            p.t += Vec3::new(out[3][q], out[4][q], out[5][q]);
+            low[k] = low[k].min(ratio[q]);
+        }
     }
 }
 
