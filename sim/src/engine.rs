@@ -1153,6 +1153,9 @@ struct Gather<'a, R> {
     kick: Option<R>,
 }
 
+// `Gather` indexes a chunk's particles with a mask.
+const _: () = assert!(CHUNK.is_power_of_two());
+
 /// Wall contacts evaluated together by [`Gather::walls`], like [`Lanes`] for pairs.
 #[derive(Clone, Copy)]
 struct WallLanes<R> {
