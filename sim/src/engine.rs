@@ -776,8 +776,10 @@ unsafe impl<R: Sync> Sync for LoadPtr<R> {}
 /// the slab index can never put two touching particles two slabs apart.
 const SLAB_MARGIN: f64 = 1.05;
 
-/// Particles (by id) per task of [`Slabs::sort`].
+/// Particles (by id) per task of [`Slabs::sort`], at least; and at most this many tasks, so
+/// that its table (tasks x slabs) and serial prefix sum grow with N, not with N².
 const SORT_CHUNK: usize = 1024;
+const SORT_TASKS: usize = 32;
 
 /// The drum cut across its axis into slabs, for adding each pair's force straight into both
 /// particles' sums without two threads ever adding into the same particle, and in an order
@@ -794,6 +796,8 @@ const SORT_CHUNK: usize = 1024;
 #[derive(Clone, Debug)]
 struct Slabs {
     count: usize,
+    /// Particles (by id) per task of [`Slabs::sort`].
+    chunk: usize,
     /// `count / L`, and `L / 2`, in f64 whatever the arithmetic.
     per_length: f64,
     half: f64,
@@ -801,7 +805,7 @@ struct Slabs {
     order: Vec<u32>,
     start: Vec<u32>,
     /// Scratch of [`Slabs::sort`]: the slab of each particle (by id), and for each task of
-    /// [`SORT_CHUNK`] ids its count in each slab, then where its first one goes in `order`.
+    /// `chunk` ids its count in each slab, then where its first one goes in `order`.
     of: Vec<u32>,
     table: Vec<u32>,
 }
@@ -829,21 +833,25 @@ impl Slabs {
         } else {
             1
         };
+        let n = diameters.len();
+        // Wider slabs are always safe; more slabs than particles buy nothing.
+        let fit = fit.min(n);
         let count = match (cfg.periodic(), fit) {
             // Slab `count - 1` touches slab 0 across the period: the rounds must not wrap.
             (true, 0..3) => 1,
             (true, f) => f - f % 3,
             (false, f) => f.max(1),
         };
-        let n = diameters.len();
+        let chunk = n.div_ceil(SORT_TASKS).max(SORT_CHUNK);
         Slabs {
             count,
+            chunk,
             per_length: count as f64 / cfg.length,
             half: 0.5 * cfg.length,
             order: vec![0; n],
             start: vec![0; count + 1],
             of: vec![0; n],
-            table: vec![0; n.div_ceil(SORT_CHUNK) * count],
+            table: vec![0; n.div_ceil(chunk) * count],
         }
     }
 
@@ -860,15 +868,15 @@ impl Slabs {
     }
 
     /// Sorts the particles into their slabs, ascending id within each: a counting sort in
-    /// two parallel passes over fixed tasks of ids (count, then place) around a short serial
+    /// two parallel passes over fixed tasks of ids (their size set by N alone) (count, then place) around a short serial
     /// prefix sum over slabs and tasks.
     fn sort<R: Real>(&mut self, pos: &[Vec3<R>], at: &[u32]) {
-        let (count, last) = (self.count, self.count - 1);
+        let (count, last, chunk) = (self.count, self.count - 1, self.chunk);
         let (half, per_length) = (self.half, self.per_length);
         let tasks: Vec<_> = self
             .of
-            .chunks_mut(SORT_CHUNK)
-            .zip(at.chunks(SORT_CHUNK))
+            .chunks_mut(chunk)
+            .zip(at.chunks(chunk))
             .zip(self.table.chunks_mut(count))
             .collect();
         chunks::run(tasks, |_, ((of, at), counts)| {
@@ -893,8 +901,8 @@ impl Slabs {
         let order = OrderPtr(self.order.as_mut_ptr());
         let tasks: Vec<_> = self
             .of
-            .chunks(SORT_CHUNK)
-            .zip(at.chunks(SORT_CHUNK))
+            .chunks(chunk)
+            .zip(at.chunks(chunk))
             .zip(self.table.chunks_mut(count))
             .collect();
         chunks::run(tasks, |_, ((of, at), first)| {
@@ -1346,7 +1354,8 @@ mod tests {
     #[test]
     fn slabs_are_wider_than_a_contact_and_a_periodic_drum_has_a_multiple_of_three() {
         let reach = CUTOFF2_FACTOR.sqrt() * 1.3;
-        let diam = [1.0, 1.3, 1.0];
+        let mut diam = vec![1.0; 1000];
+        diam[7] = 1.3;
         for (length, ends, want) in [
             (128.0, Ends::Periodic, 81),
             (128.0, Ends::Capped, 83),
@@ -1363,6 +1372,15 @@ mod tests {
             );
         }
         assert_eq!(Slabs::new(&drum(10.0, Ends::Periodic), &[]).count, 1);
+        // No more slabs than particles, and the sort's table grows as N, not N².
+        assert_eq!(Slabs::new(&drum(1e6, Ends::Capped), &diam[..10]).count, 10);
+        assert_eq!(Slabs::new(&drum(1e6, Ends::Periodic), &diam[..10]).count, 9);
+        let big = Slabs::new(&drum(1e5, Ends::Capped), &vec![1.0; 200_000]);
+        assert!(
+            big.table.len() <= SORT_TASKS * big.count,
+            "{} tasks",
+            big.table.len() / big.count
+        );
     }
 
     #[test]
