@@ -628,7 +628,14 @@ impl<R: Real> Engine<R> {
             .zip(self.load.chunks_mut(CHUNK))
             .collect();
         let wall_best = chunks::run(tasks, |c, (((acc, alpha), (vel, omega)), load)| {
-            gather.particles(c * CHUNK, acc, alpha, vel, omega, load)
+            let chunk = GatherChunk {
+                acc,
+                alpha,
+                vel,
+                omega,
+                load,
+            };
+            gather.particles(c * CHUNK, chunk)
         })
         .into_iter()
         .fold((R::infinity(), usize::MAX), lowest);
@@ -944,48 +951,101 @@ const BATCH: usize = 8;
 /// Partners of one row tested together by the scan of [`PairPass::rows`] (a power of two).
 const PIECE: usize = 32;
 
-/// The in-range pairs of a batch, gathered into lanes (structure of arrays).
+/// The contact law's inputs for [`BATCH`] contacts, structure of arrays: what a batch of
+/// pairs ([`Lanes`]) and a batch of wall contacts ([`WallLanes`]) share.
 #[derive(Clone, Copy)]
-struct Lanes<R> {
-    /// The places of each lane's two particles.
-    pi: [usize; BATCH],
-    pj: [usize; BATCH],
-    /// The id of each lane's row particle.
-    row: [usize; BATCH],
+struct LawLanes<R> {
     r: [[R; BATCH]; 3],
     r2: [R; BATCH],
-    dij: [R; BATCH],
+    d: [R; BATCH],
     v: [[R; BATCH]; 3],
-    wi: [[R; BATCH]; 3],
-    wj: [[R; BATCH]; 3],
-    di: [R; BATCH],
-    dj: [R; BATCH],
     gamma_n: [R; BATCH],
     gamma_s: [R; BATCH],
     mu: [R; BATCH],
 }
 
-impl<R: Real> Lanes<R> {
+impl<R: Real> LawLanes<R> {
     fn new() -> Self {
-        // Idle lanes hold a harmless contact (unit separation, no motion), so the batch loop
-        // never meets 0/0 in lanes whose results are discarded.
+        // Idle lanes hold a harmless contact (unit separation, no motion), so the law never
+        // meets 0/0 in lanes whose results are discarded.
         let one = [R::one(); BATCH];
         let zero = [R::zero(); BATCH];
-        Lanes {
-            pi: [0; BATCH],
-            pj: [0; BATCH],
-            row: [0; BATCH],
+        LawLanes {
             r: [one, zero, zero],
             r2: one,
-            dij: one,
+            d: one,
             v: [zero; 3],
-            wi: [zero; 3],
-            wj: [zero; 3],
-            di: one,
-            dj: one,
             gamma_n: zero,
             gamma_s: zero,
             mu: zero,
+        }
+    }
+
+    /// Lane `k`: separation `r` (`r2 = |r|²`), contact diameter `d`, relative velocity `v`.
+    #[inline(always)]
+    fn set(&mut self, k: usize, r: [R; 3], r2: R, d: R, v: Vec3<R>, c: Coefficients<R>) {
+        (self.r[0][k], self.r[1][k], self.r[2][k]) = (r[0], r[1], r[2]);
+        (self.r2[k], self.d[k]) = (r2, d);
+        (self.v[0][k], self.v[1][k], self.v[2][k]) = (v.x, v.y, v.z);
+        (self.gamma_n[k], self.gamma_s[k], self.mu[k]) = (c.gamma_n, c.gamma_s, c.mu);
+    }
+
+    /// [`contact::contact`] on every lane (a fixed trip count the compiler vectorises), with
+    /// lane `k`'s effective spin `spin(k)`: force and spin torque (x, y, z each), and `r²/d²`.
+    #[inline(always)]
+    fn eval(&self, spin: impl Fn(usize) -> Vec3<R>) -> ([[R; BATCH]; 6], [R; BATCH]) {
+        let mut out = [[R::zero(); BATCH]; 6];
+        let mut ratio = [R::zero(); BATCH];
+        for k in 0..BATCH {
+            ratio[k] = self.r2[k] / (self.d[k] * self.d[k]);
+            let lane = |a: &[[R; BATCH]; 3]| Vec3::new(a[0][k], a[1][k], a[2][k]);
+            let cf = contact::contact(
+                lane(&self.r),
+                self.r2[k],
+                self.d[k],
+                lane(&self.v),
+                spin(k),
+                Coefficients {
+                    gamma_n: self.gamma_n[k],
+                    gamma_s: self.gamma_s[k],
+                    mu: self.mu[k],
+                },
+            );
+            (out[0][k], out[1][k], out[2][k]) = (cf.force.x, cf.force.y, cf.force.z);
+            (out[3][k], out[4][k], out[5][k]) =
+                (cf.spin_torque.x, cf.spin_torque.y, cf.spin_torque.z);
+        }
+        (out, ratio)
+    }
+}
+
+/// The in-range pairs of a batch, gathered into lanes (structure of arrays).
+#[derive(Clone, Copy)]
+struct Lanes<R> {
+    law: LawLanes<R>,
+    /// The places of each lane's two particles.
+    pi: [usize; BATCH],
+    pj: [usize; BATCH],
+    /// The id of each lane's row particle.
+    row: [usize; BATCH],
+    wi: [[R; BATCH]; 3],
+    wj: [[R; BATCH]; 3],
+    di: [R; BATCH],
+    dj: [R; BATCH],
+}
+
+impl<R: Real> Lanes<R> {
+    fn new() -> Self {
+        let zero = [R::zero(); BATCH];
+        Lanes {
+            law: LawLanes::new(),
+            pi: [0; BATCH],
+            pj: [0; BATCH],
+            row: [0; BATCH],
+            wi: [zero; 3],
+            wj: [zero; 3],
+            di: [R::one(); BATCH],
+            dj: [R::one(); BATCH],
         }
     }
 }
@@ -1078,15 +1138,11 @@ impl<R: Real> PairPass<'_, R> {
                     let c = self.coef_pp[ci][self.species[j] as usize & 1];
                     let k = n & MASK;
                     (lanes.pi[k], lanes.pj[k], lanes.row[k]) = (i, j, id_i);
-                    (lanes.r[0][k], lanes.r[1][k], lanes.r[2][k]) =
-                        (hit_r[0][q], hit_r[1][q], hit_r[2][q]);
-                    (lanes.r2[k], lanes.dij[k]) = (hit_r[3][q], hit_d[1][q]);
-                    (lanes.v[0][k], lanes.v[1][k], lanes.v[2][k]) = (v.x, v.y, v.z);
+                    let r = [hit_r[0][q], hit_r[1][q], hit_r[2][q]];
+                    lanes.law.set(k, r, hit_r[3][q], hit_d[1][q], v, c);
                     (lanes.wi[0][k], lanes.wi[1][k], lanes.wi[2][k]) = (wi.x, wi.y, wi.z);
                     (lanes.wj[0][k], lanes.wj[1][k], lanes.wj[2][k]) = (wj.x, wj.y, wj.z);
                     (lanes.di[k], lanes.dj[k]) = (di, hit_d[0][q]);
-                    (lanes.gamma_n[k], lanes.gamma_s[k], lanes.mu[k]) =
-                        (c.gamma_n, c.gamma_s, c.mu);
                     n += 1;
                     if n == BATCH {
                         self.batch(&lanes, BATCH, &mut best);
@@ -1105,28 +1161,10 @@ impl<R: Real> PairPass<'_, R> {
     /// lowest id among equals).
     #[inline(always)]
     fn batch(&self, l: &Lanes<R>, n: usize, best: &mut (R, usize)) {
-        let mut out = [[R::zero(); BATCH]; 6];
-        let mut ratio = [R::zero(); BATCH];
-        for k in 0..BATCH {
-            ratio[k] = l.r2[k] / (l.dij[k] * l.dij[k]);
-            let lane = |a: &[[R; BATCH]; 3]| Vec3::new(a[0][k], a[1][k], a[2][k]);
-            let spin = contact::pair_spin(l.di[k], lane(&l.wi), l.dj[k], lane(&l.wj));
-            let cf = contact::contact(
-                lane(&l.r),
-                l.r2[k],
-                l.dij[k],
-                lane(&l.v),
-                spin,
-                Coefficients {
-                    gamma_n: l.gamma_n[k],
-                    gamma_s: l.gamma_s[k],
-                    mu: l.mu[k],
-                },
-            );
-            (out[0][k], out[1][k], out[2][k]) = (cf.force.x, cf.force.y, cf.force.z);
-            (out[3][k], out[4][k], out[5][k]) =
-                (cf.spin_torque.x, cf.spin_torque.y, cf.spin_torque.z);
-        }
+        let lane = |a: &[[R; BATCH]; 3], k: usize| Vec3::new(a[0][k], a[1][k], a[2][k]);
+        let (out, ratio) = l
+            .law
+            .eval(|k| contact::pair_spin(l.di[k], lane(&l.wi, k), l.dj[k], lane(&l.wj, k)));
         for k in 0..n.min(BATCH) {
             if ratio[k] < best.0 || (ratio[k] == best.0 && l.row[k] < best.1) {
                 *best = (ratio[k], l.row[k]);
@@ -1167,35 +1205,20 @@ const _: () = assert!(CHUNK.is_power_of_two());
 /// Wall contacts evaluated together by [`Gather::walls`], like [`Lanes`] for pairs.
 #[derive(Clone, Copy)]
 struct WallLanes<R> {
+    law: LawLanes<R>,
     /// The particle of each lane, as an index into the task's chunk.
     k: [usize; BATCH],
-    r: [[R; BATCH]; 3],
-    r2: [R; BATCH],
-    dw: [R; BATCH],
-    v: [[R; BATCH]; 3],
+    /// Its spin, which the wall's friction sees.
     w: [[R; BATCH]; 3],
-    gamma_n: [R; BATCH],
-    gamma_s: [R; BATCH],
-    mu: [R; BATCH],
 }
 
-impl<R: Real> WallLanes<R> {
-    fn new() -> Self {
-        // Idle lanes: a harmless contact, as in `Lanes::new`.
-        let one = [R::one(); BATCH];
-        let zero = [R::zero(); BATCH];
-        WallLanes {
-            k: [0; BATCH],
-            r: [one, zero, zero],
-            r2: one,
-            dw: one,
-            v: [zero; 3],
-            w: [zero; 3],
-            gamma_n: zero,
-            gamma_s: zero,
-            mu: zero,
-        }
-    }
+/// One task's particles in the gather pass: what it reads and writes of them.
+struct GatherChunk<'a, R> {
+    acc: &'a mut [Vec3<R>],
+    alpha: &'a mut [Vec3<R>],
+    vel: &'a mut [Vec3<R>],
+    omega: &'a mut [Vec3<R>],
+    load: &'a mut [PairForce<R>],
 }
 
 impl<R: Real> Gather<'_, R> {
@@ -1206,50 +1229,37 @@ impl<R: Real> Gather<'_, R> {
     /// lanes of [`BATCH`] (vector code, as the pair pass), adding each into its particle's
     /// `load` in the order found; the second turns the sums into accelerations and kicks.
     #[inline(never)]
-    fn particles(
-        &self,
-        first: usize,
-        acc: &mut [Vec3<R>],
-        alpha: &mut [Vec3<R>],
-        vel: &mut [Vec3<R>],
-        omega: &mut [Vec3<R>],
-        load: &mut [PairForce<R>],
-    ) -> (R, usize) {
+    fn particles(&self, first: usize, chunk: GatherChunk<'_, R>) -> (R, usize) {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2, checked just above.
-            return unsafe { self.particles_avx2(first, acc, alpha, vel, omega, load) };
+            return unsafe { self.particles_avx2(first, chunk) };
         }
-        self.particles_body(first, acc, alpha, vel, omega, load)
+        self.particles_body(first, chunk)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn particles_avx2(
-        &self,
-        first: usize,
-        acc: &mut [Vec3<R>],
-        alpha: &mut [Vec3<R>],
-        vel: &mut [Vec3<R>],
-        omega: &mut [Vec3<R>],
-        load: &mut [PairForce<R>],
-    ) -> (R, usize) {
-        self.particles_body(first, acc, alpha, vel, omega, load)
+    fn particles_avx2(&self, first: usize, chunk: GatherChunk<'_, R>) -> (R, usize) {
+        self.particles_body(first, chunk)
     }
 
     #[inline(always)]
-    fn particles_body(
-        &self,
-        first: usize,
-        acc: &mut [Vec3<R>],
-        alpha: &mut [Vec3<R>],
-        vel: &mut [Vec3<R>],
-        omega: &mut [Vec3<R>],
-        load: &mut [PairForce<R>],
-    ) -> (R, usize) {
+    fn particles_body(&self, first: usize, chunk: GatherChunk<'_, R>) -> (R, usize) {
+        let GatherChunk {
+            acc,
+            alpha,
+            vel,
+            omega,
+            load,
+        } = chunk;
         let len = acc.len().min(CHUNK);
         let mut low = [R::infinity(); CHUNK];
-        let mut lanes = WallLanes::new();
+        let mut lanes = WallLanes {
+            law: LawLanes::new(),
+            k: [0; BATCH],
+            w: [[R::zero(); BATCH]; 3],
+        };
         let mut n = 0usize;
         for k in 0..len {
             let i = first + k;
@@ -1268,12 +1278,8 @@ impl<R: Real> Gather<'_, R> {
                     let q = n & (BATCH - 1);
                     let wi = omega[k];
                     lanes.k[q] = k;
-                    (lanes.r[0][q], lanes.r[1][q], lanes.r[2][q]) = (w.r.x, w.r.y, w.r.z);
-                    (lanes.r2[q], lanes.dw[q]) = (r2, dw);
-                    (lanes.v[0][q], lanes.v[1][q], lanes.v[2][q]) = (w.v.x, w.v.y, w.v.z);
+                    lanes.law.set(q, [w.r.x, w.r.y, w.r.z], r2, dw, w.v, c);
                     (lanes.w[0][q], lanes.w[1][q], lanes.w[2][q]) = (wi.x, wi.y, wi.z);
-                    (lanes.gamma_n[q], lanes.gamma_s[q], lanes.mu[q]) =
-                        (c.gamma_n, c.gamma_s, c.mu);
                     n += 1;
                     if n == BATCH {
                         Self::walls(&lanes, BATCH, load, &mut low);
@@ -1306,27 +1312,7 @@ impl<R: Real> Gather<'_, R> {
     /// particles' `load`; `low` keeps each particle's smallest `r²/d_iw²`.
     #[inline(always)]
     fn walls(l: &WallLanes<R>, n: usize, load: &mut [PairForce<R>], low: &mut [R; CHUNK]) {
-        let mut out = [[R::zero(); BATCH]; 6];
-        let mut ratio = [R::zero(); BATCH];
-        for q in 0..BATCH {
-            ratio[q] = l.r2[q] / (l.dw[q] * l.dw[q]);
-            let lane = |a: &[[R; BATCH]; 3]| Vec3::new(a[0][q], a[1][q], a[2][q]);
-            let cf = contact::contact(
-                lane(&l.r),
-                l.r2[q],
-                l.dw[q],
-                lane(&l.v),
-                lane(&l.w),
-                Coefficients {
-                    gamma_n: l.gamma_n[q],
-                    gamma_s: l.gamma_s[q],
-                    mu: l.mu[q],
-                },
-            );
-            (out[0][q], out[1][q], out[2][q]) = (cf.force.x, cf.force.y, cf.force.z);
-            (out[3][q], out[4][q], out[5][q]) =
-                (cf.spin_torque.x, cf.spin_torque.y, cf.spin_torque.z);
-        }
+        let (out, ratio) = l.law.eval(|q| Vec3::new(l.w[0][q], l.w[1][q], l.w[2][q]));
         for q in 0..n.min(BATCH) {
             let k = l.k[q] & (CHUNK - 1);
             let p = &mut load[k];
