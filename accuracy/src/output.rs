@@ -100,7 +100,7 @@ pub fn markdown(rep: &Report) -> String {
             }
         }
     }
-    s.push_str("\n**Relative errors against the reference** (smallest dt, f64); *twin* is the default setting against its twin (one grain 1e-9 faster at the start), the standard errors come from 5 consecutive blocks of the reference's samples; *pass* = every error within its tolerance or within ");
+    s.push_str("\n**Relative errors against the reference** (smallest dt, f64); *twin* is the largest difference between the default setting and each of its twins (one grain 1e-9, 2e-9, ... faster at the start), the standard errors come from 5 consecutive blocks of the reference's samples; *pass* = every error within its tolerance or within ");
     let _ = write!(
         s,
         "{}x the noise, the larger of twin and standard errors:\n\n",
@@ -161,12 +161,12 @@ pub fn markdown(rep: &Report) -> String {
     if let Some(d) = rep.twin_divergence {
         let _ = writeln!(
             s,
-            "\nThe twin's largest coordinate difference from the default run at the end: {} ({}).\n",
+            "\nThe twins' largest coordinate difference from the default run at the end, the least over the twins: {} ({}).\n",
             err(d),
             if d > 0.1 {
-                "the trajectories have decorrelated, so the twin measures chance"
+                "the trajectories have decorrelated, so the twins measure chance"
             } else {
-                "the trajectories have not decorrelated yet, so the twin underestimates chance; the standard errors bound it"
+                "the trajectories have not all decorrelated yet, so the twins underestimate chance; the standard errors bound it"
             }
         );
     }

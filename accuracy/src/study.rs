@@ -2,10 +2,11 @@
 //! the errors against the reference, the stability scan, the energy audit and the choice of
 //! defaults. [`run`] does everything and returns a [`Report`]; [`crate::output`] writes it.
 //!
-//! Reference: the smallest δt in f64 (default skin). Noise floor: a twin of the default
-//! setting whose one grain starts 1e-9 faster; the flow is chaotic, so the twin's
+//! Reference: the smallest δt in f64 (default skin). Noise floor: twins of the default
+//! setting whose one grain starts 1e-9, 2e-9, … faster; the flow is chaotic, so a twin's
 //! difference from the default run is what two equally good runs differ by over the
-//! measured turns, and an error below it cannot be told from chance.
+//! measured turns, the largest over the twins is the floor, and an error below it cannot be
+//! told from chance.
 
 use crate::contact_time::{self, Collision};
 use crate::error::{AccuracyError, Result};
@@ -37,6 +38,9 @@ pub struct Setting {
     pub dt: f64,
     pub skin: f64,
     pub arithmetic: Arithmetic,
+    /// Which twin (1, 2, …; its grain starts `twin` x 1e-9 faster); 0 for every other knob.
+    #[serde(default)]
+    pub twin: u32,
 }
 
 impl Setting {
@@ -45,7 +49,11 @@ impl Setting {
             Arithmetic::F64 => "f64",
             Arithmetic::F32 => "f32",
         };
-        let twin = if self.knob == Knob::Twin { " twin" } else { "" };
+        let twin = match (self.knob, self.twin) {
+            (Knob::Twin, 0 | 1) => " twin".to_string(),
+            (Knob::Twin, k) => format!(" twin {k}"),
+            _ => String::new(),
+        };
         format!("dt {} skin {} {a}{twin}", self.dt, self.skin)
     }
 }
@@ -100,6 +108,9 @@ pub struct StudyOptions {
     /// Skins at the default δt (the default skin is the δt curve's default point).
     pub skins: Vec<f64>,
     pub include_f32: bool,
+    /// Twins of the default setting for the noise floor (at least 1).
+    #[serde(default = "one_twin")]
+    pub twins: u32,
     pub timing_steps: u64,
     pub repeats: usize,
     /// δt values of the stability scan (driven and undriven beds).
@@ -119,6 +130,15 @@ pub struct StudyOptions {
     pub keep_frames: usize,
     pub impact_speeds: Vec<f64>,
     pub tolerances: Tolerances,
+}
+
+/// A noise floor at or above this (relative to the reference) marks an observable the study
+/// does not resolve ([`Errors::passes`]).
+pub const UNRESOLVED: f64 = 1.0;
+
+/// What results.json of a study from before `twins` held.
+fn one_twin() -> u32 {
+    1
 }
 
 impl StudyOptions {
@@ -151,6 +171,7 @@ impl StudyOptions {
             ],
             skins: vec![0.1, 0.2, 0.3, 0.6, 0.8, 1.2],
             include_f32: true,
+            twins: 3,
             timing_steps: 1000,
             repeats: 5,
             stability_dts: vec![
@@ -214,6 +235,9 @@ impl StudyOptions {
                 self.default_dt
             ));
         }
+        if self.twins == 0 {
+            return bad("the noise floor needs at least one twin".into());
+        }
         if self.repeats == 0 || self.timing_steps == 0 {
             return bad("timing needs at least one repeat of one step".into());
         }
@@ -237,6 +261,7 @@ impl StudyOptions {
             dt,
             skin,
             arithmetic,
+            twin: 0,
         };
         let mut s: Vec<Setting> = dts
             .iter()
@@ -253,12 +278,17 @@ impl StudyOptions {
                 Arithmetic::F32,
             ));
         }
-        s.push(at(
-            Knob::Twin,
-            self.default_dt,
-            self.default_skin,
-            Arithmetic::F64,
-        ));
+        for k in 1..=self.twins {
+            s.push(Setting {
+                twin: k,
+                ..at(
+                    Knob::Twin,
+                    self.default_dt,
+                    self.default_skin,
+                    Arithmetic::F64,
+                )
+            });
+        }
         s
     }
 
@@ -320,14 +350,38 @@ pub struct Errors {
 
 impl Errors {
     pub fn of(o: &Observables, r: &Observables) -> Errors {
-        let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
+        Errors::between(o, r, r)
+    }
+
+    /// `|a − b|` in units of the reference `r`'s values: how chance (two twins) is compared
+    /// with the errors of [`Errors::of`], whose denominators are the reference's too. (Over
+    /// the default's own values, a quantity whose reference sits near zero, such as the
+    /// variance growth over a few turns, got a noise floor in other units than its errors.)
+    pub fn between(a: &Observables, b: &Observables, r: &Observables) -> Errors {
+        let rel = |a: f64, b: f64, r: f64| (a - b).abs() / r.abs();
         Errors {
-            temperature: rel(o.temperature, r.temperature),
-            rotational_energy: rel(o.rotational_energy, r.rotational_energy),
-            slope: rel(o.slope_deg, r.slope_deg),
-            max_overlap: rel(o.max_overlap, r.max_overlap),
-            mean_overlap: rel(o.mean_overlap, r.mean_overlap),
-            variance_growth: rel(o.variance_growth, r.variance_growth),
+            temperature: rel(a.temperature, b.temperature, r.temperature),
+            rotational_energy: rel(
+                a.rotational_energy,
+                b.rotational_energy,
+                r.rotational_energy,
+            ),
+            slope: rel(a.slope_deg, b.slope_deg, r.slope_deg),
+            max_overlap: rel(a.max_overlap, b.max_overlap, r.max_overlap),
+            mean_overlap: rel(a.mean_overlap, b.mean_overlap, r.mean_overlap),
+            variance_growth: rel(a.variance_growth, b.variance_growth, r.variance_growth),
+        }
+    }
+
+    /// Each error the larger of the two.
+    pub fn max(self, o: Errors) -> Errors {
+        Errors {
+            temperature: self.temperature.max(o.temperature),
+            rotational_energy: self.rotational_energy.max(o.rotational_energy),
+            slope: self.slope.max(o.slope),
+            max_overlap: self.max_overlap.max(o.max_overlap),
+            mean_overlap: self.mean_overlap.max(o.mean_overlap),
+            variance_growth: self.variance_growth.max(o.variance_growth),
         }
     }
 
@@ -352,6 +406,11 @@ impl Errors {
         "axial variance growth",
     ];
 
+    /// Every error within its tolerance or within `noise_factor` times its noise floor. An
+    /// observable whose noise floor is 100% or more (chance alone moves it by as much as the
+    /// reference's own value, as the variance growth over a few turns) is not resolved by the
+    /// study and does not judge: a relative error against a reference that chance could have
+    /// put at zero says nothing about the setting.
     fn passes(&self, tol: &Tolerances, noise: &Errors) -> bool {
         let t = [
             tol.temperature,
@@ -365,7 +424,7 @@ impl Errors {
             .iter()
             .zip(t)
             .zip(noise.values())
-            .all(|((&e, t), n)| e <= t.max(tol.noise_factor * n))
+            .all(|((&e, t), n)| e <= t.max(tol.noise_factor * n) || n >= UNRESOLVED)
     }
 }
 
@@ -543,7 +602,11 @@ fn measure_setting(
         turns: opts.measure_turns,
         sample_turns: opts.sample_turns,
         keep_frames: opts.keep_frames,
-        perturb: if s.knob == Knob::Twin { 1e-9 } else { 0.0 },
+        perturb: if s.knob == Knob::Twin {
+            1e-9 * f64::from(s.twin.max(1))
+        } else {
+            0.0
+        },
         power_turns: opts.power_turns,
     };
     let mut tick = |k| progress.advance(k);
@@ -793,19 +856,26 @@ pub fn run(opts: &StudyOptions, progress: &mut dyn Progress) -> Result<Report> {
         .zip(&measured)
         .find(|(s, _)| is_default(s))
         .and_then(|(_, m)| m.as_ref().ok());
-    let twin = settings
+    let twins: Vec<&Measured> = settings
         .iter()
         .zip(&measured)
-        .find(|(s, _)| s.knob == Knob::Twin)
-        .and_then(|(_, m)| m.as_ref().ok());
-    let twin_errors = match (twin, default_run) {
-        (Some(t), Some(d)) => Some(Errors::of(&t.observables, &d.observables)),
-        _ => None,
-    };
-    let twin_divergence = match (twin, default_run) {
-        (Some(t), Some(d)) => {
-            let n = particles;
-            Some(
+        .filter(|(s, _)| s.knob == Knob::Twin)
+        .filter_map(|(_, m)| m.as_ref().ok())
+        .collect();
+    // The largest difference any twin shows: one twin alone can land close to the default
+    // by chance and understate the noise.
+    let twin_errors = default_run.zip(reference).and_then(|(d, r)| {
+        twins
+            .iter()
+            .map(|t| Errors::between(&t.observables, &d.observables, &r))
+            .reduce(Errors::max)
+    });
+    // The least decorrelated twin says whether all of them measure chance.
+    let twin_divergence = default_run.and_then(|d| {
+        let n = particles;
+        twins
+            .iter()
+            .map(|t| {
                 t.final_state[..n]
                     .iter()
                     .zip(&d.final_state[..n])
@@ -816,11 +886,10 @@ pub fn run(opts: &StudyOptions, progress: &mut dyn Progress) -> Result<Report> {
                         }
                         [(a[0] - b[0]).abs(), dy, (a[2] - b[2]).abs()]
                     })
-                    .fold(0.0, f64::max),
-            )
-        }
-        _ => None,
-    };
+                    .fold(0.0, f64::max)
+            })
+            .reduce(f64::min)
+    });
     let reference_stderr = reference.map(|r| {
         let e = &r.stderr;
         let rel = |se: f64, x: f64| 2.0 * se / x.abs();
@@ -1164,6 +1233,7 @@ mod tests {
             dt: opts.default_dt,
             skin: opts.default_skin,
             arithmetic,
+            twin: 0,
         };
         let f64_row = row(at(Knob::Dt, Arithmetic::F64), true, 2e5);
         for f32_rate in [f64::NAN, f64::INFINITY] {
@@ -1181,6 +1251,59 @@ mod tests {
             row(at(Knob::Arithmetic, Arithmetic::F32), false, 3e5),
         ];
         assert_eq!(choose(&opts, &rows, &[], &[]).f32_speedup, Some(1.5));
+    }
+
+    #[test]
+    fn the_noise_floor_takes_each_error_from_the_twin_that_differs_most() {
+        let e = |t: f64, s: f64| Errors {
+            temperature: t,
+            slope: s,
+            ..Default::default()
+        };
+        let m = [e(0.01, 0.05), e(0.03, 0.02), e(0.02, 0.01)]
+            .into_iter()
+            .reduce(Errors::max)
+            .unwrap();
+        assert_eq!((m.temperature, m.slope), (0.03, 0.05));
+        // Settings and options written before there were several twins read back as twin 1.
+        let mut v = serde_json::to_value(StudyOptions::quick()).unwrap();
+        v.as_object_mut().unwrap().remove("twins");
+        let back: StudyOptions = serde_json::from_value(v).unwrap();
+        assert_eq!(back.twins, 1);
+        let twins: Vec<String> = StudyOptions::quick()
+            .settings()
+            .iter()
+            .filter(|s| s.knob == Knob::Twin)
+            .map(Setting::label)
+            .collect();
+        assert_eq!(twins.len() as u32, StudyOptions::quick().twins);
+        assert!(twins.len() > 1 && twins[1].ends_with("twin 2"), "{twins:?}");
+    }
+
+    #[test]
+    fn an_observable_that_chance_moves_by_its_own_size_does_not_judge() {
+        let tol = Tolerances::default();
+        let noise = Errors {
+            temperature: 0.02,
+            variance_growth: 1.2,
+            ..Default::default()
+        };
+        let e = |t: f64, v: f64| Errors {
+            temperature: t,
+            variance_growth: v,
+            ..Default::default()
+        };
+        // A variance-growth error of 360% against a reference chance could have put at zero.
+        assert!(e(0.01, 3.6).passes(&tol, &noise));
+        // The resolved observables still judge.
+        assert!(!e(0.06, 0.0).passes(&tol, &noise));
+        // Below the mark, the tolerance and the noise factor apply as before.
+        let resolved = Errors {
+            variance_growth: 0.9,
+            ..noise
+        };
+        assert!(!e(0.01, 3.6).passes(&tol, &resolved));
+        assert!(e(0.01, 1.3).passes(&tol, &resolved));
     }
 
     #[test]
