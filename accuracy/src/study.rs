@@ -558,12 +558,13 @@ pub struct Report {
     /// The noise floor of each error: the larger of the twin's difference and two standard
     /// errors of the reference's time average (relative).
     pub noise: Option<Errors>,
-    /// The default setting against its twin.
+    /// The default setting against its twins: each error the largest over them, in units of
+    /// the reference's values.
     pub twin: Option<Errors>,
     /// Two standard errors of the reference's time averages, relative to them.
     pub reference_stderr: Option<Errors>,
-    /// Largest coordinate difference between the twin and the default at the end (a
-    /// difference of order one means the two trajectories have decorrelated).
+    /// Largest coordinate difference between a twin and the default at the end, the least
+    /// over the twins (a difference of order one means the trajectories have decorrelated).
     pub twin_divergence: Option<f64>,
     pub stability: Vec<StabilityRow>,
     pub collisions: Vec<Collision>,
