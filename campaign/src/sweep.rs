@@ -34,9 +34,11 @@ use sim::RunConfig;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// Particle-steps per second of one core for A-sized drums, from `docs/PERFORMANCE.md`
-/// (1.98-2.53 M particle-steps/s on one thread). Override with `[cost] speed` or `--speed`.
-pub const DEFAULT_SPEED: f64 = 2.0e6;
+/// Particle-steps per second of one core while the other runs a job too, from
+/// `docs/PERFORMANCE.md` (two one-thread runs side by side on 2 cores: A 7.4-8.0 M, J
+/// 5.5-5.7 M, T 4.8 M each), rounded down for the larger drums and for beds that have
+/// tumbled long. Override with `[cost] speed` or `--speed`.
+pub const DEFAULT_SPEED: f64 = 4.0e6;
 
 /// An axis of the grid: a list of values or a numeric range.
 #[derive(Clone, Debug, Deserialize)]

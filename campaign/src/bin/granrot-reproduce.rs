@@ -17,8 +17,8 @@ use tools::cli;
 /// and a run interrupted after a checkpoint is resumed, so the command can be stopped and
 /// restarted. With --report-only nothing is simulated: the report covers the files there.
 ///
-/// Tiers. quick: the 128 × 16 drums A-H, L-N, V and W, 300 turns each by default (about 3 h
-/// on 2 cores at 2 M particle-steps/s; --turns sets another length). full: all 24 runs of
+/// Tiers. quick: the 128 × 16 drums A-H, L-N, V and W, 300 turns each by default (about 1.5 h
+/// on 2 cores at 4 M particle-steps/s; --turns sets another length). full: all 24 runs of
 /// Table I at the paper's lengths (5.0e12 particle-steps; see --plan for the cost).
 #[derive(Debug, Parser)]
 #[command(version)]
@@ -62,9 +62,10 @@ struct Args {
     #[arg(long)]
     report_only: bool,
     /// Speed the cost estimates of --plan and of the report assume [particle-steps per second
-    /// per core]. The default suits the full tier's mix of drums (J and T run at 1.9-2.3e6 on
-    /// one quiet core); the quick tier's 128 x 16 drums run at about 2.8e6.
-    #[arg(long, default_value_t = 2.0e6, value_name = "RATE")]
+    /// per core]. The default suits the full tier's mix of drums (with two one-thread jobs on
+    /// 2 cores, J runs at 5.5e6 and T at 4.8e6 each); the quick tier's 128 x 16 drums run at
+    /// about 7.5e6.
+    #[arg(long, default_value_t = 4.0e6, value_name = "RATE")]
     speed: f64,
     /// No progress output.
     #[arg(short, long)]

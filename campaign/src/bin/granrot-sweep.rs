@@ -32,7 +32,7 @@ struct Common {
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
     /// Speed of one core for cost estimates [particle-steps per second; default: the
-    /// description's [cost] speed, else 2e6, measured for A-sized drums in docs/PERFORMANCE.md].
+    /// description's [cost] speed, else 4e6: one core of two both running jobs, docs/PERFORMANCE.md].
     #[arg(long, value_name = "PS/S")]
     speed: Option<f64>,
 }
