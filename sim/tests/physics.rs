@@ -289,8 +289,8 @@ fn a_turning_drum_develops_a_free_surface_higher_on_the_rising_side() {
     assert!(m2 > p2 + 1.0, "reverse drum: {m2} vs {p2}");
 }
 
-fn run_with_threads(threads: usize, steps: u64) -> Checkpoint {
-    let mut cfg = drum(12.0, 40.0, Ends::Capped);
+fn run_with_threads(ends: Ends, length: f64, threads: usize, steps: u64) -> Checkpoint {
+    let mut cfg = drum(12.0, length, ends);
     cfg.threads = threads;
     let mut e = Engine::<f64>::new(&cfg).unwrap();
     e.run_steps(steps).unwrap();
@@ -299,16 +299,20 @@ fn run_with_threads(threads: usize, steps: u64) -> Checkpoint {
 
 #[test]
 fn trajectories_are_bit_identical_for_any_thread_count() {
-    let one = run_with_threads(1, 1500);
-    assert!(
-        one.positions.len() > 256 * 2,
-        "scene too small to split into several chunks"
-    );
-    for t in [2, 3, 4] {
+    // Capped, and periodic, where the pair pass's slabs wrap around the period (a 30-long
+    // drum has 18 slabs, 6 to a round).
+    for (ends, length, steps) in [(Ends::Capped, 40.0, 1500), (Ends::Periodic, 30.0, 800)] {
+        let one = run_with_threads(ends, length, 1, steps);
         assert!(
-            run_with_threads(t, 1500) == one,
-            "{t} threads differ from 1"
+            one.positions.len() > 256 * 2,
+            "scene too small to split into several chunks"
         );
+        for t in [2, 3, 4] {
+            assert!(
+                run_with_threads(ends, length, t, steps) == one,
+                "{ends:?}: {t} threads differ from 1"
+            );
+        }
     }
 }
 
