@@ -15,7 +15,7 @@ use crate::contact::CUTOFF_FACTOR;
 use crate::real::Real;
 use crate::vec::Vec3;
 
-/// Rows handed to one rayon task; fixed so that the work split never depends on threads.
+/// Particles per task of a pass (`chunks::run`); fixed so that the work split never depends on threads.
 pub const CHUNK: usize = 256;
 
 /// The geometry the cell grid spans.
@@ -258,7 +258,7 @@ pub struct NeighborList {
     cap: usize,
     counts: Vec<u32>,
     rows: Vec<u32>,
-    /// Row `i` is `pairs[start[i]..start[i + 1]]`; a pair's slot is its index in `pairs`.
+    /// Row `i` is `pairs[start[i]..start[i + 1]]`.
     start: Vec<u32>,
     pairs: Vec<u32>,
     cell_start: Vec<u32>,
