@@ -25,6 +25,8 @@ pub struct BenchResult {
     pub arithmetic: &'static str,
     /// List builds between re-sorts of the particle arrays by cell (0: never).
     pub rearrange_every: u64,
+    /// Particles per block of the pair pass's wavefront (0: three sweeps over the drum).
+    pub pair_block: usize,
     pub particles: usize,
     pub threads: usize,
     pub steps: u64,
@@ -88,12 +90,14 @@ pub fn shuffled(s: &Settled, seed: u64) -> Settled {
 }
 
 /// Time `steps` steps from the settled state on `threads` threads, re-sorting the arrays by
-/// cell every `rearrange_every` list builds (0: never).
+/// cell every `rearrange_every` list builds (0: never), with the pair pass in blocks of
+/// `pair_block` particles (`None`: the engine's choice for the drum's size).
 pub fn measure<R: Real>(
     s: &Settled,
     threads: usize,
     steps: u64,
     rearrange_every: u64,
+    pair_block: Option<usize>,
 ) -> Result<BenchResult, SimError> {
     let cfg = RunConfig {
         threads,
@@ -101,6 +105,9 @@ pub fn measure<R: Real>(
     };
     let mut e = Engine::<R>::from_checkpoint(&cfg, &s.species, &s.diameters, &s.checkpoint)?;
     e.set_rearrange_every(rearrange_every);
+    if let Some(b) = pair_block {
+        e.set_pair_block(b);
+    }
     let builds0 = e.rebuilds();
     let t = Instant::now();
     e.run_steps(steps)?;
@@ -112,6 +119,7 @@ pub fn measure<R: Real>(
         scene: cfg.name.clone(),
         arithmetic: R::NAME,
         rearrange_every,
+        pair_block: e.pair_block(),
         particles: n,
         threads,
         steps,

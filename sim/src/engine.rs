@@ -24,6 +24,7 @@ use crate::neighbor::{Bounds, CHUNK, NeighborList, min_image};
 use crate::params::RunConfig;
 use crate::real::Real;
 use crate::vec::Vec3;
+use crate::wavefront;
 use rayon::prelude::*;
 use std::sync::Arc;
 
@@ -263,6 +264,7 @@ impl<R: Real> Engine<R> {
         let diam: Vec<R> = diameters.iter().map(|&d| R::of(d)).collect();
         let pos: Vec<Vec3<R>> = positions.iter().map(|&p| Vec3::from_f64(p)).collect();
         let n = pos.len();
+        let slabs = Slabs::new(cfg, diameters);
         let species: Vec<u8> = species.iter().map(|&s| s.min(BIG)).collect();
         Ok(Self {
             cfg: cfg.clone(),
@@ -288,7 +290,7 @@ impl<R: Real> Engine<R> {
             pos,
             nbl: NeighborList::default(),
             load: vec![PairForce::default(); n],
-            slabs: Slabs::new(cfg, diameters),
+            slabs,
             container: Container {
                 half_diameter: R::of(0.5 * cfg.diameter),
                 half_length: R::of(0.5 * cfg.length),
@@ -338,6 +340,18 @@ impl<R: Real> Engine<R> {
 
     /// How often the arrays are re-sorted by cell: at every `k`-th list build, never if 0
     /// (default [`REARRANGE_EVERY`]). Results do not depend on it; only speed does.
+    /// Runs the pair pass as a wavefront of blocks of about `particles` particles, or, for 0,
+    /// in three sweeps over the drum (the default is [`PAIR_BLOCK`] from [`WAVEFRONT_FROM`]
+    /// particles on, 0 below). Results do not change, only the order of independent work.
+    pub fn set_pair_block(&mut self, particles: usize) {
+        self.slabs.set_block(particles);
+    }
+
+    /// Particles per block of the pair pass's wavefront (0: three sweeps).
+    pub fn pair_block(&self) -> usize {
+        self.slabs.block
+    }
+
     pub fn set_rearrange_every(&mut self, k: u64) {
         self.rearrange_every = k;
     }
@@ -600,13 +614,15 @@ impl<R: Real> Engine<R> {
         };
         let slabs = &self.slabs;
         let mut pair_best = (R::infinity(), usize::MAX);
-        for round in 0..slabs.rounds() {
-            let tasks: Vec<usize> = (round..slabs.count).step_by(slabs.rounds()).collect();
-            // SAFETY: the slabs of one round are at least three apart, so no particle is
-            // written by two tasks of a round (see `Slabs`); `load` has a slot per place.
-            pair_best = chunks::run(tasks, |_, s| unsafe { pairs.rows(slabs.places(s)) })
-                .into_iter()
-                .fold(pair_best, lowest);
+        for group in &slabs.groups {
+            // SAFETY: the slabs of a group are at least three apart, so no particle is written
+            // by two of its tasks, and groups run in an order that keeps every particle's sum
+            // in round order (see `wavefront`); `load` has a slot per place.
+            pair_best = chunks::run(group.clone(), |_, s| unsafe {
+                pairs.rows(slabs.places(s as usize))
+            })
+            .into_iter()
+            .fold(pair_best, lowest);
         }
         let gather = Gather {
             id: &self.id,
@@ -788,6 +804,15 @@ const SLAB_MARGIN: f64 = 1.05;
 const SORT_CHUNK: usize = 1024;
 const SORT_TASKS: usize = 32;
 
+/// Particles per block of slabs of the pair pass's wavefront ([`wavefront`]): a block's
+/// state (~200 bytes per particle read by the pair pass) about fills a core's L2 (2 MB here).
+pub const PAIR_BLOCK: usize = 8192;
+/// Drums of this many particles and more run the pair pass as a wavefront of blocks; smaller
+/// ones in three sweeps. Below it the state (~420 bytes per particle) stays in this machine's
+/// share of L3 and blocks only add barriers: measured on T (62,244 grains) 0.93x on 2 threads,
+/// on the 251,784-grain drum 1.15x (docs/PERFORMANCE.md, "Cost against N").
+pub const WAVEFRONT_FROM: usize = 131_072;
+
 /// The drum cut across its axis into slabs, for adding each pair's force straight into both
 /// particles' sums without two threads ever adding into the same particle, and in an order
 /// that depends on nothing but the particles' positions.
@@ -815,6 +840,10 @@ struct Slabs {
     /// `chunk` ids its count in each slab, then where its first one goes in `order`.
     of: Vec<u32>,
     table: Vec<u32>,
+    /// The order of the pair pass: groups of slabs three or more apart, run one after the
+    /// other ([`wavefront::groups`]), for blocks of `block` particles (0: one block).
+    groups: Vec<Vec<u32>>,
+    block: usize,
 }
 
 /// [`Slabs::sort`]'s tasks write disjoint stretches of `order` through this.
@@ -850,7 +879,10 @@ impl Slabs {
             (false, f) => f.max(1),
         };
         let chunk = n.div_ceil(SORT_TASKS).max(SORT_CHUNK);
+        let block = if n >= WAVEFRONT_FROM { PAIR_BLOCK } else { 0 };
         Slabs {
+            groups: wavefront::groups(count, Self::block_slabs(count, n, block)),
+            block,
             count,
             chunk,
             per_length: count as f64 / cfg.length,
@@ -862,9 +894,20 @@ impl Slabs {
         }
     }
 
-    /// Rounds of the pair pass: 3, or fewer when there are fewer slabs.
-    fn rounds(&self) -> usize {
-        self.count.min(3)
+    /// Slabs per block of `block` particles among `n` in `count` slabs (all of them for 0).
+    fn block_slabs(count: usize, n: usize, block: usize) -> usize {
+        if block == 0 {
+            count
+        } else {
+            block.div_ceil(n.div_ceil(count).max(1))
+        }
+    }
+
+    /// The pair pass in blocks of about `block` particles (0: one block, the three sweeps).
+    fn set_block(&mut self, block: usize) {
+        let n = self.order.len();
+        self.groups = wavefront::groups(self.count, Self::block_slabs(self.count, n, block));
+        self.block = block;
     }
 
     fn memory_bytes(&self) -> usize {

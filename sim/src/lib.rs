@@ -24,6 +24,7 @@ pub mod rng;
 pub mod run;
 pub mod slices;
 pub mod vec;
+mod wavefront;
 
 pub use engine::{Checkpoint, Diagnostics, Engine};
 pub use error::SimError;

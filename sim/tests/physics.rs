@@ -289,28 +289,43 @@ fn a_turning_drum_develops_a_free_surface_higher_on_the_rising_side() {
     assert!(m2 > p2 + 1.0, "reverse drum: {m2} vs {p2}");
 }
 
-fn run_with_threads(ends: Ends, length: f64, threads: usize, steps: u64) -> Checkpoint {
+fn run_with_threads(
+    ends: Ends,
+    length: f64,
+    threads: usize,
+    pair_block: Option<usize>,
+    steps: u64,
+) -> Checkpoint {
     let mut cfg = drum(12.0, length, ends);
     cfg.threads = threads;
     let mut e = Engine::<f64>::new(&cfg).unwrap();
+    if let Some(b) = pair_block {
+        e.set_pair_block(b);
+    }
     e.run_steps(steps).unwrap();
     e.checkpoint()
 }
 
 #[test]
-fn trajectories_are_bit_identical_for_any_thread_count() {
+fn trajectories_are_bit_identical_for_any_thread_count_and_order_of_the_pair_pass() {
     // Capped, and periodic, where the pair pass's slabs wrap around the period (a 30-long
-    // drum has 18 slabs, 6 to a round).
+    // drum has 18 slabs, 6 to a round). The pair pass in three sweeps, and as a wavefront of
+    // blocks of a few slabs (what drums of 131,072 grains and more get).
     for (ends, length, steps) in [(Ends::Capped, 40.0, 1500), (Ends::Periodic, 30.0, 800)] {
-        let one = run_with_threads(ends, length, 1, steps);
-        assert!(
-            one.positions.len() > 256 * 2,
-            "scene too small to split into several chunks"
-        );
-        for t in [2, 3, 4] {
+        let one = run_with_threads(ends, length, 1, Some(0), steps);
+        let n = one.positions.len();
+        assert!(n > 256 * 2, "scene too small to split into several chunks");
+        for (t, block) in [
+            (2, None),
+            (3, None),
+            (4, None),
+            (1, Some(n / 8)),
+            (2, Some(n / 8)),
+            (3, Some(n / 5)),
+        ] {
             assert!(
-                run_with_threads(ends, length, t, steps) == one,
-                "{ends:?}: {t} threads differ from 1"
+                run_with_threads(ends, length, t, block, steps) == one,
+                "{ends:?}: {t} threads, pair blocks {block:?}, differ from 1 thread in sweeps"
             );
         }
     }

@@ -91,6 +91,11 @@ struct BenchArgs {
     /// Re-sort the particle arrays by cell every K neighbour-list builds; 0 never does.
     #[arg(long, value_name = "K", default_value_t = sim::engine::REARRANGE_EVERY)]
     rearrange_every: u64,
+    /// Run the pair pass as a wavefront of blocks of about P particles (0: three sweeps over
+    /// the drum). Default: blocks of 8,192 from 131,072 particles on, sweeps below. Results
+    /// are the same bits either way; only the speed changes.
+    #[arg(long, value_name = "P")]
+    pair_block: Option<usize>,
     /// Print JSON instead of a table.
     #[arg(long)]
     json: bool,
@@ -332,10 +337,10 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
             let mut runs: Vec<bench::BenchResult> = (0..b.repeat.max(1))
                 .map(|_| match b.arithmetic {
                     Arithmetic::F64 => {
-                        bench::measure::<f64>(&settled, t, b.steps, b.rearrange_every)
+                        bench::measure::<f64>(&settled, t, b.steps, b.rearrange_every, b.pair_block)
                     }
                     Arithmetic::F32 => {
-                        bench::measure::<f32>(&settled, t, b.steps, b.rearrange_every)
+                        bench::measure::<f32>(&settled, t, b.steps, b.rearrange_every, b.pair_block)
                     }
                 })
                 .collect::<Result<_, _>>()
@@ -363,7 +368,7 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
     // Scene names such as `T@L1280+shuffled` set the first column's width.
     let w = rows.iter().map(|r| r.scene.len()).max().unwrap_or(0).max(5);
     println!(
-        "{:<w$} arith  N       threads  re-sort  Mpart-steps/s  ns/part-step  rebuilds/1k  contacts/p  neighbours/p  engine B/p  peak RSS B/p",
+        "{:<w$} arith  N       threads  re-sort  Mpart-steps/s  ns/part-step  rebuilds/1k  contacts/p  neighbours/p  engine B/p  peak RSS B/p  pair pass",
         "scene"
     );
     for r in rows {
@@ -371,8 +376,12 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
             0 => "never".to_string(),
             k => format!("/{k}"),
         };
+        let pass = match r.pair_block {
+            0 => "sweeps".to_string(),
+            p => format!("blocks of {p}"),
+        };
         println!(
-            "{:<w$} {:<6} {:<7} {:>7} {:>8} {:>14.2} {:>13.1} {:>12.1} {:>11.2} {:>13.1} {:>11.0} {:>13.0}",
+            "{:<w$} {:<6} {:<7} {:>7} {:>8} {:>14.2} {:>13.1} {:>12.1} {:>11.2} {:>13.1} {:>11.0} {:>13.0}  {}",
             r.scene,
             r.arithmetic,
             r.particles,
@@ -384,7 +393,8 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
             r.contacts_per_particle,
             r.neighbors_per_particle,
             r.engine_bytes_per_particle,
-            r.peak_rss_bytes_per_particle
+            r.peak_rss_bytes_per_particle,
+            pass
         );
     }
     Ok(())
