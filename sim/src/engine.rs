@@ -594,7 +594,7 @@ impl<R: Real> Engine<R> {
 
     /// Evaluate every force at the current positions and (half-step) velocities: each
     /// touching pair once, added straight into both particles' sums, slab by slab in three
-    /// rounds ([`Slabs`]); then each particle adds its walls. With `kick = Some(δt/2)` the
+    /// rounds ([`Slabs`], [`wavefront`]); then each particle adds its walls. With `kick = Some(δt/2)` the
     /// gather pass also applies the step's closing half kick (one pass over the particles fewer).
     fn compute_forces(&mut self, kick: Option<R>) {
         self.slabs.sort(&self.pos, &self.at);
@@ -809,8 +809,8 @@ const SORT_TASKS: usize = 32;
 pub const PAIR_BLOCK: usize = 8192;
 /// Drums of this many particles and more run the pair pass as a wavefront of blocks; smaller
 /// ones in three sweeps. Below it the state (~420 bytes per particle) stays in this machine's
-/// share of L3 and blocks only add barriers: measured on T (62,244 grains) 0.93x on 2 threads,
-/// on the 251,784-grain drum 1.15x (docs/PERFORMANCE.md, "Cost against N").
+/// share of L3 and blocks buy nothing or lose (example `pair_block_ab`, 2 threads: J 0.94x,
+/// T 1.03x; on the 251,784-grain drum 1.09-1.13x; docs/PERFORMANCE.md, "Cost against N").
 pub const WAVEFRONT_FROM: usize = 131_072;
 
 /// The drum cut across its axis into slabs, for adding each pair's force straight into both
@@ -820,7 +820,9 @@ pub const WAVEFRONT_FROM: usize = 131_072;
 /// Each slab is wider than any contact, so a touching pair's particles lie in the same or in
 /// adjacent slabs. The pair pass goes over the slabs in three rounds (slabs `s ≡ 0, 1, 2`
 /// mod 3; the slabs of a periodic drum are a multiple of 3, or one), and the slabs of one
-/// round, three apart, touch disjoint particles: they run in parallel. Within a slab the
+/// round, three apart, touch disjoint particles: they run in parallel. (On large drums the
+/// rounds advance together block by block, [`wavefront`]; slabs sharing particles still go
+/// in round order, so the sums are the same.) Within a slab the
 /// rows come in ascending id of the particle in the slab *now*, each row's touching
 /// partners in ascending id, whatever list holds them. So every particle's sum is taken in an
 /// order fixed by the positions at this step alone: the same for any number of threads,

@@ -1,0 +1,64 @@
+//! Paired timing of the pair pass's two orders on one engine: alternate segments of steps in
+//! three sweeps and as a wavefront of blocks, on the same trajectory (both orders give the same
+//! bits, so the state evolves identically), and print the median ratio of their speeds.
+//! Segments a second or two long pair up the host's slow drifts, which separate runs do not.
+//!
+//! cargo run --release -p granrot-sim --example pair_block_ab -- T 1280 2 8192 20 25
+//! (preset, length, threads, particles per block, pairs, steps per segment)
+
+use sim::{Engine, bench, presets};
+use std::time::Instant;
+
+fn main() {
+    let a: Vec<String> = std::env::args().skip(1).collect();
+    let arg = |k: usize, d: &str| a.get(k).cloned().unwrap_or_else(|| d.to_string());
+    let mut cfg = presets::find(&arg(0, "T")).expect("a preset A-Y").config;
+    cfg.length = arg(1, "1280").parse().expect("length");
+    let threads: usize = arg(2, "2").parse().expect("threads");
+    let block: usize = arg(3, "8192").parse().expect("particles per block");
+    let pairs: usize = arg(4, "20").parse().expect("pairs");
+    let steps: u64 = arg(5, "25").parse().expect("steps per segment");
+    let settled = bench::shuffled(&bench::settle::<f64>(&cfg, 500).expect("settle"), 1);
+    cfg.threads = threads;
+    let mut e = Engine::<f64>::from_checkpoint(
+        &cfg,
+        &settled.species,
+        &settled.diameters,
+        &settled.checkpoint,
+    )
+    .expect("engine");
+    e.run_steps(steps).expect("warm up");
+    let mut ratios = Vec::new();
+    let (mut ta, mut tb) = (0.0, 0.0);
+    for k in 0..pairs {
+        let mut time = |b: usize| {
+            e.set_pair_block(b);
+            let t = Instant::now();
+            e.run_steps(steps).expect("steps");
+            t.elapsed().as_secs_f64()
+        };
+        // Alternate which goes first, so that neither always follows the other.
+        let (s, w) = if k % 2 == 0 {
+            let s = time(0);
+            (s, time(block))
+        } else {
+            let w = time(block);
+            (time(0), w)
+        };
+        ta += s;
+        tb += w;
+        ratios.push(s / w);
+    }
+    ratios.sort_by(f64::total_cmp);
+    let n = e.len() as f64 * steps as f64;
+    println!(
+        "{} N {} threads {threads} block {block}: wavefront / sweeps speed, median of {pairs} pairs {:.3} (quartiles {:.3}-{:.3}); sweeps {:.2} M, wavefront {:.2} M particle-steps/s overall",
+        cfg.name,
+        e.len(),
+        ratios[pairs / 2],
+        ratios[pairs / 4],
+        ratios[3 * pairs / 4],
+        n * pairs as f64 / ta / 1e6,
+        n * pairs as f64 / tb / 1e6
+    );
+}
