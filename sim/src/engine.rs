@@ -10,7 +10,7 @@
 //! cap; `a = F/m − g ẑ`, `α = −(Σ r̂ × f_s)/(κ m d)` with `m = d³`.
 //!
 //! Every parallel loop works on fixed tasks, and every particle's sum is taken in an order
-//! fixed by the positions and ids at that step ([`Slabs`]), so results are bit-identical for
+//! fixed by the positions and ids at that step (`Slabs`), so results are bit-identical for
 //! any thread count, rebuild schedule or arrangement of the arrays. The arrays hold the
 //! particles in cell order, re-sorted every [`REARRANGE_EVERY`] neighbour-list builds so that
 //! neighbours in space stay neighbours in memory; `id` names each place's particle,
@@ -338,8 +338,6 @@ impl<R: Real> Engine<R> {
         self.ref_pos.copy_from_slice(&self.pos);
     }
 
-    /// How often the arrays are re-sorted by cell: at every `k`-th list build, never if 0
-    /// (default [`REARRANGE_EVERY`]). Results do not depend on it; only speed does.
     /// Runs the pair pass as a wavefront of blocks of about `particles` particles, or, for 0,
     /// in three sweeps over the drum (the default is [`PAIR_BLOCK`] from [`WAVEFRONT_FROM`]
     /// particles on, 0 below). Results do not change, only the order of independent work.
@@ -352,6 +350,8 @@ impl<R: Real> Engine<R> {
         self.slabs.block
     }
 
+    /// How often the arrays are re-sorted by cell: at every `k`-th list build, never if 0
+    /// (default [`REARRANGE_EVERY`]). Results do not depend on it; only speed does.
     pub fn set_rearrange_every(&mut self, k: u64) {
         self.rearrange_every = k;
     }
@@ -804,13 +804,13 @@ const SLAB_MARGIN: f64 = 1.05;
 const SORT_CHUNK: usize = 1024;
 const SORT_TASKS: usize = 32;
 
-/// Particles per block of slabs of the pair pass's wavefront ([`wavefront`]): a block's
+/// Particles per block of slabs of the pair pass's wavefront (`sim/src/wavefront.rs`): a block's
 /// state (~200 bytes per particle read by the pair pass) about fills a core's L2 (2 MB here).
 pub const PAIR_BLOCK: usize = 8192;
 /// Drums of this many particles and more run the pair pass as a wavefront of blocks; smaller
 /// ones in three sweeps. Below it the state (~420 bytes per particle) stays in this machine's
 /// share of L3 and blocks buy nothing or lose (example `pair_block_ab`, 2 threads: J 0.94x,
-/// T 1.03x; on the 251,784-grain drum 1.09-1.13x; docs/PERFORMANCE.md, "Cost against N").
+/// T 1.03x; on the 251,784-grain drum 1.07-1.13x; docs/PERFORMANCE.md, "Cost against N").
 pub const WAVEFRONT_FROM: usize = 131_072;
 
 /// The drum cut across its axis into slabs, for adding each pair's force straight into both
