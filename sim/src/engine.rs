@@ -881,10 +881,9 @@ impl Slabs {
             (false, f) => f.max(1),
         };
         let chunk = n.div_ceil(SORT_TASKS).max(SORT_CHUNK);
-        let block = if n >= WAVEFRONT_FROM { PAIR_BLOCK } else { 0 };
-        Slabs {
-            groups: wavefront::groups(count, Self::block_slabs(count, n, block)),
-            block,
+        let mut slabs = Slabs {
+            groups: Vec::new(),
+            block: 0,
             count,
             chunk,
             per_length: count as f64 / cfg.length,
@@ -893,7 +892,9 @@ impl Slabs {
             start: vec![0; count + 1],
             of: vec![0; n],
             table: vec![0; n.div_ceil(chunk) * count],
-        }
+        };
+        slabs.set_block(if n >= WAVEFRONT_FROM { PAIR_BLOCK } else { 0 });
+        slabs
     }
 
     /// Slabs per block of `block` particles among `n` in `count` slabs (all of them for 0).
@@ -920,8 +921,8 @@ impl Slabs {
     }
 
     /// Sorts the particles into their slabs, ascending id within each: a counting sort in
-    /// two parallel passes over fixed tasks of ids (their size set by N alone) (count, then place) around a short serial
-    /// prefix sum over slabs and tasks.
+    /// two parallel passes (count, then place) over fixed tasks of ids, their size set by N
+    /// alone, around a short serial prefix sum over slabs and tasks.
     fn sort<R: Real>(&mut self, pos: &[Vec3<R>], at: &[u32]) {
         let (count, last, chunk) = (self.count, self.count - 1, self.chunk);
         let (half, per_length) = (self.half, self.per_length);

@@ -310,7 +310,9 @@ fn run_with_threads(
 fn trajectories_are_bit_identical_for_any_thread_count_and_order_of_the_pair_pass() {
     // Capped, and periodic, where the pair pass's slabs wrap around the period (a 30-long
     // drum has 18 slabs, 6 to a round). The pair pass in three sweeps, and as a wavefront of
-    // blocks of a few slabs (what drums of 131,072 grains and more get).
+    // blocks of a few slabs (what drums of 131,072 grains and more get): blocks of n/8 and n/6
+    // particles make 14-18 groups of slabs on both drums, n/5 on the periodic one is too big
+    // for 4 blocks and runs the sweeps.
     for (ends, length, steps) in [(Ends::Capped, 40.0, 1500), (Ends::Periodic, 30.0, 800)] {
         let one = run_with_threads(ends, length, 1, Some(0), steps);
         let n = one.positions.len();
@@ -322,6 +324,7 @@ fn trajectories_are_bit_identical_for_any_thread_count_and_order_of_the_pair_pas
             (1, Some(n / 8)),
             (2, Some(n / 8)),
             (3, Some(n / 5)),
+            (3, Some(n / 6)),
         ] {
             assert!(
                 run_with_threads(ends, length, t, block, steps) == one,
