@@ -23,6 +23,7 @@ use crate::init::{self, BIG};
 use crate::neighbor::{Bounds, CHUNK, NeighborList, min_image};
 use crate::params::RunConfig;
 use crate::real::Real;
+use crate::trigger::Trigger;
 use crate::vec::Vec3;
 use crate::wavefront;
 use rayon::prelude::*;
@@ -98,6 +99,9 @@ pub struct Engine<R: Real> {
     inv_kmd: Vec<R>,
     ref_pos: Vec<Vec3<R>>,
     nbl: NeighborList,
+    /// Decides, once the usual half-skin test fires, whether the list must really be rebuilt
+    /// (`None`: rebuild at once, the usual test alone).
+    trigger: Option<Trigger<R>>,
     /// Sum of the pair forces and spin torques on each place, filled by the pair pass and
     /// read (and zeroed) by the gather pass.
     load: Vec<PairForce<R>>,
@@ -289,6 +293,15 @@ impl<R: Real> Engine<R> {
             ref_pos: pos.clone(),
             pos,
             nbl: NeighborList::default(),
+            trigger: Some(Trigger::new(
+                Bounds {
+                    diameter: cfg.diameter,
+                    length: cfg.length,
+                    periodic: cfg.periodic(),
+                },
+                diameters.iter().fold(0.0f64, |m, &d| m.max(d)),
+                cfg.skin,
+            )),
             load: vec![PairForce::default(); n],
             slabs,
             container: Container {
@@ -336,6 +349,23 @@ impl<R: Real> Engine<R> {
         self.nbl
             .build(&self.pos, &self.diam, &self.id, self.bounds, self.cfg.skin);
         self.ref_pos.copy_from_slice(&self.pos);
+        if let Some(t) = &mut self.trigger {
+            t.assign(&self.ref_pos);
+        }
+    }
+
+    /// Whether a list is kept past the usual test (some particle moved half the skin) while
+    /// no pair it misses can touch yet (the module `trigger`; the default), or rebuilt at once.
+    /// Results do not depend on it; only the number of builds does.
+    pub fn set_local_trigger(&mut self, on: bool) {
+        if on != self.trigger.is_some() {
+            self.trigger = on.then(|| {
+                let dmax = self.diameters_f64.iter().fold(0.0f64, |m, &d| m.max(d));
+                let mut t = Trigger::new(self.bounds, dmax, self.cfg.skin);
+                t.assign(&self.ref_pos);
+                t
+            });
+        }
     }
 
     /// Runs the pair pass as a wavefront of blocks of about `particles` particles, or, for 0,
@@ -440,6 +470,7 @@ impl<R: Real> Engine<R> {
             + self.nbl.memory_bytes()
             + self.load.capacity() * std::mem::size_of::<PairForce<R>>()
             + self.slabs.memory_bytes()
+            + self.trigger.as_ref().map_or(0, |t| t.memory_bytes())
     }
     pub fn positions_f64(&self) -> Vec<[f64; 3]> {
         self.by_id(&self.pos)
@@ -546,7 +577,12 @@ impl<R: Real> Engine<R> {
         }
         let skin = R::of(self.cfg.skin);
         // NaN displacements also force a rebuild.
-        if max_d2 * R::of(4.0) >= skin * skin || max_d2.is_nan() {
+        if (max_d2 * R::of(4.0) >= skin * skin || max_d2.is_nan())
+            && self
+                .trigger
+                .as_mut()
+                .is_none_or(|t| t.missed(&self.pos, &self.ref_pos, max_d2, skin))
+        {
             self.rebuild();
         }
         self.compute_forces(Some(hdt));
@@ -1477,6 +1513,61 @@ mod tests {
             let mut team = Slabs::new(&cfg, &vec![d; n]);
             Team::scope(3, || team.sort(&pos, &at));
             assert_eq!((team.order, team.start), (slabs.order, slabs.start));
+        }
+    }
+
+    #[test]
+    fn a_list_kept_past_half_the_skin_still_holds_every_touching_pair() {
+        // A tumbling bed, periodic and capped, a thin skin so that lists are often kept past
+        // the usual test: at every step, every pair in contact range must be in the list.
+        for ends in [Ends::Periodic, Ends::Capped] {
+            let cfg = RunConfig {
+                diameter: 10.0,
+                length: 12.0,
+                skin: 0.2,
+                omega: 1.0,
+                ..drum(12.0, ends)
+            };
+            let mut e = Engine::<f64>::new(&cfg).unwrap();
+            let (period, half) = (cfg.length, 0.5 * cfg.length);
+            let skin2 = cfg.skin * cfg.skin;
+            let mut kept = 0;
+            for _ in 0..1500 {
+                e.step().unwrap();
+                let moved2 = (0..e.len())
+                    .map(|i| {
+                        let mut d = e.pos[i] - e.ref_pos[i];
+                        if cfg.periodic() {
+                            d.y = min_image(d.y, period, half);
+                        }
+                        d.norm2()
+                    })
+                    .fold(0.0, f64::max);
+                kept += (4.0 * moved2 >= skin2) as usize;
+                for i in 0..e.len() {
+                    for j in 0..e.len() {
+                        if e.id[j] <= e.id[i] {
+                            continue;
+                        }
+                        let mut r = e.pos[i] - e.pos[j];
+                        if cfg.periodic() {
+                            r.y = min_image(r.y, period, half);
+                        }
+                        let dij = 0.5 * (e.diam[i] + e.diam[j]);
+                        if r.norm2() < CUTOFF2_FACTOR * dij * dij {
+                            assert!(
+                                e.nbl.of(i).contains(&(j as u32)),
+                                "{ends:?}, step {}: ids {} and {} touch but are not listed",
+                                e.step_count(),
+                                e.id[i],
+                                e.id[j]
+                            );
+                        }
+                    }
+                }
+            }
+            // The check above must have met lists past the usual test, often.
+            assert!(kept > 150, "{ends:?}: only {kept} steps past half the skin");
         }
     }
 }

@@ -23,6 +23,7 @@ pub mod record;
 pub mod rng;
 pub mod run;
 pub mod slices;
+mod trigger;
 pub mod vec;
 mod wavefront;
 

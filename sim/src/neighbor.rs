@@ -28,15 +28,17 @@ pub struct Bounds {
     pub periodic: bool,
 }
 
+/// A grid of cells at least a given width over the cylinder's bounding box (the list's
+/// cells, and the rebuild trigger's coarser ones).
 #[derive(Clone, Debug)]
-struct Grid {
+pub(crate) struct Grid {
     n: [usize; 3],
     inv_w: [f64; 3],
     origin: [f64; 3],
 }
 
 impl Grid {
-    fn new(b: Bounds, min_cell: f64) -> Self {
+    pub(crate) fn new(b: Bounds, min_cell: f64) -> Self {
         let ext = [b.diameter, b.length, b.diameter];
         let mut n = [1usize; 3];
         let mut inv_w = [0.0; 3];
@@ -51,7 +53,7 @@ impl Grid {
         }
     }
 
-    fn coord(&self, p: [f64; 3]) -> [usize; 3] {
+    pub(crate) fn coord(&self, p: [f64; 3]) -> [usize; 3] {
         let mut c = [0usize; 3];
         for k in 0..3 {
             let f = ((p[k] - self.origin[k]) * self.inv_w[k]).floor();
@@ -64,12 +66,37 @@ impl Grid {
         c
     }
 
-    fn index(&self, c: [usize; 3]) -> usize {
+    pub(crate) fn index(&self, c: [usize; 3]) -> usize {
         (c[1] * self.n[2] + c[2]) * self.n[0] + c[0]
     }
 
-    fn count(&self) -> usize {
+    pub(crate) fn count(&self) -> usize {
         self.n[0] * self.n[1] * self.n[2]
+    }
+
+    /// Cells along x, y and z.
+    pub(crate) fn dims(&self) -> [usize; 3] {
+        self.n
+    }
+
+    /// Counting sort of places by cell: `items[start[c]..start[c + 1]]` are the places
+    /// whose coordinates are cell `c`, ascending.
+    pub(crate) fn sort(&self, coords: &[[usize; 3]], start: &mut Vec<u32>, items: &mut Vec<u32>) {
+        start.clear();
+        start.resize(self.count() + 1, 0);
+        for &c in coords {
+            start[self.index(c) + 1] += 1;
+        }
+        for k in 0..self.count() {
+            start[k + 1] += start[k];
+        }
+        let mut fill = start.clone();
+        items.resize(coords.len(), 0);
+        for (i, &c) in coords.iter().enumerate() {
+            let c = self.index(c);
+            items[fill[c] as usize] = i as u32;
+            fill[c] += 1;
+        }
     }
 
     /// The cells adjacent to `c` (itself included) as runs of consecutive cell indices
@@ -316,21 +343,7 @@ impl NeighborList {
                 .collect::<Vec<_>>()
         })
         .concat();
-        self.cell_start.clear();
-        self.cell_start.resize(grid.count() + 1, 0);
-        for &c in &coords {
-            self.cell_start[grid.index(c) + 1] += 1;
-        }
-        for k in 0..grid.count() {
-            self.cell_start[k + 1] += self.cell_start[k];
-        }
-        let mut fill = self.cell_start.clone();
-        self.cell_items.resize(pos.len(), 0);
-        for (i, &c) in coords.iter().enumerate() {
-            let c = grid.index(c);
-            self.cell_items[fill[c] as usize] = i as u32;
-            fill[c] += 1;
-        }
+        grid.sort(&coords, &mut self.cell_start, &mut self.cell_items);
         (grid, coords)
     }
 

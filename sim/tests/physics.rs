@@ -370,6 +370,34 @@ fn the_skin_changes_the_work_but_not_the_trajectory() {
 }
 
 #[test]
+fn the_local_rebuild_trigger_builds_fewer_lists_and_changes_nothing() {
+    // A list kept past half the skin while no missing pair can touch gives the forces a
+    // fresh one would; the turning bed needs fewer builds for it.
+    for ends in [Ends::Periodic, Ends::Capped] {
+        let run = |local: bool| {
+            let mut cfg = drum(10.0, 12.0, ends);
+            cfg.omega = 1.0;
+            cfg.threads = 2;
+            let mut e = Engine::<f64>::new(&cfg).unwrap();
+            e.set_local_trigger(local);
+            e.run_steps(1500).unwrap();
+            (e.checkpoint(), e.rebuilds())
+        };
+        let ((usual, usual_builds), (local, local_builds)) = (run(false), run(true));
+        assert!(local.positions == usual.positions, "{ends:?}");
+        assert!(local.velocities == usual.velocities, "{ends:?}");
+        assert!(
+            local.angular_velocities == usual.angular_velocities,
+            "{ends:?}"
+        );
+        assert!(
+            10 * local_builds < 9 * usual_builds,
+            "{ends:?}: {local_builds} builds against {usual_builds}"
+        );
+    }
+}
+
+#[test]
 fn a_run_continued_from_a_checkpoint_is_bit_identical() {
     let mut cfg = drum(10.0, 12.0, Ends::Periodic);
     cfg.threads = 2;
