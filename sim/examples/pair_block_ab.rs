@@ -7,7 +7,6 @@
 //! (preset, length, threads, particles per block, pairs, steps per segment)
 
 use sim::{Engine, bench, presets};
-use std::time::Instant;
 
 fn main() {
     let a: Vec<String> = std::env::args().skip(1).collect();
@@ -28,37 +27,17 @@ fn main() {
     )
     .expect("engine");
     e.run_steps(steps).expect("warm up");
-    let mut ratios = Vec::new();
-    let (mut ta, mut tb) = (0.0, 0.0);
-    for k in 0..pairs {
-        let mut time = |b: usize| {
-            e.set_pair_block(b);
-            let t = Instant::now();
-            e.run_steps(steps).expect("steps");
-            t.elapsed().as_secs_f64()
-        };
-        // Alternate which goes first, so that neither always follows the other.
-        let (s, w) = if k % 2 == 0 {
-            let s = time(0);
-            (s, time(block))
-        } else {
-            let w = time(block);
-            (time(0), w)
-        };
-        ta += s;
-        tb += w;
-        ratios.push(s / w);
-    }
-    ratios.sort_by(f64::total_cmp);
-    let n = e.len() as f64 * steps as f64;
+    let p = bench::alternate(&mut e, pairs, steps, |e, b| {
+        e.set_pair_block(if b { block } else { 0 })
+    })
+    .expect("steps");
+    let (q1, q3) = p.quartiles();
     println!(
-        "{} N {} threads {threads} block {block}: wavefront / sweeps speed, median of {pairs} pairs {:.3} (quartiles {:.3}-{:.3}); sweeps {:.2} M, wavefront {:.2} M particle-steps/s overall",
+        "{} N {} threads {threads} block {block}: wavefront / sweeps speed, median of {pairs} pairs {:.3} (quartiles {q1:.3}-{q3:.3}); sweeps {:.2} M, wavefront {:.2} M particle-steps/s overall",
         cfg.name,
         e.len(),
-        ratios[pairs / 2],
-        ratios[pairs / 4],
-        ratios[3 * pairs / 4],
-        n * pairs as f64 / ta / 1e6,
-        n * pairs as f64 / tb / 1e6
+        p.median(),
+        p.speed_a / 1e6,
+        p.speed_b / 1e6
     );
 }

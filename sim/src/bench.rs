@@ -133,3 +133,65 @@ pub fn measure<R: Real>(
         peak_rss_bytes_per_particle: peak_rss_bytes().map_or(f64::NAN, |b| b as f64 / n as f64),
     })
 }
+
+/// Speeds of two settings of one engine timed in alternate segments of `steps` steps on the
+/// same trajectory, for settings that change the work but not the bits (the pair pass's
+/// order, the rebuild trigger): the host's slow drifts, which separate runs do not cancel,
+/// fall on both alike.
+#[derive(Clone, Debug)]
+pub struct Paired {
+    /// `a`'s time over `b`'s for each pair of segments, ascending.
+    pub ratios: Vec<f64>,
+    /// Particle-steps per second over all of `a`'s and all of `b`'s segments.
+    pub speed_a: f64,
+    pub speed_b: f64,
+}
+
+impl Paired {
+    /// The median ratio `b` speed / `a` speed.
+    pub fn median(&self) -> f64 {
+        self.ratios[self.ratios.len() / 2]
+    }
+    /// The quartiles of the same.
+    pub fn quartiles(&self) -> (f64, f64) {
+        let n = self.ratios.len();
+        (self.ratios[n / 4], self.ratios[3 * n / 4])
+    }
+}
+
+/// Runs `pairs` pairs of segments, `set(engine, false)` before each of `a`'s and
+/// `set(engine, true)` before each of `b`'s, alternating which goes first.
+pub fn alternate<R: Real>(
+    e: &mut Engine<R>,
+    pairs: usize,
+    steps: u64,
+    mut set: impl FnMut(&mut Engine<R>, bool),
+) -> Result<Paired, SimError> {
+    let mut ratios = Vec::with_capacity(pairs);
+    let (mut ta, mut tb) = (0.0, 0.0);
+    for k in 0..pairs.max(1) {
+        let mut time = |e: &mut Engine<R>, b: bool| -> Result<f64, SimError> {
+            set(e, b);
+            let t = Instant::now();
+            e.run_steps(steps)?;
+            Ok(t.elapsed().as_secs_f64())
+        };
+        let (a, b) = if k % 2 == 0 {
+            let a = time(e, false)?;
+            (a, time(e, true)?)
+        } else {
+            let b = time(e, true)?;
+            (time(e, false)?, b)
+        };
+        ta += a;
+        tb += b;
+        ratios.push(a / b);
+    }
+    ratios.sort_by(f64::total_cmp);
+    let work = e.len() as f64 * steps as f64 * ratios.len() as f64;
+    Ok(Paired {
+        ratios,
+        speed_a: work / ta,
+        speed_b: work / tb,
+    })
+}
