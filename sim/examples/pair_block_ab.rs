@@ -6,7 +6,7 @@
 //! cargo run --release -p granrot-sim --example pair_block_ab -- T 1280 2 8192 20 25
 //! (preset, length, threads, particles per block, pairs, steps per segment)
 
-use sim::{Engine, bench, presets};
+use sim::{bench, presets};
 
 fn main() {
     let a: Vec<String> = std::env::args().skip(1).collect();
@@ -18,14 +18,7 @@ fn main() {
     let pairs: usize = arg(4, "20").parse().expect("pairs");
     let steps: u64 = arg(5, "25").parse().expect("steps per segment");
     let settled = bench::shuffled(&bench::settle::<f64>(&cfg, 500).expect("settle"), 1);
-    cfg.threads = threads;
-    let mut e = Engine::<f64>::from_checkpoint(
-        &cfg,
-        &settled.species,
-        &settled.diameters,
-        &settled.checkpoint,
-    )
-    .expect("engine");
+    let mut e = settled.engine::<f64>(threads).expect("engine");
     e.run_steps(steps).expect("warm up");
     let p = bench::alternate(&mut e, pairs, steps, |e, b| {
         e.set_pair_block(if b { block } else { 0 })

@@ -6,25 +6,18 @@
 //! cargo run --release -p granrot-sim --example trigger_ab -- A 2 16 120 3000
 //! (preset, threads, pairs, steps per segment, settling steps)
 
-use sim::{Engine, bench, presets};
+use sim::{bench, presets};
 
 fn main() {
     let a: Vec<String> = std::env::args().skip(1).collect();
     let arg = |k: usize, d: &str| a.get(k).cloned().unwrap_or_else(|| d.to_string());
-    let mut cfg = presets::find(&arg(0, "A")).expect("a preset A-Y").config;
+    let cfg = presets::find(&arg(0, "A")).expect("a preset A-Y").config;
     let threads: usize = arg(1, "2").parse().expect("threads");
     let pairs: usize = arg(2, "16").parse().expect("pairs");
     let steps: u64 = arg(3, "120").parse().expect("steps per segment");
     let settle: u64 = arg(4, "3000").parse().expect("settling steps");
     let settled = bench::settle::<f64>(&cfg, settle).expect("settle");
-    cfg.threads = threads;
-    let mut e = Engine::<f64>::from_checkpoint(
-        &cfg,
-        &settled.species,
-        &settled.diameters,
-        &settled.checkpoint,
-    )
-    .expect("engine");
+    let mut e = settled.engine::<f64>(threads).expect("engine");
     e.run_steps(steps).expect("warm up");
     let mut builds = [0u64; 2];
     let mut last = (false, e.rebuilds());

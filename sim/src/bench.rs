@@ -18,6 +18,17 @@ pub struct Settled {
     pub settle_seconds: f64,
 }
 
+impl Settled {
+    /// An engine on `threads` threads resumed from the settled state.
+    pub fn engine<R: Real>(&self, threads: usize) -> Result<Engine<R>, SimError> {
+        let cfg = RunConfig {
+            threads,
+            ..self.config.clone()
+        };
+        Engine::from_checkpoint(&cfg, &self.species, &self.diameters, &self.checkpoint)
+    }
+}
+
 /// One timing of one scene on one thread count.
 #[derive(Clone, Debug, Serialize)]
 pub struct BenchResult {
@@ -99,11 +110,7 @@ pub fn measure<R: Real>(
     rearrange_every: u64,
     pair_block: Option<usize>,
 ) -> Result<BenchResult, SimError> {
-    let cfg = RunConfig {
-        threads,
-        ..s.config.clone()
-    };
-    let mut e = Engine::<R>::from_checkpoint(&cfg, &s.species, &s.diameters, &s.checkpoint)?;
+    let mut e = s.engine::<R>(threads)?;
     e.set_rearrange_every(rearrange_every);
     if let Some(b) = pair_block {
         e.set_pair_block(b);
@@ -116,7 +123,7 @@ pub fn measure<R: Real>(
     let d = e.diagnostics();
     let ps = steps as f64 * n as f64;
     Ok(BenchResult {
-        scene: cfg.name.clone(),
+        scene: s.config.name.clone(),
         arithmetic: R::NAME,
         rearrange_every,
         pair_block: e.pair_block(),
