@@ -293,15 +293,7 @@ impl<R: Real> Engine<R> {
             ref_pos: pos.clone(),
             pos,
             nbl: NeighborList::default(),
-            trigger: Some(Trigger::new(
-                Bounds {
-                    diameter: cfg.diameter,
-                    length: cfg.length,
-                    periodic: cfg.periodic(),
-                },
-                diameters.iter().fold(0.0f64, |m, &d| m.max(d)),
-                cfg.skin,
-            )),
+            trigger: None,
             load: vec![PairForce::default(); n],
             slabs,
             container: Container {
@@ -333,6 +325,7 @@ impl<R: Real> Engine<R> {
     }
 
     fn with_list(mut self) -> Self {
+        self.set_local_trigger(true);
         self.rebuild();
         self
     }

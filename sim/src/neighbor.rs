@@ -66,6 +66,16 @@ impl Grid {
         c
     }
 
+    /// The cell coordinates of every position (in parallel, over the current team).
+    pub(crate) fn coords<R: Real>(&self, pos: &[Vec3<R>]) -> Vec<[usize; 3]> {
+        chunks::run(pos.chunks(CHUNK).collect(), |_, ps| {
+            ps.iter()
+                .map(|p| self.coord(p.to_f64()))
+                .collect::<Vec<_>>()
+        })
+        .concat()
+    }
+
     pub(crate) fn index(&self, c: [usize; 3]) -> usize {
         (c[1] * self.n[2] + c[2]) * self.n[0] + c[0]
     }
@@ -337,12 +347,7 @@ impl NeighborList {
     ) -> (Grid, Vec<[usize; 3]>) {
         let dmax = diam.iter().fold(0.0f64, |m, d| m.max(d.f64()));
         let grid = Grid::new(bounds, CUTOFF_FACTOR * dmax + skin);
-        let coords: Vec<[usize; 3]> = chunks::run(pos.chunks(CHUNK).collect(), |_, ps| {
-            ps.iter()
-                .map(|p| grid.coord(p.to_f64()))
-                .collect::<Vec<_>>()
-        })
-        .concat();
+        let coords = grid.coords(pos);
         grid.sort(&coords, &mut self.cell_start, &mut self.cell_items);
         (grid, coords)
     }

@@ -26,7 +26,7 @@
 
 use crate::chunks;
 use crate::contact::CUTOFF_FACTOR;
-use crate::neighbor::{Bounds, CHUNK, Grid, min_image};
+use crate::neighbor::{Bounds, Grid, min_image};
 use crate::real::Real;
 use crate::vec::Vec3;
 
@@ -58,13 +58,7 @@ impl<R: Real> Trigger<R> {
 
     /// Bins the particles at the positions of a build.
     pub(crate) fn assign(&mut self, pos: &[Vec3<R>]) {
-        let grid = &self.grid;
-        let coords: Vec<[usize; 3]> = chunks::run(pos.chunks(CHUNK).collect(), |_, ps| {
-            ps.iter()
-                .map(|p| grid.coord(p.to_f64()))
-                .collect::<Vec<_>>()
-        })
-        .concat();
+        let coords = self.grid.coords(pos);
         self.grid.sort(&coords, &mut self.start, &mut self.places);
         self.boxes.resize(self.grid.count(), [R::zero(); 6]);
     }
