@@ -29,6 +29,28 @@ impl Settled {
     }
 }
 
+/// Engine settings that change the work of a step but not its results.
+#[derive(Clone, Copy, Debug)]
+pub struct Knobs {
+    /// List builds between re-sorts of the particle arrays by cell (0: never).
+    pub rearrange_every: u64,
+    /// Particles per block of the pair pass's wavefront (0: three sweeps; `None`: the
+    /// engine's choice for the drum's size).
+    pub pair_block: Option<usize>,
+    /// The local rebuild trigger behind the half-skin test (`Engine::set_local_trigger`).
+    pub local_trigger: bool,
+}
+
+impl Default for Knobs {
+    fn default() -> Self {
+        Knobs {
+            rearrange_every: crate::engine::REARRANGE_EVERY,
+            pair_block: None,
+            local_trigger: true,
+        }
+    }
+}
+
 /// One timing of one scene on one thread count.
 #[derive(Clone, Debug, Serialize)]
 pub struct BenchResult {
@@ -38,6 +60,8 @@ pub struct BenchResult {
     pub rearrange_every: u64,
     /// Particles per block of the pair pass's wavefront (0: three sweeps over the drum).
     pub pair_block: usize,
+    /// Whether the local rebuild trigger ran behind the half-skin test.
+    pub local_trigger: bool,
     pub particles: usize,
     pub threads: usize,
     pub steps: u64,
@@ -100,21 +124,20 @@ pub fn shuffled(s: &Settled, seed: u64) -> Settled {
     }
 }
 
-/// Time `steps` steps from the settled state on `threads` threads, re-sorting the arrays by
-/// cell every `rearrange_every` list builds (0: never), with the pair pass in blocks of
-/// `pair_block` particles (`None`: the engine's choice for the drum's size).
+/// Time `steps` steps from the settled state on `threads` threads with the engine set by
+/// `knobs`.
 pub fn measure<R: Real>(
     s: &Settled,
     threads: usize,
     steps: u64,
-    rearrange_every: u64,
-    pair_block: Option<usize>,
+    knobs: Knobs,
 ) -> Result<BenchResult, SimError> {
     let mut e = s.engine::<R>(threads)?;
-    e.set_rearrange_every(rearrange_every);
-    if let Some(b) = pair_block {
+    e.set_rearrange_every(knobs.rearrange_every);
+    if let Some(b) = knobs.pair_block {
         e.set_pair_block(b);
     }
+    e.set_local_trigger(knobs.local_trigger);
     let builds0 = e.rebuilds();
     let t = Instant::now();
     e.run_steps(steps)?;
@@ -125,8 +148,9 @@ pub fn measure<R: Real>(
     Ok(BenchResult {
         scene: s.config.name.clone(),
         arithmetic: R::NAME,
-        rearrange_every,
+        rearrange_every: knobs.rearrange_every,
         pair_block: e.pair_block(),
+        local_trigger: knobs.local_trigger,
         particles: n,
         threads,
         steps,

@@ -53,6 +53,15 @@ enum Command {
     Bench(BenchArgs),
 }
 
+/// When `bench` rebuilds the neighbour list.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum Trigger {
+    /// Past the half-skin test, only when a pair missing from the list may reach contact.
+    Local,
+    /// As soon as some grain moved half the skin.
+    Usual,
+}
+
 #[derive(Args, Debug)]
 struct BenchArgs {
     /// Presets to time, comma separated (or `small`: a 10 x 12 drum for a quick check).
@@ -96,6 +105,11 @@ struct BenchArgs {
     /// are the same bits either way; only the speed changes.
     #[arg(long, value_name = "P")]
     pair_block: Option<usize>,
+    /// When to rebuild the neighbour list: `local` keeps it past the usual test (some grain
+    /// moved half the skin) while no pair it misses can reach contact; `usual` rebuilds at
+    /// once. Results are the same bits either way; only the number of builds changes.
+    #[arg(long, value_enum, default_value = "local")]
+    trigger: Trigger,
     /// Print JSON instead of a table.
     #[arg(long)]
     json: bool,
@@ -333,15 +347,16 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
         } else {
             settled
         };
+        let knobs = bench::Knobs {
+            rearrange_every: b.rearrange_every,
+            pair_block: b.pair_block,
+            local_trigger: matches!(b.trigger, Trigger::Local),
+        };
         for &t in &b.threads {
             let mut runs: Vec<bench::BenchResult> = (0..b.repeat.max(1))
                 .map(|_| match b.arithmetic {
-                    Arithmetic::F64 => {
-                        bench::measure::<f64>(&settled, t, b.steps, b.rearrange_every, b.pair_block)
-                    }
-                    Arithmetic::F32 => {
-                        bench::measure::<f32>(&settled, t, b.steps, b.rearrange_every, b.pair_block)
-                    }
+                    Arithmetic::F64 => bench::measure::<f64>(&settled, t, b.steps, knobs),
+                    Arithmetic::F32 => bench::measure::<f32>(&settled, t, b.steps, knobs),
                 })
                 .collect::<Result<_, _>>()
                 .map_err(|e| Failure::Run(e.into()))?;
@@ -368,7 +383,7 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
     // Scene names such as `T@L1280+shuffled` set the first column's width.
     let w = rows.iter().map(|r| r.scene.len()).max().unwrap_or(0).max(5);
     println!(
-        "{:<w$} arith  N       threads  re-sort  Mpart-steps/s  ns/part-step  rebuilds/1k  contacts/p  neighbours/p  engine B/p  peak RSS B/p  pair pass",
+        "{:<w$} arith  N       threads  re-sort  Mpart-steps/s  ns/part-step  rebuilds/1k  contacts/p  neighbours/p  engine B/p  peak RSS B/p  trigger  pair pass",
         "scene"
     );
     for r in rows {
@@ -381,7 +396,7 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
             p => format!("blocks of {p}"),
         };
         println!(
-            "{:<w$} {:<6} {:<7} {:>7} {:>8} {:>14.2} {:>13.1} {:>12.1} {:>11.2} {:>13.1} {:>11.0} {:>13.0}  {}",
+            "{:<w$} {:<6} {:<7} {:>7} {:>8} {:>14.2} {:>13.1} {:>12.1} {:>11.2} {:>13.1} {:>11.0} {:>13.0}  {:<7}  {}",
             r.scene,
             r.arithmetic,
             r.particles,
@@ -394,6 +409,7 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
             r.neighbors_per_particle,
             r.engine_bytes_per_particle,
             r.peak_rss_bytes_per_particle,
+            if r.local_trigger { "local" } else { "usual" },
             pass
         );
     }
