@@ -41,16 +41,6 @@ pub struct Knobs {
     pub local_trigger: bool,
 }
 
-impl Default for Knobs {
-    fn default() -> Self {
-        Knobs {
-            rearrange_every: crate::engine::REARRANGE_EVERY,
-            pair_block: None,
-            local_trigger: true,
-        }
-    }
-}
-
 /// One timing of one scene on one thread count.
 #[derive(Clone, Debug, Serialize)]
 pub struct BenchResult {

@@ -325,9 +325,15 @@ impl<R: Real> Engine<R> {
     }
 
     fn with_list(mut self) -> Self {
-        self.set_local_trigger(true);
+        // The build bins the particles for the trigger.
+        self.trigger = Some(self.new_trigger());
         self.rebuild();
         self
+    }
+
+    fn new_trigger(&self) -> Trigger<R> {
+        let dmax = self.diameters_f64.iter().fold(0.0f64, |m, &d| m.max(d));
+        Trigger::new(self.bounds, dmax, self.cfg.skin)
     }
 
     fn rebuild(&mut self) {
@@ -353,8 +359,7 @@ impl<R: Real> Engine<R> {
     pub fn set_local_trigger(&mut self, on: bool) {
         if on != self.trigger.is_some() {
             self.trigger = on.then(|| {
-                let dmax = self.diameters_f64.iter().fold(0.0f64, |m, &d| m.max(d));
-                let mut t = Trigger::new(self.bounds, dmax, self.cfg.skin);
+                let mut t = self.new_trigger();
                 t.assign(&self.ref_pos);
                 t
             });
