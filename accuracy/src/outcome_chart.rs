@@ -2,7 +2,9 @@
 //! defined in its reference ensemble, the deviation of a setting's ensemble mean from the
 //! reference's against the setting's cost, with the band of chance drawn twice: shaded
 //! across the panel, ± the reference's seed-to-seed spread; as a grey bar at each setting,
-//! ± the pooled spread the rule compares with (a point outside its bar changes the outcome).
+//! ± the band the rule compares with ([`crate::outcomes::band_of_chance`]; a point whose bar
+//! does not reach zero changes the outcome). The control's panels are drawn the same way,
+//! though the rule asks of the control only that it stays unsegregated.
 
 use crate::outcomes::{Ensemble, Knob, OutcomeOptions, Scene, decide};
 use tools::plot::{
@@ -86,7 +88,8 @@ pub fn chart_of(opts: &OutcomeOptions, ens: &[Ensemble]) -> Option<Raster> {
             (a.min(x), b.max(x))
         });
     let pad = 0.08 * (xb - xa).max(0.2);
-    let xr = (xa - pad, xb + pad);
+    // More room on the right: the reference's label stands beside it.
+    let xr = (xa - pad, xb + 2.5 * pad);
     let mut panels = Vec::new();
     let (w, h) = (430usize, 300usize);
     for &scene in &opts.scenes {
@@ -103,8 +106,7 @@ pub fn chart_of(opts: &OutcomeOptions, ens: &[Ensemble]) -> Option<Raster> {
             }
             let sd = |x: f64| if x.is_finite() { x } else { 0.0 };
             let pt = |e: &Ensemble| (cost_of(e), e.mean[j] - r.mean[j]);
-            let pooled =
-                |e: &Ensemble| ((sd(r.spread[j]).powi(2) + sd(e.spread[j]).powi(2)) / 2.0).sqrt();
+            let pooled = |e: &Ensemble| crate::outcomes::band_of_chance(r, e, j);
             let mut dts: Vec<&&Ensemble> = of_scene
                 .iter()
                 .filter(|e| e.setting.knob() == Knob::Dt)
@@ -127,7 +129,7 @@ pub fn chart_of(opts: &OutcomeOptions, ens: &[Ensemble]) -> Option<Raster> {
                 });
             if lo.is_finite() {
                 let span = (hi - lo).max(1e-3);
-                extremes.push((xr.0, hi + 0.8 * span));
+                extremes.push((xr.0, hi + 1.1 * span));
             }
             // The bars' ends and the band's edges as points broken by NaN: they set the y
             // range and draw nothing; the series gives the bars their legend entry.
@@ -163,13 +165,18 @@ pub fn chart_of(opts: &OutcomeOptions, ens: &[Ensemble]) -> Option<Raster> {
                         .collect(),
                 ),
                 series("reference (smallest dt, f64)", BLACK, 5.0, vec![pt(r)]),
-                series("bar: +- pooled seed spread (the rule)", BAR, 0.0, gaps),
+                series("bar: +- band of chance (the rule)", BAR, 0.0, gaps),
                 series("shaded: +- reference seed spread", BAND, 0.0, vec![]),
             ];
+            // An outcome that no setting moves and no seed varies (the control's band
+            // counts, a censored onset) has nothing to show: the table lists it.
+            if of_scene.iter().all(|e| pt(e).1 == 0.0 && pooled(e) == 0.0) {
+                continue;
+            }
             let title = format!(
-                "{}{}: {name}, mean - reference (n = {})",
+                "{}{}: {name} (mean - ref., n = {})",
                 scene.id(),
-                if scene == Scene::F { " (control)" } else { "" },
+                if scene == Scene::F { " control" } else { "" },
                 r.seeds.len()
             );
             let spec = ChartSpec {

@@ -29,12 +29,20 @@
 //! f32 at the paper's dt, and other skins at the paper's dt (a control: trajectories do not
 //! depend on the rebuild schedule, so a skin must change no outcome, only the cost).
 //!
-//! **The rule** ([`decide`]): per scene and outcome, the *band of chance* is the pooled
-//! seed-to-seed standard deviation `sqrt((s_ref² + s²)/2)` of the reference ensemble and
-//! the setting's ensemble: what changing the seed alone moves an outcome by. A setting
-//! *stays inside* when, for every outcome defined in the reference, the difference of the
-//! ensemble means is at most that band, none of its runs went unstable, both ensembles
-//! have at least [`MIN_SEEDS`] runs, and no run of the control scene has an onset. A setting
+//! **The rule** ([`decide`]): per outcome of the segregating scene, the *band of chance* is
+//! the pooled seed-to-seed standard deviation `s_p = sqrt((s_ref² + s²)/2)` of the reference
+//! ensemble and the setting's: what changing the seed alone moves an outcome by. With few
+//! seeds the difference of two ensemble means is itself uncertain by
+//! `s_p sqrt(1/n_ref + 1/n)`, so the band is `max(s_p, 2 s_p sqrt(1/n_ref + 1/n))` (at 5
+//! seeds each: 1.26 s_p; from 8 seeds each on: s_p): a setting changes an outcome only
+//! when the change is both larger than the seed-to-seed spread and resolved by the
+//! ensembles. A setting *stays inside* when, for every outcome defined in the reference,
+//! the difference of the ensemble means is within that band, none of its runs (in either
+//! scene) went unstable, both ensembles of the segregating scene have at least
+//! [`MIN_SEEDS`] runs, and the control ensemble (also at least [`MIN_SEEDS`] runs) has no
+//! run with an onset. (The control's outcomes are shown against its own reference too, but
+//! only its staying unsegregated is required: its contrast and counts are noise about a
+//! mixed bed, and judging them as well would reject unchanged settings by chance.) A setting
 //! is *acceptable* when it stays inside and so does every setting it builds on: every
 //! smaller dt of the sweep (a dt that changes an outcome is not trusted beyond), and for f32
 //! or another skin the sweep's setting at the same dt. The cheapest acceptable setting (mean
@@ -909,6 +917,17 @@ pub struct Decision {
     pub first_change: Option<(Setting, String)>,
 }
 
+/// The band of chance of outcome `j` between the reference ensemble `r` and `e`: the pooled
+/// seed-to-seed standard deviation, at least twice the standard error of the difference of
+/// the two means (module documentation).
+pub fn band_of_chance(r: &Ensemble, e: &Ensemble, j: usize) -> f64 {
+    // A spread of one defined value is unknown; it counts as no spread.
+    let sd = |x: f64| if x.is_finite() { x } else { 0.0 };
+    let pooled = ((sd(r.spread[j]).powi(2) + sd(e.spread[j]).powi(2)) / 2.0).sqrt();
+    let (nr, ne) = (r.defined[j].max(1) as f64, e.defined[j].max(1) as f64);
+    pooled.max(2.0 * pooled * (1.0 / nr + 1.0 / ne).sqrt())
+}
+
 fn judge_scene(
     names: &[String],
     reference: Option<&Ensemble>,
@@ -948,11 +967,9 @@ fn judge_scene(
             continue;
         }
         let d = e.mean[j] - r.mean[j];
-        // A spread of one defined value is unknown; it counts as no spread.
-        let sd = |x: f64| if x.is_finite() { x } else { 0.0 };
-        let band = ((sd(r.spread[j]).powi(2) + sd(e.spread[j]).powi(2)) / 2.0).sqrt();
+        let band = band_of_chance(r, e, j);
         let inside = d.abs() <= band;
-        if !inside {
+        if !inside && !control {
             notes.push(format!(
                 "{name} {:+.3} beyond ±{:.3}",
                 if d.is_finite() { d } else { f64::NAN },
@@ -1124,6 +1141,9 @@ pub fn markdown(opts: &OutcomeOptions, records: &[RunRecord]) -> String {
             } else {
                 match v {
                     Some(v) => match v.inside {
+                        Some(true) if scene.is_control() => {
+                            "unsegregated (only that is judged)".into()
+                        }
                         Some(true) => "inside".into(),
                         Some(false) => format!("**changes**: {}", v.note),
                         None => format!("not judged: {}", v.note),
@@ -1160,12 +1180,14 @@ pub fn markdown(opts: &OutcomeOptions, records: &[RunRecord]) -> String {
         s.push('\n');
     }
     s.push_str(&format!(
-        "Rule: an outcome stays inside when |mean − mean_ref| ≤ sqrt((sd_ref² + sd²)/2) \
-         (the pooled seed-to-seed spread); a setting stays inside when every outcome of \
-         both scenes does, none of its runs went unstable, each ensemble has at least \
-         {MIN_SEEDS} seeds and no control run has an onset; it is acceptable when it and \
-         every smaller dt of the sweep (and, for f32 or a skin, the sweep at its dt) stay \
-         inside. Onset censored at {} turns when the bands never persist {} turns.\n\n",
+        "Rule: an outcome of the segregating scene stays inside when |mean − mean_ref| ≤ \
+         max(s_p, 2 s_p sqrt(1/n_ref + 1/n)), s_p = sqrt((sd_ref² + sd²)/2) the pooled \
+         seed-to-seed spread; a setting stays inside when every such outcome does, none of \
+         its runs went unstable, each ensemble has at least {MIN_SEEDS} seeds and no run of \
+         the control has an onset (the control's other outcomes are shown, not judged); it \
+         is acceptable when it and every smaller dt of the sweep (and, for f32 or a skin, \
+         the sweep at its dt) stay inside. Onset censored at {} turns when the bands never \
+         persist {} turns.\n\n",
         opts.turns, opts.onset_persist
     ));
     match dec.chosen {

@@ -100,9 +100,11 @@ fn a_tiny_study_measures_from_recorded_slices_resumes_and_chooses_by_the_rule() 
         .iter()
         .find(|v| v.setting == Setting::f64(0.01))
         .unwrap();
+    // Scene A's outcomes within their bands; of the control, only no onset is asked.
     let inside = v01
         .scenes
         .iter()
+        .filter(|s| s.scene == Scene::A)
         .all(|s| s.deviations.iter().all(|d| d.deviation.abs() <= d.band));
     let segregated_control = ens.iter().any(|e| {
         e.scene == Scene::F && e.setting == Setting::f64(0.01) && !e.segregated.is_empty()
@@ -237,6 +239,26 @@ fn the_rule_takes_the_cheapest_setting_inside_and_names_the_first_outside() {
     let reference = d.verdicts.iter().find(|v| v.is_reference).unwrap();
     assert!(reference.acceptable);
     assert!((reference.cost - 4.0).abs() < 1e-12);
+}
+
+#[test]
+fn the_band_is_the_seed_spread_widened_while_the_means_cannot_resolve_it() {
+    let o = opts(&[0.0025, 0.005], false);
+    let mut r = ensemble(dt(0.0025), 4.0, 0.0, 0.0);
+    r.extend(ensemble(dt(0.005), 2.0, 0.0, 0.0));
+    let e = ensembles(&o, &r);
+    let (a, b) = (&e[0], &e[1]);
+    let j = o.outcome_names().len() - 1;
+    // Contrast 0.13..0.17 in both: s = 0.0158; 5 seeds each: 2 s sqrt(2/5) = 1.265 s.
+    let s = 0.01 * 2.5f64.sqrt();
+    assert!((a.spread[j] - s).abs() < 1e-12);
+    assert!((outcomes::band_of_chance(a, b, j) - 2.0 * s * 0.4f64.sqrt()).abs() < 1e-12);
+    // With ten seeds each the spread itself is the band.
+    let mut wide = a.clone();
+    wide.defined[j] = 10;
+    let mut wide_b = b.clone();
+    wide_b.defined[j] = 10;
+    assert!((outcomes::band_of_chance(&wide, &wide_b, j) - s).abs() < 1e-12);
 }
 
 #[test]

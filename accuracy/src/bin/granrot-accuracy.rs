@@ -76,8 +76,9 @@ enum Command {
 /// a rerun skips runs whose file exists, so it resumes, and parts (--scenes, --settings,
 /// --seeds) can run one after another or in separate processes into the same folder.
 /// After every run --out/table.md, summary.json and outcomes.png are rewritten from all the
-/// records there. The full study (2 scenes x 9 settings x 5 seeds x 150 turns, 2,330
-/// grains) is about 8e10 particle-steps: several core-hours.
+/// records there. The full study (2 scenes x 9 settings x 5 seeds x 150 turns, 2,288
+/// grains) is 6.2e10 particle-steps (--plan): about 2.6 core-hours at the 6.5 M
+/// particle-steps per CPU second measured on one thread.
 #[derive(clap::Args, Debug)]
 struct OutcomeArgs {
     /// Output folder (runs/ inside holds one JSON per finished run)
