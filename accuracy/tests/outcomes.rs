@@ -392,3 +392,45 @@ fn a_skin_that_changes_an_outcome_is_flagged() {
     let table = outcomes::markdown(&o, &r);
     assert!(table.contains("**differs from the sweep**"), "{table}");
 }
+
+#[test]
+fn another_skin_changes_no_outcome_and_f32_runs_the_same_study() {
+    let opts = OutcomeOptions {
+        scenes: vec![Scene::A],
+        seeds: vec![1],
+        f32: true,
+        skins: vec![0.8],
+        ..tiny()
+    };
+    opts.validate().unwrap();
+    let run = |setting: Setting| {
+        let id = RunId {
+            scene: Scene::A,
+            setting,
+            seed: 1,
+        };
+        outcomes::run_one(&opts, &id, None, &mut accuracy::study::Silent).unwrap()
+    };
+    let base = run(dt(0.005));
+    let skin = run(Setting {
+        skin: 0.8,
+        ..dt(0.005)
+    });
+    // Trajectories do not depend on the rebuild schedule: the same outcomes, bit for bit.
+    assert_eq!(base.outcomes, skin.outcomes);
+    assert_eq!(base.steps, skin.steps);
+    let f32 = run(Setting {
+        arithmetic: Arithmetic::F32,
+        ..dt(0.005)
+    });
+    let (b, f) = (base.outcomes.unwrap(), f32.outcomes.unwrap());
+    assert_eq!(b.snapshots, f.snapshots);
+    // Another arithmetic is another realisation of the flow: close, not equal.
+    assert_ne!(b.contrast, f.contrast);
+    assert!(
+        (b.contrast - f.contrast).abs() < 0.05,
+        "{} {}",
+        b.contrast,
+        f.contrast
+    );
+}
