@@ -17,14 +17,19 @@
 //! coarsen. The tier quick runs the 128 × 16 drums, which the paper ran for 500-11,100
 //! turns, for [`QUICK_TURNS`] turns each unless told otherwise.
 
+pub mod long;
+pub mod seeds;
+
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 use sim::presets::{self, Preset};
+use tools::raster::Raster;
 use tools::recording::Recording;
+use tools::scene::AxialGrid;
 use tools::spacetime::{SpaceTimeAccumulator, SpaceTimeConfig, SpaceTimeStyle};
-use tools::tracking::{BandSummary, BandTracker};
+use tools::tracking::{BandSummary, BandTracker, TrackingReport};
 
 use crate::error::{CampaignError, Result};
 use crate::runner::{RunSpec, RunState};
@@ -45,13 +50,34 @@ pub const COUNT_TOLERANCE: usize = 2;
 /// Columns × rows of the space-time pictures in the report (small enough to commit).
 const PICTURE: (usize, usize) = (400, 128);
 
+/// Runs of the long tier, at the paper's lengths: the coarsening runs A (8 -> 6 over 4,300
+/// turns) and L (8 -> 6 over 1,600), the late segregators M and N, and W, whose segregated
+/// start the paper sees mix. These are the quick tier's outcomes that 300 turns cannot show.
+pub const LONG_RUNS: [&str; 5] = ["A", "L", "M", "N", "W"];
+
+/// Runs the long tier also accepts with `--runs` (B coarsens 10 -> 6 over 5,800 turns, the
+/// longest of the 128 × 16 drums, so it is left out unless asked for).
+pub const LONG_OPTIONAL: [&str; 1] = ["B"];
+
 /// Which runs the suite covers.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub enum Tier {
     /// The 128 × 16 runs A-H, L-N, V and W, [`QUICK_TURNS`] turns each.
     Quick,
+    /// [`LONG_RUNS`] (and [`LONG_OPTIONAL`] on request) at the paper's lengths.
+    Long,
     /// Every run of Table I at the paper's length.
     Full,
+}
+
+impl Tier {
+    pub fn name(self) -> &'static str {
+        match self {
+            Tier::Quick => "quick",
+            Tier::Long => "long",
+            Tier::Full => "full",
+        }
+    }
 }
 
 /// One run of a tier.
@@ -88,11 +114,12 @@ pub fn plan(
             "--turns must be a positive number of turns, got {t}"
         )));
     }
+    let find = |id: &&str| presets::find(id).expect("tier ids are Table I ids");
     let mut runs: Vec<Preset> = match tier {
-        Tier::Quick => QUICK_RUNS
-            .iter()
-            .map(|id| presets::find(id).expect("quick-tier ids are Table I ids"))
-            .collect(),
+        Tier::Quick => QUICK_RUNS.iter().map(find).collect(),
+        // The optional runs are in the tier only when named.
+        Tier::Long if only.is_some() => LONG_RUNS.iter().chain(&LONG_OPTIONAL).map(find).collect(),
+        Tier::Long => LONG_RUNS.iter().map(find).collect(),
         Tier::Full => presets::all(),
     };
     if let Some(only) = only {
@@ -117,7 +144,7 @@ pub fn plan(
         .map(|preset| {
             let turns = turns.unwrap_or(match tier {
                 Tier::Quick => QUICK_TURNS,
-                Tier::Full => preset.config.turns,
+                Tier::Long | Tier::Full => preset.config.turns,
             });
             let mut cfg = preset.config.clone();
             cfg.seed = seed;
@@ -221,6 +248,15 @@ pub struct RunAnalysis {
 /// that was stopped and continued, as [`crate::runner::segments`] lists them); writes its
 /// space-time picture to `picture` when given.
 pub fn analyse(files: &[PathBuf], picture: Option<&Path>) -> Result<RunAnalysis> {
+    Ok(analyse_run(files, picture.map(|p| (p, PICTURE)))?.0)
+}
+
+/// [`analyse`] with the tracker's full report (count history, transitions for the merge
+/// events) and a picture of the given columns × rows.
+pub fn analyse_run(
+    files: &[PathBuf],
+    picture: Option<(&Path, (usize, usize))>,
+) -> Result<(RunAnalysis, TrackingReport)> {
     let (Some(first), Some(last)) = (files.first(), files.last()) else {
         return Err(CampaignError::Invalid("no run file to analyse".into()));
     };
@@ -237,60 +273,110 @@ pub fn analyse(files: &[PathBuf], picture: Option<&Path>) -> Result<RunAnalysis>
         .turn_span()
         .ok_or_else(|| no_messages(last))?
         .1;
+    let (report, image) = track_stream(
+        grid,
+        (first_turn, last_turn),
+        picture.map(|p| p.1),
+        |push| {
+            // A continued piece starts with the snapshot its predecessor ended with; skip
+            // repeats (and the duplicates of a piece that ran past its successor's start).
+            let mut latest = f64::NEG_INFINITY;
+            for rec in &recs {
+                rec.stream_slices(&grid, |turn, c| {
+                    if turn <= latest {
+                        return Ok(());
+                    }
+                    latest = turn;
+                    push(turn, c)
+                })?;
+            }
+            Ok(())
+        },
+    )?;
+    if let (Some((path, _)), Some(image)) = (picture, image) {
+        tools::output::write_atomic(path, &image.to_png()?)?;
+    }
+    let mut wall = 0.0;
+    for f in files {
+        wall += wall_seconds(&schemas::RunReader::open(f)?)?;
+    }
+    let meta = recs[0].metadata();
+    let mut analysis = analysis_of(
+        &report,
+        meta.name.clone(),
+        recs[0].particles()?.species.len() as u64,
+        meta.seed,
+        wall,
+    );
+    // The files' span (a run's last diagnostics may come after its last slice snapshot).
+    (analysis.first_turn, analysis.last_turn) = (first_turn, last_turn);
+    Ok((analysis, report))
+}
+
+/// Tracks bands over a slice history spanning `span` (first and last turn) that `feed`
+/// pushes snapshot by snapshot, with the band tracker's defaults for that span (as
+/// `granrot-bands` with no options); renders the space-time picture of `picture` columns ×
+/// rows (with axes) alongside when asked.
+pub fn track_stream(
+    grid: AxialGrid,
+    span: (f64, f64),
+    picture: Option<(usize, usize)>,
+    feed: impl FnOnce(&mut dyn FnMut(f64, &[f64]) -> tools::Result<()>) -> Result<()>,
+) -> Result<(TrackingReport, Option<Raster>)> {
+    let (first_turn, last_turn) = span;
     let params = tools::cli::TrackerArgs::default().params(last_turn - first_turn);
     let mut tracker = BandTracker::new(params, grid)?;
     let mut picture_acc = match picture {
-        Some(_) => Some(SpaceTimeAccumulator::new(
+        Some((columns, rows)) => Some(SpaceTimeAccumulator::new(
             SpaceTimeConfig {
-                columns: PICTURE.0,
-                rows: PICTURE.1,
+                columns,
+                rows,
                 ..SpaceTimeConfig::new(first_turn, last_turn.max(first_turn + 1.0))
             },
             grid,
         )?),
         None => None,
     };
-    // A continued piece starts with the snapshot its predecessor ended with; skip repeats.
-    let mut latest = f64::NEG_INFINITY;
-    for rec in &recs {
-        rec.stream_slices(&grid, |turn, c| {
-            if turn <= latest {
-                return Ok(());
-            }
-            latest = turn;
-            tracker.push(turn, c)?;
-            if let Some(acc) = picture_acc.as_mut() {
-                acc.push(turn, c)?;
-            }
-            Ok(())
-        })?;
-    }
+    feed(&mut |turn, c| {
+        tracker.push(turn, c)?;
+        if let Some(acc) = picture_acc.as_mut() {
+            acc.push(turn, c)?;
+        }
+        Ok(())
+    })?;
     let report = tracker.finish()?;
-    if let (Some(path), Some(acc)) = (picture, picture_acc) {
-        let plot = acc.finish().render(&SpaceTimeStyle {
-            axes: true,
-            ..SpaceTimeStyle::default()
-        });
-        tools::output::write_atomic(path, &plot.image.to_png()?)?;
-    }
+    let image = picture_acc.map(|acc| {
+        acc.finish()
+            .render(&SpaceTimeStyle {
+                axes: true,
+                ..SpaceTimeStyle::default()
+            })
+            .image
+    });
+    Ok((report, image))
+}
+
+/// The Table I view of a tracking report.
+pub fn analysis_of(
+    report: &TrackingReport,
+    id: String,
+    particles: u64,
+    seed: u64,
+    wall_seconds: f64,
+) -> RunAnalysis {
     let summary = report.summary();
     let onset_turn = report.counts.iter().find(|c| c.count > 0).map(|c| c.turn);
-    let mut wall = 0.0;
-    for f in files {
-        wall += wall_seconds(&schemas::RunReader::open(f)?)?;
-    }
-    let meta = recs[0].metadata();
-    Ok(RunAnalysis {
-        id: meta.name.clone(),
-        particles: recs[0].particles()?.species.len() as u64,
-        first_turn,
-        last_turn,
-        seed: meta.seed,
-        wall_seconds: wall,
+    RunAnalysis {
+        id,
+        particles,
+        first_turn: report.first_turn,
+        last_turn: report.last_turn,
+        seed,
+        wall_seconds,
         segregated: summary.final_count > 0,
         summary,
         onset_turn,
-    })
+    }
 }
 
 /// Wall time of one run file from its diagnostics (the last reading; a file's clock
@@ -389,7 +475,7 @@ pub fn cost_table(runs: &[PlannedRun], speed: f64) -> String {
         let _ = writeln!(
             s,
             "| {} | {} | {} | {:.3e} | {:.1} |",
-            r.preset.id,
+            r.spec.name,
             r.particles,
             turns_text(r.turns),
             ps,
@@ -411,10 +497,7 @@ pub fn cost_table(runs: &[PlannedRun], speed: f64) -> String {
 /// The markdown of `docs/REPRODUCTION.md`.
 pub fn report(ctx: &ReportContext, rows: &[ReportRow]) -> String {
     let mut s = String::new();
-    let tier = match ctx.tier {
-        Tier::Quick => "quick",
-        Tier::Full => "full",
-    };
+    let tier = ctx.tier.name();
     let _ = writeln!(s, "# Reproduction of Table I (tier {tier})\n");
     let _ = writeln!(
         s,
@@ -573,6 +656,74 @@ pub fn report(ctx: &ReportContext, rows: &[ReportRow]) -> String {
         }
     }
     s
+}
+
+/// The line that opens the report block `name`.
+fn block_start(name: &str) -> String {
+    format!("<!-- granrot-reproduce: {name} -->")
+}
+
+fn block_end(name: &str) -> String {
+    format!("<!-- granrot-reproduce: end of {name} -->")
+}
+
+/// Where block `name` lies in `text` (start of its opening line to the end of its closing
+/// line), if it is there.
+fn block_span(text: &str, name: &str) -> Option<(usize, usize)> {
+    let (start, end) = (block_start(name), block_end(name));
+    let a = text.find(&start)?;
+    let b = a + text[a..].find(&end)? + end.len();
+    let b = if text[b..].starts_with('\n') {
+        b + 1
+    } else {
+        b
+    };
+    Some((a, b))
+}
+
+/// `text` with block `name` set to `body` (wrapped in the block's marker comments): in place
+/// when the block is there, else appended. The tiers and the seed study each own a block of
+/// one report, so that writing one leaves the others as they were.
+pub fn splice(text: &str, name: &str, body: &str) -> String {
+    let block = format!(
+        "{}\n{}\n{}\n",
+        block_start(name),
+        body.trim_end(),
+        block_end(name)
+    );
+    match block_span(text, name) {
+        Some((a, b)) => format!("{}{block}{}", &text[..a], &text[b..]),
+        None if text.is_empty() => block,
+        None if text.ends_with("\n\n") => format!("{text}{block}"),
+        None if text.ends_with('\n') => format!("{text}\n{block}"),
+        None => format!("{text}\n\n{block}"),
+    }
+}
+
+/// The body of block `name` in `text`, if it is there.
+pub fn block_body<'a>(text: &'a str, name: &str) -> Option<&'a str> {
+    let (a, b) = block_span(text, name)?;
+    let inner = &text[a + block_start(name).len()..b];
+    let inner = inner.trim_end_matches('\n');
+    Some(
+        inner
+            .strip_suffix(&block_end(name))
+            .unwrap_or(inner)
+            .trim_matches('\n'),
+    )
+}
+
+/// `new` (a tier's report) with the blocks of the other parts ([`long::BLOCK`],
+/// [`seeds::BLOCK`]) that `old` (the report it replaces) had, so that rewriting the quick
+/// tier keeps the long tier's and the seed study's sections.
+pub fn keep_blocks(old: &str, new: &str) -> String {
+    let mut out = new.to_string();
+    for name in [seeds::BLOCK, long::BLOCK] {
+        if let Some(body) = block_body(old, name) {
+            out = splice(&out, name, body);
+        }
+    }
+    out
 }
 
 fn rules_section(rows: &[ReportRow]) -> String {
@@ -738,6 +889,62 @@ mod tests {
         assert_eq!(judge("W", 2), Verdict::NotMixedYet);
         assert_eq!(judge("W", 0), Verdict::Agrees);
         assert_eq!(judge("V", 2), Verdict::Agrees);
+    }
+
+    #[test]
+    fn blocks_are_replaced_in_place_and_kept_across_a_rewrite() {
+        let one = splice(
+            "# Report\n\ntext\n",
+            long::BLOCK,
+            "## Long\n\nA in progress\n",
+        );
+        assert!(
+            one.starts_with("# Report\n\ntext\n\n<!-- granrot-reproduce: long tier -->\n## Long")
+        );
+        let two = splice(&one, seeds::BLOCK, "## Seeds");
+        let three = splice(&two, long::BLOCK, "## Long\n\nA complete");
+        assert!(!three.contains("in progress"), "{three}");
+        assert_eq!(
+            three.matches(&block_start(long::BLOCK)).count(),
+            1,
+            "{three}"
+        );
+        // The long block stays before the seed block it preceded.
+        assert!(three.find("## Long").unwrap() < three.find("## Seeds").unwrap());
+        assert_eq!(
+            block_body(&three, long::BLOCK),
+            Some("## Long\n\nA complete")
+        );
+        assert_eq!(block_body(&three, "other"), None);
+        // A tier's report rewritten from scratch keeps both blocks.
+        let rewritten = keep_blocks(&three, "# New report\n");
+        assert!(rewritten.starts_with("# New report\n"));
+        assert_eq!(block_body(&rewritten, seeds::BLOCK), Some("## Seeds"));
+        assert_eq!(
+            block_body(&rewritten, long::BLOCK),
+            Some("## Long\n\nA complete")
+        );
+    }
+
+    #[test]
+    fn the_long_tier_is_five_runs_at_the_papers_lengths_and_b_on_request() {
+        let dir = Path::new("/nonexistent");
+        let runs = plan(Tier::Long, None, 1, None, dir).unwrap();
+        let got: Vec<(String, f64)> = runs
+            .iter()
+            .map(|r| (r.preset.id.clone(), r.turns))
+            .collect();
+        let want = [
+            ("A", 4300.0),
+            ("L", 1600.0),
+            ("M", 3500.0),
+            ("N", 3800.0),
+            ("W", 3900.0),
+        ];
+        assert_eq!(got, want.map(|(i, t)| (i.to_string(), t)));
+        let b = plan(Tier::Long, None, 1, Some(&["B".to_string()]), dir).unwrap();
+        assert_eq!(b[0].turns, 5800.0);
+        assert!(plan(Tier::Long, None, 1, Some(&["C".to_string()]), dir).is_err());
     }
 
     #[test]

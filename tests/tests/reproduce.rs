@@ -108,3 +108,199 @@ fn the_plan_prices_the_full_tier() {
         .unwrap();
     assert!((4.5e12..5.5e12).contains(&total), "{total}");
 }
+
+#[test]
+fn the_plan_of_the_long_tier_is_five_runs_at_the_papers_lengths() {
+    let o = run("granrot-reproduce", &["--tier", "long", "--plan"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    let rows: Vec<(String, String)> = text
+        .lines()
+        .filter(|l| l.starts_with("| ") && !l.starts_with("| run"))
+        .map(|l| {
+            let f: Vec<&str> = l.split('|').map(str::trim).collect();
+            (f[1].to_string(), f[3].to_string())
+        })
+        .collect();
+    let want = [
+        ("A", "4300"),
+        ("L", "1600"),
+        ("M", "3500"),
+        ("N", "3800"),
+        ("W", "3900"),
+    ];
+    assert_eq!(
+        rows,
+        want.map(|(a, b)| (a.to_string(), b.to_string())),
+        "{text}"
+    );
+    // Priced at the long tier's measured speed.
+    assert!(text.contains("at 5.30e6 particle-steps/s"), "{text}");
+    // B only when asked for.
+    let o = run(
+        "granrot-reproduce",
+        &["--tier", "long", "--runs", "B", "--plan"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("| B | 4664 | 5800 |"));
+}
+
+#[test]
+fn the_long_section_reads_a_run_in_two_pieces_and_survives_its_files() {
+    let d = scratch("reproduce-long");
+    let data = d.join("data");
+    let report = d.join("docs/REPRODUCTION.md");
+    let images = d.join("docs/repro");
+    std::fs::create_dir_all(d.join("docs")).unwrap();
+    // The long tier writes its own section into an existing report and leaves the rest.
+    std::fs::write(&report, "# Quick tier\n\nearlier text\n").unwrap();
+    let args = |turns: &str, runs: &str| {
+        vec![
+            "--tier".to_string(),
+            "long".into(),
+            "--runs".into(),
+            runs.into(),
+            "--turns".into(),
+            turns.into(),
+            "--threads".into(),
+            "2".into(),
+            "-q".into(),
+            "-o".into(),
+            data.to_str().unwrap().into(),
+            "--report".into(),
+            report.to_str().unwrap().into(),
+            "--images".into(),
+            images.to_str().unwrap().into(),
+        ]
+    };
+    let go = |v: Vec<String>| {
+        let v: Vec<&str> = v.iter().map(String::as_str).collect();
+        let o = run("granrot-reproduce", &v);
+        assert!(o.status.success(), "{}", stderr(&o));
+    };
+    // 0.2 turns, then continued to 0.4: the history is in two files.
+    go(args("0.2", "A"));
+    go(args("0.4", "A"));
+    assert!(data.join("A.seg1.mcap").exists());
+    assert!(data.join("A.mcap").exists());
+    // Reported against a longer target without running: in progress, no verdict; W never
+    // started.
+    let mut v = args("0.6", "A,W");
+    v.push("--report-only".into());
+    go(v.clone());
+    let text = std::fs::read_to_string(&report).unwrap();
+    assert!(text.starts_with("# Quick tier\n\nearlier text\n"), "{text}");
+    assert!(text.contains("## Tier long: A, W"), "{text}");
+    assert!(
+        text.contains("| A | in progress: 0.4 of 0.6 turns | 4664 | 1 |"),
+        "{text}"
+    );
+    assert!(text.contains("none yet (in progress)"), "{text}");
+    assert!(text.contains("from 2 files"), "{text}");
+    assert!(text.contains("Merges: none found so far."), "{text}");
+    assert!(
+        text.contains("| W | not started (0 of 0.6 turns) |"),
+        "{text}"
+    );
+    assert!(!text.contains("Verdict: "), "{text}");
+    assert!(text.contains("](repro/long/A-bands.png)"), "{text}");
+    assert!(text.contains("](repro/long/A-spacetime.png)"), "{text}");
+    let long = images.join("long");
+    for f in ["A-bands.png", "A-spacetime.png"] {
+        let png = std::fs::read(long.join(f)).unwrap();
+        assert_eq!(&png[1..4], b"PNG", "{f}");
+        assert!(png.len() < 300_000, "{f}: {} bytes", png.len());
+    }
+    let bands: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(long.join("A-bands.json")).unwrap()).unwrap();
+    assert_eq!(bands["pieces"], 2);
+    assert_eq!(bands["complete"], false);
+    // granrot-sim rounds a run's length to whole steps (1/2513 turn).
+    assert!(
+        (bands["last_turn"].as_f64().unwrap() - 0.4).abs() < 1e-3,
+        "{bands}"
+    );
+    let merges: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(long.join("A-merges.json")).unwrap())
+            .unwrap();
+    assert!(merges["events"].is_array());
+    // Complete at 0.4 turns, the run gets its verdict (no bands after 0.4 turns).
+    let mut v4 = args("0.4", "A");
+    v4.push("--report-only".into());
+    go(v4.clone());
+    let text = std::fs::read_to_string(&report).unwrap();
+    assert!(text.contains("| A | complete (0.4 turns) |"), "{text}");
+    assert!(text.contains("Verdict: no bands yet"), "{text}");
+    assert_eq!(text.matches("## Tier long").count(), 1, "{text}");
+    // Without the run files the section is rendered from the stored summaries.
+    std::fs::remove_dir_all(&data).unwrap();
+    go(v);
+    let text = std::fs::read_to_string(&report).unwrap();
+    assert!(text.contains("from the stored summary"), "{text}");
+    // Stored at 0.4 turns, asked for 0.6: in progress again, without the verdict.
+    assert!(
+        text.contains("| A | in progress: 0.4 of 0.6 turns | 4664 | 1 |"),
+        "{text}"
+    );
+    assert!(!text.contains("Verdict: "), "{text}");
+    go(v4);
+    let text = std::fs::read_to_string(&report).unwrap();
+    assert!(text.contains("from the stored summary"), "{text}");
+    assert!(text.contains("| A | complete (0.4 turns) |"), "{text}");
+}
+
+#[test]
+fn a_seed_study_runs_each_seed_into_its_folder_and_reports_the_spread() {
+    let d = scratch("reproduce-seeds");
+    let data = d.join("seeds");
+    let report = d.join("docs/REPRODUCTION.md");
+    let images = d.join("docs/repro");
+    let args = [
+        "--runs",
+        "A",
+        "--turns",
+        "0.2",
+        "--seeds",
+        "1-2",
+        "--threads",
+        "2",
+        "-q",
+        "-o",
+        data.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+        "--images",
+        images.to_str().unwrap(),
+    ];
+    let mut plan = args.to_vec();
+    plan.push("--plan");
+    let o = run("granrot-reproduce", &plan);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("| A-s1 |") && text.contains("| A-s2 |"),
+        "{text}"
+    );
+    let o = run("granrot-reproduce", &args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for k in [1, 2] {
+        assert!(data.join(format!("s{k}/A.mcap")).exists());
+        assert!(images.join(format!("seeds/A-s{k}.json")).exists());
+    }
+    let text = std::fs::read_to_string(&report).unwrap();
+    assert!(text.contains("## Seed study: A at 0.2 turns"), "{text}");
+    assert!(text.contains("| 1 | complete (0.2 turns) |"), "{text}");
+    assert!(text.contains("| 2 | complete (0.2 turns) |"), "{text}");
+    assert!(
+        text.contains("over 2 complete seeds (1, 2): agrees with Table I in 0 of 2"),
+        "{text}"
+    );
+    assert!(
+        text.contains("Final band count mean 0.00, min-max 0-0"),
+        "{text}"
+    );
+    // The two seeds start from different states: their files differ.
+    let a = std::fs::read(data.join("s1/A.mcap")).unwrap();
+    let b = std::fs::read(data.join("s2/A.mcap")).unwrap();
+    assert_ne!(a, b);
+}

@@ -1,11 +1,13 @@
 //! granrot-reproduce: runs a tier of Table I, analyses each file and writes the report.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use campaign::reproduce::{self, ReportContext, ReportRow, Tier};
-use campaign::runner;
+use campaign::reproduce::long::{self, LongContext, LongEntry, Source};
+use campaign::reproduce::seeds::{self, SeedEntry, SeedSummary};
+use campaign::reproduce::{self, PlannedRun, ReportContext, ReportRow, Tier};
+use campaign::runner::{self, RunState};
 use clap::{Parser, ValueEnum};
 use tools::cli;
 
@@ -18,31 +20,44 @@ use tools::cli;
 /// restarted. With --report-only nothing is simulated: the report covers the files there.
 ///
 /// Tiers. quick: the 128 × 16 drums A-H, L-N, V and W, 300 turns each by default (about 1.5 h
-/// on 2 cores at 4 M particle-steps/s; --turns sets another length). full: all 24 runs of
-/// Table I at the paper's lengths (5.0e12 particle-steps; see --plan for the cost).
+/// on 2 cores at 4 M particle-steps/s; --turns sets another length). long: A (4,300 turns), L
+/// (1,600), M (3,500), N (3,800) and W (3,900) at the paper's lengths, B (5,800) too when named
+/// in --runs (1.9e11 particle-steps, about 5 h with two one-thread jobs on 2 cores; --plan).
+/// full: all 24 runs of Table I at the paper's lengths (5.0e12 particle-steps).
+///
+/// Reports. quick and full write the whole report (keeping the long tier's and the seed
+/// study's sections of the file they replace); long writes only its own section into the
+/// report (in place, or appended), with per run the space-time plot, the band count over
+/// time, every merge of bands and the verdict once complete ("in progress: N of M turns"
+/// before), and keeps each run's summary (<ID>-bands.json, <ID>-merges.json, PNGs) in
+/// <images>/long/ so that the section can be rendered again without the run files.
+///
+/// Seed study. --seeds 1-5 runs the chosen runs once per seed, seed K's into <data>/s<K>/,
+/// and writes only the seed-study section (per seed: onset turn, final band count, verdict;
+/// their mean and min-max over the complete seeds), with summaries in <images>/seeds/.
 #[derive(Debug, Parser)]
 #[command(version)]
 struct Args {
-    /// Which runs: quick or full.
+    /// Which runs: quick, long or full.
     #[arg(long, value_enum, default_value_t = TierArg::Quick)]
     tier: TierArg,
-    /// Turns per run, overriding the tier's (quick: 300; full: the paper's).
+    /// Turns per run, overriding the tier's (quick: 300; long and full: the paper's).
     #[arg(long, value_name = "TURNS")]
     turns: Option<f64>,
     /// Only these runs of the tier (comma separated ids), run and reported in this order.
     #[arg(long, value_delimiter = ',', value_name = "IDS")]
     runs: Option<Vec<String>>,
     /// Seed of every run's initial state.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, conflicts_with = "seeds")]
     seed: u64,
-    /// Folder of the run files (created if missing).
-    #[arg(
-        short = 'o',
-        long = "data",
-        default_value = "repro",
-        value_name = "DIR"
-    )]
-    data: PathBuf,
+    /// Seed study: run every chosen run once per seed (e.g. 1-5, or 1,3,7), seed K's files in
+    /// <data>/s<K>/, and write the seed-study section of the report.
+    #[arg(long, value_name = "SEEDS")]
+    seeds: Option<String>,
+    /// Folder of the run files (created if missing) [default: repro; repro-long for the long
+    /// tier; repro-seeds for a seed study].
+    #[arg(short = 'o', long = "data", value_name = "DIR")]
+    data: Option<PathBuf>,
     /// Where the report is written.
     #[arg(long, default_value = "docs/REPRODUCTION.md", value_name = "FILE")]
     report: PathBuf,
@@ -62,11 +77,12 @@ struct Args {
     #[arg(long)]
     report_only: bool,
     /// Speed the cost estimates of --plan and of the report assume [particle-steps per second
-    /// per core]. The default suits the full tier's mix of drums (with two one-thread jobs on
-    /// 2 cores, J runs at 5.5e6 and T at 4.8e6 each); the quick tier's 128 x 16 drums run at
-    /// about 7.5e6.
-    #[arg(long, default_value_t = 4.0e6, value_name = "RATE")]
-    speed: f64,
+    /// per core] [default: 4.0e6; 5.3e6 for the long tier]. 4.0e6 suits the full tier's mix
+    /// of drums (with two one-thread jobs on 2 cores, J runs at 5.5e6 and T at 4.8e6 each);
+    /// the long tier's 128 x 16 drums ran at 5.3e6 per one-thread job with two jobs on 2
+    /// cores (2026-12-17).
+    #[arg(long, value_name = "RATE")]
+    speed: Option<f64>,
     /// No progress output.
     #[arg(short, long)]
     quiet: bool,
@@ -75,6 +91,7 @@ struct Args {
 #[derive(Clone, Copy, Debug, ValueEnum)]
 enum TierArg {
     Quick,
+    Long,
     Full,
 }
 
@@ -82,20 +99,48 @@ fn run(a: Args) -> Result<()> {
     if a.jobs == 0 {
         bail!("--jobs must be at least 1");
     }
-    if !(a.speed.is_finite() && a.speed > 0.0) {
-        bail!("--speed must be a positive rate in particle-steps per second");
-    }
     let tier = match a.tier {
         TierArg::Quick => Tier::Quick,
+        TierArg::Long => Tier::Long,
         TierArg::Full => Tier::Full,
     };
-    let runs = reproduce::plan(tier, a.turns, a.seed, a.runs.as_deref(), &a.data)?;
+    let speed = a
+        .speed
+        .unwrap_or(if tier == Tier::Long { 5.3e6 } else { 4.0e6 });
+    if !(speed.is_finite() && speed > 0.0) {
+        bail!("--speed must be a positive rate in particle-steps per second");
+    }
+    let seed_study = match &a.seeds {
+        Some(text) => Some(seeds::parse_seeds(text)?),
+        None => None,
+    };
+    let data = a.data.clone().unwrap_or_else(|| {
+        PathBuf::from(match (&seed_study, tier) {
+            (Some(_), _) => "repro-seeds",
+            (None, Tier::Long) => "repro-long",
+            _ => "repro",
+        })
+    });
+    // Seed K's runs in their own folder, named <ID>-s<K> in logs and the plan.
+    let mut runs = Vec::new();
+    match &seed_study {
+        Some(list) => {
+            for &seed in list {
+                let dir = seeds::seed_dir(&data, seed);
+                for mut r in reproduce::plan(tier, a.turns, seed, a.runs.as_deref(), &dir)? {
+                    r.spec.name = format!("{}-s{seed}", r.preset.id);
+                    runs.push(r);
+                }
+            }
+        }
+        None => runs = reproduce::plan(tier, a.turns, a.seed, a.runs.as_deref(), &data)?,
+    }
     if a.plan {
-        cli::print(&reproduce::cost_table(&runs, a.speed))?;
+        cli::print(&reproduce::cost_table(&runs, speed))?;
         return Ok(());
     }
-    std::fs::create_dir_all(&a.data)
-        .with_context(|| format!("cannot create the data folder {}", a.data.display()))?;
+    std::fs::create_dir_all(&data)
+        .with_context(|| format!("cannot create the data folder {}", data.display()))?;
     let mut suite_wall = None;
     if !a.report_only {
         let threads = if a.threads == 0 {
@@ -106,7 +151,7 @@ fn run(a: Args) -> Result<()> {
         .max(1);
         let specs: Vec<_> = runs.iter().map(|r| r.spec.clone()).collect();
         let start = Instant::now();
-        let outcomes = runner::run_local(&specs, a.jobs, threads, &a.data, !a.quiet)?;
+        let outcomes = runner::run_local(&specs, a.jobs, threads, &data, !a.quiet)?;
         suite_wall = Some(start.elapsed().as_secs_f64());
         let failed: Vec<String> = outcomes
             .iter()
@@ -129,62 +174,181 @@ fn run(a: Args) -> Result<()> {
         .filter(|p| !p.as_os_str().is_empty())
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from("."));
-    let mut rows = Vec::new();
-    for r in runs {
-        let state = runner::state(&r.spec);
-        // A stopped run is reported too, as far as it got (the report says it is partial).
-        let history = runner::history(&r.spec);
-        let (analysis, picture) = if history.is_empty() {
-            (None, None)
-        } else {
-            let png = a.images.join(format!("{}-spacetime.png", r.preset.id));
-            let analysis = reproduce::analyse(&history, Some(&png))
-                .with_context(|| format!("analysing {}", r.spec.output.display()))?;
-            (Some(analysis), Some(relative(&png, &report_dir)))
-        };
-        rows.push(ReportRow {
-            run: r,
-            state,
-            analysis,
-            picture,
-        });
-    }
-    let ctx = ReportContext {
-        tier,
-        // The program by its name, not the path it was started by (e.g. ./target/release/...).
-        command: std::env::args()
-            .enumerate()
-            .map(|(k, s)| {
-                if k == 0 {
-                    "granrot-reproduce".to_string()
-                } else if s.contains(' ') {
-                    format!("'{s}'")
-                } else {
-                    s
-                }
-            })
-            .collect::<Vec<_>>()
-            .join(" "),
-        data_dir: a.data.clone(),
-        commit: git_commit(),
-        suite_wall_seconds: suite_wall,
-        speed: a.speed,
+    let command = command_line();
+    let old = match std::fs::read_to_string(&a.report) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => String::new(),
+        Err(e) => return Err(e).with_context(|| format!("cannot read {}", a.report.display())),
     };
-    let text = reproduce::report(&ctx, &rows);
+    let (text, analysed) = if seed_study.is_some() {
+        seed_report(&runs, &data, &a.images, &report_dir, &command, &old)?
+    } else if tier == Tier::Long {
+        long_report(&runs, &data, &a.images, &report_dir, &command, speed, &old)?
+    } else {
+        let mut rows = Vec::new();
+        for r in runs {
+            let state = runner::state(&r.spec);
+            // A stopped run is reported too, as far as it got (the report says it is partial).
+            let history = runner::history(&r.spec);
+            let (analysis, picture) = if history.is_empty() {
+                (None, None)
+            } else {
+                let png = a.images.join(format!("{}-spacetime.png", r.preset.id));
+                let analysis = reproduce::analyse(&history, Some(&png))
+                    .with_context(|| format!("analysing {}", r.spec.output.display()))?;
+                (Some(analysis), Some(relative(&png, &report_dir)))
+            };
+            rows.push(ReportRow {
+                run: r,
+                state,
+                analysis,
+                picture,
+            });
+        }
+        let ctx = ReportContext {
+            tier,
+            command,
+            data_dir: data.clone(),
+            commit: git_commit(),
+            suite_wall_seconds: suite_wall,
+            speed,
+        };
+        let analysed = rows.iter().filter(|r| r.analysis.is_some()).count();
+        let text = reproduce::keep_blocks(&old, &reproduce::report(&ctx, &rows));
+        (text, (analysed, rows.len()))
+    };
     if let Some(dir) = a.report.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("cannot create the report folder {}", dir.display()))?;
     }
     tools::output::write_atomic(&a.report, text.as_bytes())?;
     if !a.quiet {
-        let done = rows.iter().filter(|r| r.analysis.is_some()).count();
         eprintln!(
-            "granrot-reproduce: {done} of {} runs analysed; report written to {}",
-            rows.len(),
+            "granrot-reproduce: {} of {} runs analysed; report written to {}",
+            analysed.0,
+            analysed.1,
             a.report.display()
         );
     }
     Ok(())
+}
+
+/// The report with the long tier's section: each run analysed from its files (and its
+/// summary stored under `<images>/long/`), or read back from a stored summary when its files
+/// are not here.
+fn long_report(
+    runs: &[PlannedRun],
+    data: &Path,
+    images: &Path,
+    report_dir: &Path,
+    command: &str,
+    speed: f64,
+    old: &str,
+) -> Result<(String, (usize, usize))> {
+    let dir = images.join("long");
+    let mut entries = Vec::new();
+    let mut analysed = 0;
+    for r in runs {
+        let id = &r.preset.id;
+        let history = runner::history(&r.spec);
+        let st = dir.join(format!("{id}-spacetime.png"));
+        let chart = dir.join(format!("{id}-bands.png"));
+        let result = if history.is_empty() {
+            long::load_for(&dir, r)?.map(|(s, m)| (s, m, Source::Stored))
+        } else {
+            std::fs::create_dir_all(&dir)
+                .with_context(|| format!("cannot create {}", dir.display()))?;
+            let (analysis, report) =
+                reproduce::analyse_run(&history, Some((&st, long::PICTURE)))
+                    .with_context(|| format!("analysing {}", r.spec.output.display()))?;
+            let complete = runner::state(&r.spec) == RunState::Complete;
+            let (s, m) = long::summarise(r, &analysis, &report, complete, history.len())?;
+            long::store(&dir, &s, &m)?;
+            analysed += 1;
+            Some((s, m, Source::Files))
+        };
+        let pictures = (result.is_some() && st.exists() && chart.exists())
+            .then(|| (relative(&st, report_dir), relative(&chart, report_dir)));
+        entries.push(LongEntry {
+            run: r.clone(),
+            result,
+            pictures,
+        });
+    }
+    let ctx = LongContext {
+        command: command.to_string(),
+        data_dir: data.to_path_buf(),
+        summary_dir: dir.to_string_lossy().into_owned(),
+        commit: git_commit(),
+        speed,
+    };
+    let body = long::section(&ctx, &entries);
+    Ok((
+        reproduce::splice(old, long::BLOCK, &body),
+        (analysed, runs.len()),
+    ))
+}
+
+/// The report with the seed study's section: each seed's run analysed from its files (its
+/// summary stored under `<images>/seeds/`), or read back from a stored summary.
+fn seed_report(
+    runs: &[PlannedRun],
+    data: &Path,
+    images: &Path,
+    report_dir: &Path,
+    command: &str,
+    old: &str,
+) -> Result<(String, (usize, usize))> {
+    let dir = images.join("seeds");
+    let mut entries = Vec::new();
+    let mut analysed = 0;
+    for r in runs {
+        let history = runner::history(&r.spec);
+        let png = dir.join(format!("{}-s{}-spacetime.png", r.preset.id, r.seed));
+        let (summary, stored) = if history.is_empty() {
+            (SeedSummary::load(&dir, &r.preset.id, r.seed)?, true)
+        } else {
+            std::fs::create_dir_all(&dir)
+                .with_context(|| format!("cannot create {}", dir.display()))?;
+            let analysis = reproduce::analyse(&history, Some(&png))
+                .with_context(|| format!("analysing {}", r.spec.output.display()))?;
+            let complete = runner::state(&r.spec) == RunState::Complete;
+            let s = SeedSummary::of(r, &analysis, complete);
+            s.store(&dir)?;
+            analysed += 1;
+            (Some(s), false)
+        };
+        let picture = (summary.is_some() && png.exists()).then(|| relative(&png, report_dir));
+        entries.push(SeedEntry {
+            run: r.clone(),
+            summary,
+            stored,
+            picture,
+        });
+    }
+    let body = seeds::section(command, data, &entries);
+    Ok((
+        reproduce::splice(old, seeds::BLOCK, &body),
+        (analysed, runs.len()),
+    ))
+}
+
+/// The command line as a user would type it again: the program by its name, not the path
+/// it was started by (e.g. ./target/release/...).
+fn command_line() -> String {
+    std::env::args()
+        .enumerate()
+        .map(|(k, s)| {
+            if k == 0 {
+                "granrot-reproduce".to_string()
+            } else if s.contains(' ') {
+                format!("'{s}'")
+            } else {
+                s
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// `path` relative to `base` when it lies under it (the report links its pictures).
