@@ -1121,6 +1121,10 @@ pub fn markdown(opts: &OutcomeOptions, records: &[RunRecord]) -> String {
                 "segregating, preset A's coefficients"
             }
         ));
+        if !ens.iter().any(|e| e.scene == scene) {
+            s.push_str("No run yet.\n\n");
+            continue;
+        }
         s.push_str("| setting | seeds | CPU s/turn |");
         for n in &names {
             s.push_str(&format!(" {n} |"));
