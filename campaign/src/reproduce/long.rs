@@ -225,28 +225,34 @@ pub fn count_chart(s: &LongSummary) -> Raster {
             turns_text(s.planned_turns)
         )
     };
-    // The paper's final count as a flat reference line.
-    let mut series = vec![Series {
-        label: "granrot".into(),
-        color: [30, 90, 200],
-        marker_radius: 0.0,
-        points,
-    }];
-    if let Some((_, last)) = super::paper_counts(&s.paper_bands) {
-        series.push(Series {
-            label: format!("paper's final count ({})", last),
+    // The paper's final count as a flat reference line, drawn first so that granrot's count
+    // stays visible where the two coincide.
+    let (label, paper) = match super::paper_counts(&s.paper_bands) {
+        Some((_, last)) => (format!("paper's final count ({last})"), last as f64),
+        None => ("paper: no bands".to_string(), 0.0),
+    };
+    let top = points.iter().map(|p| p.1).fold(paper, f64::max);
+    let series = vec![
+        Series {
+            label,
             color: [220, 60, 40],
             marker_radius: 0.0,
-            points: vec![(s.first_turn, last as f64), (s.planned_turns, last as f64)],
-        });
-    } else {
-        series.push(Series {
-            label: "paper: no bands".into(),
-            color: [220, 60, 40],
+            points: vec![(s.first_turn, paper), (s.planned_turns, paper)],
+        },
+        Series {
+            label: "granrot".into(),
+            color: [30, 90, 200],
             marker_radius: 0.0,
-            points: vec![(s.first_turn, 0.0), (s.planned_turns, 0.0)],
-        });
-    }
+            points,
+        },
+        // One point, not drawn: headroom above the data for the legend.
+        Series {
+            label: String::new(),
+            color: [255, 255, 255],
+            marker_radius: 0.0,
+            points: vec![(s.first_turn, top * 1.5 + 1.0)],
+        },
+    ];
     chart(
         &ChartSpec {
             width: CHART.0,
@@ -683,5 +689,22 @@ mod tests {
         assert_eq!(counts.last(), Some(&6), "{counts:?}");
         assert!(counts.contains(&8), "{counts:?}");
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn the_chart_shows_the_count_where_it_meets_the_papers_line() {
+        let (run, a, report) = eight_to_six(40.0);
+        let (mut s, _) = summarise(&run, &a, &report, true, 1).unwrap();
+        s.planned_turns = s.last_turn;
+        // From turn ~32 to 40 granrot's 6 lies on the paper's final 6: still drawn, in blue.
+        let img = count_chart(&s);
+        let blue_right = (img.width() * 9 / 10..img.width())
+            .flat_map(|x| (0..img.height()).map(move |y| (x, y)))
+            .filter(|&(x, y)| img.get(x, y) == Some([30, 90, 200]))
+            .count();
+        assert!(
+            blue_right > 10,
+            "{blue_right} blue pixels in the last tenth"
+        );
     }
 }
