@@ -5,11 +5,16 @@ use std::path::PathBuf;
 /// Everything that can go wrong while writing, reading or decoding a granrot file.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    #[error("{path}: {source}")]
+    /// The message carries the cause, so it is not also a `source` (which would print it
+    /// twice in an error chain).
+    #[error("{}: {cause}", path.display())]
     Io {
         path: PathBuf,
-        source: std::io::Error,
+        cause: std::io::Error,
     },
+    /// Another process holds the file's writer lock.
+    #[error("{}: {what}", path.display())]
+    Locked { path: PathBuf, what: String },
     #[error("MCAP: {0}")]
     Mcap(#[from] mcap::McapError),
     #[error("{path}: not an MCAP file")]

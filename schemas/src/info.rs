@@ -27,6 +27,8 @@ pub struct FileInfo {
     pub mean_frame_bytes: Option<f64>,
     /// `mean_frame_bytes / particle_count`.
     pub bytes_per_particle_per_frame: Option<f64>,
+    /// Corrupt chunks (every chunk is checked).
+    pub damage: Vec<crate::reader::Damage>,
 }
 
 /// Opens `path` and gathers a [`FileInfo`]; reads every frame message once (without decoding
@@ -48,6 +50,7 @@ pub fn summarize(path: impl AsRef<Path>) -> Result<FileInfo> {
         frame_bytes += raw?.data.len() as u64;
     }
     let mean_frame_bytes = (frames > 0).then(|| frame_bytes as f64 / frames as f64);
+    reader.verify();
     Ok(FileInfo {
         path: path.as_ref().to_owned(),
         file_size: reader.file_size(),
@@ -62,6 +65,7 @@ pub fn summarize(path: impl AsRef<Path>) -> Result<FileInfo> {
         span_turns,
         message_counts: reader.message_counts().clone(),
         mean_frame_bytes,
+        damage: reader.damage(),
     })
 }
 
@@ -78,6 +82,9 @@ impl fmt::Display for FileInfo {
                 "state       TRUNCATED (no summary; {} of {} bytes readable)",
                 self.readable_bytes, self.file_size
             )?;
+        }
+        for d in &self.damage {
+            writeln!(f, "damage      {d}")?;
         }
         writeln!(f, "run         {} (granrot {})", m.name, m.granrot_version)?;
         writeln!(

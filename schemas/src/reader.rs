@@ -4,8 +4,14 @@
 //! grow with the file. A complete file is indexed from its summary (chunk index with time bounds
 //! and channels, statistics, metadata and attachment indexes). A file without a valid summary, as
 //! left by a killed writer, is indexed by a linear scan that stops at the first record that is
-//! cut short or does not decode; everything before it is readable and
-//! [`RunReader::is_complete`] is false. Bad bytes give errors, never panics.
+//! cut short; everything before it is readable and [`RunReader::is_complete`] is false.
+//!
+//! A chunk that is corrupt (bad CRC, bad compression, a damaged record header) but framed
+//! within the file is skipped, not fatal: the chunks before and after it stay readable, and
+//! [`RunReader::damage`] lists it with its offset, the reason and the messages lost (from the
+//! message indexes). A file with a valid summary is complete even with damaged chunks; a
+//! damaged chunk is reported as corruption, never as truncation. Bad bytes give errors or
+//! [`Damage`], never panics.
 
 use std::borrow::Cow;
 use std::collections::{BTreeMap, BTreeSet, VecDeque};
@@ -39,6 +45,34 @@ pub struct RawMessage {
     pub data: Vec<u8>,
 }
 
+/// A corrupt chunk that the reader skipped.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Damage {
+    /// Byte offset of the chunk record in the file.
+    pub offset: u64,
+    /// What is wrong with it.
+    pub reason: String,
+    /// Messages it held, per topic, when the message indexes say (empty when unknown).
+    pub lost: BTreeMap<String, u64>,
+}
+
+impl std::fmt::Display for Damage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "corrupt chunk at byte {} ({}) skipped",
+            self.offset, self.reason
+        )?;
+        if self.lost.is_empty() {
+            write!(f, "; the messages it held are lost")
+        } else {
+            let total: u64 = self.lost.values().sum();
+            let per: Vec<String> = self.lost.iter().map(|(t, n)| format!("{n} {t}")).collect();
+            write!(f, "; {total} messages lost ({})", per.join(", "))
+        }
+    }
+}
+
 /// Where a chunk lives and what it holds.
 #[derive(Debug, Clone)]
 struct ChunkRef {
@@ -48,6 +82,8 @@ struct ChunkRef {
     end_time: u64,
     /// Channels with messages in the chunk, when known.
     channels: Option<BTreeSet<u16>>,
+    /// Offsets of the chunk's message index records, per channel (from the summary).
+    message_indexes: BTreeMap<u16, u64>,
 }
 
 /// The index built when a file is opened.
@@ -63,6 +99,8 @@ struct FileIndex {
     /// Bytes of the file that were understood (all of it for a complete file).
     readable: usize,
     complete: bool,
+    /// Corrupt chunks found while indexing.
+    damage: Vec<Damage>,
 }
 
 /// A granrot run file opened for reading.
@@ -73,6 +111,8 @@ pub struct RunReader {
     metadata: RunMetadata,
     run_toml: Option<String>,
     counts: BTreeMap<String, u64>,
+    /// Corrupt chunks found so far (at opening, or later when a chunk is first read).
+    damage: std::sync::Mutex<Vec<Damage>>,
 }
 
 impl std::fmt::Debug for RunReader {
@@ -90,9 +130,9 @@ impl RunReader {
     /// Opens and indexes a file; fails if it is not MCAP or lacks the `granrot.run` metadata.
     pub fn open(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref().to_owned();
-        let io = |source| Error::Io {
+        let io = |cause| Error::Io {
             path: path.clone(),
-            source,
+            cause,
         };
         let file = File::open(&path).map_err(io)?;
         // SAFETY: the map is read-only and granrot files are not modified once written; a file
@@ -121,6 +161,7 @@ impl RunReader {
                 *counts.entry(topic.clone()).or_default() += n;
             }
         }
+        let damage = std::sync::Mutex::new(index.damage.clone());
         Ok(Self {
             mmap,
             path,
@@ -128,7 +169,49 @@ impl RunReader {
             metadata,
             run_toml,
             counts,
+            damage,
         })
+    }
+
+    /// Corrupt chunks skipped so far: those found when the file was opened, and those found
+    /// since while reading (a chunk's CRC is only checked when it is decompressed). Tools
+    /// print them as warnings once their reading is done.
+    pub fn damage(&self) -> Vec<Damage> {
+        self.damage.lock().map(|d| d.clone()).unwrap_or_default()
+    }
+
+    /// Decompresses and checks every chunk, so that [`Self::damage`] lists all corrupt ones
+    /// (reading otherwise finds a chunk's damage only when it is first decompressed).
+    pub fn verify(&self) {
+        let none = BTreeSet::new();
+        for chunk in &self.index.chunks {
+            if let Err(e) = chunk_messages(&self.mmap, chunk, &none, 0, u64::MAX) {
+                self.note_damage(chunk, &e);
+            }
+        }
+    }
+
+    /// Notes a chunk found corrupt while reading (once per chunk).
+    fn note_damage(&self, chunk: &ChunkRef, e: &Error) {
+        let offset = (chunk.body.start - 9) as u64;
+        if let Ok(mut d) = self.damage.lock()
+            && !d.iter().any(|x| x.offset == offset)
+        {
+            let mut lost = BTreeMap::new();
+            for (channel, &at) in &chunk.message_indexes {
+                if let (Some(topic), Some(n)) = (
+                    self.index.topics.get(channel),
+                    message_index_len(&self.mmap, at),
+                ) {
+                    *lost.entry(topic.clone()).or_default() += n;
+                }
+            }
+            d.push(Damage {
+                offset,
+                reason: e.to_string(),
+                lost,
+            });
+        }
     }
 
     pub fn path(&self) -> &Path {
@@ -247,7 +330,13 @@ impl RunReader {
             if !chunk_may_hold(chunk, &channels, 0, u64::MAX) {
                 continue;
             }
-            let messages = chunk_messages(&self.mmap, chunk, &channels, 0, u64::MAX)?;
+            let messages = match chunk_messages(&self.mmap, chunk, &channels, 0, u64::MAX) {
+                Ok(m) => m,
+                Err(e) => {
+                    self.note_damage(chunk, &e);
+                    continue;
+                }
+            };
             if let Some(last) = messages.last() {
                 return decode_message(&last.data, "Checkpoint").map(Some);
             }
@@ -262,7 +351,14 @@ impl RunReader {
             if !chunk_may_hold(chunk, &channels, 0, before_ns) {
                 continue;
             }
-            for raw in chunk_messages(&self.mmap, chunk, &channels, 0, before_ns)? {
+            let messages = match chunk_messages(&self.mmap, chunk, &channels, 0, before_ns) {
+                Ok(m) => m,
+                Err(e) => {
+                    self.note_damage(chunk, &e);
+                    continue;
+                }
+            };
+            for raw in messages {
                 let frame: pb::ParticleFrame = decode_message(&raw.data, "ParticleFrame")?;
                 if frame.step == step && frame.codec() == pb::FrameCodec::Key {
                     return codec::decode_positions(&frame.data);
@@ -405,10 +501,8 @@ impl Iterator for RawMessages<'_> {
             }
             match chunk_messages(&self.reader.mmap, chunk, &self.channels, self.t0, self.t1) {
                 Ok(messages) => self.pending = messages.into(),
-                Err(e) => {
-                    self.done = true;
-                    return Some(Err(e));
-                }
+                // A corrupt chunk is skipped (and listed in `damage`); the rest is read.
+                Err(e) => self.reader.note_damage(chunk, &e),
             }
         }
     }
@@ -471,7 +565,16 @@ impl Iterator for Frames<'_> {
             Ok(raw) => raw,
             Err(e) => return Some(Err(e)),
         };
-        let frame = self.decode(raw);
+        let mut frame = self.decode(raw);
+        // A delta frame whose keyframe was in a corrupt chunk cannot be decoded: skip it
+        // (the chunk is listed in `damage`) and go on with the frames after it.
+        while matches!(&frame, Err(Error::Missing(what)) if what.starts_with("keyframe")) {
+            let raw = match self.messages.next()? {
+                Ok(raw) => raw,
+                Err(e) => return Some(Err(e)),
+            };
+            frame = self.decode(raw);
+        }
         if frame.is_err() {
             // A frame that does not decode ends the stream, like a bad chunk.
             self.messages.done = true;
@@ -492,6 +595,7 @@ fn index_from_summary(file: &[u8]) -> Option<FileIndex> {
         readable: file.len(),
         ..Default::default()
     };
+    let mut pending_lost: Vec<(usize, BTreeMap<u16, u64>)> = Vec::new();
     // Without any message index the writer did not emit them, and a chunk's channels are unknown;
     // with them, a chunk without any holds no messages.
     let indexed = summary
@@ -501,21 +605,48 @@ fn index_from_summary(file: &[u8]) -> Option<FileIndex> {
     for chunk in &summary.chunk_indexes {
         let start = usize::try_from(chunk.chunk_start_offset).ok()?;
         let end = start.checked_add(usize::try_from(chunk.chunk_length).ok()?)?;
-        if chunk.chunk_length < 9 || end > file.len() || file[start] != op::CHUNK {
+        if chunk.chunk_length < 9 || end > file.len() {
             return None;
         }
-        index.chunks.push(ChunkRef {
+        let chunk_ref = ChunkRef {
             body: start + 9..end,
             start_time: chunk.message_start_time,
             end_time: chunk.message_end_time,
             channels: indexed.then(|| chunk.message_index_offsets.keys().copied().collect()),
-        });
+            message_indexes: chunk.message_index_offsets.clone(),
+        };
+        // The summary says where the chunk is; a damaged record header there makes the
+        // chunk unreadable, not the file.
+        let header_ok = file[start] == op::CHUNK
+            && file
+                .get(start + 1..start + 9)
+                .map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")))
+                == Some(chunk.chunk_length - 9);
+        if header_ok {
+            index.chunks.push(chunk_ref);
+        } else {
+            index.damage.push(Damage {
+                offset: start as u64,
+                reason: "damaged chunk record header".into(),
+                lost: BTreeMap::new(),
+            });
+            pending_lost.push((index.damage.len() - 1, chunk_ref.message_indexes));
+        }
     }
     index.topics = summary
         .channels
         .iter()
         .map(|(&id, channel)| (id, channel.topic.clone()))
         .collect();
+    for (i, offsets) in pending_lost {
+        for (channel, at) in offsets {
+            if let (Some(topic), Some(n)) =
+                (index.topics.get(&channel), message_index_len(file, at))
+            {
+                *index.damage[i].lost.entry(topic.clone()).or_default() += n;
+            }
+        }
+    }
     let stats = summary.stats.as_ref()?;
     index.channel_counts = stats.channel_message_counts.clone();
     index.time_range =
@@ -539,6 +670,8 @@ fn linear_scan(file: &[u8]) -> FileIndex {
     let mut index = FileIndex::default();
     let mut pos = mcap::MAGIC.len();
     let mut readable = pos;
+    // The damage entry that message index records right after a corrupt chunk belong to.
+    let mut counting: Option<usize> = None;
     while let Some(head) = file.get(pos..pos + 9) {
         let opcode = head[0];
         let len = u64::from_le_bytes(head[1..9].try_into().expect("8 bytes"));
@@ -550,8 +683,35 @@ fn linear_scan(file: &[u8]) -> FileIndex {
             break;
         };
         let body = &file[pos + 9..end];
+        if opcode != op::MESSAGE_INDEX {
+            counting = None;
+        }
         let ok = match opcode {
-            op::CHUNK => scan_chunk(body, pos + 9..end, &mut index).is_ok(),
+            op::CHUNK => match scan_chunk(body, pos + 9..end, &mut index) {
+                Ok(()) => true,
+                // Framed within the file but corrupt inside: skip it, keep scanning; the
+                // message indexes that follow it say what it held. A chunk that cannot be
+                // the last one is damage; the last one may be a writer's unfinished chunk.
+                Err(e) if end < file.len() && next_is_record(file, end) => {
+                    index.damage.push(Damage {
+                        offset: pos as u64,
+                        reason: e.to_string(),
+                        lost: BTreeMap::new(),
+                    });
+                    counting = Some(index.damage.len() - 1);
+                    true
+                }
+                Err(_) => false,
+            },
+            op::MESSAGE_INDEX => {
+                if let (Some(i), Ok(Record::MessageIndex(mi))) =
+                    (counting, mcap::parse_record(opcode, body))
+                    && let Some(topic) = index.topics.get(&mi.channel_id).cloned()
+                {
+                    *index.damage[i].lost.entry(topic).or_default() += mi.records.len() as u64;
+                }
+                true
+            }
             op::SCHEMA | op::CHANNEL | op::METADATA | op::ATTACHMENT => {
                 match mcap::parse_record(opcode, body) {
                     Ok(record) => {
@@ -574,6 +734,35 @@ fn linear_scan(file: &[u8]) -> FileIndex {
     }
     index.readable = readable;
     index
+}
+
+/// Whether a plausible record header starts at `at` (a known opcode and a length that fits
+/// in the file): the sign that a corrupt chunk before it is damage, not a cut-off end.
+fn next_is_record(file: &[u8], at: usize) -> bool {
+    let Some(head) = file.get(at..at + 9) else {
+        return false;
+    };
+    let len = u64::from_le_bytes(head[1..9].try_into().expect("8 bytes"));
+    (0x01..=0x0f).contains(&head[0])
+        && usize::try_from(len)
+            .ok()
+            .and_then(|l| (at + 9).checked_add(l))
+            .is_some_and(|e| e <= file.len())
+}
+
+/// The number of entries of the message index record at `at`, if it decodes.
+fn message_index_len(file: &[u8], at: u64) -> Option<u64> {
+    let at = usize::try_from(at).ok()?;
+    let head = file.get(at..at.checked_add(9)?)?;
+    if head[0] != op::MESSAGE_INDEX {
+        return None;
+    }
+    let len = usize::try_from(u64::from_le_bytes(head[1..9].try_into().ok()?)).ok()?;
+    let body = file.get(at + 9..(at + 9).checked_add(len)?)?;
+    match mcap::parse_record(op::MESSAGE_INDEX, body).ok()? {
+        Record::MessageIndex(mi) => Some(mi.records.len() as u64),
+        _ => None,
+    }
 }
 
 /// Records the parts of a top-level or in-chunk record that the index keeps.
@@ -628,6 +817,7 @@ fn scan_chunk(body: &[u8], range: Range<usize>, index: &mut FileIndex) -> Result
         start_time,
         end_time,
         channels: Some(counts.keys().copied().collect()),
+        message_indexes: BTreeMap::new(),
     });
     for (channel, n) in counts {
         *index.channel_counts.entry(channel).or_default() += n;

@@ -11,6 +11,13 @@
 //! the writer instead flushes the open chunk but leaves the file without its summary, and the
 //! reader reports it as truncated.
 //!
+//! **One writer per file.** The writer holds an advisory exclusive lock (`flock`) on the file
+//! for as long as it writes; [`lock_output`] takes it, so a second writer (another
+//! `granrot-sim -o` of the same file, by any path) is refused with [`Error::Locked`] before it
+//! truncates anything, and [`being_written`] tells readers and `--resume` that a file is not
+//! finished. The kernel drops the lock when the process ends, however it ends (SIGKILL and
+//! crashes included), so no stale lock is ever left behind.
+//!
 //! ```no_run
 //! # use std::sync::atomic::{AtomicBool, Ordering};
 //! # use schemas::{RunMetadata, RunWriter, WriterOptions};
@@ -105,14 +112,83 @@ pub struct RunWriter {
 }
 
 fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
-    move |source| Error::Io {
+    move |cause| Error::Io {
         path: path.to_owned(),
-        source,
+        cause,
     }
 }
 
 fn bad_input(msg: String) -> Error {
     Error::Input(msg)
+}
+
+/// An MCAP error, with the file's path and the OS's reason when it is an I/O error (a full
+/// disk reads "No space left on device", not only "I/O error from writing").
+fn mcap_error(path: &Path, e: mcap::McapError) -> Error {
+    match e {
+        mcap::McapError::Io(cause) => Error::Io {
+            path: path.to_owned(),
+            cause,
+        },
+        other => Error::Mcap(other),
+    }
+}
+
+/// An output file opened for writing and locked against other writers, not yet truncated:
+/// a caller can take it before long preparations and hand it to [`RunWriter::create_locked`]
+/// (so a refused second writer costs nothing and destroys nothing).
+#[derive(Debug)]
+pub struct LockedOutput {
+    file: File,
+    path: PathBuf,
+    /// Whether the file did not exist before (so a caller that gives up removes it).
+    pub created: bool,
+}
+
+impl LockedOutput {
+    /// Gives up before writing: removes the file if this lock created it, else leaves the
+    /// earlier content as it was.
+    pub fn abandon(self) {
+        if self.created {
+            let _ = std::fs::remove_file(&self.path);
+        }
+    }
+}
+
+/// Opens `path` for writing (creating it if missing, never truncating) and takes the
+/// writer's exclusive lock; [`Error::Locked`] if another process is writing it.
+pub fn lock_output(path: impl AsRef<Path>) -> Result<LockedOutput> {
+    let path = path.as_ref().to_owned();
+    let created = !path.exists();
+    let file = std::fs::OpenOptions::new()
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(&path)
+        .map_err(io_error(&path))?;
+    match file.try_lock() {
+        Ok(()) => Ok(LockedOutput {
+            file,
+            path,
+            created,
+        }),
+        Err(std::fs::TryLockError::WouldBlock) => Err(Error::Locked {
+            path,
+            what:
+                "another process is writing this file; wait for it to end or choose another output"
+                    .into(),
+        }),
+        Err(std::fs::TryLockError::Error(e)) => Err(io_error(&path)(e)),
+    }
+}
+
+/// Whether another process holds the writer's lock on `path` (a run still being recorded).
+/// False for files that cannot be opened.
+pub fn being_written(path: impl AsRef<Path>) -> bool {
+    match File::open(path.as_ref()) {
+        Ok(f) => matches!(f.try_lock_shared(), Err(std::fs::TryLockError::WouldBlock)),
+        Err(_) => false,
+    }
 }
 
 impl RunWriter {
@@ -124,12 +200,55 @@ impl RunWriter {
         metadata: &RunMetadata,
         run_toml: &str,
     ) -> Result<Self> {
-        let path = path.as_ref().to_owned();
+        Self::create_locked(lock_output(path)?, options, metadata, run_toml)
+    }
+
+    /// As [`RunWriter::create`], in a file already locked by [`lock_output`]. If writing the
+    /// header fails (a full disk, say), the file is removed rather than left empty or cut.
+    pub fn create_locked(
+        out: LockedOutput,
+        options: WriterOptions,
+        metadata: &RunMetadata,
+        run_toml: &str,
+    ) -> Result<Self> {
+        let path = out.path.clone();
+        let removing = |e: Error| {
+            let _ = std::fs::remove_file(&path);
+            e
+        };
         if options.keyframe_interval == 0 {
+            out.abandon();
             return Err(bad_input("keyframe_interval must be at least 1".into()));
         }
-        let metadata_map = metadata.to_map()?;
-        let file = File::create(&path).map_err(io_error(&path))?;
+        let metadata_map = match metadata.to_map() {
+            Ok(m) => m,
+            Err(e) => {
+                out.abandon();
+                return Err(e);
+            }
+        };
+        let file = out.file;
+        file.set_len(0).map_err(io_error(&path)).map_err(removing)?;
+        Self::start(
+            file,
+            path.clone(),
+            options,
+            metadata,
+            &metadata_map,
+            run_toml,
+        )
+        .map_err(removing)
+    }
+
+    fn start(
+        file: File,
+        path: PathBuf,
+        options: WriterOptions,
+        metadata: &RunMetadata,
+        metadata_map: &BTreeMap<String, String>,
+        run_toml: &str,
+    ) -> Result<Self> {
+        let with_path = |e: mcap::McapError| mcap_error(&path, e);
         let mut mcap = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .compression_level(options.compression_level)
@@ -138,7 +257,8 @@ impl RunWriter {
             .chunk_size(Some(options.chunk_size))
             .profile("")
             .library(format!("granrot-schemas {}", env!("CARGO_PKG_VERSION")))
-            .create(BufWriter::new(file))?;
+            .create(BufWriter::new(file))
+            .map_err(with_path)?;
 
         let mut granrot_channel = |name: &str, topic: &str| -> Result<u16> {
             let schema =
@@ -163,16 +283,18 @@ impl RunWriter {
 
         mcap.write_metadata(&mcap::records::Metadata {
             name: topics::RUN_METADATA.into(),
-            metadata: metadata_map,
-        })?;
+            metadata: metadata_map.clone(),
+        })
+        .map_err(with_path)?;
         mcap.attach(&mcap::Attachment {
             log_time: 0,
             create_time: 0,
             name: topics::RUN_TOML.into(),
             media_type: topics::RUN_TOML_MEDIA_TYPE.into(),
             data: Cow::Borrowed(run_toml.as_bytes()),
-        })?;
-        mcap.flush()?;
+        })
+        .map_err(with_path)?;
+        mcap.flush().map_err(with_path)?;
 
         Ok(Self {
             mcap: Some(mcap),
@@ -214,7 +336,10 @@ impl RunWriter {
             log_time: time_to_ns(time),
             publish_time: time_to_ns(time),
         };
-        self.mcap()?.write_to_known_channel(&header, data)?;
+        let path = self.path.clone();
+        self.mcap()?
+            .write_to_known_channel(&header, data)
+            .map_err(|e| mcap_error(&path, e))?;
         if let Some(interval) = self.options.flush_interval
             && self.last_flush.elapsed() >= interval
         {
@@ -360,7 +485,8 @@ impl RunWriter {
 
     /// Closes the open chunk and flushes it to the operating system.
     pub fn flush(&mut self) -> Result<()> {
-        self.mcap()?.flush()?;
+        let path = self.path.clone();
+        self.mcap()?.flush().map_err(|e| mcap_error(&path, e))?;
         self.last_flush = Instant::now();
         Ok(())
     }
@@ -369,10 +495,10 @@ impl RunWriter {
     /// file to disk.
     pub fn finish(mut self) -> Result<()> {
         let mut mcap = self.mcap.take().ok_or(Error::Finished)?;
-        mcap.finish()?;
+        mcap.finish().map_err(|e| mcap_error(&self.path, e))?;
         let file = mcap.into_inner().into_inner().map_err(|e| Error::Io {
             path: self.path.clone(),
-            source: e.into_error(),
+            cause: e.into_error(),
         })?;
         file.sync_all().map_err(io_error(&self.path))
     }

@@ -6,6 +6,7 @@ use std::io::Write;
 use std::process::ExitCode;
 
 use crate::bands::BandParams;
+use crate::error::ToolsError;
 use crate::tracking::TrackerParams;
 
 /// Options of band detection and tracking (lengths in small-particle diameters, times in
@@ -13,27 +14,27 @@ use crate::tracking::TrackerParams;
 #[derive(Clone, Debug, clap::Args)]
 pub struct TrackerArgs {
     /// Length of the time windows whose mean profile is analysed, turns (0 = every snapshot).
-    #[arg(long, default_value_t = 1.0, value_name = "TURNS")]
+    #[arg(value_parser = finite, allow_hyphen_values = true, long, default_value_t = 1.0, value_name = "TURNS")]
     pub window: f64,
     /// How long the band pattern must keep differing from the accepted one before the change
     /// is accepted, turns.
-    #[arg(long, default_value_t = 5.0, value_name = "TURNS")]
+    #[arg(value_parser = finite, allow_hyphen_values = true, long, default_value_t = 5.0, value_name = "TURNS")]
     pub persistence: f64,
     /// Length of the axial smoothing window, small-particle diameters.
-    #[arg(long, default_value_t = 3.0, value_name = "LENGTH")]
+    #[arg(value_parser = finite, allow_hyphen_values = true, long, default_value_t = 3.0, value_name = "LENGTH")]
     pub smoothing: f64,
     /// Least difference in mean smoothed small-particle volume fraction between a band and
     /// each neighbour.
-    #[arg(long, default_value_t = 0.2, value_name = "FRACTION")]
+    #[arg(value_parser = finite, allow_hyphen_values = true, long, default_value_t = 0.2, value_name = "FRACTION")]
     pub threshold: f64,
     /// Least band width, small-particle diameters.
-    #[arg(long, default_value_t = 3.0, value_name = "LENGTH")]
+    #[arg(value_parser = finite, allow_hyphen_values = true, long, default_value_t = 3.0, value_name = "LENGTH")]
     pub min_width: f64,
     /// Number of samples of the band count, wavelength and band states over the run.
     #[arg(long, default_value_t = 400, value_name = "N")]
     pub samples: usize,
     /// Length of the windows over which the pattern's drift speed is fitted, turns.
-    #[arg(long, default_value_t = 100.0, value_name = "TURNS")]
+    #[arg(value_parser = finite, allow_hyphen_values = true, long, default_value_t = 100.0, value_name = "TURNS")]
     pub drift_window: f64,
 }
 
@@ -91,14 +92,46 @@ pub fn parse<T: clap::Parser>() -> T {
     }
 }
 
+/// A request refused before any work (exit code 2).
+pub fn usage(msg: impl Into<String>) -> ToolsError {
+    ToolsError::Usage(msg.into())
+}
+
+/// Parses a number that must be finite: `inf`, `NaN` and the like are refused with a
+/// one-line reason (they would otherwise pick turn 0 or an empty range silently).
+pub fn finite(s: &str) -> Result<f64, String> {
+    let x: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}` is not a number"))?;
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(format!("`{s}` is not a finite number"))
+    }
+}
+
 /// Exit status of a tool: errors are printed on one line, prefixed with the tool's name.
-pub fn finish<E: Display>(tool: &str, result: Result<(), E>) -> ExitCode {
+/// Requests refused before any work ([`ToolsError::Usage`], an invalid parameter) exit with
+/// 2, like usage errors; failures while working exit with 1.
+pub fn finish<E>(tool: &str, result: Result<(), E>) -> ExitCode
+where
+    E: Display + AsRef<dyn std::error::Error + Send + Sync + 'static>,
+{
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             let msg = format!("{e:#}").replace('\n', " ");
             eprintln!("{tool}: error: {msg}");
-            ExitCode::FAILURE
+            let refused = matches!(
+                e.as_ref().downcast_ref::<ToolsError>(),
+                Some(ToolsError::Usage(_) | ToolsError::InvalidParameter { .. })
+            );
+            if refused {
+                ExitCode::from(2)
+            } else {
+                ExitCode::FAILURE
+            }
         }
     }
 }

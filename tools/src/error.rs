@@ -11,13 +11,17 @@ pub enum ToolsError {
     /// A parameter is outside the range where the method is defined.
     #[error("invalid parameter {name}: {reason}")]
     InvalidParameter { name: &'static str, reason: String },
-    /// Reading or writing a file failed.
-    #[error("{path}: {source}")]
+    /// Reading or writing a file failed (the message carries the cause, so it is not also
+    /// a `source`, which would print it twice in an error chain).
+    #[error("{}: {cause}", path.display())]
     Io {
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        cause: std::io::Error,
     },
+    /// A request refused before any work: a missing input, an output that would destroy an
+    /// input or cannot be written, a parameter out of range. Tools exit with code 2.
+    #[error("{0}")]
+    Usage(String),
     /// PNG encoding failed.
     #[error("PNG encoding failed: {0}")]
     Png(#[from] png::EncodingError),

@@ -13,8 +13,6 @@ mod npz;
 mod text;
 mod vtk;
 
-use std::fs::File;
-use std::io::{BufWriter, Seek, Write};
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
@@ -284,99 +282,49 @@ pub fn export(
     })
 }
 
-pub(crate) fn io_err(path: &Path, source: std::io::Error) -> ToolsError {
+pub(crate) fn io_err(path: &Path, cause: std::io::Error) -> ToolsError {
     ToolsError::Io {
         path: path.to_path_buf(),
-        source,
+        cause,
     }
 }
 
-/// A file written in a stream and put in place only on [`AtomicFile::commit`]: the
-/// streaming counterpart of [`crate::output::write_atomic`]. Dropped uncommitted, the
-/// temporary file is removed and the target left as it was.
-pub(crate) struct AtomicFile {
-    target: PathBuf,
-    tmp: PathBuf,
-    file: Option<BufWriter<File>>,
-}
+pub(crate) use crate::output::AtomicFile;
 
-impl AtomicFile {
-    pub fn create(target: &Path) -> Result<AtomicFile> {
-        let dir = match target.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d,
-            _ => Path::new("."),
-        };
-        let name = target.file_name().ok_or_else(|| {
-            ToolsError::InvalidInput(format!("{} is not a file path", target.display()))
-        })?;
-        let tmp = dir.join(format!(
-            ".{}.tmp-{}",
-            name.to_string_lossy(),
-            std::process::id()
-        ));
-        let file = File::create(&tmp).map_err(|e| io_err(target, e))?;
-        Ok(AtomicFile {
-            target: target.to_path_buf(),
-            tmp,
-            file: Some(BufWriter::with_capacity(1 << 20, file)),
-        })
-    }
-
-    pub fn path(&self) -> &Path {
-        &self.target
-    }
-
-    pub fn writer(&mut self) -> &mut BufWriter<File> {
-        self.file.as_mut().expect("open until commit")
-    }
-
-    /// Writes bytes; errors name the target file.
-    pub fn write_all(&mut self, bytes: &[u8]) -> Result<()> {
-        let target = self.target.clone();
-        self.writer()
-            .write_all(bytes)
-            .map_err(|e| io_err(&target, e))
-    }
-
-    /// Overwrites bytes at `offset` (before the end), then returns to the end.
-    pub fn patch(&mut self, offset: u64, bytes: &[u8]) -> Result<()> {
-        let target = self.target.clone();
-        let w = self.writer();
-        (|| {
-            let end = w.stream_position()?;
-            w.seek(std::io::SeekFrom::Start(offset))?;
-            w.write_all(bytes)?;
-            w.seek(std::io::SeekFrom::Start(end))?;
-            Ok(())
-        })()
-        .map_err(|e| io_err(&target, e))
-    }
-
-    pub fn position(&mut self) -> Result<u64> {
-        let target = self.target.clone();
-        self.writer()
-            .stream_position()
-            .map_err(|e| io_err(&target, e))
-    }
-
-    pub fn commit(mut self) -> Result<PathBuf> {
-        let w = self.file.take().expect("open until commit");
-        let result = (|| {
-            let f = w.into_inner().map_err(|e| e.into_error())?;
-            f.sync_all()?;
-            std::fs::rename(&self.tmp, &self.target)
-        })();
-        result.map_err(|e| io_err(&self.target, e))?;
-        Ok(self.target.clone())
-    }
-}
-
-impl Drop for AtomicFile {
-    fn drop(&mut self) {
-        if self.file.take().is_some() {
-            let _ = std::fs::remove_file(&self.tmp);
+/// Checks a VTK output folder before any work: it may exist (as a folder) or not; its
+/// parent must take new entries; the input must not be inside it under a name the export
+/// writes (`run.pvd`, `frame_NNNNNN.vtp`).
+pub fn check_vtk_output(input: &Path, dir: &Path) -> Result<()> {
+    match std::fs::metadata(dir) {
+        Ok(m) if !m.is_dir() => {
+            return Err(ToolsError::Usage(format!(
+                "{} exists and is not a folder: vtk writes a folder of files",
+                dir.display()
+            )));
+        }
+        Ok(_) => crate::output::check_dir_writable(dir, dir)?,
+        Err(_) => {
+            let parent = match dir.parent() {
+                Some(p) if !p.as_os_str().is_empty() => p,
+                _ => Path::new("."),
+            };
+            crate::output::check_dir_writable(parent, dir)?
         }
     }
+    if let (Ok(inside), Some(name)) = (
+        std::fs::canonicalize(input).map(|p| p.parent().map(Path::to_path_buf)),
+        input.file_name().and_then(|n| n.to_str()),
+    ) && inside.is_some()
+        && inside == std::fs::canonicalize(dir).ok()
+        && (name == vtk::COLLECTION || (name.starts_with("frame_") && name.ends_with(".vtp")))
+    {
+        return Err(ToolsError::Usage(format!(
+            "the input {} would be overwritten by the export into {}",
+            input.display(),
+            dir.display()
+        )));
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -1,40 +1,298 @@
-//! Writing results: whole files replaced atomically, so that a failed or interrupted tool
-//! never leaves a half-written output behind.
+//! Writing results without losing anything a user already had.
+//!
+//! - A regular file (or nothing) at the target is replaced atomically: the output is written
+//!   to a temporary file beside it and renamed over it only once complete and synced, so a
+//!   failed or interrupted tool leaves the old file (or no file) behind, never half of one;
+//!   the temporary file is removed on every failure path.
+//! - A symbolic link is written *through*: its final target is replaced, the link kept.
+//! - Anything else at the target (a device such as `/dev/null`, a FIFO) is written into
+//!   directly, as `cp` or a shell redirection would.
+//! - [`check_outputs`] refuses, before any work, an output that is one of the inputs by any
+//!   path (the same file through `./`, a symlink or a hard link) and an output whose folder
+//!   is missing or not writable.
 
-use std::io::Write;
-use std::path::Path;
+use std::fs::File;
+use std::io::{BufWriter, Seek, Write};
+use std::path::{Path, PathBuf};
 
 use crate::error::{Result, ToolsError};
 
-/// Writes `bytes` to `path` through a temporary file in the same directory, renamed over
-/// the target only once everything was written and synced.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let io = |source| ToolsError::Io {
+fn io_err(path: &Path, cause: std::io::Error) -> ToolsError {
+    ToolsError::Io {
         path: path.to_path_buf(),
-        source,
-    };
-    let dir = match path.parent() {
+        cause,
+    }
+}
+
+/// Follows symbolic links from `path` to the path that is finally written (which may not
+/// exist yet: a dangling link is written through to its target, as `cp` does).
+pub fn resolve_links(path: &Path) -> Result<PathBuf> {
+    let mut p = path.to_path_buf();
+    for _ in 0..40 {
+        match std::fs::symlink_metadata(&p) {
+            Ok(m) if m.file_type().is_symlink() => {
+                let target = std::fs::read_link(&p).map_err(|e| io_err(&p, e))?;
+                p = if target.is_absolute() {
+                    target
+                } else {
+                    p.parent().unwrap_or(Path::new(".")).join(target)
+                };
+            }
+            _ => return Ok(p),
+        }
+    }
+    Err(ToolsError::Usage(format!(
+        "{}: too many levels of symbolic links",
+        path.display()
+    )))
+}
+
+/// Whether `a` and `b` name the same existing file (same device and inode).
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (std::fs::metadata(a), std::fs::metadata(b)) {
+        (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
+        _ => false,
+    }
+}
+
+fn parent_dir(path: &Path) -> &Path {
+    match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
-    };
-    let name = path.file_name().ok_or_else(|| {
-        ToolsError::InvalidInput(format!("{} is not a file path", path.display()))
-    })?;
-    let tmp = dir.join(format!(
-        ".{}.tmp-{}",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
     }
-    result.map_err(io)
+}
+
+/// Checks, before any work, that every input is a readable file and that writing `outputs`
+/// cannot destroy an input and can succeed as far as the folders go. Every refusal is a
+/// [`ToolsError::Usage`] (exit code 2).
+pub fn check_outputs(inputs: &[&Path], outputs: &[&Path]) -> Result<()> {
+    for input in inputs {
+        check_input(input)?;
+    }
+    for out in outputs {
+        for input in inputs {
+            if same_file(out, input) {
+                return Err(ToolsError::Usage(format!(
+                    "output {} is the input {}: choose another output path",
+                    out.display(),
+                    input.display()
+                )));
+            }
+        }
+        let target = resolve_links(out)?;
+        if let Ok(m) = std::fs::metadata(&target)
+            && !m.is_file()
+        {
+            if m.is_dir() {
+                return Err(ToolsError::Usage(format!(
+                    "output {} is a directory: give a file path",
+                    out.display()
+                )));
+            }
+            // A device or FIFO is written into; nothing to check in its folder.
+            continue;
+        }
+        check_dir_writable(parent_dir(&target), out)?;
+    }
+    Ok(())
+}
+
+/// Checks that `input` exists and is a regular file (a directory or a missing path is a
+/// usage error with one clear reason).
+pub fn check_input(input: &Path) -> Result<()> {
+    match std::fs::metadata(input) {
+        Ok(m) if m.is_dir() => Err(ToolsError::Usage(format!(
+            "{} is a directory, not a run file",
+            input.display()
+        ))),
+        Ok(_) => Ok(()),
+        Err(e) => Err(ToolsError::Usage(format!(
+            "cannot open {}: {}",
+            input.display(),
+            e
+        ))),
+    }
+}
+
+/// Checks that a folder an output goes into exists and accepts new files, by creating and
+/// removing a probe file (permission bits alone say nothing for root or read-only mounts).
+pub fn check_dir_writable(dir: &Path, out: &Path) -> Result<()> {
+    match std::fs::metadata(dir) {
+        Ok(m) if m.is_dir() => {}
+        Ok(_) => {
+            return Err(ToolsError::Usage(format!(
+                "cannot write {}: {} is not a folder",
+                out.display(),
+                dir.display()
+            )));
+        }
+        Err(e) => {
+            return Err(ToolsError::Usage(format!(
+                "cannot write {}: folder {}: {}",
+                out.display(),
+                dir.display(),
+                e
+            )));
+        }
+    }
+    let probe = dir.join(format!(".granrot-probe-{}", std::process::id()));
+    match std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&probe)
+    {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+            Ok(())
+        }
+        Err(e) => Err(ToolsError::Usage(format!(
+            "cannot write {} in folder {}: {}",
+            out.display(),
+            dir.display(),
+            e
+        ))),
+    }
+}
+
+enum Mode {
+    /// A temporary file beside `target`, renamed over it on commit.
+    Replace { tmp: PathBuf },
+    /// `target` is a device or FIFO: written into directly.
+    Direct,
+}
+
+/// A file written in a stream and put in place only on [`AtomicFile::commit`] (see the
+/// module docs for symlinks and devices). Dropped uncommitted, the temporary file is
+/// removed and the target left as it was.
+pub struct AtomicFile {
+    /// The path the user gave (named in errors).
+    shown: PathBuf,
+    /// The file finally written (symlinks resolved).
+    target: PathBuf,
+    mode: Mode,
+    file: Option<BufWriter<File>>,
+}
+
+impl AtomicFile {
+    pub fn create(path: &Path) -> Result<AtomicFile> {
+        let target = resolve_links(path)?;
+        let existing = std::fs::metadata(&target).ok();
+        let (mode, file) = match &existing {
+            Some(m) if !m.is_file() && !m.is_dir() => {
+                let f = std::fs::OpenOptions::new()
+                    .write(true)
+                    .open(&target)
+                    .map_err(|e| io_err(path, e))?;
+                (Mode::Direct, f)
+            }
+            Some(m) if m.is_dir() => {
+                return Err(ToolsError::Usage(format!(
+                    "output {} is a directory: give a file path",
+                    path.display()
+                )));
+            }
+            _ => {
+                let name = target.file_name().ok_or_else(|| {
+                    ToolsError::Usage(format!("{} is not a file path", path.display()))
+                })?;
+                let tmp = parent_dir(&target).join(format!(
+                    ".{}.tmp-{}",
+                    name.to_string_lossy(),
+                    std::process::id()
+                ));
+                let f = File::create(&tmp).map_err(|e| io_err(path, e))?;
+                // A replaced file keeps its permissions.
+                if let Some(m) = &existing {
+                    let _ = f.set_permissions(m.permissions());
+                }
+                (Mode::Replace { tmp }, f)
+            }
+        };
+        Ok(AtomicFile {
+            shown: path.to_path_buf(),
+            target,
+            mode,
+            file: Some(BufWriter::with_capacity(1 << 20, file)),
+        })
+    }
+
+    /// The path as given.
+    pub fn path(&self) -> &Path {
+        &self.shown
+    }
+
+    pub fn writer(&mut self) -> &mut BufWriter<File> {
+        self.file.as_mut().expect("open until commit")
+    }
+
+    /// Writes bytes; errors name the target file.
+    pub fn write_all(&mut self, bytes: &[u8]) -> Result<()> {
+        let shown = self.shown.clone();
+        self.writer()
+            .write_all(bytes)
+            .map_err(|e| io_err(&shown, e))
+    }
+
+    /// Overwrites bytes at `offset` (before the end), then returns to the end.
+    pub fn patch(&mut self, offset: u64, bytes: &[u8]) -> Result<()> {
+        let shown = self.shown.clone();
+        let w = self.writer();
+        (|| {
+            let end = w.stream_position()?;
+            w.seek(std::io::SeekFrom::Start(offset))?;
+            w.write_all(bytes)?;
+            w.seek(std::io::SeekFrom::Start(end))?;
+            Ok(())
+        })()
+        .map_err(|e| io_err(&shown, e))
+    }
+
+    pub fn position(&mut self) -> Result<u64> {
+        let shown = self.shown.clone();
+        self.writer()
+            .stream_position()
+            .map_err(|e| io_err(&shown, e))
+    }
+
+    /// Flushes, syncs and puts the file in place; returns the path as given.
+    pub fn commit(mut self) -> Result<PathBuf> {
+        let w = self.file.take().expect("open until commit");
+        let result = (|| {
+            let f = w.into_inner().map_err(|e| e.into_error())?;
+            match &self.mode {
+                Mode::Replace { tmp } => {
+                    f.sync_all()?;
+                    std::fs::rename(tmp, &self.target)
+                }
+                // Devices need not support fsync; the data was handed over by the flush.
+                Mode::Direct => Ok(()),
+            }
+        })();
+        if let (Err(_), Mode::Replace { tmp }) = (&result, &self.mode) {
+            let _ = std::fs::remove_file(tmp);
+        }
+        result.map_err(|e| io_err(&self.shown, e))?;
+        Ok(self.shown.clone())
+    }
+}
+
+impl Drop for AtomicFile {
+    fn drop(&mut self) {
+        if self.file.take().is_some()
+            && let Mode::Replace { tmp } = &self.mode
+        {
+            let _ = std::fs::remove_file(tmp);
+        }
+    }
+}
+
+/// Writes `bytes` to `path` as [`AtomicFile`] does: replaced atomically, written through
+/// symlinks, written into devices.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let mut f = AtomicFile::create(path)?;
+    f.write_all(bytes)?;
+    f.commit().map(|_| ())
 }
 
 /// Formats an optional number for CSV (empty when absent or not finite).
@@ -49,10 +307,17 @@ pub fn csv_num(v: Option<f64>, decimals: usize) -> String {
 mod tests {
     use super::*;
 
+    fn scratch(name: &str) -> PathBuf {
+        let dir =
+            std::env::temp_dir().join(format!("granrot-output-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
     #[test]
     fn replaces_the_whole_file() {
-        let dir = std::env::temp_dir().join(format!("granrot-output-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let dir = scratch("replace");
         let p = dir.join("out.txt");
         write_atomic(&p, b"first, longer content").unwrap();
         write_atomic(&p, b"second").unwrap();
@@ -60,6 +325,79 @@ mod tests {
         // No temporary file is left.
         assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn writes_through_a_symlink_and_keeps_it() {
+        let dir = scratch("link");
+        let real = dir.join("real.txt");
+        let link = dir.join("link.txt");
+        std::fs::write(&real, b"old").unwrap();
+        std::os::unix::fs::symlink("real.txt", &link).unwrap();
+        write_atomic(&link, b"new").unwrap();
+        assert!(
+            std::fs::symlink_metadata(&link)
+                .unwrap()
+                .file_type()
+                .is_symlink()
+        );
+        assert_eq!(std::fs::read(&real).unwrap(), b"new");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn writes_into_a_device_without_replacing_it() {
+        write_atomic(Path::new("/dev/null"), b"discarded").unwrap();
+        use std::os::unix::fs::FileTypeExt;
+        assert!(
+            std::fs::metadata("/dev/null")
+                .unwrap()
+                .file_type()
+                .is_char_device()
+        );
+    }
+
+    #[test]
+    fn a_failed_stream_leaves_no_temporary_file_and_the_old_content() {
+        let dir = scratch("drop");
+        let p = dir.join("out.txt");
+        std::fs::write(&p, b"kept").unwrap();
+        {
+            let mut f = AtomicFile::create(&p).unwrap();
+            f.write_all(b"half").unwrap();
+            // dropped without commit
+        }
+        assert_eq!(std::fs::read(&p).unwrap(), b"kept");
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn outputs_that_are_inputs_by_any_path_are_refused() {
+        let dir = scratch("guard");
+        let input = dir.join("run.mcap");
+        std::fs::write(&input, b"x").unwrap();
+        let dotted = dir.join(".").join("run.mcap");
+        let link = dir.join("link.mcap");
+        let hard = dir.join("hard.mcap");
+        std::os::unix::fs::symlink(&input, &link).unwrap();
+        std::fs::hard_link(&input, &hard).unwrap();
+        for out in [&input, &dotted, &link, &hard] {
+            let e = check_outputs(&[&input], &[out]).unwrap_err();
+            assert!(matches!(e, ToolsError::Usage(_)), "{e}");
+        }
+        assert!(check_outputs(&[&input], &[&dir.join("other.png")]).is_ok());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn missing_folders_and_inputs_are_usage_errors() {
+        let e = check_outputs(&[], &[Path::new("/nonexistent-granrot-dir/x.png")]).unwrap_err();
+        assert!(matches!(e, ToolsError::Usage(_)), "{e}");
+        let e = check_input(Path::new("/nonexistent-granrot-run.mcap")).unwrap_err();
+        assert!(e.to_string().contains("No such file"), "{e}");
+        let e = check_input(Path::new("/tmp")).unwrap_err();
+        assert!(e.to_string().contains("is a directory"), "{e}");
     }
 
     #[test]

@@ -42,6 +42,19 @@ impl Recording {
         self.reader.metadata()
     }
 
+    /// Corrupt chunks skipped while reading (see [`schemas::reader::Damage`]).
+    pub fn damage(&self) -> Vec<schemas::reader::Damage> {
+        self.reader.damage()
+    }
+
+    /// Prints one warning line per corrupt chunk skipped so far, on stderr: the result is
+    /// still written, but the user learns which part of the run it lacks.
+    pub fn warn_damage(&self, tool: &str) {
+        for d in self.damage() {
+            eprintln!("{tool}: warning: {}: {d}", self.reader.path().display());
+        }
+    }
+
     /// False for a file cut short (readable up to its last complete chunk).
     pub fn is_complete(&self) -> bool {
         self.reader.is_complete()

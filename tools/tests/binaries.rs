@@ -269,7 +269,14 @@ fn errors_are_one_line_and_write_nothing() {
         ("info", vec![s(&bad)]),
     ] {
         let out = tool(t, &args);
-        assert_eq!(out.status.code(), Some(1), "{t}");
+        // A missing input is refused before any work (2); a file that does not decode
+        // fails while reading (1).
+        let code = if args[0].starts_with("/nonexistent") {
+            2
+        } else {
+            1
+        };
+        assert_eq!(out.status.code(), Some(code), "{t}");
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(err.lines().count(), 1, "{t}: {err}");
         assert!(err.starts_with(&format!("granrot-{t}: error: ")), "{err}");

@@ -47,6 +47,7 @@ struct Args {
 }
 
 fn run(args: Args) -> Result<()> {
+    tools::output::check_outputs(&[&args.run], &[])?;
     let rec = Recording::open(&args.run)?;
     let grid = rec
         .slice_grid()?
@@ -70,6 +71,7 @@ fn run(args: Args) -> Result<()> {
         human(&rec, &report)
     };
     cli::print(&text)?;
+    rec.warn_damage("granrot-bands");
     Ok(())
 }
 

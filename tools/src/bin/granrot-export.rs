@@ -40,10 +40,10 @@ struct Args {
     #[arg(short, long, value_name = "OUT")]
     output: PathBuf,
     /// First turn exported (default: the first frame).
-    #[arg(long = "from", value_name = "TURN")]
+    #[arg(value_parser = cli::finite, allow_hyphen_values = true, long = "from", value_name = "TURN")]
     from_turn: Option<f64>,
     /// Last turn exported (default: the last frame).
-    #[arg(long = "until", value_name = "TURN")]
+    #[arg(value_parser = cli::finite, allow_hyphen_values = true, long = "until", value_name = "TURN")]
     until_turn: Option<f64>,
     /// Keep every n-th frame of the turn range.
     #[arg(long, default_value_t = 1, value_name = "N")]
@@ -57,6 +57,14 @@ struct Args {
 }
 
 fn run(args: Args) -> Result<()> {
+    if args.format == Format::Vtk {
+        // A folder of frame files: the folder's own folder must take it, and no input may be
+        // the folder or one of the files it will hold.
+        tools::output::check_outputs(&[&args.run], &[])?;
+        tools::export::check_vtk_output(&args.run, &args.output)?;
+    } else {
+        tools::output::check_outputs(&[&args.run], &[&args.output])?;
+    }
     let rec = Recording::open(&args.run)?;
     let selection = Selection {
         from_turn: args.from_turn,
@@ -96,6 +104,7 @@ fn run(args: Args) -> Result<()> {
         )
     };
     cli::print(&text)?;
+    rec.warn_damage("granrot-export");
     Ok(())
 }
 

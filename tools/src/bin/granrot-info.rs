@@ -40,6 +40,7 @@ fn applicable(info: &FileInfo) -> Vec<(&'static str, &'static str)> {
 }
 
 fn run(args: Args) -> Result<()> {
+    tools::output::check_outputs(&[&args.run], &[])?;
     let info = summarize(&args.run)?;
     let tools = applicable(&info);
     let text = if args.json {
@@ -55,6 +56,7 @@ fn run(args: Args) -> Result<()> {
             "message_counts": info.message_counts,
             "mean_frame_bytes": info.mean_frame_bytes,
             "bytes_per_particle_per_frame": info.bytes_per_particle_per_frame,
+            "damage": info.damage.iter().map(|d| json!({"offset": d.offset, "reason": d.reason, "lost": d.lost})).collect::<Vec<_>>(),
             "tools": tools.iter().map(|(t, _)| *t).collect::<Vec<_>>(),
         });
         serde_json::to_string_pretty(&v)? + "\n"
@@ -71,6 +73,9 @@ fn run(args: Args) -> Result<()> {
         s
     };
     cli::print(&text)?;
+    for d in &info.damage {
+        eprintln!("granrot-info: warning: {}: {d}", args.run.display());
+    }
     Ok(())
 }
 

@@ -39,7 +39,7 @@ struct Args {
     #[command(flatten)]
     tracker: TrackerArgs,
     /// Least drift speed reported, small-particle diameters per turn.
-    #[arg(long, default_value_t = 0.01, value_name = "SPEED")]
+    #[arg(value_parser = cli::finite, allow_hyphen_values = true, long, default_value_t = 0.01, value_name = "SPEED")]
     min_speed: f64,
     /// Also write the space-time plot with the events marked to this PNG file.
     #[arg(long, value_name = "FILE")]
@@ -105,6 +105,8 @@ fn ids(v: &[u32]) -> String {
 }
 
 fn run(args: Args) -> Result<()> {
+    let outputs: Vec<&std::path::Path> = args.overlay.iter().map(|p| p.as_path()).collect();
+    tools::output::check_outputs(&[&args.run], &outputs)?;
     let rec = Recording::open(&args.run)?;
     let grid = rec
         .slice_grid()?
@@ -235,6 +237,7 @@ fn run(args: Args) -> Result<()> {
         o
     };
     cli::print(&text)?;
+    rec.warn_damage("granrot-merges");
     Ok(())
 }
 

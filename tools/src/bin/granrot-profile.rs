@@ -41,16 +41,16 @@ struct Args {
     #[arg(long, default_value_t = 10)]
     frames: usize,
     /// Take the frames ending at the one nearest this turn (default: the last frame).
-    #[arg(long, value_name = "TURN")]
+    #[arg(value_parser = cli::finite, allow_hyphen_values = true, long, value_name = "TURN")]
     at: Option<f64>,
     /// Column width across the cylinder, small-particle diameters.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(value_parser = cli::finite, allow_hyphen_values = true, long, default_value_t = 1.0)]
     bin_width: f64,
     /// Column length along the axis, small-particle diameters.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(value_parser = cli::finite, allow_hyphen_values = true, long, default_value_t = 1.0)]
     axial_cell: f64,
     /// Central share of the bed's width used for the slope fits.
-    #[arg(long, default_value_t = 0.6)]
+    #[arg(value_parser = cli::finite, allow_hyphen_values = true, long, default_value_t = 0.6)]
     fit_fraction: f64,
     /// Print the result as JSON.
     #[arg(long)]
@@ -106,8 +106,15 @@ fn chart(p: &SurfaceProfile, title: &str, radius: f64) -> tools::raster::Raster 
 
 fn run(args: Args) -> Result<()> {
     if args.frames == 0 {
-        bail!("--frames must be at least 1");
+        return Err(cli::usage("--frames must be at least 1").into());
     }
+    let outputs: Vec<&std::path::Path> = args
+        .output
+        .iter()
+        .chain(&args.csv)
+        .map(|p| p.as_path())
+        .collect();
+    tools::output::check_outputs(&[&args.run], &outputs)?;
     let rec = Recording::open(&args.run)?;
     let container = rec.container()?;
     let particles = rec.particles()?;
@@ -202,6 +209,7 @@ fn run(args: Args) -> Result<()> {
         o
     };
     cli::print(&text)?;
+    rec.warn_damage("granrot-profile");
     Ok(())
 }
 

@@ -41,7 +41,7 @@ struct Args {
     #[arg(short, long, value_name = "FILE")]
     output: PathBuf,
     /// Turn of the frame drawn (the nearest frame is used; default: the last one).
-    #[arg(long, value_name = "TURN")]
+    #[arg(value_parser = cli::finite, allow_hyphen_values = true, long, value_name = "TURN")]
     turn: Option<f64>,
     #[arg(long, value_enum, default_value_t = ViewArg::Above)]
     view: ViewArg,
@@ -55,13 +55,13 @@ struct Args {
     #[arg(long)]
     height: Option<usize>,
     /// Surface angle for the view from above, degrees (default: fitted to the frame).
-    #[arg(long, value_name = "DEG")]
+    #[arg(value_parser = cli::finite, allow_hyphen_values = true, long, value_name = "DEG")]
     tilt: Option<f64>,
     /// Elevation of the oblique camera above the horizontal, degrees.
-    #[arg(long, default_value_t = 35.0, value_name = "DEG")]
+    #[arg(value_parser = cli::finite, allow_hyphen_values = true, long, default_value_t = 35.0, value_name = "DEG")]
     elevation: f64,
     /// Turn of the oblique camera towards +y, degrees.
-    #[arg(long, default_value_t = 25.0, value_name = "DEG")]
+    #[arg(value_parser = cli::finite, allow_hyphen_values = true, long, default_value_t = 25.0, value_name = "DEG")]
     azimuth: f64,
     /// Leave out the container cage.
     #[arg(long)]
@@ -72,6 +72,7 @@ struct Args {
 }
 
 fn run(args: Args) -> Result<()> {
+    tools::output::check_outputs(&[&args.run], &[&args.output])?;
     let rec = Recording::open(&args.run)?;
     let container = rec.container()?;
     let particles = rec.particles()?;
@@ -161,6 +162,7 @@ fn run(args: Args) -> Result<()> {
         )
     };
     cli::print(&text)?;
+    rec.warn_damage("granrot-render");
     Ok(())
 }
 

@@ -31,6 +31,9 @@ struct Args {
 }
 
 fn run(a: Args) -> Result<()> {
+    let inputs: Vec<&std::path::Path> = a.bench.iter().map(|p| p.as_path()).collect();
+    let outputs: Vec<&std::path::Path> = a.output.iter().map(|p| p.as_path()).collect();
+    tools::output::check_outputs(&inputs, &outputs)?;
     let mut rows: Vec<BenchRow> = Vec::new();
     for p in &a.bench {
         let text = std::fs::read_to_string(p).with_context(|| format!("{}", p.display()))?;

@@ -37,10 +37,10 @@ struct Args {
     #[arg(long, value_name = "FILE")]
     csv: Option<PathBuf>,
     /// First turn shown (default: the start of the run).
-    #[arg(long, value_name = "TURN")]
+    #[arg(value_parser = cli::finite, allow_hyphen_values = true, long, value_name = "TURN")]
     from: Option<f64>,
     /// Last turn shown (default: the end of the run).
-    #[arg(long, value_name = "TURN")]
+    #[arg(value_parser = cli::finite, allow_hyphen_values = true, long, value_name = "TURN")]
     to: Option<f64>,
     /// Time columns (pixels) of the plot.
     #[arg(long, default_value_t = DEFAULT_COLUMNS)]
@@ -61,8 +61,15 @@ struct Args {
 
 fn run(args: Args) -> Result<()> {
     if args.output.is_none() && args.csv.is_none() {
-        bail!("nothing to write: give -o FILE.png and/or --csv FILE.csv");
+        return Err(cli::usage("nothing to write: give -o FILE.png and/or --csv FILE.csv").into());
     }
+    let outputs: Vec<&std::path::Path> = args
+        .output
+        .iter()
+        .chain(&args.csv)
+        .map(|p| p.as_path())
+        .collect();
+    tools::output::check_outputs(&[&args.run], &outputs)?;
     let rec = Recording::open(&args.run)?;
     let grid = rec
         .slice_grid()?
@@ -156,6 +163,7 @@ fn run(args: Args) -> Result<()> {
         s
     };
     cli::print(&text)?;
+    rec.warn_damage("granrot-spacetime");
     Ok(())
 }
 

@@ -21,6 +21,10 @@ pub(crate) struct Vtk {
     /// (time, file name) of every frame written.
     frames: Vec<(f64, String)>,
     files: Vec<PathBuf>,
+    /// Whether the output folder was made by this export (removed again if it fails).
+    made_dir: bool,
+    /// Set once the collection file is written; until then a drop removes what was written.
+    done: bool,
 }
 
 /// The collection file inside the output directory.
@@ -28,12 +32,31 @@ pub const COLLECTION: &str = "run.pvd";
 
 impl Vtk {
     pub fn create(dir: &Path) -> Result<Vtk> {
+        let made_dir = !dir.exists();
         std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
         Ok(Vtk {
             dir: dir.to_path_buf(),
             frames: Vec::new(),
             files: Vec::new(),
+            made_dir,
+            done: false,
         })
+    }
+}
+
+impl Drop for Vtk {
+    /// A failed export takes back the frame files it wrote, and the folder if it made it,
+    /// so that no half-written collection is left to be mistaken for a whole one.
+    fn drop(&mut self) {
+        if self.done {
+            return;
+        }
+        for f in &self.files {
+            let _ = std::fs::remove_file(f);
+        }
+        if self.made_dir {
+            let _ = std::fs::remove_dir(&self.dir);
+        }
     }
 }
 
@@ -149,9 +172,11 @@ impl FrameSink for Vtk {
         x.push_str("  </Collection>\n</VTKFile>\n");
         let pvd = self.dir.join(COLLECTION);
         write_atomic(&pvd, x.as_bytes())?;
-        self.files.insert(0, pvd);
+        self.done = true;
+        let mut files = std::mem::take(&mut self.files);
+        files.insert(0, pvd);
         Ok(Finished {
-            files: self.files,
+            files,
             slice_snapshots: 0,
         })
     }
