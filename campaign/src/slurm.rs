@@ -56,7 +56,12 @@ pub fn job_script(plan: &Plan, sweep_exe: &Path, sim_exe: &Path) -> String {
         s.push('\n');
     };
     opt(format!("--job-name={}", job_name(plan)));
-    opt(format!("--output={}/logs/%A_%a.out", dir.display()));
+    // The folder has no control characters (checked when the plan is made); quoting keeps
+    // one with spaces a single option.
+    opt(format!(
+        "--output={}",
+        shell_quote(&format!("{}/logs/%A_%a.out", dir.display()))
+    ));
     opt("--ntasks=1".into());
     opt(format!("--cpus-per-task={}", plan.threads));
     opt(format!("--time={}", time_limit(plan)));
@@ -91,7 +96,7 @@ pub fn job_script(plan: &Plan, sweep_exe: &Path, sim_exe: &Path) -> String {
 
 fn shell_quote(s: &str) -> String {
     if s.chars()
-        .all(|c| c.is_ascii_alphanumeric() || "/._-+=:,".contains(c))
+        .all(|c| c.is_ascii_alphanumeric() || "/._-+=:,%".contains(c))
     {
         s.to_string()
     } else {

@@ -70,6 +70,52 @@ enum Seeds {
     List(Vec<u64>),
 }
 
+/// Most runs one sweep may plan.
+pub const MAX_RUNS: usize = 100_000;
+
+/// A sweep's output folder must be a plain path: no control characters (they would end a
+/// line of the job script), and a relative path may not climb out of the current folder
+/// (`../x`); an absolute path says where it goes and is taken as given.
+fn check_output_dir(dir: &Path) -> std::result::Result<(), String> {
+    let text = dir.to_string_lossy();
+    if text.chars().any(char::is_control) {
+        return Err(format!(
+            "output {text:?} holds a control character; use a plain folder name"
+        ));
+    }
+    if dir.is_relative()
+        && dir
+            .components()
+            .any(|c| matches!(c, std::path::Component::ParentDir))
+    {
+        return Err(format!(
+            "output {text:?} leaves the current folder; give a folder inside it, or an absolute path"
+        ));
+    }
+    Ok(())
+}
+
+/// Whether `s` is a time limit in one of Slurm's forms: `M`, `M:S`, `H:M:S`, `D-H`,
+/// `D-H:M`, `D-H:M:S` (digits only in every field).
+fn slurm_time(s: &str) -> bool {
+    let digits = |x: &str| !x.is_empty() && x.chars().all(|c| c.is_ascii_digit());
+    let (days, rest) = match s.split_once('-') {
+        Some((d, r)) => (Some(d), r),
+        None => (None, s),
+    };
+    let fields: Vec<&str> = rest.split(':').collect();
+    // With or without days, one to three fields follow (M, M:S, H:M:S or H, H:M, H:M:S).
+    days.is_none_or(digits) && fields.iter().all(|f| digits(f)) && (1..=3).contains(&fields.len())
+}
+
+/// Whether `s` is a memory size as `sbatch --mem` takes it: digits and one optional unit.
+fn slurm_mem(s: &str) -> bool {
+    let body = s
+        .strip_suffix(['K', 'M', 'G', 'T', 'k', 'm', 'g', 't'])
+        .unwrap_or(s);
+    !body.is_empty() && body.chars().all(|c| c.is_ascii_digit())
+}
+
 /// Slurm settings of a sweep (`[slurm]`); every field is optional.
 #[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -85,9 +131,49 @@ pub struct SlurmOptions {
     /// Further `sbatch` options, one per element (e.g. "--account=geo").
     #[serde(default)]
     pub extra: Vec<String>,
-    /// Commands run at the start of every task (e.g. "module load ...").
+    /// Commands run at the start of every task (e.g. "module load ..."). Trusted input:
+    /// they are shell lines by design, so running a sweep description runs them.
     #[serde(default)]
     pub setup: Vec<String>,
+}
+
+impl SlurmOptions {
+    /// Refuses values that are not what their `#SBATCH` line takes: the script is shell, and
+    /// a newline in any of them would put a command into every task.
+    pub fn check(&self) -> std::result::Result<(), String> {
+        if let Some(p) = &self.partition
+            && (p.is_empty()
+                || !p
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || "_.,-".contains(c)))
+        {
+            return Err(format!(
+                "[slurm] partition {p:?}: use letters, digits, _ . , - only"
+            ));
+        }
+        if let Some(t) = &self.time
+            && !slurm_time(t)
+        {
+            return Err(format!(
+                "[slurm] time {t:?}: use Slurm's forms M, M:S, H:M:S, D-H, D-H:M or D-H:M:S"
+            ));
+        }
+        if let Some(m) = &self.mem
+            && !slurm_mem(m)
+        {
+            return Err(format!(
+                "[slurm] mem {m:?}: use a number with an optional unit K, M, G or T (e.g. 2G)"
+            ));
+        }
+        for e in &self.extra {
+            if !e.starts_with('-') || e.chars().any(char::is_control) {
+                return Err(format!(
+                    "[slurm] extra {e:?}: each entry is one sbatch option such as \"--account=geo\", on one line"
+                ));
+            }
+        }
+        Ok(())
+    }
 }
 
 #[derive(Clone, Debug, Default, Deserialize)]
@@ -201,11 +287,14 @@ fn axis_values(path: &Path, key: &str, axis: toml::Value) -> Result<Vec<toml::Va
                             format!("[vary] {key}: need from <= to and step > 0"),
                         ));
                     }
-                    let n = ((to - from) / s + 1e-9).floor() as usize + 1;
+                    let n = ((to - from) / s + 1e-9).floor().min(1e9) as usize + 1;
                     if n > 100_000 {
                         return Err(bad(path, format!("[vary] {key}: {n} values is too many")));
                     }
                     (0..n).map(|i| from + i as f64 * s).collect()
+                }
+                (None, Some(n)) if n > 100_000 => {
+                    return Err(bad(path, format!("[vary] {key}: {n} values is too many")));
                 }
                 (None, Some(n)) if n >= 1 => {
                     if n == 1 {
@@ -280,6 +369,7 @@ impl Plan {
         if !(d.turns.is_finite() && d.turns > 0.0) {
             return Err(bad(path, "turns must be a positive number"));
         }
+        d.slurm.check().map_err(|e| bad(path, e))?;
         if d.threads == 0 {
             return Err(bad(
                 path,
@@ -295,6 +385,12 @@ impl Plan {
         }
         let seeds: Vec<u64> = match &d.seeds {
             Seeds::Count(0) => return Err(bad(path, "seeds must be at least 1")),
+            Seeds::Count(n) if *n > MAX_RUNS as u64 => {
+                return Err(bad(
+                    path,
+                    format!("seeds = {n} is more than {MAX_RUNS} runs; narrow it"),
+                ));
+            }
             Seeds::Count(n) => (1..=*n).collect(),
             Seeds::List(v) if v.is_empty() => return Err(bad(path, "the seed list is empty")),
             Seeds::List(v) => v.clone(),
@@ -352,12 +448,25 @@ impl Plan {
             Some(p) => p,
             None => PathBuf::from(format!("sweep-{name}")),
         };
+        check_output_dir(&dir).map_err(|e| bad(path, e))?;
         let dir = if dir.is_absolute() {
             dir
         } else {
             std::env::current_dir().map_err(io("."))?.join(dir)
         };
 
+        // The size is checked before anything is built, so that a huge grid is refused
+        // rather than allocated.
+        let runs = axes
+            .iter()
+            .try_fold(seeds.len(), |n, (_, v)| n.checked_mul(v.len()))
+            .filter(|&n| n <= MAX_RUNS);
+        if runs.is_none() {
+            return Err(bad(
+                path,
+                format!("the grid has more than {MAX_RUNS} runs; narrow it"),
+            ));
+        }
         // Every combination of the axes (the last axis varies fastest), times the seeds.
         let mut combos: Vec<BTreeMap<String, toml::Value>> = vec![BTreeMap::new()];
         for (k, values) in &axes {
@@ -371,15 +480,6 @@ impl Plan {
                     })
                 })
                 .collect();
-        }
-        if combos.len() * seeds.len() > 100_000 {
-            return Err(bad(
-                path,
-                format!(
-                    "{} runs is more than 100,000; narrow the grid",
-                    combos.len() * seeds.len()
-                ),
-            ));
         }
         let mut points = Vec::new();
         for (g, values) in combos.iter().enumerate() {

@@ -47,6 +47,81 @@ const FCC: [[f64; 3]; 4] = [
     [0.25, 0.75, 0.75],
 ];
 
+/// Cell counts of one region's lattice box, as [`fill_region`] fits them, in floating point
+/// so that absurd parameters cannot overflow: `(n_x = n_z, n_y, cell across, cell along)`.
+fn region_cells(d: f64, length: f64, a: f64, closed: bool) -> (f64, f64, f64, f64) {
+    let mut ny = ((length / a).ceil() - 1.0).max(0.0);
+    let mut box_y = length;
+    if closed {
+        ny -= 1.0;
+        box_y -= a;
+    }
+    let nx = (d / a).floor();
+    (nx, ny, d / nx, box_y / ny)
+}
+
+/// The regions of `cfg`'s initial state: (diameter of the box, length, unit cell, closed,
+/// smallest diameter of the species placed there).
+fn regions(cfg: &RunConfig) -> Vec<(f64, f64, f64, bool, f64)> {
+    let a = (4.0 / cfg.density).cbrt();
+    let (l, d) = (cfg.length, cfg.diameter);
+    let capped = cfg.ends == Ends::Capped;
+    let small = 1.0 - cfg.spread;
+    let big = cfg.big - cfg.spread;
+    match cfg.init {
+        InitialState::Mixed => vec![(d, l, a, capped, small.min(big))],
+        InitialState::Segregated => vec![
+            (d, 0.5 * l, a, true, small),
+            (d, 0.5 * l, a * cfg.big, true, big),
+        ],
+    }
+}
+
+/// An upper bound on the particles the filling rule places (lattice sites before the ones
+/// outside the cylinder are dropped), computed without placing any: cheap for any
+/// parameters, so that absurd ones are refused before memory or time is spent on them.
+pub fn site_bound(cfg: &RunConfig) -> f64 {
+    regions(cfg)
+        .into_iter()
+        .map(|(d, len, a, closed, _)| {
+            let (nx, ny, _, _) = region_cells(d, len, a, closed);
+            if nx > 0.0 && ny > 0.0 {
+                4.0 * nx * nx * ny
+            } else {
+                0.0
+            }
+        })
+        .sum()
+}
+
+/// The expected particle count: [`site_bound`] times the share of the lattice's square
+/// cross-section that lies within `D/2 − 1` of the axis (within a few percent of the count).
+pub fn estimated_count(cfg: &RunConfig) -> f64 {
+    let keep = ((cfg.diameter - 2.0) / cfg.diameter).max(0.0);
+    site_bound(cfg) * std::f64::consts::FRAC_PI_4 * keep * keep
+}
+
+/// Whether the lattice's nearest neighbours are closer than the smallest contact diameter
+/// of the species placed there, so that *every* neighbouring pair would start overlapping:
+/// such a density is refused from the parameters alone (the engine still checks the pairs
+/// actually placed). Returns the nearest-neighbour distance and that diameter.
+pub fn lattice_overlap(cfg: &RunConfig) -> Option<(f64, f64)> {
+    regions(cfg)
+        .into_iter()
+        .find_map(|(d, len, a, closed, dmin)| {
+            let (nx, ny, cx, cy) = region_cells(d, len, a, closed);
+            if !(nx > 0.0 && ny > 0.0) {
+                return None;
+            }
+            // FCC neighbours of the site at (1/4, 1/4, 1/4): half diagonals of the cell's faces.
+            let nn = 0.5
+                * (cx * cx + cy * cy)
+                    .sqrt()
+                    .min(cx * std::f64::consts::SQRT_2);
+            (nn < dmin).then_some((nn, dmin))
+        })
+}
+
 /// Lattice sites of one region: centred at `y_centre`, `length` long, unit cell `a`.
 fn fill_region(d: f64, y_centre: f64, length: f64, a: f64, closed: bool) -> Vec<[f64; 3]> {
     let strictly_below = |x: f64| (x.ceil() as i64 - 1).max(0);

@@ -137,6 +137,25 @@ pub struct Friction {
     pub mu_w: [f64; 2],
 }
 
+/// A number as people write it: plain for ordinary magnitudes, with an exponent for the
+/// absurd ones (so that `1e300` is not printed with 300 digits).
+pub fn num(x: f64) -> String {
+    if x == 0.0 || (1e-4..1e7).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// Most worker threads a run accepts (more only costs memory and start-up time).
+pub const MAX_THREADS: usize = 1024;
+/// Most particles a run may hold: the frame codec's limit (`schemas::codec::MAX_PARTICLES`).
+pub const MAX_PARTICLES: u32 = schemas::codec::MAX_PARTICLES;
+/// Most axial slices a run records (`length / slice_width`).
+pub const MAX_SLICES: f64 = 100_000.0;
+/// Finest frame precision accepted: below it frames record f64 rounding noise.
+pub const MIN_PRECISION: f64 = 1e-9;
+
 /// The larger of a pair of static-friction coefficients (Sec. II).
 pub const MU_MAX: f64 = 0.5;
 
@@ -206,7 +225,7 @@ impl RunConfig {
         ];
         for (k, x) in pos {
             if !(x.is_finite() && x > 0.0) {
-                return bad(k, &format!("must be a positive number, got {x}"));
+                return bad(k, &format!("must be a positive number, got {}", num(x)));
             }
         }
         let nonneg = [
@@ -221,7 +240,7 @@ impl RunConfig {
         ];
         for (k, x) in nonneg {
             if !(x.is_finite() && x >= 0.0) {
-                return bad(k, &format!("must be zero or positive, got {x}"));
+                return bad(k, &format!("must be zero or positive, got {}", num(x)));
             }
         }
         if !self.omega.is_finite() {
@@ -257,6 +276,37 @@ impl RunConfig {
         }
         if self.skin > 2.0 {
             return bad("skin", "above 2 only slows the run; use 0.2-0.6");
+        }
+        if self.threads > MAX_THREADS {
+            return bad(
+                "threads",
+                &format!(
+                    "{} is more than {MAX_THREADS}; use 0 for all cores",
+                    self.threads
+                ),
+            );
+        }
+        let sites = crate::init::site_bound(self);
+        if sites > MAX_PARTICLES as f64 {
+            let about = match crate::init::estimated_count(self) {
+                n if n.is_finite() => format!("about {n:.3e}"),
+                _ => "more than 1e308".to_string(),
+            };
+            return Err(SimError::Config(format!(
+                "length {}, diameter {} and density {} would place {about} particles, more than a run file holds ({MAX_PARTICLES}); lower them",
+                num(self.length),
+                num(self.diameter),
+                num(self.density),
+            )));
+        }
+        if let Some((nn, dmin)) = crate::init::lattice_overlap(self) {
+            return bad(
+                "density",
+                &format!(
+                    "{} cannot be placed: lattice neighbours start {nn:.3} apart, closer than the smallest diameter {dmin}; lower `density` (or `big`)",
+                    num(self.density)
+                ),
+            );
         }
         self.record.validate(self)?;
         if self.steps_per_turn() < 10.0 {
@@ -326,6 +376,21 @@ impl Recording {
             return Err(SimError::Config(format!(
                 "`slice_width` {} exceeds the cylinder length {}",
                 self.slice_width, cfg.length
+            )));
+        }
+        if cfg.length / self.slice_width > MAX_SLICES {
+            return Err(SimError::Config(format!(
+                "`slice_width` {} cuts the cylinder into {:.3e} slices, more than {MAX_SLICES}; use a width of at least {}",
+                num(self.slice_width),
+                cfg.length / self.slice_width,
+                num(cfg.length / MAX_SLICES)
+            )));
+        }
+        if self.precision < MIN_PRECISION {
+            return Err(SimError::Config(format!(
+                "`precision` {} is finer than {} length units; frames would record rounding noise",
+                num(self.precision),
+                num(MIN_PRECISION)
             )));
         }
         if self.precision > 0.1 {

@@ -67,10 +67,27 @@ pub struct Recorder {
 
 impl Recorder {
     pub fn create(path: &Path, cfg: &RunConfig, n: usize) -> Result<Self, SimError> {
+        Self::create_locked(schemas::writer::lock_output(path).map_err(out)?, cfg, n)
+    }
+
+    /// As [`Recorder::create`], in an output already locked with
+    /// [`schemas::writer::lock_output`] (taken before the engine is set up, so that a
+    /// second writer of the same file is refused before any work).
+    pub fn create_locked(
+        file: schemas::writer::LockedOutput,
+        cfg: &RunConfig,
+        n: usize,
+    ) -> Result<Self, SimError> {
         let meta = metadata(cfg, n);
-        let toml = toml::to_string(cfg).map_err(|e| SimError::Output(e.to_string()))?;
+        let toml = match toml::to_string(cfg) {
+            Ok(t) => t,
+            Err(e) => {
+                file.abandon();
+                return Err(SimError::Output(e.to_string()));
+            }
+        };
         let writer =
-            RunWriter::create(path, WriterOptions::default(), &meta, &toml).map_err(out)?;
+            RunWriter::create_locked(file, WriterOptions::default(), &meta, &toml).map_err(out)?;
         Ok(Self {
             writer: Some(writer),
             meta,
@@ -222,6 +239,12 @@ fn triples(v: &[f64], what: &str, n: usize) -> Result<Vec<[f64; 3]>, SimError> {
 pub fn resume_point(path: &Path) -> Result<ResumePoint, SimError> {
     let bad = |m: String| SimError::Resume(format!("{}: {m}", path.display()));
     // The reader's errors already name the file.
+    if schemas::writer::being_written(path) {
+        return Err(bad(
+            "another process is still writing this file; resume it once that run has stopped"
+                .into(),
+        ));
+    }
     let r = RunReader::open(path).map_err(|e| SimError::Resume(e.to_string()))?;
     let toml = r
         .run_toml()

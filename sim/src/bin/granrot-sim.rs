@@ -15,7 +15,7 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Simulate a binary granular mixture tumbling in a horizontal rotating cylinder, with the
 /// discrete-particle model of D. C. Rapaport, Phys. Rev. E 65, 061306 (2002).
@@ -140,99 +140,109 @@ struct RunArgs {
     quiet: bool,
 
     /// Cylinder length L [length units; default 128].
-    #[arg(long, allow_negative_numbers = true, help_heading = "Container")]
+    #[arg(long, allow_hyphen_values = true, help_heading = "Container")]
     length: Option<f64>,
     /// Cylinder diameter D [length units; default 16].
-    #[arg(long, allow_negative_numbers = true, help_heading = "Container")]
+    #[arg(long, allow_hyphen_values = true, help_heading = "Container")]
     diameter: Option<f64>,
     /// Cylinder angular velocity Ω [rad per time unit; default 0.5].
-    #[arg(long, allow_negative_numbers = true, help_heading = "Container")]
+    #[arg(long, allow_hyphen_values = true, help_heading = "Container")]
     omega: Option<f64>,
     /// Cylinder ends: periodic or capped [default periodic].
-    #[arg(long, allow_negative_numbers = true, help_heading = "Container")]
+    #[arg(long, allow_hyphen_values = true, help_heading = "Container")]
     ends: Option<Ends>,
 
     /// Initial FCC number density ρ [particles per unit volume; default 0.3].
-    #[arg(long, allow_negative_numbers = true, help_heading = "Particles")]
+    #[arg(long, allow_hyphen_values = true, help_heading = "Particles")]
     density: Option<f64>,
     /// Nominal big-particle diameter b [small = 1; default 1.3].
-    #[arg(long, allow_negative_numbers = true, help_heading = "Particles")]
+    #[arg(long, allow_hyphen_values = true, help_heading = "Particles")]
     big: Option<f64>,
     /// Initial state: mixed or segregated [default mixed].
-    #[arg(long, allow_negative_numbers = true, help_heading = "Particles")]
+    #[arg(long, allow_hyphen_values = true, help_heading = "Particles")]
     init: Option<InitialState>,
     /// Diameters uniform in [d − spread, d] [default 0.2].
-    #[arg(long, allow_negative_numbers = true, help_heading = "Particles")]
+    #[arg(long, allow_hyphen_values = true, help_heading = "Particles")]
     spread: Option<f64>,
     /// Speed of the random initial velocities [default 0.5].
-    #[arg(long, allow_negative_numbers = true, help_heading = "Particles")]
+    #[arg(long, allow_hyphen_values = true, help_heading = "Particles")]
     init_speed: Option<f64>,
     /// Seed of the initial state [default 1].
-    #[arg(long, allow_negative_numbers = true, help_heading = "Particles")]
+    #[arg(long, allow_hyphen_values = true, help_heading = "Particles")]
     seed: Option<u64>,
 
     /// Sliding friction γ_s big-big [default 10].
-    #[arg(long, allow_negative_numbers = true, help_heading = "Friction")]
+    #[arg(long, allow_hyphen_values = true, help_heading = "Friction")]
     gamma_bb: Option<f64>,
     /// Sliding friction γ_s small-small [default 2].
-    #[arg(long, allow_negative_numbers = true, help_heading = "Friction")]
+    #[arg(long, allow_hyphen_values = true, help_heading = "Friction")]
     gamma_ss: Option<f64>,
     /// Sliding friction γ_s big-wall [default 10].
-    #[arg(long, allow_negative_numbers = true, help_heading = "Friction")]
+    #[arg(long, allow_hyphen_values = true, help_heading = "Friction")]
     gamma_bw: Option<f64>,
     /// Sliding friction γ_s small-wall [default 2].
-    #[arg(long, allow_negative_numbers = true, help_heading = "Friction")]
+    #[arg(long, allow_hyphen_values = true, help_heading = "Friction")]
     gamma_sw: Option<f64>,
     /// Normal damping γ_n [default 5].
-    #[arg(long, allow_negative_numbers = true, help_heading = "Friction")]
+    #[arg(long, allow_hyphen_values = true, help_heading = "Friction")]
     gamma_n: Option<f64>,
     /// Gravity g along −z [default 5].
-    #[arg(long, allow_negative_numbers = true, help_heading = "Friction")]
+    #[arg(long, allow_hyphen_values = true, help_heading = "Friction")]
     gravity: Option<f64>,
     /// Moment-of-inertia factor κ, I = κ m d²/2 [default 0.2, solid sphere].
-    #[arg(long, allow_negative_numbers = true, help_heading = "Friction")]
+    #[arg(long, allow_hyphen_values = true, help_heading = "Friction")]
     kappa: Option<f64>,
 
     /// Timestep dt [time units; default 0.005, as the paper].
-    #[arg(long, allow_negative_numbers = true, help_heading = "Numerics")]
+    #[arg(long, allow_hyphen_values = true, help_heading = "Numerics")]
     dt: Option<f64>,
     /// Cylinder turns to simulate [default: the preset's, else 1].
-    #[arg(long, allow_negative_numbers = true, help_heading = "Numerics")]
+    #[arg(long, allow_hyphen_values = true, help_heading = "Numerics")]
     turns: Option<f64>,
     /// Neighbour-list skin [length units; default 0.4].
-    #[arg(long, allow_negative_numbers = true, help_heading = "Numerics")]
+    #[arg(long, allow_hyphen_values = true, help_heading = "Numerics")]
     skin: Option<f64>,
     /// Worker threads; 0 = all cores. Never changes results [default 0].
     #[arg(long, short = 'j', help_heading = "Numerics")]
     threads: Option<usize>,
     /// Arithmetic of the force loop and state: f64 or f32 [default f64].
-    #[arg(long, allow_negative_numbers = true, help_heading = "Numerics")]
+    #[arg(long, allow_hyphen_values = true, help_heading = "Numerics")]
     arithmetic: Option<Arithmetic>,
     /// Stability guard: stop when any contact overlaps by more than this fraction of its
     /// contact diameter [default 0.4].
-    #[arg(long, allow_negative_numbers = true, help_heading = "Numerics")]
+    #[arg(long, allow_hyphen_values = true, help_heading = "Numerics")]
     max_overlap: Option<f64>,
+    /// Refuse runs expected to place more particles than this (each needs ~1.8 kB of memory
+    /// at most; the file format's limit is 16,777,216). Raise it for a larger drum on a
+    /// machine with the memory.
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 10_000_000,
+        help_heading = "Numerics"
+    )]
+    max_particles: u64,
 
     /// Particle frames every this many turns [default 1].
-    #[arg(long, allow_negative_numbers = true, help_heading = "Recording")]
+    #[arg(long, allow_hyphen_values = true, help_heading = "Recording")]
     frame_every: Option<f64>,
     /// Slice concentrations every this many turns [default 0.1].
-    #[arg(long, allow_negative_numbers = true, help_heading = "Recording")]
+    #[arg(long, allow_hyphen_values = true, help_heading = "Recording")]
     slice_every: Option<f64>,
     /// Diagnostics every this many turns [default 0.1].
-    #[arg(long, allow_negative_numbers = true, help_heading = "Recording")]
+    #[arg(long, allow_hyphen_values = true, help_heading = "Recording")]
     diag_every: Option<f64>,
     /// Checkpoints every this many turns, and at the end [default 100].
-    #[arg(long, allow_negative_numbers = true, help_heading = "Recording")]
+    #[arg(long, allow_hyphen_values = true, help_heading = "Recording")]
     checkpoint_every: Option<f64>,
     /// Foxglove /scene updates every this many turns; 0 = none [default 10].
-    #[arg(long, allow_negative_numbers = true, help_heading = "Recording")]
+    #[arg(long, allow_hyphen_values = true, help_heading = "Recording")]
     scene_every: Option<f64>,
     /// Frame position precision [length units; default 0.001].
-    #[arg(long, allow_negative_numbers = true, help_heading = "Recording")]
+    #[arg(long, allow_hyphen_values = true, help_heading = "Recording")]
     precision: Option<f64>,
     /// Axial slice width [length units; default 1].
-    #[arg(long, allow_negative_numbers = true, help_heading = "Recording")]
+    #[arg(long, allow_hyphen_values = true, help_heading = "Recording")]
     slice_width: Option<f64>,
 }
 
@@ -587,9 +597,10 @@ impl<R: Real> Observer<R> for Tee<'_> {
 fn run_typed<R: Real>(
     a: &RunArgs,
     cfg: &RunConfig,
-    stop: &AtomicBool,
+    signals: &Signals,
     resume: Option<&ResumePoint>,
 ) -> Result<bool, Failure> {
+    let stop = signals.stop.as_ref();
     let classify = |e: SimError| match e {
         SimError::Config(_) | SimError::Resume(_) => input(e),
         other => Failure::Run(other.into()),
@@ -623,8 +634,16 @@ fn run_typed<R: Real>(
             R::NAME
         );
     }
+    // From here a signal stops the run at a step boundary with a complete file.
+    signals.setup.store(false, Ordering::SeqCst);
     let mut recorder = match &a.output {
-        Some(path) => Some(Recorder::create(path, cfg, n).map_err(|e| Failure::Run(e.into()))?),
+        Some(path) => {
+            let lock = schemas::writer::lock_output(path).map_err(|e| match e {
+                schemas::Error::Locked { .. } => input(e),
+                other => Failure::Run(other.into()),
+            })?;
+            Some(Recorder::create_locked(lock, cfg, n).map_err(|e| Failure::Run(e.into()))?)
+        }
         None => None,
     };
     let mut progress = Progress::new(a.quiet, n, cfg.steps_per_turn(), engine.step_count(), total);
@@ -714,7 +733,109 @@ fn same_physics(a: &RunConfig, b: &RunConfig) -> bool {
     strip(a) == strip(b)
 }
 
+/// The run's signal flags. While `setup` is set (reading a resumed file, placing the
+/// lattice, first forces: nothing written yet), SIGINT or SIGTERM ends the process at once
+/// with status 130; after it, they set `stop`, which the run loop sees at the next step.
+struct Signals {
+    stop: Arc<AtomicBool>,
+    setup: Arc<AtomicBool>,
+}
+
+impl Signals {
+    fn install() -> Result<Signals, Failure> {
+        let s = Signals {
+            stop: Arc::new(AtomicBool::new(false)),
+            setup: Arc::new(AtomicBool::new(true)),
+        };
+        for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+            signal_hook::flag::register_conditional_shutdown(sig, 130, Arc::clone(&s.setup))
+                .map_err(|e| Failure::Run(e.into()))?;
+            signal_hook::flag::register(sig, Arc::clone(&s.stop))
+                .map_err(|e| Failure::Run(e.into()))?;
+        }
+        Ok(s)
+    }
+}
+
+/// Checks before any work that the output can be written and belongs to no other writer
+/// (without creating it: a refused or interrupted setup leaves nothing behind).
+fn check_output(path: &std::path::Path, resume: Option<&std::path::Path>) -> Result<(), Failure> {
+    if let Some(src) = resume
+        && same_file(path, src)
+    {
+        return Err(input(anyhow::anyhow!(
+            "--output {} is the --resume file {} (by another path); write the continued run to a new file",
+            path.display(),
+            src.display()
+        )));
+    }
+    match std::fs::metadata(path) {
+        Ok(m) if m.is_dir() => {
+            return Err(input(anyhow::anyhow!(
+                "--output {} is a directory; give a file path",
+                path.display()
+            )));
+        }
+        Ok(_) => {
+            if schemas::writer::being_written(path) {
+                return Err(input(anyhow::anyhow!(
+                    "{}: another process is writing this file; wait for it to end or choose another output",
+                    path.display()
+                )));
+            }
+        }
+        Err(_) => {
+            let dir = match path.parent() {
+                Some(d) if !d.as_os_str().is_empty() => d,
+                _ => std::path::Path::new("."),
+            };
+            let probe = dir.join(format!(".granrot-probe-{}", std::process::id()));
+            match std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&probe)
+            {
+                Ok(_) => {
+                    let _ = std::fs::remove_file(&probe);
+                }
+                Err(e) => {
+                    return Err(input(anyhow::anyhow!(
+                        "cannot write {} in folder {}: {e}",
+                        path.display(),
+                        dir.display()
+                    )));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Whether two paths name the same existing file (device and inode; through `./`,
+/// symlinks and hard links alike).
+fn same_file(a: &std::path::Path, b: &std::path::Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (std::fs::metadata(a), std::fs::metadata(b)) {
+        (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
+        _ => false,
+    }
+}
+
+/// Refuses, from the parameters alone, a run expected to exceed `--max-particles`.
+fn check_size(cfg: &RunConfig, max: u64) -> Result<(), Failure> {
+    let expected = init::estimated_count(cfg);
+    if expected > max as f64 {
+        return Err(input(anyhow::anyhow!(
+            "this run would place about {:.0} particles (up to {:.0} MB of memory), more than --max-particles {max}; lower the length, diameter or density, or raise --max-particles",
+            expected,
+            expected * 1.8e3 / 1e6
+        )));
+    }
+    Ok(())
+}
+
 fn real_main(a: &RunArgs) -> Result<bool, Failure> {
+    let signals = Signals::install()?;
     let (cfg, resume) = match &a.resume {
         None => (build_config(a)?, None),
         Some(path) => {
@@ -727,6 +848,9 @@ fn real_main(a: &RunArgs) -> Result<bool, Failure> {
                 return Err(input(anyhow::anyhow!(
                     "--output must differ from the --resume file"
                 )));
+            }
+            if let Some(out) = &a.output {
+                check_output(out, Some(path))?;
             }
             let rp = record::resume_point(path).map_err(input)?;
             let cfg = apply_overrides(rp.config.clone(), a)?;
@@ -742,12 +866,18 @@ fn real_main(a: &RunArgs) -> Result<bool, Failure> {
         print!("{}", toml::to_string(&cfg).map_err(input)?);
         return Ok(false);
     }
-    let stop = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(sig, Arc::clone(&stop)).map_err(|e| Failure::Run(e.into()))?;
+    if resume.is_none() {
+        check_size(&cfg, a.max_particles)?;
+    }
+    match &a.output {
+        Some(out) => check_output(out, a.resume.as_deref())?,
+        None if !a.quiet => eprintln!(
+            "granrot-sim: no --output given: nothing will be recorded (pass -o FILE.mcap to keep the run)"
+        ),
+        None => {}
     }
     match cfg.arithmetic {
-        Arithmetic::F64 => run_typed::<f64>(a, &cfg, &stop, resume.as_ref()),
-        Arithmetic::F32 => run_typed::<f32>(a, &cfg, &stop, resume.as_ref()),
+        Arithmetic::F64 => run_typed::<f64>(a, &cfg, &signals, resume.as_ref()),
+        Arithmetic::F32 => run_typed::<f32>(a, &cfg, &signals, resume.as_ref()),
     }
 }
