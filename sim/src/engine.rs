@@ -18,6 +18,7 @@
 use crate::chunks::{self, Team};
 use crate::contact::{self, CUTOFF2_FACTOR, Coefficients};
 use crate::container::Container;
+use crate::dispatch::{Kernels, vector_kernel};
 use crate::error::SimError;
 use crate::init::{self, BIG};
 use crate::neighbor::{Bounds, CHUNK, NeighborList, min_image};
@@ -118,6 +119,8 @@ pub struct Engine<R: Real> {
     rearrange_every: u64,
     builds_since_sort: u64,
     last: StepStats<R>,
+    /// Which copy of the vector kernels runs (the same bits either way).
+    kernels: Kernels,
     pool: Arc<rayon::ThreadPool>,
 }
 
@@ -319,12 +322,14 @@ impl<R: Real> Engine<R> {
                 min_ratio_particle: 0,
                 pair_min_ratio2: R::infinity(),
             },
+            kernels: Kernels::from_env(),
             pool: Arc::new(pool),
         }
         .with_list())
     }
 
     fn with_list(mut self) -> Self {
+        self.nbl.kernels = self.kernels;
         // The build bins the particles for the trigger.
         self.trigger = Some(self.new_trigger());
         self.rebuild();
@@ -371,6 +376,18 @@ impl<R: Real> Engine<R> {
     /// particles on, 0 below). Results do not change, only the order of independent work.
     pub fn set_pair_block(&mut self, particles: usize) {
         self.slabs.set_block(particles);
+    }
+
+    /// Which copy of the vector kernels runs: AVX2 where the CPU has it, or the baseline copy
+    /// (default from [`Kernels::from_env`]). Results do not depend on it; only speed does.
+    pub fn set_kernels(&mut self, k: Kernels) {
+        self.kernels = k;
+        self.nbl.kernels = k;
+    }
+
+    /// Which copy of the vector kernels runs.
+    pub fn kernels(&self) -> Kernels {
+        self.kernels
     }
 
     /// Particles per block of the pair pass's wavefront (0: three sweeps).
@@ -645,6 +662,7 @@ impl<R: Real> Engine<R> {
             period: R::of(self.cfg.length),
             half: R::of(0.5 * self.cfg.length),
             load: LoadPtr(self.load.as_mut_ptr()),
+            kernels: self.kernels,
         };
         let slabs = &self.slabs;
         let mut pair_best = (R::infinity(), usize::MAX);
@@ -669,6 +687,7 @@ impl<R: Real> Engine<R> {
             coef_w: self.coef_w,
             g: Vec3::new(R::zero(), R::zero(), -R::of(self.cfg.gravity)),
             kick,
+            kernels: self.kernels,
         };
         let tasks: Vec<_> = self
             .acc
@@ -1022,6 +1041,7 @@ struct PairPass<'a, R> {
     period: R,
     half: R,
     load: LoadPtr<R>,
+    kernels: Kernels,
 }
 
 /// Contacts evaluated together by [`PairPass::batch`]: enough independent lanes for the
@@ -1131,6 +1151,7 @@ impl<R: Real> Lanes<R> {
 }
 
 impl<R: Real> PairPass<'_, R> {
+    vector_kernel! {
     /// Forces of the touching pairs in the rows of `places`, in that order, added into both
     /// particles' slots of `load`; returns the smallest `r²/d_ij²` met and its particle.
     ///
@@ -1143,20 +1164,7 @@ impl<R: Real> PairPass<'_, R> {
     /// # Safety
     /// No other call may run at the same time on rows that share a particle with these
     /// (the rows of one slab's particles touch only that slab and its two neighbours).
-    #[inline(never)]
-    unsafe fn rows(&self, places: &[u32]) -> (R, usize) {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2, checked just above.
-            return unsafe { self.rows_avx2(places) };
-        }
-        self.rows_body(places)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn rows_avx2(&self, places: &[u32]) -> (R, usize) {
-        self.rows_body(places)
+    unsafe fn rows / rows_avx2 => rows_body(&self, places: &[u32]) -> (R, usize);
     }
 
     #[inline(always)]
@@ -1277,6 +1285,7 @@ struct Gather<'a, R> {
     coef_w: [Coefficients<R>; 2],
     g: Vec3<R>,
     kick: Option<R>,
+    kernels: Kernels,
 }
 
 // `Gather` indexes a chunk's particles with a mask.
@@ -1302,26 +1311,18 @@ struct GatherChunk<'a, R> {
 }
 
 impl<R: Real> Gather<'_, R> {
+    vector_kernel! {
     /// Accelerations of particles `first..`: their pair sums from `load` (left zeroed for the
     /// next step), then the curved wall, then the end cap.
     ///
     /// Two sweeps over the chunk: the first finds the wall contacts and evaluates them in
     /// lanes of [`BATCH`] (vector code, as the pair pass), adding each into its particle's
     /// `load` in the order found; the second turns the sums into accelerations and kicks.
-    #[inline(never)]
-    fn particles(&self, first: usize, chunk: GatherChunk<'_, R>) -> (R, usize) {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2, checked just above.
-            return unsafe { self.particles_avx2(first, chunk) };
-        }
-        self.particles_body(first, chunk)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn particles_avx2(&self, first: usize, chunk: GatherChunk<'_, R>) -> (R, usize) {
-        self.particles_body(first, chunk)
+    fn particles / particles_avx2 => particles_body(
+        &self,
+        first: usize,
+        chunk: GatherChunk<'_, R>,
+    ) -> (R, usize);
     }
 
     #[inline(always)]

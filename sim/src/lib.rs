@@ -12,6 +12,7 @@ pub mod bench;
 mod chunks;
 pub mod contact;
 pub mod container;
+pub mod dispatch;
 pub mod engine;
 pub mod error;
 pub mod init;

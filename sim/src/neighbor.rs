@@ -12,6 +12,7 @@
 
 use crate::chunks;
 use crate::contact::CUTOFF_FACTOR;
+use crate::dispatch::{Kernels, vector_kernel};
 use crate::real::Real;
 use crate::vec::Vec3;
 
@@ -189,24 +190,20 @@ struct Search<'a, R> {
     half: R,
     cutoff_factor: R,
     skin: R,
+    kernels: Kernels,
 }
 
 impl<R: Real> Search<'_, R> {
+    vector_kernel! {
     /// Rows of particles `first..first + counts.len()` into `rows` (`cap` slots each) and
     /// their lengths into `counts` (at most `cap`); returns the longest row found.
-    fn rows(&self, first: usize, cap: usize, rows: &mut [u32], counts: &mut [u32]) -> usize {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2, checked just above.
-            return unsafe { self.rows_avx2(first, cap, rows, counts) };
-        }
-        self.rows_body(first, cap, rows, counts)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn rows_avx2(&self, first: usize, cap: usize, rows: &mut [u32], counts: &mut [u32]) -> usize {
-        self.rows_body(first, cap, rows, counts)
+    fn rows / rows_avx2 => rows_body(
+        &self,
+        first: usize,
+        cap: usize,
+        rows: &mut [u32],
+        counts: &mut [u32],
+    ) -> usize;
     }
 
     #[inline(always)]
@@ -302,6 +299,8 @@ pub struct NeighborList {
     cell_items: Vec<u32>,
     /// How many times the list has been built.
     pub builds: u64,
+    /// Which copy of the search's vector kernel runs (the same lists either way).
+    pub kernels: Kernels,
 }
 
 impl NeighborList {
@@ -398,6 +397,7 @@ impl NeighborList {
             half: R::of(0.5 * bounds.length),
             cutoff_factor: R::of(CUTOFF_FACTOR),
             skin: R::of(skin),
+            kernels: self.kernels,
         };
         loop {
             self.rows.resize(n * self.cap, 0);

@@ -17,6 +17,7 @@
 //! the random state, the list builds and the arithmetic's name; and, separately, over the
 //! six diagnostics (five f64 and the contact count).
 
+use sim::dispatch::Kernels;
 use sim::engine::{Checkpoint, Diagnostics, Engine};
 use sim::params::{Ends, RunConfig};
 use sim::real::Real;
@@ -127,17 +128,22 @@ fn scenes() -> Vec<Scene> {
 }
 
 /// The final checkpoint and diagnostics of a scene.
-fn run<R: Real>(s: &Scene) -> (Checkpoint, Diagnostics, usize) {
+fn run<R: Real>(s: &Scene, kernels: Kernels) -> (Checkpoint, Diagnostics, usize) {
     let mut e = Engine::<R>::new(&s.cfg).unwrap();
     if let Some(b) = s.pair_block {
         e.set_pair_block(b);
     }
+    e.set_kernels(kernels);
     e.run_steps(s.steps).unwrap();
     (e.checkpoint(), e.diagnostics(), e.len())
 }
 
 fn hashes(s: &Scene) -> (u64, u64, usize) {
-    let (c, d, n) = if s.f32 { run::<f32>(s) } else { run::<f64>(s) };
+    let (c, d, n) = if s.f32 {
+        run::<f32>(s, Kernels::Auto)
+    } else {
+        run::<f64>(s, Kernels::Auto)
+    };
     (checkpoint_hash(&c), diagnostics_hash(&d), n)
 }
 
@@ -185,4 +191,30 @@ fn golden_trajectories_keep_their_bits() {
         "golden trajectories changed (if meant, regenerate with GRANROT_BLESS=1):\n{}",
         bad.join("\n")
     );
+}
+
+#[test]
+fn the_scalar_kernels_give_the_bits_of_the_vector_kernels() {
+    // Engines built here start with the kernels of the environment; the comparison needs
+    // the vector copy on one side.
+    assert!(
+        std::env::var_os(Kernels::ENV).is_none(),
+        "unset {} for this test",
+        Kernels::ENV
+    );
+    #[cfg(target_arch = "x86_64")]
+    if !Kernels::Auto.avx2() {
+        eprintln!("no AVX2 on this CPU: both runs take the baseline copy");
+    }
+    for s in scenes() {
+        let (vector, scalar) = if s.f32 {
+            let v = run::<f32>(&s, Kernels::Auto);
+            (v, run::<f32>(&s, Kernels::Scalar))
+        } else {
+            let v = run::<f64>(&s, Kernels::Auto);
+            (v, run::<f64>(&s, Kernels::Scalar))
+        };
+        assert!(vector.0 == scalar.0, "{}: checkpoints differ", s.name);
+        assert!(vector.1 == scalar.1, "{}: diagnostics differ", s.name);
+    }
 }
