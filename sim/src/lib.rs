@@ -18,6 +18,7 @@ pub mod error;
 pub mod init;
 pub mod neighbor;
 pub mod params;
+pub mod periodic;
 pub mod presets;
 pub mod real;
 pub mod record;

@@ -13,6 +13,9 @@
 use crate::chunks;
 use crate::contact::CUTOFF_FACTOR;
 use crate::dispatch::{Kernels, vector_kernel};
+/// At its old path for the crates that use it.
+pub use crate::periodic::min_image;
+use crate::periodic::min_image_select;
 use crate::real::Real;
 use crate::vec::Vec3;
 
@@ -431,29 +434,6 @@ impl NeighborList {
     }
 }
 
-/// Minimum-image separation along a periodic axis of length `period` (`half` = period/2),
-/// for separations already within one period.
-#[inline(always)]
-pub fn min_image<R: Real>(d: R, period: R, half: R) -> R {
-    if d > half {
-        d - period
-    } else if d < -half {
-        d + period
-    } else {
-        d
-    }
-}
-
-/// [`min_image`] computed without branches: both candidates, then a selection. The same
-/// value; it keeps loops over many separations vector code (the neighbour search), while the
-/// pair pass, where the branch is well predicted, is faster with [`min_image`].
-#[inline(always)]
-fn min_image_select<R: Real>(d: R, period: R, half: R) -> R {
-    let (down, up) = (d - period, d + period);
-    let d = if d > half { down } else { d };
-    if d < -half { up } else { d }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -476,27 +456,6 @@ mod tests {
                     .collect()
             })
             .collect()
-    }
-
-    #[test]
-    fn both_minimum_images_agree_bit_for_bit() {
-        let mut rng = Rng::new(9);
-        for _ in 0..10_000 {
-            let period = 1.0 + 200.0 * rng.uniform();
-            let d = period * (2.0 * rng.uniform() - 1.0);
-            for d in [d, 0.5 * period, -0.5 * period, 0.0] {
-                let (a, b) = (
-                    min_image(d, period, 0.5 * period),
-                    min_image_select(d, period, 0.5 * period),
-                );
-                assert_eq!(a.to_bits(), b.to_bits(), "d {d}, period {period}");
-                let (a, b) = (
-                    min_image(d as f32, period as f32, 0.5 * period as f32),
-                    min_image_select(d as f32, period as f32, 0.5 * period as f32),
-                );
-                assert_eq!(a.to_bits(), b.to_bits(), "f32 d {d}, period {period}");
-            }
-        }
     }
 
     #[test]

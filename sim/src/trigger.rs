@@ -26,7 +26,8 @@
 
 use crate::chunks;
 use crate::contact::CUTOFF_FACTOR;
-use crate::neighbor::{Bounds, Grid, min_image};
+use crate::neighbor::{Bounds, Grid};
+use crate::periodic::min_image;
 use crate::real::Real;
 use crate::vec::Vec3;
 
