@@ -11,11 +11,10 @@
 //! continuous time; the time average of `dE/dt` is 0 in steady rotation, and what is left
 //! of `P_wall + P_diss` measures the integrator's error and the sampling noise.
 
-use sim::contact::{self, Coefficients};
-use sim::container::Container;
 use sim::init::BIG;
-use sim::neighbor::{Bounds, NeighborList, min_image};
+use sim::neighbor::{Bounds, NeighborList};
 use sim::params::RunConfig;
+use sim::reference::{Grains, Model, Partner};
 use sim::vec::Vec3;
 
 /// Power input by the wall and power of the dissipative forces (negative), in energy per
@@ -41,21 +40,31 @@ fn v3(a: [f64; 3]) -> Vec3<f64> {
     Vec3::new(a[0], a[1], a[2])
 }
 
+/// Indices are ids: the snapshot is in id order.
+impl Grains<f64> for Snapshot<'_> {
+    fn len(&self) -> usize {
+        self.positions.len()
+    }
+    fn position(&self, i: usize) -> Vec3<f64> {
+        v3(self.positions[i])
+    }
+    fn velocity(&self, i: usize) -> Vec3<f64> {
+        v3(self.velocities[i])
+    }
+    fn spin(&self, i: usize) -> Vec3<f64> {
+        v3(self.spins[i])
+    }
+    fn diameter(&self, i: usize) -> f64 {
+        self.diameters[i]
+    }
+    fn species(&self, i: usize) -> usize {
+        self.species[i].min(BIG) as usize
+    }
+}
+
 /// `P_wall` and `P_diss` of a snapshot of a run of `cfg`.
 pub fn power(cfg: &RunConfig, s: &Snapshot) -> Power {
     let n = s.positions.len();
-    let fr = cfg.friction();
-    let coef = |g: f64, mu: f64| Coefficients {
-        gamma_n: cfg.gamma_n,
-        gamma_s: g,
-        mu,
-    };
-    let container = Container::<f64> {
-        half_diameter: 0.5 * cfg.diameter,
-        half_length: 0.5 * cfg.length,
-        capped: !cfg.periodic(),
-        omega: cfg.omega,
-    };
     let pos: Vec<Vec3<f64>> = s.positions.iter().map(|&p| v3(p)).collect();
     let mut nbl = NeighborList::default();
     let bounds = Bounds {
@@ -66,51 +75,27 @@ pub fn power(cfg: &RunConfig, s: &Snapshot) -> Power {
     // Places are ids here: the snapshot is in id order.
     let ids: Vec<u32> = (0..n as u32).collect();
     nbl.build(&pos, s.diameters, &ids, bounds, 0.0);
-    let (period, half) = (cfg.length, 0.5 * cfg.length);
-    let sp = |i: usize| s.species[i].min(BIG) as usize;
     let mut p = Power::default();
-    for i in 0..n {
-        let (pi, vi, wi, di) = (pos[i], v3(s.velocities[i]), v3(s.spins[i]), s.diameters[i]);
-        for &j in nbl.of(i) {
-            let j = j as usize;
-            let mut r = pi - pos[j];
-            if cfg.periodic() {
-                r.y = min_image(r.y, period, half);
+    Model::<f64>::new(cfg).for_each_contact(s, &nbl, |c| {
+        let cf = c.force();
+        // With no relative motion only the repulsion f_v remains.
+        let fv = sim::contact::contact(c.r, c.r2, c.d, Vec3::zero(), Vec3::zero(), c.coef).force;
+        let (vi, wi, di) = (s.velocity(c.i), s.spin(c.i), s.diameters[c.i]);
+        match c.partner {
+            Partner::Particle(j) => {
+                let (wj, dj) = (s.spin(j), s.diameters[j]);
+                let spin_power = -(cf.spin_torque.dot(wi * di + wj * dj)) * 0.5;
+                p.dissipation += cf.force.dot(c.v) + spin_power - fv.dot(c.v);
             }
-            let r2 = r.norm2();
-            let dj = s.diameters[j];
-            let dij = 0.5 * (di + dj);
-            if !contact::in_range(r2, dij) {
-                continue;
+            Partner::Curved | Partner::Cap => {
+                let total = cf.force.dot(vi) - 0.5 * di * cf.spin_torque.dot(wi);
+                // v_i − v_iw = Ω s, the wall's velocity at the contact.
+                let input = cf.force.dot(vi - c.v);
+                p.wall_input += input;
+                p.dissipation += total - input - fv.dot(vi);
             }
-            let c = coef(fr.gamma_pp[sp(i)][sp(j)], fr.mu_pp[sp(i)][sp(j)]);
-            let (vj, wj) = (v3(s.velocities[j]), v3(s.spins[j]));
-            let vrel = vi - vj;
-            let cf = contact::contact(r, r2, dij, vrel, contact::pair_spin(di, wi, dj, wj), c);
-            // With no relative motion only the repulsion f_v remains.
-            let fv = contact::contact(r, r2, dij, Vec3::zero(), Vec3::zero(), c).force;
-            let spin_power = -(cf.spin_torque.dot(wi * di + wj * dj)) * 0.5;
-            p.dissipation += cf.force.dot(vrel) + spin_power - fv.dot(vrel);
         }
-        let dw = Container::<f64>::contact_diameter(di);
-        let cw = coef(fr.gamma_w[sp(i)], fr.mu_w[sp(i)]);
-        for wc in [container.curved(pi, vi, di), container.cap(pi, vi, di)]
-            .into_iter()
-            .flatten()
-        {
-            let r2 = wc.r.norm2();
-            if !contact::in_range(r2, dw) {
-                continue;
-            }
-            let cf = contact::contact(wc.r, r2, dw, wc.v, wi, cw);
-            let fv = contact::contact(wc.r, r2, dw, Vec3::zero(), Vec3::zero(), cw).force;
-            let total = cf.force.dot(vi) - 0.5 * di * cf.spin_torque.dot(wi);
-            // v_i − v_iw = Ω s, the wall's velocity at the contact.
-            let input = cf.force.dot(vi - wc.v);
-            p.wall_input += input;
-            p.dissipation += total - input - fv.dot(vi);
-        }
-    }
+    });
     p
 }
 

@@ -2,10 +2,14 @@
 //! preset's bed (not timed), then time production steps from the same settled state on
 //! each thread count.
 
+use crate::contact::{self, Coefficients};
+use crate::dispatch::{Kernels, vector_kernel};
+use crate::engine::lanes::{BATCH, LawLanes};
 use crate::engine::{Checkpoint, Engine};
 use crate::error::SimError;
 use crate::params::RunConfig;
 use crate::real::Real;
+use crate::vec::Vec3;
 use serde::Serialize;
 use std::time::Instant;
 
@@ -215,4 +219,87 @@ pub fn alternate<R: Real>(
         speed_a: work / ta,
         speed_b: work / tb,
     })
+}
+
+/// One pair contact's inputs, for timing the force law alone.
+#[derive(Clone, Copy, Debug)]
+pub struct LaneContact<R> {
+    /// `r_i − r_j`.
+    pub r: Vec3<R>,
+    pub di: R,
+    pub dj: R,
+    /// `v_i − v_j`.
+    pub v: Vec3<R>,
+    pub wi: Vec3<R>,
+    pub wj: Vec3<R>,
+    pub coef: Coefficients<R>,
+}
+
+/// Contacts loaded into the pair pass's lanes, to time the engine's lane kernel
+/// ([`LawLanes::eval`] with the pair spin, as the pair pass calls it) without the list scan
+/// and the sums (the criterion bench).
+pub struct LawOverLanes<R> {
+    batches: Vec<PairLanes<R>>,
+    kernels: Kernels,
+}
+
+/// A batch of pair contacts: the law's inputs and the two spins and diameters of each lane.
+struct PairLanes<R> {
+    law: LawLanes<R>,
+    di: [R; BATCH],
+    dj: [R; BATCH],
+    wi: [Vec3<R>; BATCH],
+    wj: [Vec3<R>; BATCH],
+}
+
+impl<R: Real> LawOverLanes<R> {
+    /// `contacts` in batches of the engine's lane count (the last one padded with idle lanes),
+    /// evaluated by the `kernels` copy of the code.
+    pub fn new(contacts: &[LaneContact<R>], kernels: Kernels) -> Self {
+        let batches = contacts
+            .chunks(BATCH)
+            .map(|cs| {
+                let mut b = PairLanes {
+                    law: LawLanes::new(),
+                    di: [R::one(); BATCH],
+                    dj: [R::one(); BATCH],
+                    wi: [Vec3::zero(); BATCH],
+                    wj: [Vec3::zero(); BATCH],
+                };
+                for (k, c) in cs.iter().enumerate() {
+                    let d = R::of(0.5) * (c.di + c.dj);
+                    b.law
+                        .set(k, [c.r.x, c.r.y, c.r.z], c.r.norm2(), d, c.v, c.coef);
+                    (b.di[k], b.dj[k], b.wi[k], b.wj[k]) = (c.di, c.dj, c.wi, c.wj);
+                }
+                b
+            })
+            .collect();
+        LawOverLanes { batches, kernels }
+    }
+
+    /// Lanes evaluated per call of [`LawOverLanes::eval`].
+    pub fn lanes(&self) -> usize {
+        self.batches.len() * BATCH
+    }
+
+    vector_kernel! {
+    /// The law on every lane, summed (so that no lane's work can be dropped).
+    pub fn eval / eval_avx2 => eval_body(&self) -> R;
+    }
+
+    #[inline(always)]
+    fn eval_body(&self) -> R {
+        let mut acc = [R::zero(); BATCH];
+        for b in &self.batches {
+            let (out, ratio) = b
+                .law
+                .eval(|k| contact::pair_spin(b.di[k], b.wi[k], b.dj[k], b.wj[k]));
+            for k in 0..BATCH {
+                acc[k] += out[0][k] + out[1][k] + out[2][k] + ratio[k];
+                acc[k] += out[3][k] + out[4][k] + out[5][k];
+            }
+        }
+        acc.into_iter().fold(R::zero(), |a, b| a + b)
+    }
 }

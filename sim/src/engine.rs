@@ -18,7 +18,7 @@
 
 mod diagnostics;
 mod integrator;
-mod lanes;
+pub(crate) mod lanes;
 mod pair_pass;
 mod slabs;
 mod store;
@@ -37,6 +37,7 @@ use crate::init;
 use crate::neighbor::{Bounds, CHUNK, NeighborList};
 use crate::params::RunConfig;
 use crate::real::Real;
+use crate::reference::Model;
 use crate::trigger::Trigger;
 use pair_pass::{LoadPtr, PairForce, PairPass};
 use slabs::Slabs;
@@ -212,22 +213,8 @@ impl<R: Real> Engine<R> {
             0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
             t => t,
         };
-        let fr = cfg.friction();
-        let coef = |g: f64, mu: f64| Coefficients {
-            gamma_n: R::of(cfg.gamma_n),
-            gamma_s: R::of(g),
-            mu: R::of(mu),
-        };
-        let mut coef_pp = [[coef(0.0, 0.0); 2]; 2];
-        for (a, row) in coef_pp.iter_mut().enumerate() {
-            for (b, c) in row.iter_mut().enumerate() {
-                *c = coef(fr.gamma_pp[a][b], fr.mu_pp[a][b]);
-            }
-        }
-        let coef_w = [
-            coef(fr.gamma_w[0], fr.mu_w[0]),
-            coef(fr.gamma_w[1], fr.mu_w[1]),
-        ];
+        // The coefficients and the container exactly as the reference contact loop has them.
+        let model = Model::<R>::new(cfg);
         let store = Store::new(cfg.kappa, species, diameters, positions, velocities, spins);
         let n = store.len();
         let slabs = Slabs::new(cfg, diameters);
@@ -238,19 +225,14 @@ impl<R: Real> Engine<R> {
             trigger: None,
             load: vec![PairForce::default(); n],
             slabs,
-            container: Container {
-                half_diameter: R::of(0.5 * cfg.diameter),
-                half_length: R::of(0.5 * cfg.length),
-                capped: !cfg.periodic(),
-                omega: R::of(cfg.omega),
-            },
+            container: model.container,
             bounds: Bounds {
                 diameter: cfg.diameter,
                 length: cfg.length,
                 periodic: cfg.periodic(),
             },
-            coef_pp,
-            coef_w,
+            coef_pp: model.coef_pp,
+            coef_w: model.coef_w,
             step: 0,
             rng_state,
             rebuilds_before: 0,
@@ -599,6 +581,86 @@ mod tests {
             }
             // The check above must have met lists past the usual test, often.
             assert!(kept > 150, "{ends:?}: only {kept} steps past half the skin");
+        }
+    }
+
+    /// The forces of the pair and wall passes (vector or scalar copy) against the reference
+    /// contact loop, bit for bit: the loop visits the rows in the order of the pair pass's
+    /// slabs (the groups one after the other), so every particle's pair forces are summed in
+    /// the same order, and each particle's walls are added after all pairs, as the wall pass
+    /// does.
+    fn kernels_match_the_reference<R: Real>(ends: Ends, block: Option<usize>, kernels: Kernels) {
+        use crate::reference::Partner;
+        let cfg = RunConfig {
+            diameter: 10.0,
+            omega: 1.0,
+            seed: 3,
+            threads: 2,
+            ..drum(16.0, ends)
+        };
+        let mut e = Engine::<R>::new(&cfg).unwrap();
+        e.set_kernels(kernels);
+        if let Some(b) = block {
+            e.set_pair_block(b);
+        }
+        e.run_steps(300).unwrap();
+        e.compute_forces(None);
+        assert!(e.slabs.count > 6 && e.slabs.groups.len() >= 3);
+        let n = e.len();
+        let rows: Vec<u32> = e
+            .slabs
+            .groups
+            .iter()
+            .flatten()
+            .flat_map(|&s| e.slabs.places(s as usize).iter().copied())
+            .collect();
+        assert_eq!(rows.len(), n);
+        let mut load = vec![PairForce::<R>::default(); n];
+        let mut walls = vec![Vec::new(); n];
+        let model = Model::<R>::new(&cfg);
+        model.for_each_contact(&store::Placed(&e.store, rows), &e.nbl, |c| {
+            let cf = c.force();
+            if let Partner::Particle(j) = c.partner {
+                load[c.i].f += cf.force;
+                load[c.i].t += cf.spin_torque;
+                load[j].f -= cf.force;
+                load[j].t += cf.spin_torque;
+            } else {
+                walls[c.i].push(cf);
+            }
+        });
+        let g = integrator::gravity::<R>(cfg.gravity);
+        let s = &e.store;
+        for i in 0..n {
+            for w in &walls[i] {
+                load[i].f += w.force;
+                load[i].t += w.spin_torque;
+            }
+            let (a, alpha) =
+                integrator::accelerations(load[i].f, load[i].t, s.inv_mass[i], s.inv_kmd[i], g);
+            assert!(
+                a == s.acc[i] && alpha == s.alpha[i],
+                "{} {ends:?} {kernels:?}: particle {}: {:?} {:?} against the reference {a:?} {alpha:?}",
+                R::NAME,
+                s.id[i],
+                s.acc[i],
+                s.alpha[i]
+            );
+        }
+        let touching = walls.iter().filter(|w| !w.is_empty()).count();
+        assert!(
+            touching > n / 10,
+            "{ends:?}: {touching} particles at a wall"
+        );
+    }
+
+    #[test]
+    fn the_vector_kernels_give_the_reference_contact_loops_forces() {
+        for kernels in [Kernels::Auto, Kernels::Scalar] {
+            for (ends, block) in [(Ends::Periodic, None), (Ends::Capped, Some(64))] {
+                kernels_match_the_reference::<f64>(ends, block, kernels);
+                kernels_match_the_reference::<f32>(ends, block, kernels);
+            }
         }
     }
 }

@@ -22,6 +22,7 @@ pub mod periodic;
 pub mod presets;
 pub mod real;
 pub mod record;
+pub mod reference;
 pub mod rng;
 pub mod run;
 pub mod slices;

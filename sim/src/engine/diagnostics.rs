@@ -1,16 +1,15 @@
 //! Whole-system observables at one instant: kinetic energies (`m = d³`, `I = κ m d²/2`),
 //! potential energy (gravity and the WCA potential whose gradient is Eq. (1)), overlaps and
-//! contact counts, summed in id order over fixed chunks so that the values do not depend on
+//! contact counts (the contacts of [`crate::reference`]'s loop), summed in id order over fixed chunks so that the values do not depend on
 //! the thread count or the arrangement of the arrays.
 
 use super::Engine;
+use super::store::Widened;
 use crate::chunks::{self, Team};
 use crate::contact;
-use crate::container::Container;
 use crate::neighbor::CHUNK;
-use crate::periodic::min_image;
 use crate::real::Real;
-use crate::vec::Vec3;
+use crate::reference::Model;
 
 /// Whole-system observables at one instant.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -40,16 +39,11 @@ impl<R: Real> Engine<R> {
     }
 
     fn diagnostics_inner(&self) -> Diagnostics {
-        let periodic = self.bounds.periodic;
-        let (period, half) = (self.cfg.length, 0.5 * self.cfg.length);
         let kappa = self.cfg.kappa;
         let g = self.cfg.gravity;
-        let container = Container::<f64> {
-            half_diameter: 0.5 * self.cfg.diameter,
-            half_length: 0.5 * self.cfg.length,
-            capped: !periodic,
-            omega: self.cfg.omega,
-        };
+        // In f64 whatever the engine's arithmetic.
+        let model = Model::<f64>::new(&self.cfg);
+        let grains = Widened(&self.store);
         #[derive(Default, Clone, Copy)]
         struct Acc {
             kt: f64,
@@ -73,43 +67,19 @@ impl<R: Real> Engine<R> {
                     self.store.vel[i].to_f64(),
                     self.store.omega[i].to_f64(),
                 );
-                let p = Vec3::new(p[0], p[1], p[2]);
                 let v2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
                 let w2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
                 a.kt += 0.5 * m * v2;
                 a.kr += 0.5 * (0.5 * kappa * m * d * d) * w2;
-                a.pe += m * g * p.z;
-                let mut overlap = |r2: f64, dij: f64| {
-                    if contact::in_range(r2, dij) {
-                        let ov = (1.0 - r2.sqrt() / dij).max(0.0);
-                        a.max_ov = a.max_ov.max(ov);
-                        a.sum_ov += ov;
-                        a.contacts += 1;
-                        a.pe += contact::wca_potential(r2, dij);
-                    }
-                };
-                for &j in self.nbl.of(i) {
-                    let j = j as usize;
-                    let q = self.store.pos[j].to_f64();
-                    let mut r = p - Vec3::new(q[0], q[1], q[2]);
-                    if periodic {
-                        r.y = min_image(r.y, period, half);
-                    }
-                    overlap(
-                        r.norm2(),
-                        0.5 * (d + self.store.diameters[self.store.id[j] as usize]),
-                    );
-                }
-                let dw = Container::<f64>::contact_diameter(d);
-                for wc in [
-                    container.curved(p, Vec3::zero(), d),
-                    container.cap(p, Vec3::zero(), d),
-                ]
-                .into_iter()
-                .flatten()
-                {
-                    overlap(wc.r.norm2(), dw);
-                }
+                a.pe += m * g * p[2];
+                // The pairs of this particle's row, then its walls.
+                model.row_contacts(&grains, &self.nbl, i, |c| {
+                    let ov = (1.0 - c.r2.sqrt() / c.d).max(0.0);
+                    a.max_ov = a.max_ov.max(ov);
+                    a.sum_ov += ov;
+                    a.contacts += 1;
+                    a.pe += contact::wca_potential(c.r2, c.d);
+                });
             }
             a
         });

@@ -9,12 +9,12 @@ use crate::vec::Vec3;
 
 /// Contacts evaluated together: enough independent lanes for the
 /// compiler to turn the contact law into vector code (4 f64 lanes with AVX2, twice over).
-pub(super) const BATCH: usize = 8;
+pub(crate) const BATCH: usize = 8;
 
 /// The contact law's inputs for [`BATCH`] contacts, structure of arrays: what a batch of
 /// pairs and a batch of wall contacts share.
 #[derive(Clone, Copy)]
-pub(super) struct LawLanes<R> {
+pub(crate) struct LawLanes<R> {
     r: [[R; BATCH]; 3],
     r2: [R; BATCH],
     d: [R; BATCH],
@@ -25,7 +25,7 @@ pub(super) struct LawLanes<R> {
 }
 
 impl<R: Real> LawLanes<R> {
-    pub(super) fn new() -> Self {
+    pub(crate) fn new() -> Self {
         // Idle lanes hold a harmless contact (unit separation, no motion), so the law never
         // meets 0/0 in lanes whose results are discarded.
         let one = [R::one(); BATCH];
@@ -43,7 +43,7 @@ impl<R: Real> LawLanes<R> {
 
     /// Lane `k`: separation `r` (`r2 = |r|²`), contact diameter `d`, relative velocity `v`.
     #[inline(always)]
-    pub(super) fn set(&mut self, k: usize, r: [R; 3], r2: R, d: R, v: Vec3<R>, c: Coefficients<R>) {
+    pub(crate) fn set(&mut self, k: usize, r: [R; 3], r2: R, d: R, v: Vec3<R>, c: Coefficients<R>) {
         (self.r[0][k], self.r[1][k], self.r[2][k]) = (r[0], r[1], r[2]);
         (self.r2[k], self.d[k]) = (r2, d);
         (self.v[0][k], self.v[1][k], self.v[2][k]) = (v.x, v.y, v.z);
@@ -53,7 +53,7 @@ impl<R: Real> LawLanes<R> {
     /// [`contact::contact`] on every lane (a fixed trip count the compiler vectorises), with
     /// lane `k`'s effective spin `spin(k)`: force and spin torque (x, y, z each), and `r²/d²`.
     #[inline(always)]
-    pub(super) fn eval(&self, spin: impl Fn(usize) -> Vec3<R>) -> ([[R; BATCH]; 6], [R; BATCH]) {
+    pub(crate) fn eval(&self, spin: impl Fn(usize) -> Vec3<R>) -> ([[R; BATCH]; 6], [R; BATCH]) {
         let mut out = [[R::zero(); BATCH]; 6];
         let mut ratio = [R::zero(); BATCH];
         for k in 0..BATCH {

@@ -9,6 +9,7 @@
 
 use crate::init::BIG;
 use crate::real::Real;
+use crate::reference::Grains;
 use crate::vec::Vec3;
 
 /// Full state needed to continue a run bit-exactly, in f64 and particle-id order.
@@ -156,5 +157,62 @@ impl<R: Real> Store<R> {
             rebuilds,
             arithmetic: R::NAME,
         }
+    }
+}
+
+/// The store as the reference contact loop reads it, widened to f64 (the diagnostics').
+pub(super) struct Widened<'a, R>(pub(super) &'a Store<R>);
+
+impl<R: Real> Grains<f64> for Widened<'_, R> {
+    fn len(&self) -> usize {
+        self.0.len()
+    }
+    fn position(&self, i: usize) -> Vec3<f64> {
+        Vec3::from_f64(self.0.pos[i].to_f64())
+    }
+    fn velocity(&self, i: usize) -> Vec3<f64> {
+        Vec3::from_f64(self.0.vel[i].to_f64())
+    }
+    fn spin(&self, i: usize) -> Vec3<f64> {
+        Vec3::from_f64(self.0.omega[i].to_f64())
+    }
+    fn diameter(&self, i: usize) -> f64 {
+        self.0.diameters[self.0.id[i] as usize]
+    }
+    fn species(&self, i: usize) -> usize {
+        self.0.place_species[i] as usize
+    }
+    fn row(&self, k: usize) -> usize {
+        self.0.at[k] as usize
+    }
+}
+
+/// The store as the reference contact loop reads it, in the engine's arithmetic (what the
+/// pair and wall passes compute with), the rows visited in the order of `rows` (places).
+#[cfg(test)]
+pub(super) struct Placed<'a, R>(pub(super) &'a Store<R>, pub(super) Vec<u32>);
+
+#[cfg(test)]
+impl<R: Real> Grains<R> for Placed<'_, R> {
+    fn len(&self) -> usize {
+        self.0.len()
+    }
+    fn position(&self, i: usize) -> Vec3<R> {
+        self.0.pos[i]
+    }
+    fn velocity(&self, i: usize) -> Vec3<R> {
+        self.0.vel[i]
+    }
+    fn spin(&self, i: usize) -> Vec3<R> {
+        self.0.omega[i]
+    }
+    fn diameter(&self, i: usize) -> R {
+        self.0.diam[i]
+    }
+    fn species(&self, i: usize) -> usize {
+        self.0.place_species[i] as usize
+    }
+    fn row(&self, k: usize) -> usize {
+        self.1[k] as usize
     }
 }
