@@ -1,4 +1,4 @@
-//! Speed against accuracy for the discrete-particle model of Rapaport (2002) (issue 6).
+//! Speed against accuracy for the discrete-particle model of Rapaport (2002).
 //!
 //! For a fixed scene (preset A's cross-section on a shorter axis), the study sweeps the
 //! settings that trade speed for accuracy, δt of the leapfrog (Sec. II), the neighbour

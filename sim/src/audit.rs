@@ -1,4 +1,4 @@
-//! Conservation audits shared by the physics tests and the accuracy study (issue 6): the
+//! Conservation audits shared by the physics tests and the accuracy study: the
 //! model with every dissipative term switched off, and the largest energy error of a run.
 //!
 //! With γ_n = γ_s = 0 (Eqs. (2)-(3) vanish) and a still drum, only the WCA repulsion

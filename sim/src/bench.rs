@@ -236,7 +236,7 @@ pub struct LaneContact<R> {
 }
 
 /// Contacts loaded into the pair pass's lanes, to time the engine's lane kernel
-/// ([`LawLanes::eval`] with the pair spin, as the pair pass calls it) without the list scan
+/// (`LawLanes::eval` with the pair spin, as the pair pass calls it) without the list scan
 /// and the sums (the criterion bench).
 pub struct LawOverLanes<R> {
     batches: Vec<PairLanes<R>>,

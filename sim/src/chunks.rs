@@ -1,6 +1,6 @@
 //! How each pass over the particles is shared among the threads.
 //!
-//! A pass (kick-drift, pair forces, gather, list build) is cut into tasks of [`CHUNK`]
+//! A pass (kick-drift, pair forces, walls, list build) is cut into tasks of [`CHUNK`]
 //! consecutive places, the same cut in every pass. While the engine steps, a [`Team`] of
 //! threads stays awake: between passes the helpers spin, then yield, and park only after
 //! 200 µs, because on this kind of host a parked thread takes tens of microseconds to wake,

@@ -1,7 +1,7 @@
 //! The run-time choice of instruction set for the vector kernels (the neighbour search, the
 //! pair pass and the wall pass), written once.
 //!
-//! Each kernel is a plain `#[inline(always)]` body over fixed-size lanes; [`vector_kernel!`]
+//! Each kernel is a plain `#[inline(always)]` body over fixed-size lanes; `vector_kernel!`
 //! compiles it twice, for the baseline target and with AVX2 enabled, and picks one at run
 //! time. Both copies perform the same IEEE operations in the same order (Rust never fuses a
 //! multiply and an add on its own), so the choice changes the speed, never the bits; the

@@ -1,13 +1,13 @@
 //! The simulation engine: the particles of a run and the step pipeline of the paper's
 //! leapfrog (Sec. II), `kick-drift → (rebuild neighbours) → forces → kick`, in named parts:
 //!
-//! - [`store`]: the particle arrays (structure of arrays, in cell order) and the id/place map;
-//! - [`integrator`]: both half kicks, the drift, Newton's law with gravity, the guard;
-//! - [`slabs`]: the order of the pair pass (with `wavefront` and the thread team `chunks`);
-//! - [`pair_pass`]: every touching pair once through [`crate::contact::contact`];
-//! - [`wall_pass`]: the curved wall and the end caps, then the accelerations;
-//! - [`lanes`]: the force law on lanes of contacts, shared by both passes;
-//! - [`diagnostics`]: energies, overlaps and contacts.
+//! - `store`: the particle arrays (structure of arrays, in cell order) and the id/place map;
+//! - `integrator`: both half kicks, the drift, Newton's law with gravity, the guard;
+//! - `slabs`: the order of the pair pass (with `wavefront` and the thread team `chunks`);
+//! - `pair_pass`: every touching pair once through [`crate::contact::contact`];
+//! - `wall_pass`: the curved wall and the end caps, then the accelerations;
+//! - `lanes`: the force law on lanes of contacts, shared by both passes;
+//! - `diagnostics`: energies, overlaps and contacts.
 //!
 //! Every parallel loop works on fixed tasks, and every particle's sum is taken in an order
 //! fixed by the positions and ids at that step (`Slabs`), so results are bit-identical for
@@ -430,8 +430,9 @@ impl<R: Real> Engine<R> {
 
     /// Evaluate every force at the current positions and (half-step) velocities: each
     /// touching pair once, added straight into both particles' sums, slab by slab in three
-    /// rounds ([`Slabs`], [`wavefront`]); then each particle adds its walls. With `kick = Some(δt/2)` the
-    /// gather pass also applies the step's closing half kick (one pass over the particles fewer).
+    /// rounds ([`Slabs`], [`crate::wavefront`]; [`pair_pass`]); then each particle adds its
+    /// walls and gravity ([`wall_pass`]). With `kick = Some(δt/2)` the wall pass also applies
+    /// the step's closing half kick (one pass over the particles fewer).
     fn compute_forces(&mut self, kick: Option<R>) {
         let st = &mut self.store;
         self.slabs.sort(&st.pos, &st.at);

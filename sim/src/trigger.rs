@@ -16,9 +16,9 @@
 //! adjacent ones). The list is rebuilt only when one of these fails. On a turning bed that
 //! stretches a list's life from ~12 to ~16 steps on A (86 against 64 builds per 1,000
 //! steps) and from ~7 to ~10 on T (150 against 102), and buys 1.05x on A and 1.12-1.18x on J
-//! and T (`cargo run --release -p granrot-sim --example trigger_ab`). A list that no pair
-//! outside it could reach stays valid ~33 steps on A, ~22 on T (docs/PERFORMANCE.md): the
-//! boxes bound the moves of all nearby grains, not only of those about to meet.
+//! and T (`granrot-sim bench --trigger local` against `--trigger usual`). A list that no
+//! pair outside it could reach stays valid ~33 steps on A, ~22 on T: the boxes bound the
+//! moves of all nearby grains, not only of those about to meet.
 //!
 //! The decision is made of minima, maxima and comparisons, which come out the same in any
 //! order, so it does not depend on the number of threads; and since a listed pair beyond

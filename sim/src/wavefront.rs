@@ -2,7 +2,7 @@
 //! axis instead of three sweeps over the whole drum.
 //!
 //! The pair pass adds each touching pair's force into both particles' sums, slab by slab
-//! (`engine::Slabs`). The task of slab `t` writes particles of slabs `t − 1 ..= t + 1`, so two
+//! (`engine::slabs::Slabs`). The task of slab `t` writes particles of slabs `t − 1 ..= t + 1`, so two
 //! tasks share a particle only when they are at most two slabs apart; every particle's sum is
 //! fixed by giving each slab a *round* (`t mod 3`) and running tasks that share particles in
 //! round order. Any schedule that keeps that order for every such pair gives the same bits.

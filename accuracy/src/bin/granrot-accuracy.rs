@@ -6,7 +6,7 @@ use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 
-/// Speed against accuracy (issue 6): sweep dt, the neighbour skin, f32/f64 arithmetic and
+/// Speed against accuracy: sweep dt, the neighbour skin, f32/f64 arithmetic and
 /// the frame precision on preset A's cross-section with a shorter axis (L = 32 periodic,
 /// about 1,170 grains; --quick: L = 8), settled once and then run from the same state for each
 /// setting. Measures cost (particle-steps per second and simulated turns per hour, timed

@@ -619,7 +619,7 @@ fn run_typed<R: Real>(
             cfg.turns,
             total,
             cfg.dt,
-            rayon_threads(cfg.threads),
+            worker_threads(cfg.threads),
             R::NAME
         );
     }
@@ -670,7 +670,7 @@ fn run_typed<R: Real>(
     Ok(outcome.interrupted)
 }
 
-fn rayon_threads(t: usize) -> usize {
+fn worker_threads(t: usize) -> usize {
     if t == 0 {
         std::thread::available_parallelism()
             .map(|n| n.get())

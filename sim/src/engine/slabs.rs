@@ -21,13 +21,14 @@ const SLAB_MARGIN: f64 = 1.05;
 const SORT_CHUNK: usize = 1024;
 const SORT_TASKS: usize = 32;
 
-/// Particles per block of slabs of the pair pass's wavefront (`sim/src/wavefront.rs`): a block's
-/// state (~200 bytes per particle read by the pair pass) about fills a core's L2 (2 MB here).
+/// Particles per block of slabs of the pair pass's wavefront (`sim/src/wavefront.rs`): a
+/// block's state (~200 bytes per particle read by the pair pass) should about fill a core's L2
+/// cache, so that the three rounds over a block read it from L2 rather than from memory.
 pub const PAIR_BLOCK: usize = 8192;
 /// Drums of this many particles and more run the pair pass as a wavefront of blocks; smaller
-/// ones in three sweeps. Below it the state (~420 bytes per particle) stays in this machine's
-/// share of L3 and blocks buy nothing or lose (example `pair_block_ab`, 2 threads: J 0.94x,
-/// T 1.03x; on the 251,784-grain drum 1.07-1.13x; docs/PERFORMANCE.md, "Cost against N").
+/// ones in three sweeps. Below it the whole state (~420 bytes per particle) fits in a shared
+/// L3 cache, and blocks only add work; above it the sweeps read the state from memory three
+/// times. Measured with `granrot-sim bench --pair-block` (the crossover depends on the host).
 pub const WAVEFRONT_FROM: usize = 131_072;
 
 /// The drum cut across its axis into slabs, for adding each pair's force straight into both
