@@ -1,6 +1,8 @@
 //! The energy balance of the model in steady rotation: the power the turning wall puts into
 //! the grains and the power the contacts dissipate, evaluated with the one force law
-//! [`sim::contact::contact`] on a snapshot (positions, full-step velocities and spins).
+//! [`sim::contact::contact`] on the contacts of the reference loop
+//! ([`sim::reference::Model::for_each_contact`]) of a snapshot (positions, full-step
+//! velocities and spins).
 //!
 //! With `E = K_t + K_r + U` (U: gravity plus the WCA potential of Eq. (1)), every contact's
 //! power on its grains, `F·v_rel + τ_i·ω_i + τ_j·ω_j` with the torques `τ = I α =

@@ -243,13 +243,15 @@ pub struct LawOverLanes<R> {
     kernels: Kernels,
 }
 
-/// A batch of pair contacts: the law's inputs and the two spins and diameters of each lane.
+/// A batch of pair contacts: the law's inputs and the two spins and diameters of each lane,
+/// structure of arrays as in the pair pass.
+#[derive(Clone, Copy)]
 struct PairLanes<R> {
     law: LawLanes<R>,
     di: [R; BATCH],
     dj: [R; BATCH],
-    wi: [Vec3<R>; BATCH],
-    wj: [Vec3<R>; BATCH],
+    wi: [[R; BATCH]; 3],
+    wj: [[R; BATCH]; 3],
 }
 
 impl<R: Real> LawOverLanes<R> {
@@ -263,14 +265,16 @@ impl<R: Real> LawOverLanes<R> {
                     law: LawLanes::new(),
                     di: [R::one(); BATCH],
                     dj: [R::one(); BATCH],
-                    wi: [Vec3::zero(); BATCH],
-                    wj: [Vec3::zero(); BATCH],
+                    wi: [[R::zero(); BATCH]; 3],
+                    wj: [[R::zero(); BATCH]; 3],
                 };
                 for (k, c) in cs.iter().enumerate() {
                     let d = R::of(0.5) * (c.di + c.dj);
                     b.law
                         .set(k, [c.r.x, c.r.y, c.r.z], c.r.norm2(), d, c.v, c.coef);
-                    (b.di[k], b.dj[k], b.wi[k], b.wj[k]) = (c.di, c.dj, c.wi, c.wj);
+                    (b.di[k], b.dj[k]) = (c.di, c.dj);
+                    (b.wi[0][k], b.wi[1][k], b.wi[2][k]) = (c.wi.x, c.wi.y, c.wi.z);
+                    (b.wj[0][k], b.wj[1][k], b.wj[2][k]) = (c.wj.x, c.wj.y, c.wj.z);
                 }
                 b
             })
@@ -290,16 +294,22 @@ impl<R: Real> LawOverLanes<R> {
 
     #[inline(always)]
     fn eval_body(&self) -> R {
-        let mut acc = [R::zero(); BATCH];
+        let mut acc = [[R::zero(); BATCH]; 7];
+        let lane = |a: &[[R; BATCH]; 3], k: usize| Vec3::new(a[0][k], a[1][k], a[2][k]);
         for b in &self.batches {
+            // A copy on the stack, as the pair pass's lanes are (it lets the compiler keep
+            // the lanes in vector registers).
+            let b = *b;
             let (out, ratio) = b
                 .law
-                .eval(|k| contact::pair_spin(b.di[k], b.wi[k], b.dj[k], b.wj[k]));
+                .eval(|k| contact::pair_spin(b.di[k], lane(&b.wi, k), b.dj[k], lane(&b.wj, k)));
             for k in 0..BATCH {
-                acc[k] += out[0][k] + out[1][k] + out[2][k] + ratio[k];
-                acc[k] += out[3][k] + out[4][k] + out[5][k];
+                for (a, o) in acc.iter_mut().zip(&out) {
+                    a[k] += o[k];
+                }
+                acc[6][k] += ratio[k];
             }
         }
-        acc.into_iter().fold(R::zero(), |a, b| a + b)
+        acc.iter().flatten().fold(R::zero(), |a, &b| a + b)
     }
 }
