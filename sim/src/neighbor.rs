@@ -12,6 +12,10 @@
 
 use crate::chunks;
 use crate::contact::CUTOFF_FACTOR;
+use crate::dispatch::{Kernels, vector_kernel};
+/// At its old path for the crates that use it.
+pub use crate::periodic::min_image;
+use crate::periodic::min_image_select;
 use crate::real::Real;
 use crate::vec::Vec3;
 
@@ -189,24 +193,20 @@ struct Search<'a, R> {
     half: R,
     cutoff_factor: R,
     skin: R,
+    kernels: Kernels,
 }
 
 impl<R: Real> Search<'_, R> {
+    vector_kernel! {
     /// Rows of particles `first..first + counts.len()` into `rows` (`cap` slots each) and
     /// their lengths into `counts` (at most `cap`); returns the longest row found.
-    fn rows(&self, first: usize, cap: usize, rows: &mut [u32], counts: &mut [u32]) -> usize {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2, checked just above.
-            return unsafe { self.rows_avx2(first, cap, rows, counts) };
-        }
-        self.rows_body(first, cap, rows, counts)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn rows_avx2(&self, first: usize, cap: usize, rows: &mut [u32], counts: &mut [u32]) -> usize {
-        self.rows_body(first, cap, rows, counts)
+    fn rows / rows_avx2 => rows_body(
+        &self,
+        first: usize,
+        cap: usize,
+        rows: &mut [u32],
+        counts: &mut [u32],
+    ) -> usize;
     }
 
     #[inline(always)]
@@ -302,6 +302,8 @@ pub struct NeighborList {
     cell_items: Vec<u32>,
     /// How many times the list has been built.
     pub builds: u64,
+    /// Which copy of the search's vector kernel runs (the same lists either way).
+    pub kernels: Kernels,
 }
 
 impl NeighborList {
@@ -398,6 +400,7 @@ impl NeighborList {
             half: R::of(0.5 * bounds.length),
             cutoff_factor: R::of(CUTOFF_FACTOR),
             skin: R::of(skin),
+            kernels: self.kernels,
         };
         loop {
             self.rows.resize(n * self.cap, 0);
@@ -431,29 +434,6 @@ impl NeighborList {
     }
 }
 
-/// Minimum-image separation along a periodic axis of length `period` (`half` = period/2),
-/// for separations already within one period.
-#[inline(always)]
-pub fn min_image<R: Real>(d: R, period: R, half: R) -> R {
-    if d > half {
-        d - period
-    } else if d < -half {
-        d + period
-    } else {
-        d
-    }
-}
-
-/// [`min_image`] computed without branches: both candidates, then a selection. The same
-/// value; it keeps loops over many separations vector code (the neighbour search), while the
-/// pair pass, where the branch is well predicted, is faster with [`min_image`].
-#[inline(always)]
-fn min_image_select<R: Real>(d: R, period: R, half: R) -> R {
-    let (down, up) = (d - period, d + period);
-    let d = if d > half { down } else { d };
-    if d < -half { up } else { d }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -476,27 +456,6 @@ mod tests {
                     .collect()
             })
             .collect()
-    }
-
-    #[test]
-    fn both_minimum_images_agree_bit_for_bit() {
-        let mut rng = Rng::new(9);
-        for _ in 0..10_000 {
-            let period = 1.0 + 200.0 * rng.uniform();
-            let d = period * (2.0 * rng.uniform() - 1.0);
-            for d in [d, 0.5 * period, -0.5 * period, 0.0] {
-                let (a, b) = (
-                    min_image(d, period, 0.5 * period),
-                    min_image_select(d, period, 0.5 * period),
-                );
-                assert_eq!(a.to_bits(), b.to_bits(), "d {d}, period {period}");
-                let (a, b) = (
-                    min_image(d as f32, period as f32, 0.5 * period as f32),
-                    min_image_select(d as f32, period as f32, 0.5 * period as f32),
-                );
-                assert_eq!(a.to_bits(), b.to_bits(), "f32 d {d}, period {period}");
-            }
-        }
     }
 
     #[test]
