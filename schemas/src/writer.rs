@@ -182,6 +182,28 @@ pub fn lock_output(path: impl AsRef<Path>) -> Result<LockedOutput> {
     }
 }
 
+/// Whether `a` and `b` name the same existing file (same device and inode: through `./`,
+/// symlinks and hard links alike). Used to refuse an output that is an input.
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (std::fs::metadata(a), std::fs::metadata(b)) {
+        (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
+        _ => false,
+    }
+}
+
+/// Checks that the folder `dir` takes new files by creating and removing a probe file
+/// (permission bits say nothing for root or a read-only mount).
+pub fn probe_dir(dir: &Path) -> std::io::Result<()> {
+    let probe = dir.join(format!(".granrot-probe-{}", std::process::id()));
+    std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&probe)?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
 /// Whether another process holds the writer's lock on `path` (a run still being recorded).
 /// False for files that cannot be opened.
 pub fn being_written(path: impl AsRef<Path>) -> bool {

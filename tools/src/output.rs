@@ -47,13 +47,9 @@ pub fn resolve_links(path: &Path) -> Result<PathBuf> {
     )))
 }
 
-/// Whether `a` and `b` name the same existing file (same device and inode).
+/// Whether `a` and `b` name the same existing file (see [`schemas::writer::same_file`]).
 pub fn same_file(a: &Path, b: &Path) -> bool {
-    use std::os::unix::fs::MetadataExt;
-    match (std::fs::metadata(a), std::fs::metadata(b)) {
-        (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
-        _ => false,
-    }
+    schemas::writer::same_file(a, b)
 }
 
 fn parent_dir(path: &Path) -> &Path {
@@ -136,23 +132,13 @@ pub fn check_dir_writable(dir: &Path, out: &Path) -> Result<()> {
             )));
         }
     }
-    let probe = dir.join(format!(".granrot-probe-{}", std::process::id()));
-    match std::fs::OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .open(&probe)
-    {
-        Ok(_) => {
-            let _ = std::fs::remove_file(&probe);
-            Ok(())
-        }
-        Err(e) => Err(ToolsError::Usage(format!(
-            "cannot write {} in folder {}: {}",
+    schemas::writer::probe_dir(dir).map_err(|e| {
+        ToolsError::Usage(format!(
+            "cannot write {} in folder {}: {e}",
             out.display(),
-            dir.display(),
-            e
-        ))),
-    }
+            dir.display()
+        ))
+    })
 }
 
 enum Mode {

@@ -761,7 +761,7 @@ impl Signals {
 /// (without creating it: a refused or interrupted setup leaves nothing behind).
 fn check_output(path: &std::path::Path, resume: Option<&std::path::Path>) -> Result<(), Failure> {
     if let Some(src) = resume
-        && same_file(path, src)
+        && schemas::writer::same_file(path, src)
     {
         return Err(input(anyhow::anyhow!(
             "--output {} is the --resume file {} (by another path); write the continued run to a new file",
@@ -789,36 +789,16 @@ fn check_output(path: &std::path::Path, resume: Option<&std::path::Path>) -> Res
                 Some(d) if !d.as_os_str().is_empty() => d,
                 _ => std::path::Path::new("."),
             };
-            let probe = dir.join(format!(".granrot-probe-{}", std::process::id()));
-            match std::fs::OpenOptions::new()
-                .write(true)
-                .create_new(true)
-                .open(&probe)
-            {
-                Ok(_) => {
-                    let _ = std::fs::remove_file(&probe);
-                }
-                Err(e) => {
-                    return Err(input(anyhow::anyhow!(
-                        "cannot write {} in folder {}: {e}",
-                        path.display(),
-                        dir.display()
-                    )));
-                }
+            if let Err(e) = schemas::writer::probe_dir(dir) {
+                return Err(input(anyhow::anyhow!(
+                    "cannot write {} in folder {}: {e}",
+                    path.display(),
+                    dir.display()
+                )));
             }
         }
     }
     Ok(())
-}
-
-/// Whether two paths name the same existing file (device and inode; through `./`,
-/// symlinks and hard links alike).
-fn same_file(a: &std::path::Path, b: &std::path::Path) -> bool {
-    use std::os::unix::fs::MetadataExt;
-    match (std::fs::metadata(a), std::fs::metadata(b)) {
-        (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
-        _ => false,
-    }
 }
 
 /// Refuses, from the parameters alone, a run expected to exceed `--max-particles`.
