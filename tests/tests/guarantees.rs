@@ -533,13 +533,14 @@ fn a_second_writer_is_refused_and_the_first_finishes() {
 fn setup_is_interruptible() {
     let d = scratch("setup-signal");
     let f = d.join("big.mcap");
-    // ~650,000 grains: seconds of setup before the first step.
+    // ~1.1 million grains: about a second of setup before the first step (0.5 s for half
+    // as many on a quiet 2-core machine), so the signal lands in it.
     let mut child = Command::new(bin(SIM))
         .args([
             "--preset",
             "A",
             "--length",
-            "400",
+            "800",
             "--diameter",
             "80",
             "--turns",
