@@ -566,6 +566,27 @@ fn setup_is_interruptible() {
     assert!(!f.exists(), "an interrupted setup wrote {}", f.display());
 }
 
+/// `granrot-sweep plan` of a small description around A with `text` added (top-level keys
+/// before the first table, tables after it), run in `dir`.
+fn plan(dir: &Path, file: &str, text: &str) -> std::process::Output {
+    let desc = dir.join(file);
+    let (top, tables) = if text.starts_with('[') {
+        ("", text)
+    } else {
+        (text, "")
+    };
+    std::fs::write(
+        &desc,
+        format!("preset = \"A\"\nturns = 1\n{top}[set]\nlength = 12\ndiameter = 10\n{tables}"),
+    )
+    .unwrap();
+    Command::new(bin("granrot-sweep"))
+        .current_dir(dir)
+        .args(["plan", desc.to_str().unwrap()])
+        .output()
+        .unwrap()
+}
+
 /// Sweep descriptions (audit item 6): values of #SBATCH lines are validated, so no newline reaches the
 /// job script; an output folder above the current one is refused.
 #[test]
@@ -591,23 +612,7 @@ fn sweep_descriptions_cannot_inject_job_script_lines() {
             "leaves the current folder",
         ),
     ] {
-        let desc = d.join(format!("{}.toml", what.replace(' ', "-")));
-        // Top-level keys go before the first table, tables after it.
-        let (top, tables) = if text.starts_with('[') {
-            ("", text)
-        } else {
-            (text, "")
-        };
-        std::fs::write(
-            &desc,
-            format!("preset = \"A\"\nturns = 1\n{top}[set]\nlength = 12\ndiameter = 10\n{tables}"),
-        )
-        .unwrap();
-        let o = Command::new(bin("granrot-sweep"))
-            .current_dir(&d)
-            .args(["plan", desc.to_str().unwrap()])
-            .output()
-            .unwrap();
+        let o = plan(&d, &format!("{}.toml", what.replace(' ', "-")), text);
         assert_ne!(o.status.code(), Some(0), "{what}: accepted");
         assert!(
             stderr(&o).contains(words),
@@ -620,22 +625,7 @@ fn sweep_descriptions_cannot_inject_job_script_lines() {
         "[vary]\ngamma_bw = { from = 1, to = 2, count = 1000000000000 }\n",
         "seeds = 100000000000\n",
     ] {
-        let desc = d.join("huge.toml");
-        let (top, tables) = if text.starts_with('[') {
-            ("", text)
-        } else {
-            (text, "")
-        };
-        std::fs::write(
-            &desc,
-            format!("preset = \"A\"\nturns = 1\n{top}[set]\nlength = 12\ndiameter = 10\n{tables}"),
-        )
-        .unwrap();
-        let o = Command::new(bin("granrot-sweep"))
-            .current_dir(&d)
-            .args(["plan", desc.to_str().unwrap()])
-            .output()
-            .unwrap();
+        let o = plan(&d, "huge.toml", text);
         assert_eq!(o.status.code(), Some(2), "{text}: {}", stderr(&o));
         assert!(stderr(&o).contains("too many") || stderr(&o).contains("more than"));
     }

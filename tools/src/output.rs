@@ -94,6 +94,13 @@ pub fn check_outputs(inputs: &[&Path], outputs: &[&Path]) -> Result<()> {
     Ok(())
 }
 
+/// [`check_outputs`] for a tool that reads one run and writes the outputs that were asked
+/// for (`None`: not asked).
+pub fn check_run_outputs(run: &Path, outputs: &[Option<&PathBuf>]) -> Result<()> {
+    let outputs: Vec<&Path> = outputs.iter().flatten().map(|p| p.as_path()).collect();
+    check_outputs(&[run], &outputs)
+}
+
 /// Checks that `input` exists and is a regular file (a directory or a missing path is a
 /// usage error with one clear reason).
 pub fn check_input(input: &Path) -> Result<()> {

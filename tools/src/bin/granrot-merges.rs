@@ -105,8 +105,7 @@ fn ids(v: &[u32]) -> String {
 }
 
 fn run(args: Args) -> Result<()> {
-    let outputs: Vec<&std::path::Path> = args.overlay.iter().map(|p| p.as_path()).collect();
-    tools::output::check_outputs(&[&args.run], &outputs)?;
+    tools::output::check_run_outputs(&args.run, &[args.overlay.as_ref()])?;
     let rec = Recording::open(&args.run)?;
     let grid = rec
         .slice_grid()?

@@ -108,13 +108,7 @@ fn run(args: Args) -> Result<()> {
     if args.frames == 0 {
         return Err(cli::usage("--frames must be at least 1").into());
     }
-    let outputs: Vec<&std::path::Path> = args
-        .output
-        .iter()
-        .chain(&args.csv)
-        .map(|p| p.as_path())
-        .collect();
-    tools::output::check_outputs(&[&args.run], &outputs)?;
+    tools::output::check_run_outputs(&args.run, &[args.output.as_ref(), args.csv.as_ref()])?;
     let rec = Recording::open(&args.run)?;
     let container = rec.container()?;
     let particles = rec.particles()?;

@@ -63,13 +63,7 @@ fn run(args: Args) -> Result<()> {
     if args.output.is_none() && args.csv.is_none() {
         return Err(cli::usage("nothing to write: give -o FILE.png and/or --csv FILE.csv").into());
     }
-    let outputs: Vec<&std::path::Path> = args
-        .output
-        .iter()
-        .chain(&args.csv)
-        .map(|p| p.as_path())
-        .collect();
-    tools::output::check_outputs(&[&args.run], &outputs)?;
+    tools::output::check_run_outputs(&args.run, &[args.output.as_ref(), args.csv.as_ref()])?;
     let rec = Recording::open(&args.run)?;
     let grid = rec
         .slice_grid()?
