@@ -112,32 +112,21 @@ fn analyse(plan: &Plan, p: &Point) -> Result<Row> {
         return Ok(row);
     }
     let files = runner::segments(&spec);
-    let recs: Vec<Recording> = files
-        .iter()
-        .map(Recording::open)
-        .collect::<Result<_, _>>()?;
-    let grid = recs[0].slice_grid()?.ok_or_else(|| {
+    // The pieces are checked to chain and read as one history (schemas::chain).
+    let rec = Recording::open_run(&files, true)?;
+    let grid = rec.slice_grid()?.ok_or_else(|| {
         CampaignError::Invalid(format!("{} has no slice snapshots", files[0].display()))
     })?;
     let mut tracker = BandTracker::new(TrackerParams::default(), grid)?;
-    let mut last = f64::NEG_INFINITY;
     // The last step is the rounded turns x steps per turn: up to half a step either side.
     let end = p.turns + 0.5 / p.config.steps_per_turn() + 1e-9;
-    for (i, rec) in recs.iter().enumerate() {
-        // A piece's messages from the next piece's first step on are repeated there.
-        let cut = recs
-            .get(i + 1)
-            .and_then(Recording::turn_span)
-            .map_or(f64::INFINITY, |(a, _)| a - 1e-9);
-        rec.stream_slices(&grid, |turn, c| {
-            // Runs may be longer than the sweep asks (it was shortened after they ran).
-            if turn < cut && turn > last && turn <= end {
-                last = turn;
-                tracker.push(turn, c)?;
-            }
-            Ok(())
-        })?;
-    }
+    rec.stream_slices(&grid, |turn, c| {
+        // Runs may be longer than the sweep asks (it was shortened after they ran).
+        if turn <= end {
+            tracker.push(turn, c)?;
+        }
+        Ok(())
+    })?;
     let report = tracker.finish()?;
     let s = report.summary();
     row.last_turn = Some(report.last_turn);

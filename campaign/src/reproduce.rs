@@ -257,39 +257,23 @@ pub fn analyse_run(
     files: &[PathBuf],
     picture: Option<(&Path, (usize, usize))>,
 ) -> Result<(RunAnalysis, TrackingReport)> {
-    let (Some(first), Some(last)) = (files.first(), files.last()) else {
+    let Some(first) = files.first() else {
         return Err(CampaignError::Invalid("no run file to analyse".into()));
     };
-    let recs = files
-        .iter()
-        .map(Recording::open)
-        .collect::<tools::Result<Vec<_>>>()?;
-    let no_messages = |p: &Path| CampaignError::Invalid(format!("{} has no messages", p.display()));
-    let grid = recs[0].slice_grid()?.ok_or_else(|| {
+    // The pieces are checked to chain and read as one history (schemas::chain).
+    let rec = Recording::open_run(files, true)?;
+    let grid = rec.slice_grid()?.ok_or_else(|| {
         CampaignError::Invalid(format!("{} has no slice snapshots", first.display()))
     })?;
-    let first_turn = recs[0].turn_span().ok_or_else(|| no_messages(first))?.0;
-    let last_turn = recs[recs.len() - 1]
+    let (first_turn, last_turn) = rec
         .turn_span()
-        .ok_or_else(|| no_messages(last))?
-        .1;
+        .ok_or_else(|| CampaignError::Invalid(format!("{} has no messages", first.display())))?;
     let (report, image) = track_stream(
         grid,
         (first_turn, last_turn),
         picture.map(|p| p.1),
         |push| {
-            // A continued piece starts with the snapshot its predecessor ended with; skip
-            // repeats (and the duplicates of a piece that ran past its successor's start).
-            let mut latest = f64::NEG_INFINITY;
-            for rec in &recs {
-                rec.stream_slices(&grid, |turn, c| {
-                    if turn <= latest {
-                        return Ok(());
-                    }
-                    latest = turn;
-                    push(turn, c)
-                })?;
-            }
+            rec.stream_slices(&grid, push)?;
             Ok(())
         },
     )?;
@@ -297,14 +281,14 @@ pub fn analyse_run(
         tools::output::write_atomic(path, &image.to_png()?)?;
     }
     let mut wall = 0.0;
-    for f in files {
-        wall += wall_seconds(&schemas::RunReader::open(f)?)?;
+    for piece in rec.chain().pieces() {
+        wall += wall_seconds(piece.reader())?;
     }
-    let meta = recs[0].metadata();
+    let meta = rec.metadata();
     let mut analysis = analysis_of(
         &report,
         meta.name.clone(),
-        recs[0].particles()?.species.len() as u64,
+        rec.particles()?.species.len() as u64,
         meta.seed,
         wall,
     );

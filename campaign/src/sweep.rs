@@ -34,11 +34,9 @@ use sim::RunConfig;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// Particle-steps per second of one core while the other runs a job too, from
-/// `docs/PERFORMANCE.md` (two one-thread runs side by side on 2 cores: A 7.4-8.0 M, J
-/// 5.5-5.7 M, T 4.8 M each), rounded down for the larger drums and for beds that have
-/// tumbled long. Override with `[cost] speed` or `--speed`.
-pub const DEFAULT_SPEED: f64 = 4.0e6;
+/// Particle-steps per second of one core ([`sim::run::NOMINAL_SPEED_PER_CORE`]). Override
+/// with `[cost] speed` or `--speed`.
+pub const DEFAULT_SPEED: f64 = sim::run::NOMINAL_SPEED_PER_CORE;
 
 /// An axis of the grid: a list of values or a numeric range.
 #[derive(Clone, Debug, Deserialize)]

@@ -147,6 +147,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 rng_state: vec![1, 2, 3, 4],
                 rebuilds: tenth,
                 arithmetic: "f64".into(),
+                reference_positions: Vec::new(),
             })?;
         }
     }

@@ -40,6 +40,9 @@ pub enum Error {
     Missing(String),
     #[error("the writer was already finished")]
     Finished,
+    /// Files given as the pieces of one run that do not chain (the message names them).
+    #[error("{0}")]
+    Chain(String),
 }
 
 /// `Result` with this crate's [`Error`].

@@ -7,6 +7,7 @@
 //! reader (Foxglove, the Python `mcap` package) decodes them without this crate. See
 //! `FORMAT.md` next to this crate's `Cargo.toml` for the byte-level description.
 
+pub mod chain;
 pub mod codec;
 pub mod descriptor;
 mod error;
@@ -16,6 +17,7 @@ pub mod reader;
 pub mod topics;
 pub mod writer;
 
+pub use chain::{ResumeLink, RunChain};
 pub use error::{Error, Result};
 pub use metadata::RunMetadata;
 pub use reader::{Frame, RunReader};

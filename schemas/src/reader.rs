@@ -301,9 +301,14 @@ impl RunReader {
     /// Frames with time in `[t0, t1]` (simulated time units); only chunks overlapping that range
     /// are decompressed.
     pub fn frames_between(&self, t0: f64, t1: f64) -> Frames<'_> {
+        self.frames_between_ns(time_to_ns(t0), time_to_ns(t1))
+    }
+
+    /// Frames with log time in `[t0_ns, t1_ns]`.
+    pub(crate) fn frames_between_ns(&self, t0_ns: u64, t1_ns: u64) -> Frames<'_> {
         Frames {
             reader: self,
-            messages: self.raw_messages(topics::FRAME, time_to_ns(t0), time_to_ns(t1)),
+            messages: self.raw_messages(topics::FRAME, t0_ns, t1_ns),
             keyframe: None,
         }
     }
@@ -325,20 +330,27 @@ impl RunReader {
 
     /// The last readable checkpoint, found by decompressing chunks from the end.
     pub fn last_checkpoint(&self) -> Result<Option<pb::Checkpoint>> {
+        self.last_checkpoint_raw()?
+            .map(|raw| decode_message(&raw.data, "Checkpoint"))
+            .transpose()
+    }
+
+    /// The last readable checkpoint message as stored (a resumed file records its CRC).
+    pub fn last_checkpoint_raw(&self) -> Result<Option<RawMessage>> {
         let channels = self.channels_of(topics::CHECKPOINT);
         for chunk in self.index.chunks.iter().rev() {
             if !chunk_may_hold(chunk, &channels, 0, u64::MAX) {
                 continue;
             }
-            let messages = match chunk_messages(&self.mmap, chunk, &channels, 0, u64::MAX) {
+            let mut messages = match chunk_messages(&self.mmap, chunk, &channels, 0, u64::MAX) {
                 Ok(m) => m,
                 Err(e) => {
                     self.note_damage(chunk, &e);
                     continue;
                 }
             };
-            if let Some(last) = messages.last() {
-                return decode_message(&last.data, "Checkpoint").map(Some);
+            if let Some(last) = messages.pop() {
+                return Ok(Some(last));
             }
         }
         Ok(None)
@@ -367,6 +379,11 @@ impl RunReader {
         }
         Err(Error::Missing(format!("keyframe at step {step}")))
     }
+}
+
+/// Decodes a checkpoint message as returned by [`RunReader::last_checkpoint_raw`].
+pub fn decode_checkpoint(raw: &RawMessage) -> Result<pb::Checkpoint> {
+    decode_message(&raw.data, "Checkpoint")
 }
 
 fn decode_message<T: Message + Default>(data: &[u8], what: &'static str) -> Result<T> {

@@ -162,11 +162,19 @@ impl<R: Real> Engine<R> {
             &ck.angular_velocities,
             ck.rng_state,
         )?;
+        if ck.reference_positions.len() == n {
+            // The list is built again from where the interrupted run last built it: the same
+            // pairs, the same trigger state, so the next rebuilds fall on the same steps and
+            // the cumulative count of a resumed run equals the uninterrupted one's.
+            e.store.pos = e.store.by_place(&ck.reference_positions);
+            e.rebuild();
+            e.store.pos = e.store.by_place(&ck.positions);
+        }
         // The arrays are in cell order by now; the checkpoint is in id order.
         e.store.acc = e.store.by_place(&ck.accelerations);
         e.store.alpha = e.store.by_place(&ck.angular_accelerations);
         e.step = ck.step;
-        e.rebuilds_before = ck.rebuilds.saturating_sub(1);
+        e.rebuilds_before = ck.rebuilds.saturating_sub(e.nbl.builds);
         Ok(e)
     }
 

@@ -10,7 +10,7 @@ use crate::run::Observer;
 use crate::slices::SliceVolumes;
 use schemas::reader::RunReader;
 use schemas::writer::{RunWriter, WriterOptions};
-use schemas::{RunMetadata, pb};
+use schemas::{ResumeLink, RunMetadata, pb};
 use std::path::Path;
 
 fn out(e: schemas::Error) -> SimError {
@@ -67,18 +67,28 @@ pub struct Recorder {
 
 impl Recorder {
     pub fn create(path: &Path, cfg: &RunConfig, n: usize) -> Result<Self, SimError> {
-        Self::create_locked(schemas::writer::lock_output(path).map_err(out)?, cfg, n)
+        Self::create_locked(
+            schemas::writer::lock_output(path).map_err(out)?,
+            cfg,
+            n,
+            None,
+        )
     }
 
     /// As [`Recorder::create`], in an output already locked with
     /// [`schemas::writer::lock_output`] (taken before the engine is set up, so that a
-    /// second writer of the same file is refused before any work).
+    /// second writer of the same file is refused before any work). A resumed run passes the
+    /// link to the file it continues, so that readers find and check the chain.
     pub fn create_locked(
         file: schemas::writer::LockedOutput,
         cfg: &RunConfig,
         n: usize,
+        resumed: Option<&ResumeLink>,
     ) -> Result<Self, SimError> {
-        let meta = metadata(cfg, n);
+        let mut meta = metadata(cfg, n);
+        if let Some(link) = resumed {
+            link.insert_into(&mut meta.extra);
+        }
         let toml = match toml::to_string(cfg) {
             Ok(t) => t,
             Err(e) => {
@@ -134,6 +144,7 @@ pub fn checkpoint_message(c: &Checkpoint, dt: f64, steps_per_turn: f64) -> pb::C
         rng_state: vec![c.rng_state],
         rebuilds: c.rebuilds,
         arithmetic: c.arithmetic.to_string(),
+        reference_positions: flat(&c.reference_positions),
     }
 }
 
@@ -222,6 +233,8 @@ pub struct ResumePoint {
     pub species: Vec<u8>,
     pub diameters: Vec<f64>,
     pub checkpoint: Checkpoint,
+    /// The link the continued file records to the checkpoint it starts from.
+    pub link: ResumeLink,
 }
 
 fn triples(v: &[f64], what: &str, n: usize) -> Result<Vec<[f64; 3]>, SimError> {
@@ -255,10 +268,12 @@ pub fn resume_point(path: &Path) -> Result<ResumePoint, SimError> {
         .particles()
         .map_err(|e| bad(e.to_string()))?
         .ok_or_else(|| bad("no particles message".into()))?;
-    let ck = r
-        .last_checkpoint()
+    let raw = r
+        .last_checkpoint_raw()
         .map_err(|e| bad(e.to_string()))?
         .ok_or_else(|| bad("no checkpoint to resume from".into()))?;
+    let ck = schemas::reader::decode_checkpoint(&raw).map_err(|e| bad(e.to_string()))?;
+    let link = ResumeLink::new(path, ck.step, &raw.data);
     let n = p.species.len();
     if p.diameters.len() != n {
         return Err(bad("particles message is inconsistent".into()));
@@ -278,11 +293,18 @@ pub fn resume_point(path: &Path) -> Result<ResumePoint, SimError> {
         rng_state: ck.rng_state.first().copied().unwrap_or(0),
         rebuilds: ck.rebuilds,
         arithmetic,
+        // Absent in older files: the list is then built at the checkpoint's positions.
+        reference_positions: if ck.reference_positions.is_empty() {
+            Vec::new()
+        } else {
+            triples(&ck.reference_positions, "reference positions", n)?
+        },
     };
     Ok(ResumePoint {
         config,
         species: p.species.iter().map(|&s| s.min(1) as u8).collect(),
         diameters: p.diameters,
         checkpoint,
+        link,
     })
 }

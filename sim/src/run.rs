@@ -3,7 +3,8 @@
 //! given by [`Recording`].
 //!
 //! The schedule is counted in steps from the start of the run (step 0), so a resumed run
-//! emits exactly the snapshots the uninterrupted one would have.
+//! emits exactly the snapshots the uninterrupted one would have, from the step it resumes
+//! at on.
 
 use crate::engine::{Checkpoint, Diagnostics, Engine};
 use crate::error::SimError;
@@ -12,6 +13,27 @@ use crate::real::Real;
 use crate::slices::{self, SliceVolumes};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
+
+/// Particle-steps per second of one core while the other core runs a job too, from
+/// `docs/PERFORMANCE.md` (two one-thread runs side by side on 2 cores: A 7.4-8.0 M, J
+/// 5.5-5.7 M, T 4.8 M each), rounded down for the larger drums and for beds that have
+/// tumbled long: the speed behind every up-front estimate of a run's time.
+pub const NOMINAL_SPEED_PER_CORE: f64 = 4.0e6;
+
+/// A run's expected wall time on `threads` threads at [`NOMINAL_SPEED_PER_CORE`], for
+/// people: "40 s", "12 min", "3.4 h", "2.1 days".
+pub fn estimated_time(particle_steps: f64, threads: usize) -> String {
+    let s = particle_steps / (NOMINAL_SPEED_PER_CORE * threads.max(1) as f64);
+    if s < 90.0 {
+        format!("{s:.0} s")
+    } else if s < 5400.0 {
+        format!("{:.0} min", s / 60.0)
+    } else if s < 2.0 * 86400.0 {
+        format!("{:.1} h", s / 3600.0)
+    } else {
+        format!("{:.1} days", s / 86400.0)
+    }
+}
 
 /// Interval of a schedule item in steps (0 = never).
 fn every(turns: f64, steps_per_turn: f64) -> u64 {
@@ -158,9 +180,10 @@ pub fn run<R: Real>(
         Ok(())
     };
     obs.particles(e)?;
-    if first == 0 {
-        emit(e, obs, &mut since_diag, 0.0, true)?;
-    }
+    // A resumed run records what the uninterrupted run recorded at its first step (the
+    // scheduled items), so that its pieces join without a gap: a reader of the chain takes
+    // each piece up to the step the next one starts at (schemas::chain).
+    emit(e, obs, &mut since_diag, 0.0, first == 0)?;
     let mut interrupted = false;
     while e.step_count() < end_step {
         if stop.load(Ordering::Relaxed) {

@@ -1,13 +1,58 @@
-//! Pieces shared by the command-line tools: the band-tracking option group, one-line
-//! error reporting, and printing that tolerates a closed pipe.
+//! Pieces shared by the command-line tools: the run files argument, the band-tracking
+//! option group, one-line error reporting, and printing that tolerates a closed pipe.
 
 use std::fmt::Display;
 use std::io::Write;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use crate::bands::BandParams;
 use crate::error::ToolsError;
+use crate::recording::Recording;
 use crate::tracking::TrackerParams;
+
+/// The run a tool reads: one file, or the pieces of a resumed run.
+#[derive(Clone, Debug, clap::Args)]
+pub struct RunFiles {
+    /// The run file (MCAP). Several files are the pieces of one resumed run, oldest first;
+    /// they must chain (same physics, each starting at a checkpoint of the one before). One
+    /// file is read together with its earlier pieces when they are beside it (a resumed
+    /// file names the file it continues; the campaign runner keeps `<stem>.seg<k>.mcap`).
+    #[arg(required = true, value_name = "RUN")]
+    pub runs: Vec<PathBuf>,
+    /// Read only the file given, not the earlier pieces of its run.
+    #[arg(long)]
+    pub alone: bool,
+}
+
+impl RunFiles {
+    /// Opens the run after checking that every file given exists; then refuses any output
+    /// that is one of the run's files (by any path). Prints how the pieces were found.
+    pub fn open(
+        &self,
+        tool: &str,
+        outputs: &[Option<&PathBuf>],
+    ) -> crate::error::Result<Recording> {
+        for input in &self.runs {
+            crate::output::check_input(input)?;
+        }
+        let rec = Recording::open_run(&self.runs, self.alone)?;
+        let outputs: Vec<&Path> = outputs.iter().flatten().map(|p| p.as_path()).collect();
+        crate::output::check_outputs(&rec.paths(), &outputs)?;
+        if let Some(note) = rec.chain_note() {
+            eprintln!("{tool}: {note}");
+        }
+        Ok(rec)
+    }
+
+    /// The file named for the run in reports: the last one given.
+    pub fn named(&self) -> &Path {
+        self.runs
+            .last()
+            .map(PathBuf::as_path)
+            .unwrap_or(Path::new(""))
+    }
+}
 
 /// Options of band detection and tracking (lengths in small-particle diameters, times in
 /// turns).
@@ -72,11 +117,12 @@ impl TrackerArgs {
 /// Parses the command line; usage errors are reported on one line (exit code 2), help and
 /// version are printed in full (exit code 0).
 pub fn parse<T: clap::Parser>() -> T {
+    quiet_broken_pipe();
     match T::try_parse() {
         Ok(args) => args,
         Err(e) if e.use_stderr() => {
             let text = e.to_string();
-            let first = text.lines().next().unwrap_or("invalid arguments");
+            let first = first_paragraph(&text);
             let tool = std::env::args().next().unwrap_or_default();
             let tool = std::path::Path::new(&tool)
                 .file_name()
@@ -89,6 +135,33 @@ pub fn parse<T: clap::Parser>() -> T {
             let _ = e.print();
             std::process::exit(0);
         }
+    }
+}
+
+/// clap's message up to its first blank line, on one line: the reason and what it names
+/// (the missing arguments are listed on the lines after "not provided:").
+fn first_paragraph(text: &str) -> String {
+    let lines: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .take_while(|l| !l.is_empty())
+        .collect();
+    if lines.is_empty() {
+        "invalid arguments".into()
+    } else {
+        lines.join(" ")
+    }
+}
+
+/// Makes a write to a closed pipe end the process quietly, as other Unix tools do
+/// (`granrot-info a.mcap | head`), instead of a panic on the first `println!`. Rust
+/// starts programs with SIGPIPE ignored; this restores the default action.
+pub fn quiet_broken_pipe() {
+    // SAFETY: called at the start of main, before any thread is spawned; it only resets a
+    // signal's disposition to the system default.
+    #[cfg(unix)]
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }
 
@@ -112,8 +185,9 @@ pub fn finite(s: &str) -> Result<f64, String> {
 }
 
 /// Exit status of a tool: errors are printed on one line, prefixed with the tool's name.
-/// Requests refused before any work ([`ToolsError::Usage`], an invalid parameter) exit with
-/// 2, like usage errors; failures while working exit with 1.
+/// Requests refused before any work ([`ToolsError::Usage`], an invalid parameter, files that
+/// are not pieces of one run) exit with 2, like usage errors; failures while working exit
+/// with 1.
 pub fn finish<E>(tool: &str, result: Result<(), E>) -> ExitCode
 where
     E: Display + AsRef<dyn std::error::Error + Send + Sync + 'static>,
@@ -125,7 +199,11 @@ where
             eprintln!("{tool}: error: {msg}");
             let refused = matches!(
                 e.as_ref().downcast_ref::<ToolsError>(),
-                Some(ToolsError::Usage(_) | ToolsError::InvalidParameter { .. })
+                Some(
+                    ToolsError::Usage(_)
+                        | ToolsError::InvalidParameter { .. }
+                        | ToolsError::Run(schemas::Error::Chain(_))
+                )
             );
             if refused {
                 ExitCode::from(2)

@@ -1,11 +1,13 @@
 //! Reading a recorded run for the analyses. This is the one module that knows the file
 //! format (through the `schemas` crate): it turns the run's messages into the plain inputs
 //! the analysis modules take (container geometry, slice profiles with their turn, particle
-//! species and diameters, positions).
+//! species and diameters, positions). A run may be in several files (a resumed run's
+//! pieces); it is read as one history through [`schemas::RunChain`].
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use schemas::{RunMetadata, RunReader, topics};
+use schemas::chain::Found;
+use schemas::{RunChain, RunMetadata, topics};
 
 use crate::error::{Result, ToolsError};
 use crate::scene::{AxialGrid, Container, Species};
@@ -13,7 +15,7 @@ use crate::scene::{AxialGrid, Container, Species};
 /// A run file opened for analysis.
 #[derive(Debug)]
 pub struct Recording {
-    reader: RunReader,
+    reader: RunChain,
 }
 
 /// Per-particle constants of a run.
@@ -32,10 +34,59 @@ pub struct Positions {
 }
 
 impl Recording {
+    /// Opens one file alone.
     pub fn open(path: impl AsRef<Path>) -> Result<Recording> {
         Ok(Recording {
-            reader: RunReader::open(path)?,
+            reader: RunChain::open(&[path.as_ref()])?,
         })
+    }
+
+    /// Opens a run: several files are its pieces, oldest first (checked to chain); one file
+    /// is read with its earlier pieces when they are found beside it, unless `alone`.
+    pub fn open_run(paths: &[PathBuf], alone: bool) -> Result<Recording> {
+        let reader = match paths {
+            [one] if !alone => RunChain::open_discovering(one)?,
+            _ => RunChain::open(paths)?,
+        };
+        Ok(Recording { reader })
+    }
+
+    /// The run's files, oldest first.
+    pub fn paths(&self) -> Vec<&Path> {
+        self.reader.paths()
+    }
+
+    /// The underlying chain of files.
+    pub fn chain(&self) -> &RunChain {
+        &self.reader
+    }
+
+    /// One line for stderr saying how the run's pieces were found, when that is not simply
+    /// the files given: earlier pieces found beside the file, or an earlier piece missing.
+    pub fn chain_note(&self) -> Option<String> {
+        let names = || {
+            self.paths()
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let span = self
+            .turn_span()
+            .map(|(a, b)| format!("turns {a:.2} to {b:.2}"))
+            .unwrap_or_else(|| "no messages".into());
+        match self.reader.found() {
+            Found::Given => None,
+            Found::Discovered => Some(format!(
+                "reading the run as {} pieces: {} ({span}; --alone reads the one file)",
+                self.paths().len(),
+                names()
+            )),
+            Found::Orphan { from } => Some(format!(
+                "warning: {} continues {from}, which is not beside it; reading {span} only",
+                names()
+            )),
+        }
     }
 
     pub fn metadata(&self) -> &RunMetadata {
@@ -44,14 +95,14 @@ impl Recording {
 
     /// Corrupt chunks skipped while reading (see [`schemas::reader::Damage`]).
     pub fn damage(&self) -> Vec<schemas::reader::Damage> {
-        self.reader.damage()
+        self.reader.damage().into_iter().map(|(_, d)| d).collect()
     }
 
     /// Prints one warning line per corrupt chunk skipped so far, on stderr: the result is
     /// still written, but the user learns which part of the run it lacks.
     pub fn warn_damage(&self, tool: &str) {
-        for d in self.damage() {
-            eprintln!("{tool}: warning: {}: {d}", self.reader.path().display());
+        for (path, d) in self.reader.damage() {
+            eprintln!("{tool}: warning: {}: {d}", path.display());
         }
     }
 

@@ -143,6 +143,41 @@ fn bands_report_eight_to_six_stable_from_the_merge() {
     assert!(human.contains("bands        8 -> 6"), "{human}");
 }
 
+/// The report's sampled table and its list of count changes tell one story: each sampled
+/// row's band count is the count the change list gives at that turn.
+#[test]
+fn bands_report_table_agrees_with_its_count_changes() {
+    let human = ok(&tool("bands", &[s(run_file())]));
+    let mut rows = Vec::new();
+    let mut changes = Vec::new();
+    let mut in_changes = false;
+    for line in human.lines() {
+        let words: Vec<&str> = line.split_whitespace().collect();
+        if line.starts_with("band count changes") {
+            in_changes = true;
+        } else if line.starts_with("final bands") {
+            in_changes = false;
+        } else if words.first() == Some(&"turn") {
+            let turn: f64 = words[1].parse().unwrap();
+            let count: usize = words[2].parse().unwrap();
+            if in_changes {
+                changes.push((turn, count));
+            } else {
+                rows.push((turn, count));
+            }
+        }
+    }
+    assert!(rows.len() >= 10 && changes.len() >= 2, "{human}");
+    for (turn, count) in rows {
+        let expected = changes
+            .iter()
+            .take_while(|c| c.0 <= turn)
+            .last()
+            .map_or(0, |c| c.1);
+        assert_eq!(count, expected, "row at turn {turn}: {human}");
+    }
+}
+
 #[test]
 fn merges_find_the_one_merge_and_mark_it() {
     let overlay = dir().join("overlay.png");

@@ -25,7 +25,13 @@ use std::path::PathBuf;
 /// `granrot-accuracy outcomes --help`: the outcome ensembles (onset, band count, wavelength,
 /// contrast over seeds, against dt, f32 and skin).
 #[derive(Parser, Debug)]
-#[command(version, about, long_about, args_conflicts_with_subcommands = true)]
+#[command(
+    name = "granrot-accuracy",
+    version,
+    about,
+    long_about,
+    args_conflicts_with_subcommands = true
+)]
 struct Args {
     #[command(subcommand)]
     command: Option<Command>,
@@ -318,6 +324,7 @@ impl Progress for Bar {
 }
 
 fn main() {
+    tools::cli::quiet_broken_pipe();
     if let Err(e) = run() {
         eprintln!("granrot-accuracy: {e:#}");
         std::process::exit(2);

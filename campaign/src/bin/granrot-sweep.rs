@@ -129,6 +129,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    tools::cli::quiet_broken_pipe();
     let cli = Cli::parse();
     match real_main(cli) {
         Ok(code) => code,

@@ -121,6 +121,7 @@ pub fn checkpoint(k: u64) -> pb::Checkpoint {
         rng_state: vec![k, u64::MAX, 3, 4],
         rebuilds: k,
         arithmetic: "f64".into(),
+        reference_positions: Vec::new(),
     }
 }
 

@@ -620,6 +620,8 @@ fn run_typed<R: Real>(
         )));
     }
     if !a.quiet {
+        let threads = worker_threads(cfg.threads);
+        let remaining = (total - engine.step_count()) as f64 * n as f64;
         eprintln!(
             "granrot-sim: run {}: {} particles, L = {}, D = {}, {} ends, {} turns = {} steps of dt = {}, {} threads, {}",
             cfg.name,
@@ -630,8 +632,14 @@ fn run_typed<R: Real>(
             cfg.turns,
             total,
             cfg.dt,
-            worker_threads(cfg.threads),
+            threads,
             R::NAME
+        );
+        let to_go = (total - engine.step_count()) as f64 / cfg.steps_per_turn();
+        eprintln!(
+            "granrot-sim: {to_go:.2} turns to go, {remaining:.2e} particle-steps: about {} at {} M particle-steps/s per thread (--turns N for a shorter run)",
+            sim::run::estimated_time(remaining, threads),
+            sim::run::NOMINAL_SPEED_PER_CORE / 1e6
         );
     }
     // From here a signal stops the run at a step boundary with a complete file.
@@ -642,7 +650,10 @@ fn run_typed<R: Real>(
                 schemas::Error::Locked { .. } => input(e),
                 other => Failure::Run(other.into()),
             })?;
-            Some(Recorder::create_locked(lock, cfg, n).map_err(|e| Failure::Run(e.into()))?)
+            Some(
+                Recorder::create_locked(lock, cfg, n, resume.map(|rp| &rp.link))
+                    .map_err(|e| Failure::Run(e.into()))?,
+            )
         }
         None => None,
     };
@@ -699,10 +710,21 @@ fn worker_threads(t: usize) -> usize {
     }
 }
 
+/// Lets a listing piped into `head` end quietly (the default action of SIGPIPE, which Rust
+/// ignores so that `println!` would panic). Only for the commands that print and exit: a
+/// simulation keeps running, and recording, whatever happens to its terminal.
+fn quiet_broken_pipe() {
+    // SAFETY: single-threaded at this point; resets one signal's disposition to the default.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let r = match &cli.command {
         Some(Command::Presets { json }) => {
+            quiet_broken_pipe();
             presets_table(*json).map_err(Failure::Run).map(|_| false)
         }
         Some(Command::Bench(b)) => bench(b).map(|_| false),
@@ -843,6 +865,7 @@ fn real_main(a: &RunArgs) -> Result<bool, Failure> {
         }
     };
     if a.print_config {
+        quiet_broken_pipe();
         print!("{}", toml::to_string(&cfg).map_err(input)?);
         return Ok(false);
     }

@@ -24,6 +24,8 @@ pub struct Checkpoint {
     pub rng_state: u64,
     pub rebuilds: u64,
     pub arithmetic: &'static str,
+    /// Positions at the last neighbour-list build; empty when unknown (older files).
+    pub reference_positions: Vec<[f64; 3]>,
 }
 
 /// Declares the store: `moved` arrays are indexed by place and permuted together by
@@ -156,6 +158,7 @@ impl<R: Real> Store<R> {
             rng_state,
             rebuilds,
             arithmetic: R::NAME,
+            reference_positions: self.by_id(&self.ref_pos),
         }
     }
 }

@@ -1,7 +1,6 @@
 //! granrot-bands: bands in a run's slice history, tracked through time.
 
 use std::fmt::Write as _;
-use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::Parser;
@@ -32,10 +31,10 @@ use tools::tracking::{BandTracker, TrackingReport};
 /// width, purity = mean fraction of its own species). --csv prints the tracks' sampled
 /// states instead; --json everything. Lengths in small-particle diameters, times in turns.
 #[derive(Debug, Parser)]
-#[command(version)]
+#[command(name = "granrot-bands", version)]
 struct Args {
-    /// The run file (MCAP).
-    run: PathBuf,
+    #[command(flatten)]
+    run: cli::RunFiles,
     #[command(flatten)]
     tracker: TrackerArgs,
     /// Print the full report as JSON.
@@ -47,8 +46,7 @@ struct Args {
 }
 
 fn run(args: Args) -> Result<()> {
-    tools::output::check_outputs(&[&args.run], &[])?;
-    let rec = Recording::open(&args.run)?;
+    let rec = args.run.open("granrot-bands", &[])?;
     let grid = rec
         .slice_grid()?
         .context("the run has no slice snapshots (/granrot/slices)")?;
@@ -58,7 +56,8 @@ fn run(args: Args) -> Result<()> {
     let report = tracker.finish()?;
     let text = if args.json {
         let v = json!({
-            "run": args.run,
+            "run": args.run.named(),
+            "pieces": rec.paths(),
             "name": rec.metadata().name,
             "complete": rec.is_complete(),
             "summary": report.summary(),
@@ -142,15 +141,30 @@ fn human(rec: &Recording, r: &TrackingReport) -> String {
         Some(w) => {
             let _ = writeln!(
                 o,
-                "wavelength   {:.2} (L / {:.2}), at the end",
+                "wavelength   {:.2} (L / {:.2}), at the end: the strongest mode of the profile's spectrum",
                 w.wavelength, w.mode
             );
+            // A small band and a big band make one wavelength.
+            let pairs = s.final_count as f64 / 2.0;
+            if s.final_count > 0 && (w.mode - pairs).abs() > 0.5 {
+                let _ = writeln!(
+                    o,
+                    "             the {} bands make L / {} = {:.2}; the spectrum also weighs ripples below the band threshold",
+                    s.final_count,
+                    pairs,
+                    m.length / pairs
+                );
+            }
         }
         None => {
             let _ = writeln!(o, "wavelength   -");
         }
     }
-    let _ = writeln!(o, "wavelength over time (sampled; all samples in --json):");
+    let _ = writeln!(
+        o,
+        "over time (sampled; all samples in --json): bands = the accepted count, as in the changes below; seen = bands confirmed at the sample, before the {} turn(s) of persistence date a change back",
+        p.persistence
+    );
     let n = r.timeline.len();
     let shown = n.min(12);
     for k in 0..shown {
@@ -162,10 +176,16 @@ fn human(rec: &Recording, r: &TrackingReport) -> String {
         let w = t
             .wavelength
             .map_or_else(|| "-".to_string(), |w| format!("{:.2}", w.wavelength));
+        let accepted = r
+            .counts
+            .iter()
+            .take_while(|c| c.turn <= t.turn)
+            .last()
+            .map_or(0, |c| c.count);
         let _ = writeln!(
             o,
-            "  turn {:>10.1}  {:>3} bands  wavelength {:>7}  offset {:+.2}",
-            t.turn, t.count, w, t.offset
+            "  turn {:>10.1}  {:>3} bands  seen {:>3}  wavelength {:>7}  offset {:+.2}",
+            t.turn, accepted, t.count, w, t.offset
         );
     }
     let _ = writeln!(o, "band count changes:");

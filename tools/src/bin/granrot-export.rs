@@ -8,7 +8,6 @@ use clap::Parser;
 use serde_json::json;
 use tools::cli;
 use tools::export::{Format, Selection, export};
-use tools::recording::Recording;
 use tools::render::SpeciesFilter;
 
 /// Export the frames of a run for other particle tools, streaming (one frame in memory at a
@@ -29,10 +28,10 @@ use tools::render::SpeciesFilter;
 /// (inclusive; also the slice snapshots of npz), --every keeps every n-th frame of those,
 /// --species keeps one species.
 #[derive(Debug, Parser)]
-#[command(version)]
+#[command(name = "granrot-export", version)]
 struct Args {
-    /// The run file (MCAP).
-    run: PathBuf,
+    #[command(flatten)]
+    run: cli::RunFiles,
     /// Output format.
     #[arg(long = "to", value_enum, value_name = "FORMAT")]
     format: Format,
@@ -57,15 +56,17 @@ struct Args {
 }
 
 fn run(args: Args) -> Result<()> {
-    if args.format == Format::Vtk {
+    let rec = if args.format == Format::Vtk {
         // A folder of frame files: the folder's own folder must take it, and no input may be
         // the folder or one of the files it will hold.
-        tools::output::check_outputs(&[&args.run], &[])?;
-        tools::export::check_vtk_output(&args.run, &args.output)?;
+        let rec = args.run.open("granrot-export", &[])?;
+        for piece in rec.paths() {
+            tools::export::check_vtk_output(piece, &args.output)?;
+        }
+        rec
     } else {
-        tools::output::check_outputs(&[&args.run], &[&args.output])?;
-    }
-    let rec = Recording::open(&args.run)?;
+        args.run.open("granrot-export", &[Some(&args.output)])?
+    };
     let selection = Selection {
         from_turn: args.from_turn,
         until_turn: args.until_turn,
@@ -77,7 +78,8 @@ fn run(args: Args) -> Result<()> {
     let seconds = started.elapsed().as_secs_f64();
     let text = if args.json {
         let v = json!({
-            "run": args.run,
+            "run": args.run.named(),
+            "pieces": rec.paths(),
             "output": args.output,
             "summary": summary,
             "selection": selection,

@@ -1,24 +1,23 @@
 //! granrot-info: what a run file holds, and which tools apply to it.
 
-use std::path::PathBuf;
-
 use anyhow::Result;
 use clap::Parser;
-use schemas::info::{FileInfo, summarize};
+use schemas::info::{FileInfo, summarize_chain};
 use schemas::topics;
 use serde_json::json;
 use tools::cli;
 
-/// Summary of a run file: run parameters, particle count, simulated span in turns, messages
+/// Summary of a run file, or of the pieces of a resumed run (each piece's span, then the whole
+/// run's): run parameters, particle count, simulated span in turns, messages
 /// per topic, file size, bytes per particle per frame, whether the file is complete or was
 /// cut short (then readable up to its last complete chunk), and the analysis tools that
 /// apply (space-time plot, bands and merges need slice snapshots; profile and render need
 /// frames).
 #[derive(Debug, Parser)]
-#[command(version)]
+#[command(name = "granrot-info", version)]
 struct Args {
-    /// The run file (MCAP).
-    run: PathBuf,
+    #[command(flatten)]
+    run: cli::RunFiles,
     /// Print as JSON.
     #[arg(long)]
     json: bool,
@@ -40,8 +39,8 @@ fn applicable(info: &FileInfo) -> Vec<(&'static str, &'static str)> {
 }
 
 fn run(args: Args) -> Result<()> {
-    tools::output::check_outputs(&[&args.run], &[])?;
-    let info = summarize(&args.run)?;
+    let rec = args.run.open("granrot-info", &[])?;
+    let info = summarize_chain(rec.chain())?;
     let tools = applicable(&info);
     let text = if args.json {
         let v = json!({
@@ -56,7 +55,9 @@ fn run(args: Args) -> Result<()> {
             "message_counts": info.message_counts,
             "mean_frame_bytes": info.mean_frame_bytes,
             "bytes_per_particle_per_frame": info.bytes_per_particle_per_frame,
+            "target_turns": info.target_turns,
             "damage": info.damage.iter().map(|d| json!({"offset": d.offset, "reason": d.reason, "lost": d.lost})).collect::<Vec<_>>(),
+            "pieces": info.pieces.iter().map(|p| json!({"path": p.path, "file_size": p.file_size, "complete": p.complete, "time_range": p.span, "read_whole": p.read_whole})).collect::<Vec<_>>(),
             "tools": tools.iter().map(|(t, _)| *t).collect::<Vec<_>>(),
         });
         serde_json::to_string_pretty(&v)? + "\n"
@@ -73,9 +74,7 @@ fn run(args: Args) -> Result<()> {
         s
     };
     cli::print(&text)?;
-    for d in &info.damage {
-        eprintln!("granrot-info: warning: {}: {d}", args.run.display());
-    }
+    rec.warn_damage("granrot-info");
     Ok(())
 }
 

@@ -13,7 +13,6 @@ use tools::merges::{Event, EventKind, EventParams, detect_events};
 use tools::output::{csv_num, write_atomic};
 use tools::plot::PlotArea;
 use tools::raster::{Raster, Rgb};
-use tools::recording::Recording;
 use tools::spacetime::{SpaceTimeAccumulator, SpaceTimeConfig, SpaceTimeStyle};
 use tools::tracking::BandTracker;
 
@@ -32,10 +31,10 @@ use tools::tracking::BandTracker;
 /// positions in small-particle diameters; speeds in diameters per turn, positive towards
 /// +y. --overlay writes the space-time plot (with axes) with the events marked.
 #[derive(Debug, Parser)]
-#[command(version)]
+#[command(name = "granrot-merges", version)]
 struct Args {
-    /// The run file (MCAP).
-    run: PathBuf,
+    #[command(flatten)]
+    run: cli::RunFiles,
     #[command(flatten)]
     tracker: TrackerArgs,
     /// Least drift speed reported, small-particle diameters per turn.
@@ -105,8 +104,7 @@ fn ids(v: &[u32]) -> String {
 }
 
 fn run(args: Args) -> Result<()> {
-    tools::output::check_run_outputs(&args.run, &[args.overlay.as_ref()])?;
-    let rec = Recording::open(&args.run)?;
+    let rec = args.run.open("granrot-merges", &[args.overlay.as_ref()])?;
     let grid = rec
         .slice_grid()?
         .context("the run has no slice snapshots (/granrot/slices)")?;
@@ -157,7 +155,8 @@ fn run(args: Args) -> Result<()> {
     }
     let text = if args.json {
         let v = json!({
-            "run": args.run,
+            "run": args.run.named(),
+            "pieces": rec.paths(),
             "name": rec.metadata().name,
             "summary": report.summary(),
             "params": { "tracker": report.params, "events": params },

@@ -10,7 +10,6 @@ use tools::cli;
 use tools::output::write_atomic;
 use tools::plot::{self, ChartSpec, FitLine, Scale, Series};
 use tools::profile::{ProfileParams, SlopeFit, SurfaceAccumulator, SurfaceProfile};
-use tools::recording::Recording;
 use tools::render::{BIG_COLOR, SMALL_COLOR};
 use tools::scene::FrameView;
 
@@ -27,10 +26,10 @@ use tools::scene::FrameView;
 /// rising wall). The PNG shows both curves (marker size = particle size) and the fitted
 /// lines; --csv writes the curves (x, small, big, all, columns behind each).
 #[derive(Debug, Parser)]
-#[command(version)]
+#[command(name = "granrot-profile", version)]
 struct Args {
-    /// The run file (MCAP).
-    run: PathBuf,
+    #[command(flatten)]
+    run: cli::RunFiles,
     /// Write the plot to this PNG file.
     #[arg(short, long, value_name = "FILE")]
     output: Option<PathBuf>,
@@ -108,8 +107,10 @@ fn run(args: Args) -> Result<()> {
     if args.frames == 0 {
         return Err(cli::usage("--frames must be at least 1").into());
     }
-    tools::output::check_run_outputs(&args.run, &[args.output.as_ref(), args.csv.as_ref()])?;
-    let rec = Recording::open(&args.run)?;
+    let rec = args.run.open(
+        "granrot-profile",
+        &[args.output.as_ref(), args.csv.as_ref()],
+    )?;
     let container = rec.container()?;
     let particles = rec.particles()?;
     if rec.frame_count() == 0 {
@@ -156,7 +157,8 @@ fn run(args: Args) -> Result<()> {
     }
     let text = if args.json {
         let v = json!({
-            "run": args.run,
+            "run": args.run.named(),
+            "pieces": rec.paths(),
             "name": m.name,
             "from_turn": t_first,
             "to_turn": t_last,

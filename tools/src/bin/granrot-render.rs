@@ -8,7 +8,6 @@ use clap::Parser;
 use serde_json::json;
 use tools::cli;
 use tools::output::write_atomic;
-use tools::recording::Recording;
 use tools::render::{RenderParams, SpeciesFilter, View, render, surface_tilt};
 use tools::scene::FrameView;
 
@@ -33,10 +32,10 @@ enum ViewArg {
 /// species only, as the paper's views of the interior. Image --width pixels wide; the
 /// height follows the view's aspect ratio unless --height is given.
 #[derive(Debug, Parser)]
-#[command(version)]
+#[command(name = "granrot-render", version)]
 struct Args {
-    /// The run file (MCAP).
-    run: PathBuf,
+    #[command(flatten)]
+    run: cli::RunFiles,
     /// Output PNG file.
     #[arg(short, long, value_name = "FILE")]
     output: PathBuf,
@@ -72,8 +71,7 @@ struct Args {
 }
 
 fn run(args: Args) -> Result<()> {
-    tools::output::check_outputs(&[&args.run], &[&args.output])?;
-    let rec = Recording::open(&args.run)?;
+    let rec = args.run.open("granrot-render", &[Some(&args.output)])?;
     let container = rec.container()?;
     let particles = rec.particles()?;
     if rec.frame_count() == 0 {
@@ -124,7 +122,8 @@ fn run(args: Args) -> Result<()> {
         .count();
     let text = if args.json {
         let v = json!({
-            "run": args.run,
+            "run": args.run.named(),
+            "pieces": rec.paths(),
             "turn": frame.turn,
             "step": frame.step,
             "view": view,

@@ -8,7 +8,6 @@ use serde_json::json;
 use tools::cli;
 use tools::colormap::Colormap;
 use tools::output::write_atomic;
-use tools::recording::Recording;
 use tools::spacetime::{
     DEFAULT_COLUMNS, DEFAULT_ROWS, SpaceTimeAccumulator, SpaceTimeConfig, SpaceTimeStyle,
 };
@@ -25,10 +24,10 @@ use tools::spacetime::{
 /// pure small, light = pure big, grey = mixed; cells without particles are red. Snapshots are
 /// streamed, so memory does not grow with the run.
 #[derive(Debug, Parser)]
-#[command(version)]
+#[command(name = "granrot-spacetime", version)]
 struct Args {
-    /// The run file (MCAP).
-    run: PathBuf,
+    #[command(flatten)]
+    run: cli::RunFiles,
     /// Write the plot to this PNG file.
     #[arg(short, long, value_name = "FILE")]
     output: Option<PathBuf>,
@@ -63,8 +62,10 @@ fn run(args: Args) -> Result<()> {
     if args.output.is_none() && args.csv.is_none() {
         return Err(cli::usage("nothing to write: give -o FILE.png and/or --csv FILE.csv").into());
     }
-    tools::output::check_run_outputs(&args.run, &[args.output.as_ref(), args.csv.as_ref()])?;
-    let rec = Recording::open(&args.run)?;
+    let rec = args.run.open(
+        "granrot-spacetime",
+        &[args.output.as_ref(), args.csv.as_ref()],
+    )?;
     let grid = rec
         .slice_grid()?
         .context("the run has no slice snapshots (/granrot/slices)")?;
@@ -101,7 +102,8 @@ fn run(args: Args) -> Result<()> {
     let m = rec.metadata();
     let text = if args.json {
         let v = json!({
-            "run": args.run,
+            "run": args.run.named(),
+            "pieces": rec.paths(),
             "name": m.name,
             "snapshots": matrix.snapshots_pushed,
             "snapshots_used": matrix.snapshots_used,

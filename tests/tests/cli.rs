@@ -1,0 +1,134 @@
+//! Command-line behaviour without surprises: closed pipes, named missing arguments,
+//! versions that name the binary, a run that says what it will cost and whether it is kept,
+//! and numbers rounded for people (exact in --json).
+
+use std::process::Command;
+
+use granrot_e2e::{SMALL_DRUM, bin, run, scratch, stderr};
+
+const BINARIES: [&str; 12] = [
+    "granrot-sim",
+    "granrot-info",
+    "granrot-spacetime",
+    "granrot-bands",
+    "granrot-merges",
+    "granrot-profile",
+    "granrot-render",
+    "granrot-export",
+    "granrot-scaling",
+    "granrot-sweep",
+    "granrot-reproduce",
+    "granrot-accuracy",
+];
+
+fn small_run(name: &str) -> std::path::PathBuf {
+    let d = scratch(name);
+    let f = d.join("run.mcap");
+    let mut args: Vec<&str> = SMALL_DRUM.to_vec();
+    args.extend_from_slice(&["--turns", "0.2", "-o", f.to_str().unwrap()]);
+    let o = run("granrot-sim", &args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    f
+}
+
+/// `tool args | true`: the reader is gone before the tool prints.
+fn into_closed_pipe(tool: &str, args: &[&str]) -> std::process::Output {
+    let line = format!(
+        "set -o pipefail; '{}' {} | true",
+        bin(tool).display(),
+        args.iter()
+            .map(|a| format!("'{a}'"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
+    Command::new("bash").args(["-c", &line]).output().unwrap()
+}
+
+#[test]
+fn a_closed_pipe_ends_a_listing_quietly() {
+    let f = small_run("cli-pipe");
+    let f = f.to_str().unwrap();
+    for (tool, args) in [
+        ("granrot-sim", vec!["presets"]),
+        ("granrot-sim", vec!["presets", "--json"]),
+        ("granrot-info", vec![f]),
+        ("granrot-bands", vec![f, "--csv"]),
+        ("granrot-sweep", vec!["--help"]),
+    ] {
+        let o = into_closed_pipe(tool, &args);
+        let err = stderr(&o);
+        assert!(
+            !err.contains("panicked") && !err.contains("Broken pipe"),
+            "{tool} {args:?}: {err}"
+        );
+        // 0 when the output fit the pipe before the reader left, 141 (SIGPIPE) otherwise.
+        assert!(
+            matches!(o.status.code(), Some(0 | 141)),
+            "{tool} {args:?}: {:?} {err}",
+            o.status
+        );
+    }
+}
+
+#[test]
+fn missing_arguments_are_named() {
+    let f = small_run("cli-missing");
+    let f = f.to_str().unwrap();
+    for (tool, args, name) in [
+        ("granrot-render", vec![f], "--output"),
+        ("granrot-export", vec![f, "--to", "xyz"], "--output"),
+        ("granrot-export", vec![f, "-o", "x.xyz"], "--to"),
+        ("granrot-bands", vec![], "<RUN>"),
+    ] {
+        let o = run(tool, &args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{tool} {args:?}: {err}");
+        assert!(
+            err.contains(name),
+            "{tool} {args:?}: {name} not named in {err}"
+        );
+        assert_eq!(err.trim_end().lines().count(), 1, "{tool}: one line: {err}");
+    }
+}
+
+#[test]
+fn version_names_the_binary() {
+    for tool in BINARIES {
+        let o = run(tool, &["--version"]);
+        assert!(o.status.success(), "{tool}: {}", stderr(&o));
+        let out = String::from_utf8_lossy(&o.stdout);
+        assert!(out.starts_with(&format!("{tool} ")), "{tool}: {out}");
+    }
+}
+
+#[test]
+fn a_run_says_what_it_costs_and_whether_it_is_kept() {
+    let mut args: Vec<&str> = SMALL_DRUM.iter().copied().filter(|a| *a != "-q").collect();
+    args.extend_from_slice(&["--turns", "0.05"]);
+    let o = run("granrot-sim", &args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    let first = err.lines().next().unwrap_or_default();
+    assert!(first.contains("nothing will be recorded"), "{err}");
+    assert!(
+        err.contains("turns to go") && err.contains("particle-steps: about"),
+        "{err}"
+    );
+}
+
+#[test]
+fn info_rounds_for_people_and_is_exact_in_json() {
+    let f = small_run("cli-info");
+    let f = f.to_str().unwrap();
+    let o = run("granrot-info", &[f]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("2513.27 steps/turn"), "{text}");
+    assert!(!text.contains("2513.2741"), "{text}");
+    let o = run("granrot-info", &[f, "--json"]);
+    let json = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        json.contains("\"steps_per_turn\": 2513.274122871"),
+        "{json}"
+    );
+}
