@@ -16,9 +16,9 @@ from ovito.io import import_file
 from ovito.vis import OpenGLRenderer, TachyonRenderer, Viewport
 
 # The species colours of granrot-render, as RGB fractions.
-COLOURS = {"S": (44 / 255, 78 / 255, 168 / 255), "B": (236 / 255, 196 / 255, 112 / 255)}
+COLOURS = {"small": (44 / 255, 78 / 255, 168 / 255), "big": (236 / 255, 196 / 255, 112 / 255)}
 # LAMMPS dumps number the species: type 1 small, 2 big.
-DUMP_TYPES = {1: "S", 2: "B"}
+DUMP_TYPES = {1: "small", 2: "big"}
 
 
 def main():

@@ -1,19 +1,21 @@
 #!/usr/bin/env python3
 """Checks files written by `granrot-export` with the readers their users have: OVITO
 (`ovito.io.import_file`) for the XYZ and the LAMMPS dump, ASE (`ase.io.read`) for the XYZ,
-VTK (`vtkXMLPolyDataReader`) for the .vtp files of a .pvd collection, and numpy for the
-.npz. The reference is the granrot run file itself, decoded independently of granrot's
+MDAnalysis (`MDAnalysis.Universe`) for the LAMMPS dump and the XYZ, VTK
+(`vtkXMLPolyDataReader`) for the .vtp files of a .pvd collection, and numpy for the .npz. The reference is the granrot run file itself, decoded independently of granrot's
 Rust code by ../read_run.py's port of the frame codec.
 
 For every exported frame (matched to the run's frame by step) it checks the particle count,
 ids, species, radii, and that every coordinate equals the run's decoded coordinate within a
 tenth of the run's frame precision; it also checks that the export holds exactly the
 frames that --from/--until/--every select, the container (cell, periodic flags), times,
-and for the npz the slice history. With --info (the output of `granrot-info --json`) the
+masses (m = d^3: ASE's centre of mass is the run's), that no reader takes the grains for
+chemical elements, and for the npz the slice history, the checkpoints' velocities and
+that every array is compressed. With --info (the output of `granrot-info --json`) the
 npz counts are compared with granrot-info's.
 
 A reader that cannot be imported or cannot run here is reported on a line starting with
-"SKIP" and the reason; --require NAME turns that into a failure. Exit status 1 on any
+"SKIP" and the reason; --require NAME (ovito, mdanalysis) turns that into a failure. Exit status 1 on any
 failed check.
 
 usage: verify.py RUN.mcap [--xyz F] [--dump F] [--pvd F] [--npz F] [--info F]
@@ -34,7 +36,7 @@ from read_run import LAYOUT_KEY, decode_frame  # noqa: E402
 from mcap.reader import make_reader  # noqa: E402
 from mcap_protobuf.decoder import DecoderFactory  # noqa: E402
 
-XYZ_LABEL = {0: "S", 1: "B"}
+XYZ_LABEL = {0: "small", 1: "big"}
 
 
 class Failure(Exception):
@@ -58,13 +60,20 @@ class Reference:
             self.periodic = run["periodic"] == "true"
             self.precision = float(run["frame_precision"])
             self.omega = float(run["omega"])
+            self.dt = float(run["dt"])
             self.frames = []  # (step, time, turn, positions N x 3)
             self.slices = []  # (turn, small_fraction)
+            self.checkpoints = []  # (step, turn, positions, velocities, angular velocities)
             keyframe = None
             for _, channel, message, d in reader.iter_decoded_messages(
-                topics=["/granrot/particles", "/granrot/frame", "/granrot/slices"]
+                topics=["/granrot/particles", "/granrot/frame", "/granrot/slices",
+                        "/granrot/checkpoint"]
             ):
-                if channel.topic == "/granrot/particles":
+                if channel.topic == "/granrot/checkpoint":
+                    xyz = [np.array(v, dtype=np.float64).reshape(-1, 3)
+                           for v in (d.positions, d.velocities, d.angular_velocities)]
+                    self.checkpoints.append((d.step, d.turn, *xyz))
+                elif channel.topic == "/granrot/particles":
                     self.species = np.array(d.species, dtype=np.int64)
                     self.diameters = np.array(d.diameters, dtype=np.float64)
                 elif channel.topic == "/granrot/slices":
@@ -76,6 +85,7 @@ class Reference:
                     pos = np.array(flat, dtype=np.float64).reshape(-1, 3)
                     self.frames.append((d.step, d.time, d.turn, pos))
         self.n = len(self.species)
+        self.masses = self.diameters**3
 
     def select(self, first, last, every):
         """The frames the export should hold, as granrot-export chooses them."""
@@ -95,12 +105,22 @@ class Reference:
             if (first is None or s[0] >= first - eps) and (last is None or s[0] <= last + eps)
         ]
 
+    def select_checkpoints(self, first, last):
+        eps = 1e-9
+        return [
+            c
+            for c in self.checkpoints
+            if (first is None or c[1] >= first - eps) and (last is None or c[1] <= last + eps)
+        ]
+
 
 class Checker:
     def __init__(self, ref, args):
         self.ref = ref
         self.frames = ref.select(args.from_turn, args.until_turn, args.every)
         self.slices = ref.select_slices(args.from_turn, args.until_turn)
+        self.checkpoints = ref.select_checkpoints(args.from_turn, args.until_turn)
+        self.required = set(args.require)
         wanted = {"all": (0, 1), "small": (0,), "big": (1,)}[args.species]
         self.ids = np.array([i for i in range(ref.n) if ref.species[i] in wanted], dtype=np.int64)
         self.by_step = {fr[0]: fr for fr in self.frames}
@@ -129,6 +149,11 @@ class Checker:
         err = np.max(np.abs(np.asarray(radius) - want)) if len(ids) else 0.0
         check(err <= 1e-6, f"{what}: a radius is off by {err:.3g}")
 
+    def masses(self, what, ids, masses):
+        want = self.ref.masses[ids]
+        err = np.max(np.abs(np.asarray(masses) / want - 1)) if len(ids) else 0.0
+        check(err <= 1e-5, f"{what}: a mass is off by {err:.3g} (relative; m = d^3)")
+
     def steps(self, what, steps):
         want = [fr[0] for fr in self.frames]
         check(list(steps) == want, f"{what}: frames at steps {list(steps)[:5]}..., expected {want[:5]}...")
@@ -142,7 +167,15 @@ class Checker:
             print(f"FAIL {name}: {e}")
             self.failed += 1
         except ImportError as e:
-            self.skip(name, f"cannot import: {e}")
+            if name.split()[0] in self.required:
+                print(f"FAIL {name}: required, but cannot import: {e}")
+                self.failed += 1
+            else:
+                self.skip(name, f"cannot import: {e}")
+        except Exception as e:  # the reader refused the file, or it lacks what we look up
+            msg = " ".join(str(e).split())
+            print(f"FAIL {name}: {type(e).__name__}: {msg}")
+            self.failed += 1
 
     def skip(self, name, reason):
         reason = " ".join(str(reason).split())
@@ -186,6 +219,7 @@ class Checker:
             labels = [names[t] for t in p.particle_types[...]]
             want = [XYZ_LABEL[s] for s in self.ref.species[ids]]
             check(labels == want, f"{what}: particle types differ from the run's species")
+            self.masses(what, ids, p["masses"][...])
             self.ovito_cell(what, data)
             t = self.by_step[step]
             check(abs(data.attributes["Time"] - t[1]) <= 1e-9 * max(1, t[1]), f"{what}: Time")
@@ -213,8 +247,9 @@ class Checker:
             types = np.asarray(p.particle_types[...])
             check(np.array_equal(types, self.ref.species[ids] + 1), f"{what}: types differ (1 small, 2 big)")
             self.ovito_cell(what, data)
+            # No ITEM: TIME block (MDAnalysis cannot read one): time is Timestep x dt.
             t = self.by_step[step]
-            check(abs(data.attributes["Time"] - t[1]) <= 1e-9 * max(1, t[1]), f"{what}: Time")
+            check(abs(step * self.ref.dt - t[1]) <= 1e-9 * max(1, t[1]), f"{what}: Timestep x dt")
         self.steps("OVITO dump", steps)
 
     # --- ASE -----------------------------------------------------------------------------
@@ -234,12 +269,65 @@ class Checker:
             self.coords(what, step, ids, atoms.get_positions())
             self.radii(what, ids, atoms.arrays["radius"])
             want = [XYZ_LABEL[s] for s in self.ref.species[ids]]
-            check(atoms.get_chemical_symbols() == want, f"{what}: species differ")
+            check(list(atoms.arrays["type"]) == want, f"{what}: types differ from the run's species")
+            # Grains are not elements: ASE's dummy atom X, with the run's masses.
+            check(set(atoms.get_chemical_symbols()) <= {"X"}, f"{what}: chemical symbols "
+                  f"{sorted(set(atoms.get_chemical_symbols()))}, expected only X")
+            self.masses(what, ids, atoms.get_masses())
+            ref_pos = self.by_step[step][3][ids]
+            com = np.average(ref_pos, axis=0, weights=self.ref.masses[ids])
+            err = np.max(np.abs(atoms.get_center_of_mass() - com))
+            check(err <= self.tol, f"{what}: centre of mass off by {err:.3g}")
             check(list(atoms.pbc) == [False, self.ref.periodic, False], f"{what}: pbc {atoms.pbc}")
             lengths = atoms.cell.lengths()
             want_len = [self.ref.diameter, self.ref.length, self.ref.diameter]
             check(np.allclose(lengths, want_len), f"{what}: cell lengths {lengths}")
         self.steps("ASE xyz", steps)
+
+    # --- MDAnalysis ----------------------------------------------------------------------
+
+    def mda_dump(self, path):
+        import warnings
+
+        import MDAnalysis as mda
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # "Guessed all Masses to 1.0": grains have none
+            u = mda.Universe(path, format="LAMMPSDUMP", dt=self.ref.dt)
+        n = u.trajectory.n_frames
+        check(n == len(self.frames), f"MDAnalysis finds {n} frames, expected {len(self.frames)}")
+        check(len(u.atoms) == len(self.ids), f"MDAnalysis: {len(u.atoms)} atoms, expected {len(self.ids)}")
+        # MDAnalysis sorts atoms by id; LAMMPS ids start at 1.
+        ids = self.same_ids("MDAnalysis dump", u.atoms.ids - 1)
+        types = np.asarray(u.atoms.types, dtype=np.int64)
+        check(np.array_equal(types, self.ref.species[ids] + 1), "MDAnalysis dump: types differ (1 small, 2 big)")
+        lo = np.array([-self.ref.diameter / 2, -self.ref.length / 2, -self.ref.diameter / 2])
+        want_box = [self.ref.diameter, self.ref.length, self.ref.diameter, 90, 90, 90]
+        steps = []
+        for k, ts in enumerate(u.trajectory):
+            what = f"MDAnalysis dump frame {k}"
+            step = int(ts.data["step"])
+            steps.append(step)
+            check(np.allclose(ts.dimensions, want_box), f"{what}: box {ts.dimensions}, expected {want_box}")
+            # MDAnalysis moves the box's lower corner to the origin, and keeps float32.
+            self.coords(what, step, ids, u.atoms.positions.astype(np.float64) + lo)
+            t = self.by_step[step][1]
+            check(abs(ts.time - t) <= 1e-9 * max(1, t), f"{what}: time {ts.time}, expected {t}")
+        self.steps("MDAnalysis dump", steps)
+
+    def mda_xyz(self, path):
+        import MDAnalysis as mda
+
+        u = mda.Universe(path, format="XYZ")
+        n = u.trajectory.n_frames
+        check(n == len(self.frames), f"MDAnalysis finds {n} frames, expected {len(self.frames)}")
+        want = [XYZ_LABEL[s] for s in self.ref.species[self.ids]]
+        check(list(u.atoms.names) == want, "MDAnalysis xyz: atom names differ from the run's species")
+        # MDAnalysis's XYZ reader takes only names and positions (no box, no ids: the
+        # comment line is skipped), in file order = ascending run id.
+        for k, ts in enumerate(u.trajectory):
+            self.coords(f"MDAnalysis xyz frame {k}", self.frames[k][0], self.ids,
+                        u.atoms.positions.astype(np.float64))
 
     # --- VTK -----------------------------------------------------------------------------
 
@@ -281,6 +369,12 @@ class Checker:
     # --- numpy ---------------------------------------------------------------------------
 
     def npz(self, path, info):
+        import zipfile
+
+        with zipfile.ZipFile(path) as zf:
+            stored = [i.filename for i in zf.infolist() if i.compress_type != zipfile.ZIP_DEFLATED]
+            check(not stored, f"npz: entries not compressed: {stored}")
+            check(zf.testzip() is None, "npz: an entry fails its CRC")
         z = np.load(path)
         nf, n = len(self.frames), len(self.ids)
         shapes = {
@@ -312,6 +406,18 @@ class Checker:
         check(float(z["frame_precision"]) == self.ref.precision, "npz: frame_precision")
         check(list(z["container"]) == [self.ref.length, self.ref.diameter], "npz: container")
         check(bool(z["periodic"]) == self.ref.periodic, "npz: periodic")
+        nc = len(self.checkpoints)
+        for name, shape in [("checkpoint_steps", (nc,)), ("checkpoint_turns", (nc,)),
+                            ("checkpoint_positions", (nc, n, 3)),
+                            ("checkpoint_velocities", (nc, n, 3)),
+                            ("checkpoint_angular_velocities", (nc, n, 3))]:
+            check(name in z.files, f"npz: no array {name!r}")
+            check(z[name].shape == shape, f"npz: {name} has shape {z[name].shape}, expected {shape}")
+        for k, c in enumerate(self.checkpoints):
+            check(int(z["checkpoint_steps"][k]) == c[0], f"npz: checkpoint {k} step")
+            for j, name in enumerate(("positions", "velocities", "angular_velocities")):
+                check(np.array_equal(z[f"checkpoint_{name}"][k], c[2 + j][ids]),
+                      f"npz: checkpoint {k} {name} differ from the run's")
         m = z["slice_small_fraction"]
         if self.slices:
             want = np.array([s[1] for s in self.slices])
@@ -358,7 +464,7 @@ def main():
     ap.add_argument("--until", dest="until_turn", type=float)
     ap.add_argument("--every", type=int, default=1)
     ap.add_argument("--species", choices=["all", "small", "big"], default="all")
-    ap.add_argument("--require", action="append", default=[], choices=["ovito"],
+    ap.add_argument("--require", action="append", default=[], choices=["ovito", "mdanalysis"],
                     help="fail instead of skipping when this reader cannot run")
     args = ap.parse_args()
 
@@ -373,11 +479,13 @@ def main():
         else:
             c.run("ovito xyz", c.ovito_xyz, args.xyz)
         c.run("ase xyz", c.ase_xyz, args.xyz)
+        c.run("mdanalysis xyz", c.mda_xyz, args.xyz)
     if args.dump:
         if ovito_reason:
             c.skip("ovito lammps-dump", ovito_reason)
         else:
             c.run("ovito lammps-dump", c.ovito_dump, args.dump)
+        c.run("mdanalysis lammps-dump", c.mda_dump, args.dump)
     if args.pvd:
         c.run("vtk pvd/vtp", c.vtk_pvd, args.pvd)
     if args.npz:

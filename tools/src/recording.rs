@@ -23,6 +23,16 @@ pub struct Particles {
     pub diameters: Vec<f64>,
 }
 
+/// The motion state of a checkpoint, per particle in id order (full f64).
+#[derive(Clone, Debug, PartialEq)]
+pub struct State {
+    pub step: u64,
+    pub turn: f64,
+    pub positions: Vec<[f64; 3]>,
+    pub velocities: Vec<[f64; 3]>,
+    pub angular_velocities: Vec<[f64; 3]>,
+}
+
 /// One configuration: its turn and every particle's position.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Positions {
@@ -165,6 +175,30 @@ impl Recording {
         Ok(Particles {
             species,
             diameters: p.diameters,
+        })
+    }
+
+    /// Every checkpoint's positions and velocities, in file order (checkpoints are the only
+    /// messages with velocities: frames hold positions only).
+    pub fn checkpoints(&self) -> impl Iterator<Item = Result<State>> + '_ {
+        fn triples(v: &[f64], what: &str, step: u64) -> Result<Vec<[f64; 3]>> {
+            if !v.len().is_multiple_of(3) {
+                return Err(ToolsError::InvalidInput(format!(
+                    "checkpoint at step {step}: {} {what} values are not xyz triples",
+                    v.len()
+                )));
+            }
+            Ok(v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
+        }
+        self.reader.checkpoints().map(|c| {
+            let c = c?;
+            Ok(State {
+                step: c.step,
+                turn: c.turn,
+                positions: triples(&c.positions, "position", c.step)?,
+                velocities: triples(&c.velocities, "velocity", c.step)?,
+                angular_velocities: triples(&c.angular_velocities, "angular velocity", c.step)?,
+            })
         })
     }
 

@@ -1,10 +1,10 @@
 //! granrot-export on a real run, checked by the readers of the target programs
-//! (examples/export/verify.py: OVITO, ASE, VTK, numpy) against the run file decoded by the
+//! (examples/export/verify.py: OVITO, ASE, MDAnalysis, VTK, numpy) against the run file decoded by the
 //! Python port of the frame codec. The run comes from granrot-sim when it is built in the
 //! same profile (as in CI), else from a synthetic run written through the file format.
 //!
 //! Needs examples/requirements.txt and examples/export/requirements.txt installed. Under CI
-//! (CI set) OVITO must work; elsewhere a reader that cannot run is skipped with its reason
+//! (CI set) OVITO and MDAnalysis must work; elsewhere a reader that cannot run is skipped with its reason
 //! printed.
 
 mod common;
@@ -126,7 +126,7 @@ fn verify(run: &Path, args: &[&str]) -> String {
         .arg(run)
         .args(args);
     if in_ci() {
-        cmd.args(["--require", "ovito"]);
+        cmd.args(["--require", "ovito", "--require", "mdanalysis"]);
     }
     let out = ok(
         &cmd.output().unwrap(),
@@ -178,7 +178,13 @@ fn all_four_formats_load_in_the_stock_readers() {
             s(&info),
         ],
     );
-    for check in ["ase xyz", "vtk pvd/vtp", "numpy npz"] {
+    for check in [
+        "ase xyz",
+        "mdanalysis xyz",
+        "mdanalysis lammps-dump",
+        "vtk pvd/vtp",
+        "numpy npz",
+    ] {
         assert!(out.contains(&format!("PASS {check}")), "{out}");
     }
     // One .vtp per frame next to the collection.

@@ -14,15 +14,19 @@ use tools::render::SpeciesFilter;
 /// Export the frames of a run for other particle tools, streaming (one frame in memory at a
 /// time; outputs replace their targets only when complete).
 ///
-/// Formats (--to): "xyz" is extended XYZ for OVITO and ASE (one file; species S = small,
-/// B = big, radius, id; the container as Lattice/Origin, periodic along the axis for
-/// periodic runs; Time, Turn and Step in each comment line). "lammps-dump" is a LAMMPS text
-/// dump (ITEM: ATOMS id type radius x y z; type 1 small, 2 big, id = run id + 1; box bounds
-/// with pp along y for periodic runs, ff for walls). "vtk" writes a directory -o DIR with
-/// one PolyData file per frame (point arrays id, species, diameter, radius) and DIR/run.pvd
-/// with the frames' times, for ParaView. "npz" writes numpy arrays: positions (frames x N x
-/// 3), ids, species, diameters, times, turns, steps, and the slice history
-/// slice_small_fraction (snapshots x slices) with slice_turns and slice_centres.
+/// Formats (--to): "xyz" is extended XYZ for OVITO, ASE and MDAnalysis (one file; type
+/// "small" or "big", radius, masses = d^3, id; the container as Lattice/Origin, periodic
+/// along the axis for periodic runs; Time, Turn and Step in each comment line).
+/// "lammps-dump" is a LAMMPS text dump for OVITO, MDAnalysis and LAMMPS (ITEM: ATOMS id
+/// type radius x y z; type 1 small, 2 big, id = run id + 1; box bounds with pp along y for
+/// periodic runs, ff for walls; time = step x dt, e.g. MDAnalysis's dt=). "vtk" writes a
+/// directory -o DIR with one PolyData file per frame (point arrays id, species, diameter,
+/// radius) and DIR/run.pvd with the frames' times, for ParaView. "npz" writes compressed
+/// numpy arrays: positions (frames x N x 3), ids, species, diameters, times, turns, steps,
+/// the slice history slice_small_fraction (snapshots x slices) with slice_turns and
+/// slice_centres, and the checkpoints' positions, velocities and angular velocities.
+/// Frames carry positions only; velocities exist only in the checkpoints (every 100 turns
+/// by default and at the end).
 ///
 /// Coordinates are the simulation's: axis along y, centred on the origin, in small-particle
 /// diameters, printed at the run's frame precision. --from/--until choose frames by turn

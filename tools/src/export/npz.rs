@@ -1,18 +1,27 @@
 //! numpy `.npz` export, and the small writer of the format it needs: a zip archive of `.npy`
-//! arrays, stored uncompressed.
+//! arrays, deflate-compressed as `numpy.savez_compressed` writes them.
 //!
 //! Arrays whose length is only known at the end (positions, the slice matrix) are streamed
 //! into their zip entry: the `.npy` header is written with room for any length and
-//! rewritten in place once the length is known, and the zip entry's CRC is the data's CRC
-//! combined with the final header's, so nothing is read back. Archives are limited to 4 GiB
-//! (no zip64); a longer export is refused with a hint to choose fewer frames.
+//! rewritten in place once the length is known. That works inside a compressed entry
+//! because the header goes into the deflate stream as a *stored* (uncompressed) block of
+//! its own, whose bytes sit at a known offset; the data follow as ordinary compressed
+//! blocks. The entry's CRC is the data's CRC combined with the final header's, so nothing
+//! is read back. Archives and entries are limited to 4 GiB (no zip64); a longer export is
+//! refused with a hint to choose fewer frames.
 //!
 //! Arrays: `positions` (frames x N x 3, float64), `ids` (int64, run ids of the N particles),
 //! `species` (uint8: 0 small, 1 big), `diameters`, `times`, `turns`, `steps` (uint64),
 //! `slice_small_fraction` (snapshots x slices), `slice_turns`, `slice_centres`,
+//! `checkpoint_steps`, `checkpoint_turns`, `checkpoint_positions`, `checkpoint_velocities`,
+//! `checkpoint_angular_velocities` (checkpoints x N x 3: the only velocities a run keeps),
 //! `frame_precision`, `container` (length, diameter) and `periodic`.
 
+use std::io::Write;
 use std::path::Path;
+
+use flate2::Compression;
+use flate2::write::DeflateEncoder;
 
 use super::{AtomicFile, Context, Finished, FrameRef, FrameSink, Selection};
 use crate::error::{Result, ToolsError};
@@ -30,7 +39,10 @@ struct Entry {
     name: Vec<u8>,
     offset: u64,
     crc: u32,
+    /// Uncompressed size (header and data).
     size: u64,
+    /// Size in the archive.
+    compressed: u64,
 }
 
 /// The array being streamed.
@@ -42,6 +54,10 @@ struct Open {
     header_len: usize,
     data: crc32fast::Hasher,
     data_len: u64,
+    /// Compresses the data; its output is moved to the file as it grows.
+    deflate: DeflateEncoder<Vec<u8>>,
+    /// Compressed bytes written after the stored block of the header.
+    deflated: u64,
 }
 
 const LOCAL_HEADER: u32 = 0x0403_4b50;
@@ -49,6 +65,27 @@ const CENTRAL_HEADER: u32 = 0x0201_4b50;
 const END_OF_CENTRAL: u32 = 0x0605_4b50;
 /// 1980-01-01 00:00, the zip epoch: the archive's content does not depend on the clock.
 const DOS_DATE: u16 = (1 << 5) | 1;
+/// Zip compression method 8, deflate.
+const DEFLATE: u16 = 8;
+/// Bytes of a deflate stored-block header: one byte of block type (not final, stored,
+/// padded to the byte), then LEN and its complement NLEN.
+const STORED_HEADER: usize = 5;
+/// Moved from the compressor to the file once this much has accumulated.
+const FLUSH_BYTES: usize = 1 << 20;
+
+/// zlib level 1: positions are quantised doubles whose low mantissa bytes are noise, so a
+/// higher level gains little and costs much (measured on run A in the commit).
+fn level() -> Compression {
+    Compression::fast()
+}
+
+/// The stored-block header of a deflate block holding `len` raw bytes.
+fn stored_block(len: usize) -> [u8; STORED_HEADER] {
+    let len = len as u16;
+    let [a, b] = len.to_le_bytes();
+    let [c, d] = (!len).to_le_bytes();
+    [0, a, b, c, d]
+}
 
 /// The `.npy` (version 1.0) header for `shape`, padded with spaces to `len` bytes (at least
 /// the smallest multiple of 64 that fits).
@@ -113,7 +150,7 @@ impl NpzWriter {
         local.extend_from_slice(&LOCAL_HEADER.to_le_bytes());
         local.extend_from_slice(&20u16.to_le_bytes()); // version needed: 2.0
         local.extend_from_slice(&0u16.to_le_bytes()); // flags
-        local.extend_from_slice(&0u16.to_le_bytes()); // method: stored
+        local.extend_from_slice(&DEFLATE.to_le_bytes()); // method
         local.extend_from_slice(&0u16.to_le_bytes()); // time
         local.extend_from_slice(&DOS_DATE.to_le_bytes());
         local.extend_from_slice(&[0; 12]); // crc, sizes: patched in `end`
@@ -125,6 +162,9 @@ impl NpzWriter {
         let mut widest = vec![usize::MAX];
         widest.extend_from_slice(tail);
         let header_len = npy_header(descr, &widest, None).len();
+        // The header as a stored block (patched in `close`), so the compressed data after
+        // it start on a byte boundary with a fresh compressor.
+        self.out.write_all(&stored_block(header_len))?;
         self.out.write_all(&vec![b' '; header_len])?;
         self.open = Some(Open {
             entry: Entry {
@@ -132,6 +172,7 @@ impl NpzWriter {
                 offset,
                 crc: 0,
                 size: 0,
+                compressed: 0,
             },
             descr,
             item_size,
@@ -139,8 +180,18 @@ impl NpzWriter {
             header_len,
             data: crc32fast::Hasher::new(),
             data_len: 0,
+            deflate: DeflateEncoder::new(Vec::new(), level()),
+            deflated: 0,
         });
         Ok(())
+    }
+
+    /// Moves what the compressor has produced to the file.
+    fn drain(&mut self) -> Result<()> {
+        let open = self.open.as_mut().expect("an array is open");
+        let bytes = std::mem::take(open.deflate.get_mut());
+        open.deflated += bytes.len() as u64;
+        self.out.write_all(&bytes)
     }
 
     /// Appends raw little-endian data to the open array.
@@ -148,7 +199,14 @@ impl NpzWriter {
         let open = self.open.as_mut().expect("an array is open");
         open.data.update(bytes);
         open.data_len += bytes.len() as u64;
-        self.out.write_all(bytes)
+        let path = self.out.path().to_path_buf();
+        open.deflate
+            .write_all(bytes)
+            .map_err(|e| super::io_err(&path, e))?;
+        if open.deflate.get_ref().len() >= FLUSH_BYTES {
+            self.drain()?;
+        }
+        Ok(())
     }
 
     /// Closes the open array with leading dimension `n`.
@@ -161,6 +219,12 @@ impl NpzWriter {
 
     /// Closes the open array with its final shape.
     fn close(&mut self, shape: Vec<usize>) -> Result<()> {
+        let path = self.out.path().to_path_buf();
+        let open = self.open.as_mut().expect("an array is open");
+        open.deflate
+            .try_finish()
+            .map_err(|e| super::io_err(&path, e))?;
+        self.drain()?;
         let mut open = self.open.take().expect("an array is open");
         let expected = (shape.iter().product::<usize>() * open.item_size) as u64;
         if open.data_len != expected {
@@ -177,15 +241,15 @@ impl NpzWriter {
         crc.combine(&open.data);
         open.entry.crc = crc.finalize();
         open.entry.size = header.len() as u64 + open.data_len;
+        open.entry.compressed = (STORED_HEADER + header.len()) as u64 + open.deflated;
         let at = open.entry.offset;
-        let size = u32_of(open.entry.size)?;
         let mut fields = Vec::with_capacity(12);
         fields.extend_from_slice(&open.entry.crc.to_le_bytes());
-        fields.extend_from_slice(&size.to_le_bytes());
-        fields.extend_from_slice(&size.to_le_bytes());
+        fields.extend_from_slice(&u32_of(open.entry.compressed)?.to_le_bytes());
+        fields.extend_from_slice(&u32_of(open.entry.size)?.to_le_bytes());
         self.out.patch(at + 14, &fields)?;
-        self.out
-            .patch(at + 30 + open.entry.name.len() as u64, &header)?;
+        let header_at = at + 30 + open.entry.name.len() as u64 + STORED_HEADER as u64;
+        self.out.patch(header_at, &header)?;
         self.entries.push(open.entry);
         Ok(())
     }
@@ -223,13 +287,12 @@ impl NpzWriter {
             cd.extend_from_slice(&20u16.to_le_bytes()); // made by
             cd.extend_from_slice(&20u16.to_le_bytes()); // needed
             cd.extend_from_slice(&0u16.to_le_bytes()); // flags
-            cd.extend_from_slice(&0u16.to_le_bytes()); // stored
+            cd.extend_from_slice(&DEFLATE.to_le_bytes()); // method
             cd.extend_from_slice(&0u16.to_le_bytes()); // time
             cd.extend_from_slice(&DOS_DATE.to_le_bytes());
             cd.extend_from_slice(&e.crc.to_le_bytes());
-            let size = u32_of(e.size)?;
-            cd.extend_from_slice(&size.to_le_bytes());
-            cd.extend_from_slice(&size.to_le_bytes());
+            cd.extend_from_slice(&u32_of(e.compressed)?.to_le_bytes());
+            cd.extend_from_slice(&u32_of(e.size)?.to_le_bytes());
             cd.extend_from_slice(&(e.name.len() as u16).to_le_bytes());
             cd.extend_from_slice(&[0; 12]); // extra, comment, disk, internal, external attrs
             cd.extend_from_slice(&u32_of(e.offset)?.to_le_bytes());
@@ -366,6 +429,7 @@ impl FrameSink for Npz {
             &f64_bytes(slice_turns.iter().copied()),
         )?;
         w.array("slice_centres", "<f8", 8, &[n_slices], &f64_bytes(centres))?;
+        write_checkpoints(w, ctx, rec, &self.selection)?;
         w.array(
             "frame_precision",
             "<f8",
@@ -395,6 +459,68 @@ impl FrameSink for Npz {
     }
 }
 
+/// The checkpoints in the turn range (all of them: `--every` thins frames only), with the
+/// velocities that frames do not carry: `checkpoint_steps`, `checkpoint_turns` and
+/// `checkpoint_positions`, `checkpoint_velocities`, `checkpoint_angular_velocities`
+/// (checkpoints x N x 3, full f64). One pass over the checkpoints per array, so that one
+/// checkpoint is held at a time.
+fn write_checkpoints(
+    w: &mut NpzWriter,
+    ctx: &Context,
+    rec: &Recording,
+    selection: &Selection,
+) -> Result<()> {
+    type Pick = fn(&crate::recording::State) -> &[[f64; 3]];
+    let picks: [(&str, Pick); 3] = [
+        ("checkpoint_positions", |c| &c.positions),
+        ("checkpoint_velocities", |c| &c.velocities),
+        ("checkpoint_angular_velocities", |c| &c.angular_velocities),
+    ];
+    let n_all = rec.particles()?.species.len();
+    let (mut steps, mut turns) = (Vec::new(), Vec::new());
+    for (k, (name, pick)) in picks.into_iter().enumerate() {
+        w.begin(name, "<f8", 8, &[ctx.subset.len(), 3])?;
+        let mut rows = 0;
+        for c in rec.checkpoints() {
+            let c = c?;
+            if !selection.admits_turn(c.turn) {
+                continue;
+            }
+            let v = pick(&c);
+            if v.len() != n_all {
+                return Err(ToolsError::InvalidInput(format!(
+                    "checkpoint at step {} has {} {name} entries, the run {n_all} particles",
+                    c.step,
+                    v.len()
+                )));
+            }
+            let row: Vec<u8> = ctx
+                .subset
+                .ids
+                .iter()
+                .flat_map(|&i| v[i])
+                .flat_map(f64::to_le_bytes)
+                .collect();
+            w.write(&row)?;
+            if k == 0 {
+                steps.push(c.step);
+                turns.push(c.turn);
+            }
+            rows += 1;
+        }
+        w.end(rows)?;
+    }
+    let step_bytes: Vec<u8> = steps.iter().flat_map(|s| s.to_le_bytes()).collect();
+    w.array("checkpoint_steps", "<u8", 8, &[steps.len()], &step_bytes)?;
+    w.array(
+        "checkpoint_turns",
+        "<f8",
+        8,
+        &[turns.len()],
+        &f64_bytes(turns.iter().copied()),
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -413,7 +539,7 @@ mod tests {
         assert_eq!(npy_header("<f8", &[2, 7, 3], Some(room)).len(), room);
     }
 
-    /// A stored zip entry's fields, read back by hand.
+    /// A zip entry's fields, read back by hand and inflated.
     fn entries(bytes: &[u8]) -> Vec<(String, u32, Vec<u8>)> {
         let u16_at = |o: usize| u16::from_le_bytes([bytes[o], bytes[o + 1]]) as usize;
         let u32_at = |o: usize| u32::from_le_bytes(bytes[o..o + 4].try_into().unwrap());
@@ -429,15 +555,25 @@ mod tests {
         let mut out = Vec::new();
         for _ in 0..n {
             assert_eq!(u32_at(at), CENTRAL_HEADER);
+            assert_eq!(u16_at(at + 10) as u16, DEFLATE);
             let crc = u32_at(at + 16);
-            let size = u32_at(at + 20) as usize;
+            let compressed = u32_at(at + 20) as usize;
+            let size = u32_at(at + 24) as usize;
             let name_len = u16_at(at + 28);
             let local = u32_at(at + 42) as usize;
             let name = String::from_utf8(bytes[at + 46..at + 46 + name_len].to_vec()).unwrap();
             assert_eq!(u32_at(local), LOCAL_HEADER);
             assert_eq!(u32_at(local + 14), crc, "local and central CRC differ");
+            assert_eq!(u32_at(local + 18) as usize, compressed, "compressed size");
             let data_at = local + 30 + u16_at(local + 26);
-            out.push((name, crc, bytes[data_at..data_at + size].to_vec()));
+            let mut data = Vec::new();
+            std::io::Read::read_to_end(
+                &mut flate2::read::DeflateDecoder::new(&bytes[data_at..data_at + compressed]),
+                &mut data,
+            )
+            .unwrap();
+            assert_eq!(data.len(), size, "{name}: uncompressed size");
+            out.push((name, crc, data));
             at += 46 + name_len;
         }
         out

@@ -15,7 +15,13 @@ const RADIUS_DECIMALS: usize = 6;
 /// Extended XYZ as OVITO and ASE read it: per frame the particle count, then a comment line
 /// of key=value pairs (cell as `Lattice` plus `Origin`, `pbc`, the column layout in
 /// `Properties`, and the frame's `Time`, `Turn`, `Step`), then one line per particle:
-/// species (`S` small, `B` big), x y z, radius, id.
+/// type (`small`, `big`), x y z, radius, masses (m = d^3), id.
+///
+/// The first column is `type`, not `species`: ASE turns a `species` column into chemical
+/// symbols (S and B became sulfur and boron, with their atomic masses), while any other
+/// name leaves ASE's atoms as dummies (`X`) and the column as `arrays["type"]`; OVITO still
+/// takes `type` as the particle type, and MDAnalysis as the atom name. `masses` is the
+/// property ASE reads into `get_masses()`.
 pub(crate) struct Xyz {
     out: AtomicFile,
 }
@@ -28,14 +34,16 @@ impl Xyz {
     }
 }
 
-/// The species label in XYZ files. ASE turns the `species` column into chemical symbols,
-/// so the labels must be element symbols; S and B keep the initials of small and big.
+/// The type label in XYZ files: words, so that no reader takes them for elements.
 pub(crate) fn xyz_label(s: Species) -> &'static str {
     match s {
-        Species::Small => "S",
-        Species::Big => "B",
+        Species::Small => "small",
+        Species::Big => "big",
     }
 }
+
+/// Decimals of masses (d^3, of order 1): as many as the radii.
+const MASS_DECIMALS: usize = RADIUS_DECIMALS;
 
 impl FrameSink for Xyz {
     fn frame(&mut self, ctx: &Context, f: &FrameRef) -> Result<()> {
@@ -53,19 +61,21 @@ impl FrameSink for Xyz {
             writeln!(
                 w,
                 "Lattice=\"{} 0 0 0 {} 0 0 0 {}\" Origin=\"{} {} {}\" pbc=\"{pbc}\" \
-                 Properties=species:S:1:pos:R:3:radius:R:1:id:I:1 Time={} Turn={} Step={}",
+                 Properties=type:S:1:pos:R:3:radius:R:1:masses:R:1:id:I:1 Time={} Turn={} Step={}",
                 len[0], len[1], len[2], lo[0], lo[1], lo[2], f.time, f.turn, f.step
             )?;
             for (k, &id) in ctx.subset.ids.iter().enumerate() {
                 let p = f.positions[id];
+                let d = ctx.subset.diameters[k];
                 writeln!(
                     w,
-                    "{} {:.dec$} {:.dec$} {:.dec$} {:.RADIUS_DECIMALS$} {id}",
+                    "{} {:.dec$} {:.dec$} {:.dec$} {:.RADIUS_DECIMALS$} {:.MASS_DECIMALS$} {id}",
                     xyz_label(ctx.subset.species[k]),
                     p[0],
                     p[1],
                     p[2],
-                    ctx.subset.diameters[k] / 2.0,
+                    d / 2.0,
+                    d * d * d,
                 )?;
             }
             Ok(())
@@ -81,10 +91,15 @@ impl FrameSink for Xyz {
     }
 }
 
-/// A LAMMPS text dump, as `dump custom ... id type radius x y z` with `dump_modify time
-/// yes` writes it: per frame `ITEM: TIME`, `ITEM: TIMESTEP` (the simulation step), the
-/// count, `ITEM: BOX BOUNDS` with boundary flags (`pp` along the axis of periodic runs,
-/// `ff` for walls), and the atoms. Types: 1 small, 2 big; ids are the run's plus one.
+/// A LAMMPS text dump, as `dump custom ... id type radius x y z` writes it: per frame
+/// `ITEM: TIMESTEP` (the simulation step), the count, `ITEM: BOX BOUNDS` with boundary
+/// flags (`pp` along the axis of periodic runs, `ff` for walls), and the atoms. Types: 1
+/// small, 2 big; ids are the run's plus one.
+///
+/// No `ITEM: TIME` block (`dump_modify time yes`): MDAnalysis reads a dump as frames of
+/// exactly N + 9 lines starting with `ITEM: TIMESTEP`, and the block made it read the
+/// header as atoms ("No id column found"). A frame's time is its step times the run's dt
+/// exactly (granrot's clock is `step * dt`), which MDAnalysis computes when given `dt`.
 pub(crate) struct LammpsDump {
     out: AtomicFile,
 }
@@ -112,7 +127,6 @@ impl FrameSink for LammpsDump {
         let path = self.out.path().to_path_buf();
         let w = self.out.writer();
         (|| -> std::io::Result<()> {
-            writeln!(w, "ITEM: TIME\n{}", f.time)?;
             writeln!(w, "ITEM: TIMESTEP\n{}", f.step)?;
             writeln!(w, "ITEM: NUMBER OF ATOMS\n{}", ctx.subset.len())?;
             writeln!(w, "ITEM: BOX BOUNDS ff {y_flags} ff")?;
