@@ -12,6 +12,7 @@
 //! - [`render`]: software renderer of a configuration.
 //! - [`export`]: the run's frames in the formats of OVITO, ParaView, LAMMPS and numpy.
 //! - [`scaling`]: benchmark timings against particle count (reads `granrot-sim bench --json`).
+//! - [`thermo`]: the diagnostics as a LAMMPS-style thermo table and as CSV.
 //!
 //! [`recording`] is the one module that reads run files (through `schemas`) and feeds the
 //! analyses; the binaries in `src/bin` are thin wrappers around it. Lengths are in
@@ -33,6 +34,7 @@ pub mod scaling;
 pub mod scene;
 pub mod spacetime;
 pub mod synthetic;
+pub mod thermo;
 pub mod tracking;
 pub mod wavelength;
 

@@ -178,6 +178,11 @@ impl Recording {
         })
     }
 
+    /// Every diagnostics message (energies, overlaps, contacts, speed), in file order.
+    pub fn diagnostics(&self) -> Result<Vec<schemas::pb::Diagnostics>> {
+        Ok(self.reader.diagnostics().collect::<Result<_, _>>()?)
+    }
+
     /// Every checkpoint's positions and velocities, in file order (checkpoints are the only
     /// messages with velocities: frames hold positions only).
     pub fn checkpoints(&self) -> impl Iterator<Item = Result<State>> + '_ {

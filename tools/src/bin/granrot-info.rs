@@ -14,14 +14,26 @@ use tools::cli;
 /// cut short (then readable up to its last complete chunk), and the analysis tools that
 /// apply (space-time plot, bands and merges need slice snapshots; profile and render need
 /// frames).
+///
+/// --diagnostics prints instead the thermo table, as in a LAMMPS log: per diagnostics
+/// message (every --diag-every turns of the run) Step, Turn, Time, the kinetic energies of
+/// translation and rotation, the potential (gravity + repulsion) and total energy, largest
+/// and mean overlap, contacts, neighbour-list rebuilds, speed and wall time, each column
+/// with its unit. --diagnostics-csv prints the same columns as CSV in full precision.
 #[derive(Debug, Parser)]
 #[command(version)]
 struct Args {
     /// The run file (MCAP).
     run: PathBuf,
     /// Print as JSON.
-    #[arg(long)]
+    #[arg(long, conflicts_with_all = ["diagnostics", "diagnostics_csv"])]
     json: bool,
+    /// Print the diagnostics as an aligned thermo table (columns with units).
+    #[arg(long, conflicts_with = "diagnostics_csv")]
+    diagnostics: bool,
+    /// Print the diagnostics as CSV (header with units, full precision).
+    #[arg(long)]
+    diagnostics_csv: bool,
 }
 
 fn applicable(info: &FileInfo) -> Vec<(&'static str, &'static str)> {
@@ -41,6 +53,9 @@ fn applicable(info: &FileInfo) -> Vec<(&'static str, &'static str)> {
 
 fn run(args: Args) -> Result<()> {
     tools::output::check_outputs(&[&args.run], &[])?;
+    if args.diagnostics || args.diagnostics_csv {
+        return thermo(&args);
+    }
     let info = summarize(&args.run)?;
     let tools = applicable(&info);
     let text = if args.json {
@@ -76,6 +91,26 @@ fn run(args: Args) -> Result<()> {
     for d in &info.damage {
         eprintln!("granrot-info: warning: {}: {d}", args.run.display());
     }
+    Ok(())
+}
+
+/// The thermo table or CSV of the run's diagnostics.
+fn thermo(args: &Args) -> Result<()> {
+    let rec = tools::recording::Recording::open(&args.run)?;
+    let rows = rec.diagnostics()?;
+    let text = if args.diagnostics_csv {
+        tools::thermo::csv(&rows)
+    } else {
+        tools::thermo::table(&rows)
+    };
+    cli::print(&text)?;
+    if !rec.is_complete() {
+        eprintln!(
+            "granrot-info: note: {} is truncated: diagnostics up to its last complete chunk",
+            args.run.display()
+        );
+    }
+    rec.warn_damage("granrot-info");
     Ok(())
 }
 
