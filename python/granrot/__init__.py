@@ -247,8 +247,14 @@ class Run:
     """
 
     def __init__(self, path: str | os.PathLike[str]) -> None:
-        self._reader = _Reader(os.fspath(path))
+        self._open: _Reader | None = _Reader(os.fspath(path))
         self._cache: dict[str, Any] = {}
+
+    @property
+    def _reader(self) -> _Reader:
+        if self._open is None:
+            raise ValueError("the run was closed")
+        return self._open
 
     def _cached(self, name: str, make: Any) -> Any:
         if name not in self._cache:
@@ -351,7 +357,7 @@ class Run:
     def close(self) -> None:
         """Releases the file (its memory map) once no other reference holds it."""
         self._cache.clear()
-        self._reader = None  # type: ignore[assignment]
+        self._open = None
 
     def __enter__(self) -> Run:
         return self
@@ -360,6 +366,8 @@ class Run:
         self.close()
 
     def __repr__(self) -> str:
+        if self._open is None:
+            return "<granrot.Run: closed>"
         m = self.metadata
         state = "complete" if self.complete else "truncated"
         return f"<granrot.Run {self.path!r}: {m['name']}, N = {m['n_particles']}, {state}>"

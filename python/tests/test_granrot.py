@@ -216,8 +216,11 @@ def test_context_manager_and_repr(small_run: Path) -> None:
         assert "N = 160" in repr(run) and f"{len(run.frames)} frames of 160" in repr(run.frames)
     tmp = small_run.with_name("copy.mcap")
     shutil.copy(small_run, tmp)
-    with granrot.open(tmp):
+    with granrot.open(tmp) as run:
         pass
+    assert repr(run) == "<granrot.Run: closed>"
+    with pytest.raises(ValueError, match="closed"):
+        run.frames
     tmp.unlink()
 
 
