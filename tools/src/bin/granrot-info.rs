@@ -13,14 +13,26 @@ use tools::cli;
 /// cut short (then readable up to its last complete chunk), and the analysis tools that
 /// apply (space-time plot, bands and merges need slice snapshots; profile and render need
 /// frames).
+///
+/// --diagnostics prints instead the thermo table, as in a LAMMPS log: per diagnostics
+/// message (every --diag-every turns of the run) Step, Turn, Time, the kinetic energies of
+/// translation and rotation, the potential (gravity + repulsion) and total energy, largest
+/// and mean overlap, contacts, neighbour-list rebuilds, speed and wall time, each column
+/// with its unit. --diagnostics-csv prints the same columns as CSV in full precision.
 #[derive(Debug, Parser)]
 #[command(name = "granrot-info", version)]
 struct Args {
     #[command(flatten)]
     run: cli::RunFiles,
     /// Print as JSON.
-    #[arg(long)]
+    #[arg(long, conflicts_with_all = ["diagnostics", "diagnostics_csv"])]
     json: bool,
+    /// Print the diagnostics as an aligned thermo table (columns with units).
+    #[arg(long, conflicts_with = "diagnostics_csv")]
+    diagnostics: bool,
+    /// Print the diagnostics as CSV (header with units, full precision).
+    #[arg(long)]
+    diagnostics_csv: bool,
 }
 
 fn applicable(info: &FileInfo) -> Vec<(&'static str, &'static str)> {
@@ -40,6 +52,9 @@ fn applicable(info: &FileInfo) -> Vec<(&'static str, &'static str)> {
 
 fn run(args: Args) -> Result<()> {
     let rec = args.run.open("granrot-info", &[])?;
+    if args.diagnostics || args.diagnostics_csv {
+        return thermo(&args, &rec);
+    }
     let info = summarize_chain(rec.chain())?;
     let tools = applicable(&info);
     let text = if args.json {
@@ -74,6 +89,25 @@ fn run(args: Args) -> Result<()> {
         s
     };
     cli::print(&text)?;
+    rec.warn_damage("granrot-info");
+    Ok(())
+}
+
+/// The thermo table or CSV of the run's diagnostics.
+fn thermo(args: &Args, rec: &tools::recording::Recording) -> Result<()> {
+    let rows = rec.diagnostics()?;
+    let text = if args.diagnostics_csv {
+        tools::thermo::csv(&rows)
+    } else {
+        tools::thermo::table(&rows)
+    };
+    cli::print(&text)?;
+    if !rec.is_complete() {
+        eprintln!(
+            "granrot-info: note: {} is truncated: diagnostics up to its last complete chunk",
+            args.run.named().display()
+        );
+    }
     rec.warn_damage("granrot-info");
     Ok(())
 }
