@@ -221,6 +221,99 @@ pub fn alternate<R: Real>(
     })
 }
 
+/// Two settings of the engine that give the same bits, compared by [`compare`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum Comparison {
+    /// The usual half-skin rebuild test alone (`a`) against the local trigger behind it
+    /// (`b`): docs/decisions/0007.
+    Trigger,
+    /// The pair pass in three sweeps (`a`) against a wavefront of blocks of about `block`
+    /// particles (`b`): docs/decisions/0006.
+    PairBlock { block: usize },
+}
+
+/// What [`compare`] measured.
+#[derive(Clone, Debug, Serialize)]
+pub struct Compared {
+    pub scene: String,
+    pub comparison: Comparison,
+    pub particles: usize,
+    pub threads: usize,
+    pub steps_per_segment: u64,
+    /// `b`'s speed over `a`'s, per pair of segments, ascending.
+    pub ratios: Vec<f64>,
+    pub median_ratio: f64,
+    pub quartiles: (f64, f64),
+    pub speed_a: f64,
+    pub speed_b: f64,
+    /// Neighbour-list builds per 1,000 steps under `a` and under `b`.
+    pub builds_per_1000_steps: (f64, f64),
+}
+
+impl std::fmt::Display for Compared {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let (a, b) = match self.comparison {
+            Comparison::Trigger => ("usual trigger".to_string(), "local trigger".to_string()),
+            Comparison::PairBlock { block } => {
+                ("sweeps".to_string(), format!("wavefront of {block}"))
+            }
+        };
+        let (q1, q3) = self.quartiles;
+        write!(
+            f,
+            "{} N {} threads {}: {b} / {a} speed, median of {} pairs of {}-step segments {:.3} (quartiles {q1:.3}-{q3:.3}); {a} {:.2} M ({:.1} builds per 1,000 steps), {b} {:.2} M ({:.1})",
+            self.scene,
+            self.particles,
+            self.threads,
+            self.ratios.len(),
+            self.steps_per_segment,
+            self.median_ratio,
+            self.speed_a / 1e6,
+            self.builds_per_1000_steps.0,
+            self.speed_b / 1e6,
+            self.builds_per_1000_steps.1,
+        )
+    }
+}
+
+/// Times two settings that change the work but not the bits on one trajectory from the
+/// settled bed, in `pairs` pairs of alternate segments of `steps` steps ([`alternate`]).
+pub fn compare<R: Real>(
+    s: &Settled,
+    threads: usize,
+    comparison: Comparison,
+    pairs: usize,
+    steps: u64,
+) -> Result<Compared, SimError> {
+    let mut e = s.engine::<R>(threads)?;
+    e.run_steps(steps)?;
+    let mut builds = [0u64; 2];
+    let mut last = (false, e.rebuilds());
+    let paired = alternate(&mut e, pairs, steps, |e, b| {
+        builds[last.0 as usize] += e.rebuilds() - last.1;
+        match comparison {
+            Comparison::Trigger => e.set_local_trigger(b),
+            Comparison::PairBlock { block } => e.set_pair_block(if b { block } else { 0 }),
+        }
+        last = (b, e.rebuilds());
+    })?;
+    builds[last.0 as usize] += e.rebuilds() - last.1;
+    let per_k = |n: u64| 1000.0 * n as f64 / (paired.ratios.len() as f64 * steps as f64);
+    Ok(Compared {
+        scene: s.config.name.clone(),
+        comparison,
+        particles: e.len(),
+        threads,
+        steps_per_segment: steps,
+        median_ratio: paired.median(),
+        quartiles: paired.quartiles(),
+        speed_a: paired.speed_a,
+        speed_b: paired.speed_b,
+        builds_per_1000_steps: (per_k(builds[0]), per_k(builds[1])),
+        ratios: paired.ratios,
+    })
+}
+
 /// One pair contact's inputs, for timing the force law alone.
 #[derive(Clone, Copy, Debug)]
 pub struct LaneContact<R> {

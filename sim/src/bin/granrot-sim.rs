@@ -110,9 +110,28 @@ struct BenchArgs {
     /// once. Results are the same bits either way; only the number of builds changes.
     #[arg(long, value_enum, default_value = "local")]
     trigger: Trigger,
+    /// Instead of timing each setting alone, compare two settings that give the same bits
+    /// on one trajectory, in alternate segments (the host's slow drifts fall on both alike):
+    /// `trigger` (usual against local rebuild trigger) or `pair-block` (three sweeps
+    /// against a wavefront of --pair-block P particles, 8,192 by default). Prints the
+    /// median speed ratio of the pairs of segments and the builds per 1,000 steps.
+    #[arg(long, value_enum, value_name = "WHAT")]
+    compare: Option<CompareArg>,
+    /// Pairs of segments of --compare.
+    #[arg(long, default_value_t = 16, value_name = "N")]
+    pairs: usize,
+    /// Steps per segment of --compare (a second or two of work pairs up the slow drifts).
+    #[arg(long, default_value_t = 120, value_name = "STEPS")]
+    segment: u64,
     /// Print JSON instead of a table.
     #[arg(long)]
     json: bool,
+}
+
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum CompareArg {
+    Trigger,
+    PairBlock,
 }
 
 #[derive(Args, Debug)]
@@ -357,6 +376,34 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
         } else {
             settled
         };
+        if let Some(what) = b.compare {
+            let comparison = match what {
+                CompareArg::Trigger => bench::Comparison::Trigger,
+                CompareArg::PairBlock => bench::Comparison::PairBlock {
+                    block: b.pair_block.unwrap_or(8192).max(1),
+                },
+            };
+            for &t in &b.threads {
+                let c = match b.arithmetic {
+                    Arithmetic::F64 => {
+                        bench::compare::<f64>(&settled, t, comparison, b.pairs, b.segment)
+                    }
+                    Arithmetic::F32 => {
+                        bench::compare::<f32>(&settled, t, comparison, b.pairs, b.segment)
+                    }
+                }
+                .map_err(|e| Failure::Run(e.into()))?;
+                if b.json {
+                    println!(
+                        "{}",
+                        serde_json::to_string(&c).map_err(|e| Failure::Run(e.into()))?
+                    );
+                } else {
+                    println!("{c}");
+                }
+            }
+            continue;
+        }
         let knobs = bench::Knobs {
             rearrange_every: b.rearrange_every,
             pair_block: b.pair_block,
@@ -382,6 +429,9 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
             }
             rows.push(median);
         }
+    }
+    if b.compare.is_some() {
+        return Ok(());
     }
     if b.json {
         println!(

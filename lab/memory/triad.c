@@ -3,7 +3,7 @@
  * written). Shows where this machine's caches end for a pass that streams the particle
  * arrays (docs/PERFORMANCE.md, "Cost against N").
  *
- *   gcc -O2 -o /tmp/triad bench/memory/triad.c
+ *   gcc -O2 -o /tmp/triad lab/memory/triad.c
  *   for mb in 1 4 16 26 50 105 200 400; do /tmp/triad $mb; done
  */
 #include <stdio.h>

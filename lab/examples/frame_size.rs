@@ -3,7 +3,7 @@
 //! half big) filling the lower 40% of a periodic cylinder D = 16, L = 128 by random sequential
 //! placement with rejection, particle ids in random spatial order (a mixed state).
 //!
-//! `cargo run --release -p granrot-schemas --example frame_size`
+//! `cargo run --release -p granrot-lab --example frame_size`
 use std::time::Instant;
 
 use schemas::codec;

@@ -4,7 +4,7 @@
 //! of several widths, with lists at the contact range and at the contact range plus the skin.
 //! docs/PERFORMANCE.md (item 11 of "What stands in the way of 10x") has the numbers.
 //!
-//! cargo run --release -p granrot-sim --example tile_census -- A 3000
+//! cargo run --release -p granrot-lab --example tile_census -- A 3000
 //! (preset, settling steps; O(N²) pair counts, meant for A)
 #![allow(clippy::needless_range_loop)] // geometry on [f64; 3] by axis index reads plainer
 
