@@ -163,3 +163,25 @@ fn bench_compares_two_settings_on_one_trajectory() {
         assert!(v["median_ratio"].as_f64().is_some_and(|r| r > 0.0), "{v}");
     }
 }
+
+/// Every binary prints its shell completions and man page from its clap definition.
+#[test]
+fn completions_and_man_pages_come_from_the_binaries() {
+    for tool in BINARIES {
+        let o = run(tool, &["--generate", "bash"]);
+        assert!(o.status.success(), "{tool}: {}", stderr(&o));
+        let script = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            script.contains("complete -F") && script.contains(tool),
+            "{tool}"
+        );
+        let o = run(tool, &["--generate", "man"]);
+        assert!(o.status.success(), "{tool}: {}", stderr(&o));
+        let page = String::from_utf8_lossy(&o.stdout);
+        assert!(page.contains(&format!(".TH {tool} 1")), "{tool}: {page}");
+        assert!(
+            page.contains(".SH OPTIONS") || page.contains(".SH SUBCOMMANDS"),
+            "{tool}"
+        );
+    }
+}

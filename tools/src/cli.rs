@@ -115,20 +115,28 @@ impl TrackerArgs {
 }
 
 /// Parses the command line; usage errors are reported on one line (exit code 2), help and
-/// version are printed in full (exit code 0).
+/// version are printed in full (exit code 0). Every tool also takes the hidden
+/// `--generate KIND` ([`with_generate`]).
 pub fn parse<T: clap::Parser>() -> T {
     quiet_broken_pipe();
-    match T::try_parse() {
+    let mut cmd = with_generate(T::command());
+    // A tool that requires a subcommand still answers `--generate` alone.
+    if std::env::args_os().any(|a| a.to_string_lossy().starts_with("--generate")) {
+        cmd = cmd.subcommand_required(false).arg_required_else_help(false);
+    }
+    let parsed = cmd
+        .try_get_matches_from_mut(std::env::args_os())
+        .and_then(|m| match generated(&mut cmd, &m) {
+            Ok(true) => std::process::exit(0),
+            Ok(false) => T::from_arg_matches(&m),
+            Err(e) => Err(clap::Error::raw(clap::error::ErrorKind::Io, e)),
+        });
+    match parsed {
         Ok(args) => args,
         Err(e) if e.use_stderr() => {
             let text = e.to_string();
             let first = first_paragraph(&text);
-            let tool = std::env::args().next().unwrap_or_default();
-            let tool = std::path::Path::new(&tool)
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            eprintln!("{tool}: {first} (see --help)");
+            eprintln!("{}: {first} (see --help)", cmd.get_name());
             std::process::exit(2);
         }
         Err(e) => {
@@ -136,6 +144,46 @@ pub fn parse<T: clap::Parser>() -> T {
             std::process::exit(0);
         }
     }
+}
+
+const GENERATE: &str = "generate";
+
+/// Adds the hidden `--generate KIND` option: `bash`, `zsh`, `fish`, `elvish` or
+/// `powershell` print a completion script for that shell, `man` a man page (roff), both
+/// from the clap definition, so they always match the binary (README: shell completions).
+pub fn with_generate(cmd: clap::Command) -> clap::Command {
+    cmd.arg(
+        clap::Arg::new(GENERATE)
+            .long(GENERATE)
+            .value_name("KIND")
+            .value_parser(["bash", "zsh", "fish", "elvish", "powershell", "man"])
+            .exclusive(true)
+            .hide(true),
+    )
+}
+
+/// Prints what `--generate` asked for, if it was given; true when it was.
+pub fn generated(cmd: &mut clap::Command, m: &clap::ArgMatches) -> std::io::Result<bool> {
+    use clap_complete::Shell;
+    let Some(kind) = m.get_one::<String>(GENERATE) else {
+        return Ok(false);
+    };
+    let mut out = std::io::stdout().lock();
+    let name = cmd.get_name().to_string();
+    let mut clean = cmd.clone();
+    let shell = match kind.as_str() {
+        "man" => {
+            clap_mangen::Man::new(clean).render(&mut out)?;
+            return Ok(true);
+        }
+        "bash" => Shell::Bash,
+        "zsh" => Shell::Zsh,
+        "fish" => Shell::Fish,
+        "elvish" => Shell::Elvish,
+        _ => Shell::PowerShell,
+    };
+    clap_complete::generate(shell, &mut clean, name, &mut out);
+    Ok(true)
 }
 
 /// clap's message up to its first blank line, on one line: the reason and what it names

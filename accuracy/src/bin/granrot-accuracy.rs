@@ -324,7 +324,6 @@ impl Progress for Bar {
 }
 
 fn main() {
-    tools::cli::quiet_broken_pipe();
     if let Err(e) = run() {
         eprintln!("granrot-accuracy: {e:#}");
         std::process::exit(2);
@@ -332,7 +331,7 @@ fn main() {
 }
 
 fn run() -> anyhow::Result<()> {
-    let a = Args::parse();
+    let a: Args = tools::cli::parse();
     if let Some(Command::Outcomes(o)) = &a.command {
         return outcomes(o);
     }

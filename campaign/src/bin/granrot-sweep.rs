@@ -129,8 +129,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    tools::cli::quiet_broken_pipe();
-    let cli = Cli::parse();
+    let cli: Cli = tools::cli::parse();
     match real_main(cli) {
         Ok(code) => code,
         Err(e) => {

@@ -770,8 +770,42 @@ fn quiet_broken_pipe() {
     }
 }
 
+/// Parses the command line, answering the hidden `--generate KIND` first: a shell
+/// completion script (bash, zsh, fish, elvish, powershell) or the man page (`man`), from the
+/// clap definition (the tools' `tools::cli::with_generate`; the model crate does not link
+/// the tools).
+fn parse_cli() -> Cli {
+    use clap::{CommandFactory, FromArgMatches};
+    let mut cmd = Cli::command().arg(
+        clap::Arg::new("generate")
+            .long("generate")
+            .value_name("KIND")
+            .value_parser(["bash", "zsh", "fish", "elvish", "powershell", "man"])
+            .exclusive(true)
+            .hide(true),
+    );
+    let m = cmd.get_matches_mut();
+    if let Some(kind) = m.get_one::<String>("generate") {
+        let mut out = std::io::stdout().lock();
+        let shell = match kind.as_str() {
+            "man" => {
+                let _ = clap_mangen::Man::new(cmd).render(&mut out);
+                std::process::exit(0);
+            }
+            "bash" => clap_complete::Shell::Bash,
+            "zsh" => clap_complete::Shell::Zsh,
+            "fish" => clap_complete::Shell::Fish,
+            "elvish" => clap_complete::Shell::Elvish,
+            _ => clap_complete::Shell::PowerShell,
+        };
+        clap_complete::generate(shell, &mut cmd, "granrot-sim", &mut out);
+        std::process::exit(0);
+    }
+    Cli::from_arg_matches(&m).unwrap_or_else(|e| e.format(&mut cmd).exit())
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = parse_cli();
     let r = match &cli.command {
         Some(Command::Presets { json }) => {
             quiet_broken_pipe();
