@@ -1,6 +1,7 @@
 //! Compiles `proto/granrot/v1/*.proto` with the pure-Rust `protox` compiler (no system protoc),
 //! writes the encoded FileDescriptorSet next to the generated Rust so the crate can embed it in
-//! every MCAP schema record.
+//! every MCAP schema record; and records the git commit being built (`GRANROT_COMMIT`, for
+//! `--version` and the files' `granrot_version`), "unknown" outside a git checkout.
 
 use std::path::PathBuf;
 
@@ -31,5 +32,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     )?;
 
     prost_build::Config::new().compile_fds(fds)?;
+    commit();
     Ok(())
+}
+
+/// Sets `GRANROT_COMMIT` to the checked-out commit's short hash; reruns when HEAD moves.
+fn commit() {
+    let git = |args: &[&str]| {
+        std::process::Command::new("git")
+            .args(args)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    if let Some(dir) = git(&["rev-parse", "--absolute-git-dir"]) {
+        println!("cargo:rerun-if-changed={dir}/HEAD");
+        println!("cargo:rerun-if-changed={dir}/refs/heads");
+        println!("cargo:rerun-if-changed={dir}/packed-refs");
+    }
+    let hash = git(&["rev-parse", "--short=12", "HEAD"]).unwrap_or_else(|| "unknown".into());
+    println!("cargo:rustc-env=GRANROT_COMMIT={hash}");
 }

@@ -50,7 +50,7 @@ pub fn metadata(cfg: &RunConfig, n: usize) -> RunMetadata {
         slice_width: cfg.length
             / crate::slices::slice_count(cfg.length, cfg.record.slice_width) as f64,
         frame_precision: cfg.record.precision,
-        granrot_version: env!("CARGO_PKG_VERSION").into(),
+        granrot_version: schemas::VERSION.into(),
         extra,
     }
 }

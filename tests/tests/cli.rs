@@ -98,6 +98,17 @@ fn version_names_the_binary() {
         assert!(o.status.success(), "{tool}: {}", stderr(&o));
         let out = String::from_utf8_lossy(&o.stdout);
         assert!(out.starts_with(&format!("{tool} ")), "{tool}: {out}");
+        // ... and the commit it was built from (12 hex digits, or "unknown" outside git).
+        let commit = out
+            .trim_end()
+            .rsplit_once(" (")
+            .map(|(_, c)| c.trim_end_matches(')'));
+        assert!(
+            commit
+                .is_some_and(|c| c == "unknown"
+                    || (c.len() == 12 && c.chars().all(|h| h.is_ascii_hexdigit()))),
+            "{tool}: {out}"
+        );
     }
 }
 

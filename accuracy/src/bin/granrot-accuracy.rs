@@ -27,7 +27,7 @@ use std::path::PathBuf;
 #[derive(Parser, Debug)]
 #[command(
     name = "granrot-accuracy",
-    version,
+    version = schemas::VERSION,
     about,
     long_about,
     args_conflicts_with_subcommands = true

@@ -36,7 +36,7 @@ use tools::cli;
 /// and writes only the seed-study section (per seed: onset turn, final band count, verdict;
 /// their mean and min-max over the complete seeds), with summaries in <images>/seeds/.
 #[derive(Debug, Parser)]
-#[command(name = "granrot-reproduce", version)]
+#[command(name = "granrot-reproduce", version = schemas::VERSION)]
 struct Args {
     /// Which runs: quick, long or full.
     #[arg(long, value_enum, default_value_t = TierArg::Quick)]

@@ -18,7 +18,7 @@ use std::process::ExitCode;
 /// resolved granrot-sim config of each run), runs/<run>.mcap, logs/<run>.log, plan.json,
 /// slurm/ (job script, job ids, task logs) and collect/ (table and plots).
 #[derive(Parser, Debug)]
-#[command(name = "granrot-sweep", version, about, long_about)]
+#[command(name = "granrot-sweep", version = schemas::VERSION, about, long_about)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -27,7 +27,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 #[derive(Parser, Debug)]
 #[command(
     name = "granrot-sim",
-    version,
+    version = schemas::VERSION,
     about,
     long_about,
     args_conflicts_with_subcommands = true

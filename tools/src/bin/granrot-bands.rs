@@ -31,7 +31,7 @@ use tools::tracking::{BandTracker, TrackingReport};
 /// width, purity = mean fraction of its own species). --csv prints the tracks' sampled
 /// states instead; --json everything. Lengths in small-particle diameters, times in turns.
 #[derive(Debug, Parser)]
-#[command(name = "granrot-bands", version)]
+#[command(name = "granrot-bands", version = schemas::VERSION)]
 struct Args {
     #[command(flatten)]
     run: cli::RunFiles,

@@ -32,7 +32,7 @@ use tools::render::SpeciesFilter;
 /// (inclusive; also the slice snapshots of npz), --every keeps every n-th frame of those,
 /// --species keeps one species.
 #[derive(Debug, Parser)]
-#[command(name = "granrot-export", version)]
+#[command(name = "granrot-export", version = schemas::VERSION)]
 struct Args {
     #[command(flatten)]
     run: cli::RunFiles,

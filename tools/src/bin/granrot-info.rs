@@ -20,7 +20,7 @@ use tools::cli;
 /// and mean overlap, contacts, neighbour-list rebuilds, speed and wall time, each column
 /// with its unit. --diagnostics-csv prints the same columns as CSV in full precision.
 #[derive(Debug, Parser)]
-#[command(name = "granrot-info", version)]
+#[command(name = "granrot-info", version = schemas::VERSION)]
 struct Args {
     #[command(flatten)]
     run: cli::RunFiles,

@@ -31,7 +31,7 @@ use tools::tracking::BandTracker;
 /// positions in small-particle diameters; speeds in diameters per turn, positive towards
 /// +y. --overlay writes the space-time plot (with axes) with the events marked.
 #[derive(Debug, Parser)]
-#[command(name = "granrot-merges", version)]
+#[command(name = "granrot-merges", version = schemas::VERSION)]
 struct Args {
     #[command(flatten)]
     run: cli::RunFiles,

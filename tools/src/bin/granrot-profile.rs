@@ -26,7 +26,7 @@ use tools::scene::FrameView;
 /// rising wall). The PNG shows both curves (marker size = particle size) and the fitted
 /// lines; --csv writes the curves (x, small, big, all, columns behind each).
 #[derive(Debug, Parser)]
-#[command(name = "granrot-profile", version)]
+#[command(name = "granrot-profile", version = schemas::VERSION)]
 struct Args {
     #[command(flatten)]
     run: cli::RunFiles,

@@ -32,7 +32,7 @@ enum ViewArg {
 /// species only, as the paper's views of the interior. Image --width pixels wide; the
 /// height follows the view's aspect ratio unless --height is given.
 #[derive(Debug, Parser)]
-#[command(name = "granrot-render", version)]
+#[command(name = "granrot-render", version = schemas::VERSION)]
 struct Args {
     #[command(flatten)]
     run: cli::RunFiles,

@@ -17,7 +17,7 @@ use tools::scaling::{self, BenchRow};
 /// a cost that grows linearly with N has small residuals. --output draws the time per step with the fitted lines
 /// beside the cost per particle-step (flat when linear).
 #[derive(Debug, Parser)]
-#[command(name = "granrot-scaling", version)]
+#[command(name = "granrot-scaling", version = schemas::VERSION)]
 struct Args {
     /// Files holding `granrot-sim bench --json` output (JSON arrays of timing rows).
     #[arg(required = true)]

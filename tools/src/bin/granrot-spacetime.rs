@@ -24,7 +24,7 @@ use tools::spacetime::{
 /// pure small, light = pure big, grey = mixed; cells without particles are red. Snapshots are
 /// streamed, so memory does not grow with the run.
 #[derive(Debug, Parser)]
-#[command(name = "granrot-spacetime", version)]
+#[command(name = "granrot-spacetime", version = schemas::VERSION)]
 struct Args {
     #[command(flatten)]
     run: cli::RunFiles,
