@@ -3,12 +3,18 @@
 (PyPI `foxglove-schemas-protobuf`): the FileDescriptorSet embedded in the file must match
 theirs field by field for every message type foxglove.SceneUpdate uses, and every /scene
 message must parse with their classes and hold one entity per species plus the cylinder.
+When the file has /particles point clouds (granrot-sim --point-cloud-every), the same holds
+for foxglove.PointCloud, and every cloud must hold one 13-byte point (f32 x, y, z, u8
+species) per grain, with as many big grains as the /scene update of the same time.
 
 usage: check_scene.py RUN.mcap
 """
 
+import struct
 import sys
 
+from foxglove_schemas_protobuf.PackedElementField_pb2 import PackedElementField
+from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 from google.protobuf.descriptor_pb2 import FileDescriptorProto, FileDescriptorSet
 from mcap.reader import make_reader
@@ -63,11 +69,11 @@ def field_signature(field):
             field.HasField("oneof_index") and field.oneof_index)
 
 
-def compare(embedded_files, root):
+def compare(embedded_files, root, official_class=SceneUpdate):
     """Differences between the embedded and the official definitions of `root` and every type
     it references."""
     official = {}
-    official_files(SceneUpdate.DESCRIPTOR.file, official)
+    official_files(official_class.DESCRIPTOR.file, official)
     ours_m, theirs_m = messages_by_name(embedded_files), messages_by_name(official.values())
     ours_e, theirs_e = enums_by_name(embedded_files), enums_by_name(official.values())
     problems, seen, todo = [], set(), [root]
@@ -146,7 +152,52 @@ def main(path):
             raise SystemExit("no /scene messages")
         print(f"scene: {updates} SceneUpdate messages parsed with the official classes, "
               f"{spheres} spheres each")
+        check_clouds(reader, summary, n)
         print("check_scene: OK")
+
+
+CLOUD_FIELDS = [("x", 0, PackedElementField.FLOAT32), ("y", 4, PackedElementField.FLOAT32),
+                ("z", 8, PackedElementField.FLOAT32), ("species", 12, PackedElementField.UINT8)]
+
+
+def check_clouds(reader, summary, n):
+    """The /particles point clouds, if the file has that channel."""
+    channels = [c for c in summary.channels.values() if c.topic == "/particles"]
+    if not channels:
+        print("particles: no /particles channel (written only with --point-cloud-every)")
+        return
+    schema = summary.schemas[channels[0].schema_id]
+    if schema.name != "foxglove.PointCloud":
+        raise SystemExit(f"/particles schema is {schema.name}")
+    problems, checked = compare(FileDescriptorSet.FromString(schema.data).file,
+                                "foxglove.PointCloud", PointCloud)
+    if problems:
+        raise SystemExit("embedded PointCloud descriptor differs:\n  " + "\n  ".join(problems))
+    big_at = {}
+    for _, _, message in reader.iter_messages(topics=["/scene"]):
+        update = SceneUpdate.FromString(message.data)
+        big_at[message.log_time] = sum(len(e.spheres) for e in update.entities if e.id == "big")
+    clouds = matched = 0
+    for _, _, message in reader.iter_messages(topics=["/particles"]):
+        cloud = PointCloud.FromString(message.data)
+        fields = [(f.name, f.offset, f.type) for f in cloud.fields]
+        if cloud.point_stride != 13 or fields != CLOUD_FIELDS:
+            raise SystemExit(f"point cloud layout: stride {cloud.point_stride}, fields {fields}")
+        if len(cloud.data) != 13 * n:
+            raise SystemExit(f"{len(cloud.data)} bytes of points for {n} grains")
+        points = list(struct.iter_unpack("<fffB", cloud.data))
+        species = [p[3] for p in points]
+        if set(species) - {0, 1}:
+            raise SystemExit(f"species {sorted(set(species))}")
+        if message.log_time in big_at:
+            if species.count(1) != big_at[message.log_time]:
+                raise SystemExit("the cloud and the scene of the same time differ in big grains")
+            matched += 1
+        clouds += 1
+    if clouds == 0:
+        raise SystemExit("a /particles channel without messages")
+    print(f"particles: {clouds} PointCloud messages parsed with the official classes "
+          f"({checked} types match), {n} points each, {matched} checked against /scene")
 
 
 if __name__ == "__main__":

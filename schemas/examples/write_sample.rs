@@ -59,6 +59,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let toml = "# synthetic sample\nlength = 16.0\ndiameter = 8.0\nperiodic = true\n";
     let options = WriterOptions {
         keyframe_interval: 3,
+        point_cloud: true,
         ..WriterOptions::default()
     };
     let mut writer = RunWriter::create(&path, options, &metadata, toml)?;

@@ -29,6 +29,9 @@ pub struct FileInfo {
     pub message_counts: BTreeMap<String, u64>,
     /// Mean size of a `/granrot/frame` message in bytes.
     pub mean_frame_bytes: Option<f64>,
+    /// Mean message size in bytes per topic with messages (what each `/scene` update or
+    /// `/particles` cloud costs before the chunks' zstd).
+    pub mean_message_bytes: BTreeMap<String, f64>,
     /// `mean_frame_bytes / particle_count`.
     pub bytes_per_particle_per_frame: Option<f64>,
     /// Corrupt chunks (every chunk is checked).
@@ -54,8 +57,8 @@ pub fn summarize(path: impl AsRef<Path>) -> Result<FileInfo> {
     summarize_chain(&RunChain::open(&[path.as_ref()])?)
 }
 
-/// Gathers a [`FileInfo`] about a run; reads every frame message once (without decoding
-/// positions) to measure frame sizes, and checks every chunk.
+/// Gathers a [`FileInfo`] about a run; reads every message once (without decoding it) to
+/// measure message sizes, and checks every chunk.
 pub fn summarize_chain(chain: &RunChain) -> Result<FileInfo> {
     let metadata = chain.metadata().clone();
     let particle_count = match chain.particles()? {
@@ -65,12 +68,18 @@ pub fn summarize_chain(chain: &RunChain) -> Result<FileInfo> {
     let time_range = chain.time_range();
     let turns = |t: f64| t * metadata.omega / (2.0 * std::f64::consts::PI);
     let span_turns = time_range.map_or(0.0, |(a, b)| turns(b - a));
-    let (mut frames, mut frame_bytes) = (0u64, 0u64);
-    for raw in chain.raw_messages(topics::FRAME, 0, u64::MAX) {
-        frames += 1;
-        frame_bytes += raw?.data.len() as u64;
+    let mut mean_message_bytes = BTreeMap::new();
+    for topic in chain.message_counts().keys() {
+        let (mut n, mut bytes) = (0u64, 0u64);
+        for raw in chain.raw_messages(topic, 0, u64::MAX) {
+            n += 1;
+            bytes += raw?.data.len() as u64;
+        }
+        if n > 0 {
+            mean_message_bytes.insert(topic.clone(), bytes as f64 / n as f64);
+        }
     }
-    let mean_frame_bytes = (frames > 0).then(|| frame_bytes as f64 / frames as f64);
+    let mean_frame_bytes = mean_message_bytes.get(topics::FRAME).copied();
     chain.verify();
     let pieces: Vec<PieceInfo> = chain
         .pieces()
@@ -107,6 +116,7 @@ pub fn summarize_chain(chain: &RunChain) -> Result<FileInfo> {
         span_turns,
         message_counts: chain.message_counts().clone(),
         mean_frame_bytes,
+        mean_message_bytes,
         damage: chain.damage().into_iter().map(|(_, d)| d).collect(),
         pieces,
     })
@@ -207,7 +217,10 @@ impl fmt::Display for FileInfo {
         }
         writeln!(f, "messages")?;
         for (topic, n) in &self.message_counts {
-            writeln!(f, "  {topic:<22} {n}")?;
+            match self.mean_message_bytes.get(topic) {
+                Some(b) => writeln!(f, "  {topic:<22} {n:<8} {} bytes each", rounded(*b, 6))?,
+                None => writeln!(f, "  {topic:<22} {n}")?,
+            }
         }
         if let (Some(bytes), Some(per)) = (self.mean_frame_bytes, self.bytes_per_particle_per_frame)
         {

@@ -8,6 +8,7 @@
 //! `FORMAT.md` next to this crate's `Cargo.toml` for the byte-level description.
 
 pub mod chain;
+pub mod cloud;
 pub mod codec;
 pub mod descriptor;
 mod error;

@@ -323,6 +323,13 @@ impl RunReader {
         self.decoded(topics::DIAGNOSTICS, "Diagnostics")
     }
 
+    /// Every `/particles` point cloud (`foxglove.PointCloud`, see [`crate::cloud::points`]).
+    pub fn point_clouds(
+        &self,
+    ) -> impl Iterator<Item = Result<foxglove::messages::PointCloud>> + '_ {
+        self.decoded(topics::POINT_CLOUD, "PointCloud")
+    }
+
     /// Every `Checkpoint` message.
     pub fn checkpoints(&self) -> impl Iterator<Item = Result<pb::Checkpoint>> + '_ {
         self.decoded(topics::CHECKPOINT, "Checkpoint")

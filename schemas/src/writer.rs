@@ -49,6 +49,7 @@ use foxglove::Encode;
 use foxglove::messages as fg;
 use prost::Message;
 
+use crate::cloud::timestamp;
 use crate::codec::{self, Layout};
 use crate::{Error, Result, RunMetadata, descriptor, pb, time_to_ns, topics};
 
@@ -66,6 +67,11 @@ pub struct WriterOptions {
     /// One keyframe every this many frames, delta frames in between; 1 (the default) writes only
     /// keyframes, which suits frames a turn apart.
     pub keyframe_interval: u32,
+    /// Register the `/particles` point cloud channel (needed by [`RunWriter::write_point_cloud`]).
+    /// Off by default, so that a file without clouds holds no empty channel; it is registered
+    /// with the others at creation rather than on the first cloud, so that a reader of a
+    /// damaged file that lost a chunk still knows every channel.
+    pub point_cloud: bool,
 }
 
 impl Default for WriterOptions {
@@ -75,6 +81,7 @@ impl Default for WriterOptions {
             flush_interval: Some(Duration::from_secs(30)),
             compression_level: 3,
             keyframe_interval: 1,
+            point_cloud: false,
         }
     }
 }
@@ -87,7 +94,7 @@ struct Channels {
     diagnostics: u16,
     checkpoint: u16,
     scene: u16,
-    point_cloud: u16,
+    point_cloud: Option<u16>,
 }
 
 /// The previous keyframe, kept for delta frames.
@@ -298,10 +305,14 @@ impl RunWriter {
             Ok(mcap.add_channel(id, topic, topics::ENCODING, &BTreeMap::new())?)
         };
         let scene = foxglove_channel(<fg::SceneUpdate as Encode>::get_schema(), topics::SCENE)?;
-        let point_cloud = foxglove_channel(
-            <fg::PointCloud as Encode>::get_schema(),
-            topics::POINT_CLOUD,
-        )?;
+        let point_cloud = if options.point_cloud {
+            Some(foxglove_channel(
+                <fg::PointCloud as Encode>::get_schema(),
+                topics::POINT_CLOUD,
+            )?)
+        } else {
+            None
+        };
 
         mcap.write_metadata(&mcap::records::Metadata {
             name: topics::RUN_METADATA.into(),
@@ -493,16 +504,20 @@ impl RunWriter {
         self.write_raw(self.channels.scene, time, &Message::encode_to_vec(&update))
     }
 
-    /// A `foxglove.PointCloud` of all particles (f32 x, y, z and a u8 species field), drawn with
-    /// a fixed on-screen point size; cheaper than [`Self::write_scene`] for very large runs.
-    pub fn write_point_cloud(&mut self, time: f64, species: &[u32], xyz: &[f64]) -> Result<()> {
+    /// A `foxglove.PointCloud` of all particles ([`crate::cloud`]: f32 x, y, z and a u8
+    /// species field, 13 B each), drawn with a fixed on-screen point size; a twentieth of
+    /// [`Self::write_scene`]'s size, so it can follow every frame. Needs
+    /// [`WriterOptions::point_cloud`]; returns the message's size in bytes.
+    pub fn write_point_cloud(&mut self, time: f64, species: &[u32], xyz: &[f64]) -> Result<usize> {
+        let channel = self.channels.point_cloud.ok_or_else(|| {
+            bad_input(
+                "the /particles channel was not registered (WriterOptions::point_cloud)".into(),
+            )
+        })?;
         check_particle_arrays(species.len(), None, xyz.len())?;
-        let cloud = point_cloud(time, species, xyz);
-        self.write_raw(
-            self.channels.point_cloud,
-            time,
-            &Message::encode_to_vec(&cloud),
-        )
+        let bytes = Message::encode_to_vec(&crate::cloud::point_cloud(time, species, xyz));
+        self.write_raw(channel, time, &bytes)?;
+        Ok(bytes.len())
     }
 
     /// Closes the open chunk and flushes it to the operating system.
@@ -544,12 +559,6 @@ fn check_particle_arrays(species: usize, diameters: Option<usize>, xyz: usize) -
         )));
     }
     Ok(())
-}
-
-fn timestamp(time: f64) -> fg::Timestamp {
-    let ns = time_to_ns(time);
-    let sec = u32::try_from(ns / 1_000_000_000).unwrap_or(u32::MAX);
-    fg::Timestamp::new(sec, (ns % 1_000_000_000) as u32)
 }
 
 /// Colour of species 0 (small) and 1 (big); unknown species are grey.
@@ -636,43 +645,5 @@ fn scene_update(
     fg::SceneUpdate {
         deletions: Vec::new(),
         entities,
-    }
-}
-
-fn point_cloud(time: f64, species: &[u32], xyz: &[f64]) -> fg::PointCloud {
-    use fg::packed_element_field::NumericType;
-    const STRIDE: usize = 13;
-    let field = |name: &str, offset: u32, kind: NumericType| fg::PackedElementField {
-        name: name.into(),
-        offset,
-        r#type: kind as i32,
-    };
-    let mut data = Vec::with_capacity(STRIDE * species.len());
-    for (i, &s) in species.iter().enumerate() {
-        for c in &xyz[3 * i..3 * i + 3] {
-            data.extend_from_slice(&(*c as f32).to_le_bytes());
-        }
-        data.push(u8::try_from(s).unwrap_or(u8::MAX));
-    }
-    fg::PointCloud {
-        timestamp: Some(timestamp(time)),
-        frame_id: topics::FRAME_ID.into(),
-        pose: Some(fg::Pose {
-            position: Some(vector(0.0, 0.0, 0.0)),
-            orientation: Some(fg::Quaternion {
-                x: 0.0,
-                y: 0.0,
-                z: 0.0,
-                w: 1.0,
-            }),
-        }),
-        point_stride: STRIDE as u32,
-        fields: vec![
-            field("x", 0, NumericType::Float32),
-            field("y", 4, NumericType::Float32),
-            field("z", 8, NumericType::Float32),
-            field("species", 12, NumericType::Uint8),
-        ],
-        data: data.into(),
     }
 }

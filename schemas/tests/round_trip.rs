@@ -11,6 +11,10 @@ use schemas::{RunWriter, WriterOptions, topics};
 /// checkpoints; returns the frame times.
 fn write_run(path: &std::path::Path, options: WriterOptions) -> Vec<u64> {
     let meta = metadata();
+    let options = WriterOptions {
+        point_cloud: true,
+        ..options
+    };
     let mut w = RunWriter::create(path, options, &meta, TOML).unwrap();
     let p = particles();
     w.write_particles(0.0, &p).unwrap();
@@ -172,6 +176,39 @@ fn scene_and_point_cloud_decode_as_foxglove_messages() {
     let cloud = PointCloud::decode(&raw.data[..]).unwrap();
     assert_eq!(cloud.data.len(), cloud.point_stride as usize * N);
     assert_eq!(cloud.fields.len(), 4);
+
+    let clouds: Vec<_> = reader.point_clouds().map(Result::unwrap).collect();
+    assert_eq!(clouds.len(), 9);
+    for (k, cloud) in clouds.iter().enumerate() {
+        let (xyz, species) = schemas::cloud::points(cloud).unwrap();
+        let want: Vec<f32> = positions(5 * k as u64).iter().map(|&c| c as f32).collect();
+        assert_eq!(xyz.as_flattened(), &want[..]);
+        let want: Vec<u8> = p.species.iter().map(|&s| s as u8).collect();
+        assert_eq!(species, want);
+    }
+}
+
+#[test]
+fn without_the_option_there_is_no_point_cloud_channel() {
+    let dir = scratch("no-cloud");
+    let path = dir.join("run.mcap");
+    let meta = metadata();
+    let mut w = RunWriter::create(&path, WriterOptions::default(), &meta, TOML).unwrap();
+    let p = particles();
+    assert!(w.write_point_cloud(0.0, &p.species, &positions(0)).is_err());
+    w.write_particles(0.0, &p).unwrap();
+    w.finish().unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    assert!(
+        summary
+            .channels
+            .values()
+            .all(|c| c.topic != topics::POINT_CLOUD)
+    );
+    let reader = RunReader::open(&path).unwrap();
+    assert!(!reader.message_counts().contains_key(topics::POINT_CLOUD));
+    assert_eq!(reader.point_clouds().count(), 0);
 }
 
 #[test]
@@ -245,7 +282,10 @@ fn writer_rejects_mismatched_arrays() {
     let dir = scratch("reject");
     let mut w = RunWriter::create(
         dir.join("r.mcap"),
-        WriterOptions::default(),
+        WriterOptions {
+            point_cloud: true,
+            ..WriterOptions::default()
+        },
         &metadata(),
         "",
     )

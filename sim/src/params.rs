@@ -330,6 +330,10 @@ pub struct Recording {
     pub checkpoint_every: f64,
     /// Foxglove scene updates, every this many turns (0 = never).
     pub scene_every: f64,
+    /// Foxglove `/particles` point clouds (13 B per grain), every this many turns (0 = never,
+    /// the default; the channel is then not registered). Set to `frame_every` to play a file
+    /// back in Foxglove frame by frame.
+    pub point_cloud_every: f64,
     /// Frame position precision (length units).
     pub precision: f64,
     /// Axial slice width (length units).
@@ -344,6 +348,7 @@ impl Default for Recording {
             diag_every: 0.1,
             checkpoint_every: 100.0,
             scene_every: 10.0,
+            point_cloud_every: 0.0,
             precision: 0.001,
             slice_width: 1.0,
         }
@@ -366,11 +371,15 @@ impl Recording {
                 )));
             }
         }
-        if !(self.scene_every.is_finite() && self.scene_every >= 0.0) {
-            return Err(SimError::Config(format!(
-                "`scene_every` must be zero or positive, got {}",
-                self.scene_every
-            )));
+        for (k, x) in [
+            ("scene_every", self.scene_every),
+            ("point_cloud_every", self.point_cloud_every),
+        ] {
+            if !(x.is_finite() && x >= 0.0) {
+                return Err(SimError::Config(format!(
+                    "`{k}` must be zero or positive, got {x}"
+                )));
+            }
         }
         if self.slice_width > cfg.length {
             return Err(SimError::Config(format!(

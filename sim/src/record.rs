@@ -1,6 +1,6 @@
 //! Recording a run into one MCAP file through the `schemas` writer: particles once, then
-//! frames, slice concentrations, diagnostics, Foxglove scenes and checkpoints on the run
-//! loop's schedule; and reading a file back to resume it.
+//! frames, slice concentrations, diagnostics, Foxglove scenes and point clouds and
+//! checkpoints on the run loop's schedule; and reading a file back to resume it.
 
 use crate::engine::{Checkpoint, Diagnostics, Engine};
 use crate::error::SimError;
@@ -96,8 +96,11 @@ impl Recorder {
                 return Err(SimError::Output(e.to_string()));
             }
         };
-        let writer =
-            RunWriter::create_locked(file, WriterOptions::default(), &meta, &toml).map_err(out)?;
+        let options = WriterOptions {
+            point_cloud: cfg.record.point_cloud_every > 0.0,
+            ..WriterOptions::default()
+        };
+        let writer = RunWriter::create_locked(file, options, &meta, &toml).map_err(out)?;
         Ok(Self {
             writer: Some(writer),
             meta,
@@ -223,6 +226,16 @@ impl<R: Real> Observer<R> for Recorder {
         let meta = self.meta.clone();
         self.w()?
             .write_scene(t, &species, e.diameters(), &xyz, &meta)
+            .map_err(out)
+    }
+
+    fn point_cloud(&mut self, e: &Engine<R>) -> Result<(), SimError> {
+        let species: Vec<u32> = e.species().iter().map(|&s| s as u32).collect();
+        let xyz = e.positions_xyz();
+        let t = e.time();
+        self.w()?
+            .write_point_cloud(t, &species, &xyz)
+            .map(drop)
             .map_err(out)
     }
 }

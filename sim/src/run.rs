@@ -74,6 +74,9 @@ pub trait Observer<R: Real> {
     fn scene(&mut self, _e: &Engine<R>) -> Result<(), SimError> {
         Ok(())
     }
+    fn point_cloud(&mut self, _e: &Engine<R>) -> Result<(), SimError> {
+        Ok(())
+    }
     /// Called about every 0.1 s of wall time and once at the end.
     fn progress(&mut self, _step: u64, _total: u64, _wall: f64) {}
 }
@@ -144,12 +147,13 @@ pub fn run<R: Real>(
     stop: &AtomicBool,
 ) -> Result<Outcome, SimError> {
     let spt = e.config().steps_per_turn();
-    let (fr, sl, dg, ck, sc) = (
+    let (fr, sl, dg, ck, sc, pc) = (
         every(rec.frame_every, spt),
         every(rec.slice_every, spt),
         every(rec.diag_every, spt),
         every(rec.checkpoint_every, spt),
         every(rec.scene_every, spt),
+        every(rec.point_cloud_every, spt),
     );
     let start = Instant::now();
     let first = e.step_count();
@@ -174,6 +178,9 @@ pub fn run<R: Real>(
         if (fresh && sc > 0) || due(s, sc) {
             obs.scene(e)?;
         }
+        if (fresh && pc > 0) || due(s, pc) {
+            obs.point_cloud(e)?;
+        }
         if !fresh && due(s, ck) && s != end_step {
             obs.checkpoint(e, &e.checkpoint())?;
         }
@@ -193,7 +200,7 @@ pub fn run<R: Real>(
         // Advance to the next scheduled snapshot in one call (fewer pool entries).
         let s = e.step_count();
         let mut next = end_step;
-        for iv in [fr, sl, dg, ck, sc] {
+        for iv in [fr, sl, dg, ck, sc, pc] {
             if let Some(k) = s.checked_div(iv) {
                 next = next.min((k + 1) * iv);
             }
@@ -219,6 +226,10 @@ pub fn run<R: Real>(
         }
         if !due(s, dg) {
             diagnostics(e, obs, &mut since_diag, wall)?;
+        }
+        // Like the frames, so that playback ends on the final state.
+        if pc > 0 && !due(s, pc) {
+            obs.point_cloud(e)?;
         }
     }
     obs.checkpoint(e, &e.checkpoint())?;

@@ -1,5 +1,6 @@
 //! Outside readers: the Python example (PyPI `mcap`, `mcap-protobuf-support`) decodes a file
-//! made by granrot-sim, and the `/scene` descriptor matches `foxglove-schemas-protobuf`.
+//! made by granrot-sim, and the `/scene` and `/particles` descriptors match
+//! `foxglove-schemas-protobuf`.
 
 use granrot_e2e::{SMALL_DRUM, root, run, scratch, stderr};
 use std::process::Command;
@@ -15,6 +16,8 @@ fn python_readers_decode_a_real_run() {
         "--frame-every",
         "0.1",
         "--scene-every",
+        "0.1",
+        "--point-cloud-every",
         "0.1",
         "--checkpoint-every",
         "0.1",

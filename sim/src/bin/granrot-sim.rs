@@ -257,6 +257,15 @@ struct RunArgs {
     /// Foxglove /scene updates every this many turns; 0 = none [default 10].
     #[arg(long, allow_hyphen_values = true, help_heading = "Recording")]
     scene_every: Option<f64>,
+    /// Foxglove /particles point clouds (13 B per grain) every this many turns, for playback
+    /// frame by frame in Foxglove's 3D panel; 0 = none, the channel is then absent [default 0].
+    #[arg(
+        long,
+        value_name = "TURNS",
+        allow_hyphen_values = true,
+        help_heading = "Recording"
+    )]
+    point_cloud_every: Option<f64>,
     /// Frame position precision [length units; default 0.001].
     #[arg(long, allow_hyphen_values = true, help_heading = "Recording")]
     precision: Option<f64>,
@@ -319,6 +328,7 @@ fn apply_overrides(mut cfg: RunConfig, a: &RunArgs) -> Result<RunConfig, Failure
         diag_every,
         checkpoint_every,
         scene_every,
+        point_cloud_every,
         precision,
         slice_width
     );
@@ -638,6 +648,9 @@ impl<R: Real> Observer<R> for Tee<'_> {
     }
     fn scene(&mut self, e: &Engine<R>) -> Result<(), SimError> {
         self.file.as_mut().map_or(Ok(()), |f| f.scene(e))
+    }
+    fn point_cloud(&mut self, e: &Engine<R>) -> Result<(), SimError> {
+        self.file.as_mut().map_or(Ok(()), |f| f.point_cloud(e))
     }
     fn progress(&mut self, step: u64, total: u64, wall: f64) {
         self.progress.report(step, total, wall);
