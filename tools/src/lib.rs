@@ -13,6 +13,7 @@
 //! - [`export`]: the run's frames in the formats of OVITO, ParaView, LAMMPS and numpy.
 //! - [`scaling`]: benchmark timings against particle count (reads `granrot-sim bench --json`).
 //! - [`thermo`]: the diagnostics as a LAMMPS-style thermo table and as CSV.
+//! - [`layout`]: the Foxglove layout of a run (3D view, slice and energy plots by turn).
 //!
 //! [`recording`] is the one module that reads run files (through `schemas`) and feeds the
 //! analyses; the binaries in `src/bin` are thin wrappers around it. Lengths are in
@@ -23,6 +24,7 @@ pub mod cli;
 pub mod colormap;
 pub mod error;
 pub mod export;
+pub mod layout;
 pub mod merges;
 pub mod output;
 pub mod plot;

@@ -19,6 +19,11 @@ use tools::cli;
 /// translation and rotation, the potential (gravity + repulsion) and total energy, largest
 /// and mean overlap, contacts, neighbour-list rebuilds, speed and wall time, each column
 /// with its unit. --diagnostics-csv prints the same columns as CSV in full precision.
+///
+/// --foxglove-layout prints (or with -o writes) a layout for Foxglove's *Layouts -> Import
+/// from file*: the grains in 3D (the /particles point cloud if the run has one, else /scene)
+/// beside the small-particle fraction at three slices spread over this run's axis and the
+/// kinetic energy, plotted against turns.
 #[derive(Debug, Parser)]
 #[command(name = "granrot-info", version)]
 struct Args {
@@ -33,6 +38,12 @@ struct Args {
     /// Print the diagnostics as CSV (header with units, full precision).
     #[arg(long)]
     diagnostics_csv: bool,
+    /// Print a Foxglove layout made for this run (JSON).
+    #[arg(long, conflicts_with_all = ["json", "diagnostics", "diagnostics_csv"])]
+    foxglove_layout: bool,
+    /// With --foxglove-layout: write the layout to this file instead.
+    #[arg(short, long, value_name = "FILE", requires = "foxglove_layout")]
+    output: Option<std::path::PathBuf>,
 }
 
 fn applicable(info: &FileInfo) -> Vec<(&'static str, &'static str)> {
@@ -51,7 +62,17 @@ fn applicable(info: &FileInfo) -> Vec<(&'static str, &'static str)> {
 }
 
 fn run(args: Args) -> Result<()> {
-    let rec = args.run.open("granrot-info", &[])?;
+    let rec = args.run.open("granrot-info", &[args.output.as_ref()])?;
+    if args.foxglove_layout {
+        let chain = rec.chain();
+        let clouds = chain.message_counts().get(topics::POINT_CLOUD) > Some(&0);
+        let text = tools::layout::layout_text(chain.metadata(), clouds)?;
+        match &args.output {
+            Some(path) => tools::output::write_atomic(path, text.as_bytes())?,
+            None => cli::print(&text)?,
+        }
+        return Ok(());
+    }
     if args.diagnostics || args.diagnostics_csv {
         return thermo(&args, &rec);
     }
