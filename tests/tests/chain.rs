@@ -22,20 +22,29 @@ fn sim(extra: &[&str]) -> std::process::Output {
     run("granrot-sim", &args)
 }
 
-fn resume(from: &Path, to: &Path) -> std::process::Output {
+/// `granrot-sim --resume from --turns turns -o to` (two threads, quiet).
+fn resume_args(from: &Path, to: &Path, turns: &str) -> Vec<String> {
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    [
+        "--resume",
+        &s(from),
+        "--turns",
+        turns,
+        "--threads",
+        "2",
+        "-q",
+        "-o",
+        &s(to),
+    ]
+    .map(String::from)
+    .to_vec()
+}
+
+fn resume_to(from: &Path, to: &Path, turns: &str) -> std::process::Output {
+    let args = resume_args(from, to, turns);
     run(
         "granrot-sim",
-        &[
-            "--resume",
-            from.to_str().unwrap(),
-            "--turns",
-            TURNS,
-            "--threads",
-            "2",
-            "-q",
-            "-o",
-            to.to_str().unwrap(),
-        ],
+        &args.iter().map(String::as_str).collect::<Vec<_>>(),
     )
 }
 
@@ -49,17 +58,7 @@ fn whole_and_pieces(d: &Path) -> (PathBuf, [PathBuf; 3]) {
     assert!(o.status.success(), "{}", stderr(&o));
     // The second piece is killed outright once it has flushed a checkpoint of its own.
     let mut child = Command::new(bin("granrot-sim"))
-        .args([
-            "--resume",
-            p[0].to_str().unwrap(),
-            "--turns",
-            TURNS,
-            "--threads",
-            "2",
-            "-q",
-            "-o",
-            p[1].to_str().unwrap(),
-        ])
+        .args(resume_args(&p[0], &p[1], TURNS))
         .spawn()
         .unwrap();
     let t0 = Instant::now();
@@ -86,7 +85,7 @@ fn whole_and_pieces(d: &Path) -> (PathBuf, [PathBuf; 3]) {
     );
     let cut = RunReader::open(&p[1]).unwrap();
     assert!(!cut.is_complete(), "a killed piece has no summary");
-    let o = resume(&p[1], &p[2]);
+    let o = resume_to(&p[1], &p[2], TURNS);
     assert!(o.status.success(), "{}", stderr(&o));
     (whole, p)
 }
@@ -294,19 +293,4 @@ fn files_that_do_not_chain_are_refused_with_their_names() {
         "{}",
         stderr(&o)
     );
-}
-
-fn resume_to(from: &Path, to: &Path, turns: &str) -> std::process::Output {
-    run(
-        "granrot-sim",
-        &[
-            "--resume",
-            from.to_str().unwrap(),
-            "--turns",
-            turns,
-            "-q",
-            "-o",
-            to.to_str().unwrap(),
-        ],
-    )
 }
