@@ -148,7 +148,8 @@ impl Piece {
         let hi = if self.hi == u64::MAX {
             t1
         } else {
-            t1.min(self.hi - 1)
+            // A next piece starting at log time 0 leaves this one nothing.
+            t1.min(self.hi.checked_sub(1)?)
         };
         (lo <= hi).then_some((lo, hi))
     }
