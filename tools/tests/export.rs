@@ -55,13 +55,8 @@ fn make_run(name: &str, capped: bool) -> PathBuf {
     let p = dir().join(format!("{name}.mcap"));
     let sim = profile_dir().join("granrot-sim");
     if sim.exists() {
-        let mut args = vec![
-            "--length",
-            "12",
-            "--diameter",
-            "10",
-            "--density",
-            "0.3",
+        let mut args = common::SMALL_DRUM.to_vec();
+        args.extend([
             "--turns",
             "0.3",
             "--frame-every",
@@ -71,7 +66,7 @@ fn make_run(name: &str, capped: bool) -> PathBuf {
             "-q",
             "-o",
             s(&p),
-        ];
+        ]);
         if capped {
             args.extend(["--ends", "capped"]);
         }

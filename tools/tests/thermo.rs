@@ -2,6 +2,8 @@
 //! row per diagnostics message, aligned columns with units, CSV values equal to the file's
 //! to the bit. Skipped (with a note) when granrot-sim is not built in this profile.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -31,13 +33,8 @@ fn small_run() -> Option<PathBuf> {
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("run.mcap");
     let out = Command::new(sim)
+        .args(common::SMALL_DRUM)
         .args([
-            "--length",
-            "12",
-            "--diameter",
-            "10",
-            "--density",
-            "0.3",
             "--turns",
             "0.5",
             "--diag-every",

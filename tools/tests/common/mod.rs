@@ -12,6 +12,10 @@ use tools::scene::Species;
 use tools::synthetic::{SplitMix, SyntheticHistory};
 
 pub const OMEGA: f64 = 0.5;
+
+/// A real drum of 160 grains (L = 12, D = 10, density 0.3): a granrot-sim run of it takes a
+/// fraction of a second, for the tests that need a simulated file rather than a synthetic one.
+pub const SMALL_DRUM: [&str; 6] = ["--length", "12", "--diameter", "10", "--density", "0.3"];
 /// Slope of the synthetic bed's surface, degrees.
 pub const BED_ANGLE: f64 = 15.0;
 
