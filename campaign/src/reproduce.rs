@@ -50,6 +50,9 @@ pub const COUNT_TOLERANCE: usize = 2;
 /// Columns × rows of the space-time pictures in the report (small enough to commit).
 const PICTURE: (usize, usize) = (400, 128);
 
+/// [`PICTURE`], for the other reports' pictures of a quick-tier length.
+pub const QUICK_PICTURE: (usize, usize) = PICTURE;
+
 /// Runs of the long tier, at the paper's lengths: the coarsening runs A (8 -> 6 over 4,300
 /// turns) and L (8 -> 6 over 1,600), the late segregators M and N, and W, whose segregated
 /// start the paper sees mix. These are the quick tier's outcomes that 300 turns cannot show.
@@ -173,6 +176,21 @@ pub fn plan(
         .collect())
 }
 
+/// Runs `runs` at time step `dt` instead of the paper's (`granrot-sim --dt`); their cost
+/// follows. The reports state each run's dt as its files record it.
+pub fn set_dt(runs: &mut [PlannedRun], dt: f64) -> Result<()> {
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(CampaignError::Invalid(format!(
+            "--dt must be a positive time step, got {dt}"
+        )));
+    }
+    for r in runs {
+        r.preset.config.dt = dt;
+        r.spec.args.extend(["--dt".to_string(), format!("{dt}")]);
+    }
+    Ok(())
+}
+
 /// The paper's friction rule a run tests.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub enum Rule {
@@ -236,6 +254,8 @@ pub struct RunAnalysis {
     pub first_turn: f64,
     pub last_turn: f64,
     pub seed: u64,
+    /// Time step the run was simulated at (the paper's 0.005 unless `--dt` said otherwise).
+    pub dt: f64,
     /// Wall-clock seconds of the simulation, summed over resumed segments.
     pub wall_seconds: f64,
     pub summary: BandSummary,
@@ -257,6 +277,16 @@ pub fn analyse_run(
     files: &[PathBuf],
     picture: Option<(&Path, (usize, usize))>,
 ) -> Result<(RunAnalysis, TrackingReport)> {
+    analyse_until(files, f64::INFINITY, picture)
+}
+
+/// [`analyse_run`] over the turns up to `until` only (the band tracker's settings are those
+/// for that shorter span, as `granrot-bands` on a file of that length would choose).
+pub fn analyse_until(
+    files: &[PathBuf],
+    until: f64,
+    picture: Option<(&Path, (usize, usize))>,
+) -> Result<(RunAnalysis, TrackingReport)> {
     let Some(first) = files.first() else {
         return Err(CampaignError::Invalid("no run file to analyse".into()));
     };
@@ -268,12 +298,18 @@ pub fn analyse_run(
     let (first_turn, last_turn) = rec
         .turn_span()
         .ok_or_else(|| CampaignError::Invalid(format!("{} has no messages", first.display())))?;
+    let last_turn = last_turn.min(until);
     let (report, image) = track_stream(
         grid,
         (first_turn, last_turn),
         picture.map(|p| p.1),
         |push| {
-            rec.stream_slices(&grid, push)?;
+            rec.stream_slices(
+                &grid,
+                |turn, c| {
+                    if turn <= until { push(turn, c) } else { Ok(()) }
+                },
+            )?;
             Ok(())
         },
     )?;
@@ -292,6 +328,7 @@ pub fn analyse_run(
         meta.seed,
         wall,
     );
+    analysis.dt = meta.dt;
     // The files' span (a run's last diagnostics may come after its last slice snapshot).
     (analysis.first_turn, analysis.last_turn) = (first_turn, last_turn);
     Ok((analysis, report))
@@ -356,6 +393,7 @@ pub fn analysis_of(
         first_turn: report.first_turn,
         last_turn: report.last_turn,
         seed,
+        dt: sim::params::RunConfig::default().dt,
         wall_seconds,
         segregated: summary.final_count > 0,
         summary,
@@ -840,6 +878,7 @@ mod tests {
             first_turn: 0.0,
             last_turn: 40.0,
             seed: 1,
+            dt: 0.005,
             wall_seconds: 0.0,
             summary: BandSummary {
                 initial: bands,
@@ -929,6 +968,21 @@ mod tests {
         let b = plan(Tier::Long, None, 1, Some(&["B".to_string()]), dir).unwrap();
         assert_eq!(b[0].turns, 5800.0);
         assert!(plan(Tier::Long, None, 1, Some(&["C".to_string()]), dir).is_err());
+    }
+
+    #[test]
+    fn a_run_at_another_dt_passes_it_on_and_costs_accordingly() {
+        let dir = Path::new("/nonexistent");
+        let mut runs = plan(Tier::Long, None, 1, Some(&["M".to_string()]), dir).unwrap();
+        let paper = runs[0].particle_steps();
+        set_dt(&mut runs, 0.01).unwrap();
+        let args = &runs[0].spec.args;
+        assert_eq!(&args[args.len() - 2..], ["--dt", "0.01"]);
+        // Half the steps per turn at twice the step.
+        assert!((runs[0].particle_steps() / paper - 0.5).abs() < 1e-3);
+        for bad in [0.0, -0.01, f64::NAN, f64::INFINITY] {
+            assert!(set_dt(&mut runs, bad).is_err(), "{bad}");
+        }
     }
 
     #[test]

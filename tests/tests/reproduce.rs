@@ -73,6 +73,9 @@ fn bad_requests_are_refused_in_one_line_and_write_nothing() {
         &["--runs", "T"][..],
         &["--turns", "-1"][..],
         &["--jobs", "0"][..],
+        &["--dt", "0"][..],
+        &["--dt-check", "A"][..],
+        &["--tier", "long", "--dt-check", "T"][..],
     ] {
         let mut args = bad.to_vec();
         args.extend([
@@ -247,6 +250,66 @@ fn the_long_section_reads_a_run_in_two_pieces_and_survives_its_files() {
     let text = std::fs::read_to_string(&report).unwrap();
     assert!(text.contains("from the stored summary"), "{text}");
     assert!(text.contains("| A | complete (0.4 turns) |"), "{text}");
+}
+
+#[test]
+fn the_dt_check_compares_a_long_run_with_the_same_turns_at_another_dt() {
+    let d = scratch("reproduce-dt");
+    let data = d.join("data");
+    let report = d.join("R.md");
+    let images = d.join("img");
+    let base = [
+        "--tier",
+        "long",
+        "--runs",
+        "A",
+        "--turns",
+        "0.3",
+        "--threads",
+        "2",
+        "-q",
+    ];
+    let paths = [
+        "-o",
+        data.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+        "--images",
+        images.to_str().unwrap(),
+    ];
+    let go = |extra: &[&str]| {
+        let v: Vec<&str> = base.iter().chain(&paths).chain(extra).copied().collect();
+        let o = run("granrot-reproduce", &v);
+        assert!(o.status.success(), "{}", stderr(&o));
+        std::fs::read_to_string(&report).unwrap()
+    };
+    // The long run at the paper's dt, then the check at twice it: the long run, complete,
+    // is not run again.
+    go(&[]);
+    let text = go(&["--dt", "0.01", "--dt-check", "A"]);
+    assert!(data.join("dt-check/A.mcap").exists());
+    assert!(
+        text.contains("| A | complete (0.3 turns) | 4664 | 1 | 0.005 |"),
+        "{text}"
+    );
+    assert!(
+        text.contains("### dt check: A's first 0.3 turns at dt 0.005 and 0.01"),
+        "{text}"
+    );
+    assert!(text.contains("| 0.005 | long run |"), "{text}");
+    assert!(text.contains("| 0.01 | dt check |"), "{text}");
+    assert!(
+        text.contains("](img/long/dt-check-A-dt-check.png)"),
+        "{text}"
+    );
+    let check: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(images.join("long/dt-check.json")).unwrap())
+            .unwrap();
+    assert_eq!(check["runs"][1]["dt"], 0.01);
+    // Without the run files, the check is rendered from its stored summary.
+    std::fs::remove_dir_all(&data).unwrap();
+    let again = go(&["--report-only"]);
+    assert!(again.contains("| 0.01 | dt check |"), "{again}");
 }
 
 #[test]

@@ -54,6 +54,17 @@ struct Args {
     /// <data>/s<K>/, and write the seed-study section of the report.
     #[arg(long, value_name = "SEEDS")]
     seeds: Option<String>,
+    /// Time step of the runs this invocation simulates [time units; default: the paper's
+    /// 0.005]. docs/ACCURACY.md's outcome ensembles find band onset, count, wavelength and
+    /// contrast unchanged up to dt = 0.0125; the reports give each run's dt from its files
+    /// (a resumed run keeps the dt it started with).
+    #[arg(long, value_name = "DT")]
+    dt: Option<f64>,
+    /// Long tier: also run preset ID for 300 turns (or --turns if fewer; at --dt, else the
+    /// paper's dt) into <data>/dt-check/, and compare them with the same first turns of
+    /// ID's long run in <data> (the "dt check" of the report, stored as <images>/long/dt-check.json).
+    #[arg(long, value_name = "ID")]
+    dt_check: Option<String>,
     /// Folder of the run files (created if missing) [default: repro; repro-long for the long
     /// tier; repro-seeds for a seed study].
     #[arg(short = 'o', long = "data", value_name = "DIR")]
@@ -135,6 +146,37 @@ fn run(a: Args) -> Result<()> {
         }
         None => runs = reproduce::plan(tier, a.turns, a.seed, a.runs.as_deref(), &data)?,
     }
+    if let Some(dt) = a.dt {
+        reproduce::set_dt(&mut runs, dt)?;
+    }
+    // The dt check: the preset's first turns at --dt beside its long run's (in <data>).
+    let dt_check = match &a.dt_check {
+        Some(_) if tier != Tier::Long || seed_study.is_some() => {
+            bail!("--dt-check belongs to the long tier (--tier long, without --seeds)")
+        }
+        Some(id) => {
+            let only = [id.clone()];
+            let long_run = reproduce::plan(tier, None, a.seed, Some(&only), &data)?.remove(0);
+            let mut check = reproduce::plan(
+                tier,
+                // A shorter --turns (a trial of the tier) shortens the check too.
+                Some(
+                    a.turns
+                        .map_or(long::DT_CHECK_TURNS, |t| t.min(long::DT_CHECK_TURNS)),
+                ),
+                a.seed,
+                Some(&only),
+                &data.join("dt-check"),
+            )?;
+            if let Some(dt) = a.dt {
+                reproduce::set_dt(&mut check, dt)?;
+            }
+            let mut check = check.remove(0);
+            check.spec.name = format!("{}-dt-check", check.preset.id);
+            Some((long_run, check))
+        }
+        None => None,
+    };
     if a.plan {
         cli::print(&reproduce::cost_table(&runs, speed))?;
         return Ok(());
@@ -149,7 +191,13 @@ fn run(a: Args) -> Result<()> {
             a.threads
         }
         .max(1);
-        let specs: Vec<_> = runs.iter().map(|r| r.spec.clone()).collect();
+        // The check first: it is short, and its section needs it.
+        let specs: Vec<_> = dt_check
+            .iter()
+            .map(|c| &c.1)
+            .chain(&runs)
+            .map(|r| r.spec.clone())
+            .collect();
         let start = Instant::now();
         let outcomes = runner::run_local(&specs, a.jobs, threads, &data, !a.quiet)?;
         suite_wall = Some(start.elapsed().as_secs_f64());
@@ -183,7 +231,17 @@ fn run(a: Args) -> Result<()> {
     let (text, analysed) = if seed_study.is_some() {
         seed_report(&runs, &data, &a.images, &report_dir, &command, &old)?
     } else if tier == Tier::Long {
-        long_report(&runs, &data, &a.images, &report_dir, &command, speed, &old)?
+        let dt_check = dt_check.as_ref().map(|(l, c)| (l, c));
+        long_report(
+            &runs,
+            dt_check,
+            &data,
+            &a.images,
+            &report_dir,
+            &command,
+            speed,
+            &old,
+        )?
     } else {
         let mut rows = Vec::new();
         for r in runs {
@@ -236,8 +294,10 @@ fn run(a: Args) -> Result<()> {
 /// The report with the long tier's section: each run analysed from its files (and its
 /// summary stored under `<images>/long/`), or read back from a stored summary when its files
 /// are not here.
+#[allow(clippy::too_many_arguments)]
 fn long_report(
     runs: &[PlannedRun],
+    dt_check: Option<(&PlannedRun, &PlannedRun)>,
     data: &Path,
     images: &Path,
     report_dir: &Path,
@@ -275,18 +335,57 @@ fn long_report(
             pictures,
         });
     }
+    let check = match dt_check {
+        Some((long_run, check)) => Some(run_dt_check(long_run, check, &dir)?),
+        None => long::DtCheck::load(&dir)?,
+    };
     let ctx = LongContext {
         command: command.to_string(),
         data_dir: data.to_path_buf(),
         summary_dir: dir.to_string_lossy().into_owned(),
         commit: git_commit(),
         speed,
+        dt_check: check.map(|c| c.markdown(|name| relative(&dir.join(name), report_dir))),
     };
     let body = long::section(&ctx, &entries);
     Ok((
         reproduce::splice(old, long::BLOCK, &body),
         (analysed, runs.len()),
     ))
+}
+
+/// The dt check from the files of `check` and the first turns of `long_run`'s, stored
+/// (summary and both space-time pictures) in `dir`.
+fn run_dt_check(long_run: &PlannedRun, check: &PlannedRun, dir: &Path) -> Result<long::DtCheck> {
+    let id = &check.preset.id;
+    let mut runs = Vec::new();
+    for (run, source) in [(long_run, "long run"), (check, "dt check")] {
+        let history = runner::history(&run.spec);
+        if history.is_empty() {
+            bail!(
+                "the dt check needs {}'s files ({}); run it first (without --report-only)",
+                source,
+                run.spec.output.display()
+            );
+        }
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let name = format!("dt-check-{id}-{}.png", source.replace(' ', "-"));
+        let (analysis, _) = reproduce::analyse_until(
+            &history,
+            check.turns,
+            Some((&dir.join(&name), reproduce::QUICK_PICTURE)),
+        )
+        .with_context(|| format!("analysing {}", run.spec.output.display()))?;
+        runs.push(long::DtCheck::run_of(&analysis, source, &name));
+    }
+    let c = long::DtCheck {
+        id: id.clone(),
+        seed: check.seed,
+        turns: check.turns,
+        runs,
+    };
+    c.store(dir)?;
+    Ok(c)
 }
 
 /// The report with the seed study's section: each seed's run analysed from its files (its

@@ -63,6 +63,10 @@ pub struct LongSummary {
     pub id: String,
     pub seed: u64,
     pub particles: u64,
+    /// Time step of the run (summaries written before runs could take another dt are at
+    /// the paper's).
+    #[serde(default = "paper_dt")]
+    pub dt: f64,
     /// The paper's length, which the run must reach to be complete.
     pub planned_turns: f64,
     pub first_turn: f64,
@@ -88,6 +92,120 @@ pub struct LongSummary {
     pub counts: Vec<CountPoint>,
     /// The verdict against Table I; only for a complete run.
     pub verdict: Option<String>,
+}
+
+/// The paper's time step.
+fn paper_dt() -> f64 {
+    sim::params::RunConfig::default().dt
+}
+
+/// Turns of the dt check: the quick tier's length, long enough for bands to form.
+pub const DT_CHECK_TURNS: f64 = super::QUICK_TURNS;
+
+/// One run's first [`DT_CHECK_TURNS`] turns in the dt check.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DtCheckRun {
+    pub dt: f64,
+    /// Where its files are: the long run's folder or the check's.
+    pub source: String,
+    pub onset_turn: Option<f64>,
+    pub bands: String,
+    pub final_count: usize,
+    pub stable_from_turn: Option<f64>,
+    pub final_wavelength: Option<f64>,
+    /// Space-time picture, file name in the summary folder.
+    pub picture: String,
+}
+
+/// A long run's first turns at its own dt and at another (`dt-check.json`): the evidence
+/// that the dt a run used does not change its outcome, beside the outcome ensembles of
+/// docs/ACCURACY.md.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DtCheck {
+    pub id: String,
+    pub seed: u64,
+    pub turns: f64,
+    pub runs: Vec<DtCheckRun>,
+}
+
+impl DtCheck {
+    pub const FILE: &'static str = "dt-check.json";
+
+    pub fn run_of(a: &RunAnalysis, source: &str, picture: &str) -> DtCheckRun {
+        DtCheckRun {
+            dt: a.dt,
+            source: source.to_string(),
+            onset_turn: a.onset_turn,
+            bands: a.summary.table.clone(),
+            final_count: a.summary.final_count,
+            stable_from_turn: a.summary.stable_from_turn,
+            final_wavelength: a.summary.final_wavelength,
+            picture: picture.to_string(),
+        }
+    }
+
+    pub fn store(&self, dir: &Path) -> Result<()> {
+        std::fs::create_dir_all(dir).map_err(io(dir))?;
+        tools::output::write_atomic(&dir.join(Self::FILE), pretty(self)?.as_bytes())?;
+        Ok(())
+    }
+
+    /// The check an earlier invocation stored in `dir`, if any.
+    pub fn load(dir: &Path) -> Result<Option<DtCheck>> {
+        let p = dir.join(Self::FILE);
+        if !p.exists() {
+            return Ok(None);
+        }
+        let text = std::fs::read_to_string(&p).map_err(io(&p))?;
+        serde_json::from_str(&text)
+            .map(Some)
+            .map_err(|e| CampaignError::Invalid(format!("{}: not a dt check: {e}", p.display())))
+    }
+
+    /// The section's paragraph, pictures relative to the report via `rel`.
+    pub fn markdown(&self, rel: impl Fn(&str) -> String) -> String {
+        let mut s = format!(
+            "### dt check: {}'s first {} turns at dt {}\n\n\
+             The same preset and seed (seed {}) at two time steps, analysed over the same \
+             turns with the same tracker settings, so that a run at a dt other than the \
+             paper's can be read beside the paper's.\n\n\
+             | dt | files | onset turn | bands | final count | count stable from | final wavelength |\n\
+             |---|---|---|---|---|---|---|\n",
+            self.id,
+            turns_text(self.turns),
+            self.runs
+                .iter()
+                .map(|r| format!("{}", r.dt))
+                .collect::<Vec<_>>()
+                .join(" and "),
+            self.seed
+        );
+        for r in &self.runs {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} | {} |",
+                r.dt,
+                r.source,
+                r.onset_turn.map_or("-".into(), |t| format!("{t:.1}")),
+                r.bands,
+                r.final_count,
+                r.stable_from_turn.map_or("-".into(), |t| format!("{t:.1}")),
+                r.final_wavelength.map_or("-".into(), |w| format!("{w:.1}")),
+            );
+        }
+        s.push('\n');
+        for r in &self.runs {
+            let _ = writeln!(
+                s,
+                "![run {} at dt {}, turns 0-{}]({})\n",
+                self.id,
+                r.dt,
+                turns_text(self.turns),
+                rel(&r.picture)
+            );
+        }
+        s
+    }
 }
 
 /// The events of a run (`<ID>-merges.json`).
@@ -146,6 +264,7 @@ pub fn summarise(
         id: run.preset.id.clone(),
         seed: analysis.seed,
         particles: analysis.particles,
+        dt: analysis.dt,
         planned_turns: run.turns,
         first_turn: analysis.first_turn,
         last_turn: analysis.last_turn,
@@ -356,6 +475,31 @@ pub struct LongContext {
     pub commit: Option<String>,
     /// Speed the cost assumes [particle-steps per second per one-thread job].
     pub speed: f64,
+    /// The dt check's markdown ([`DtCheck::markdown`]), when there is one.
+    pub dt_check: Option<String>,
+}
+
+/// Particle-steps of an entry at the dt its files record (the planned one before it starts).
+fn entry_cost(e: &LongEntry) -> f64 {
+    let planned = e.run.particle_steps();
+    match &e.result {
+        Some((r, _, _)) if r.dt > 0.0 => planned * e.run.preset.config.dt / r.dt,
+        _ => planned,
+    }
+}
+
+/// "dt 0.01 (the paper's: 0.005)" for a run at another step than the paper's, else "".
+fn dt_note(dt: f64) -> String {
+    let paper = paper_dt();
+    if (dt - paper).abs() > 1e-12 {
+        format!(
+            " at dt = {dt}, {:.3}x the paper's {paper}: the outcome study of docs/ACCURACY.md \
+             finds the segregation outcomes unchanged at this step (see the dt check below)",
+            (dt / paper * 1000.0).round() / 1000.0
+        )
+    } else {
+        String::new()
+    }
 }
 
 /// The markdown of the long tier's section (without the block markers).
@@ -383,7 +527,7 @@ pub fn section(ctx: &LongContext, entries: &[LongEntry]) -> String {
         .iter()
         .filter(|e| e.result.as_ref().is_some_and(|r| r.0.complete))
         .count();
-    let total: f64 = entries.iter().map(|e| e.run.particle_steps()).sum();
+    let total: f64 = entries.iter().map(entry_cost).sum();
     let core_hours = total / ctx.speed / 3600.0;
     let _ = writeln!(
         s,
@@ -395,15 +539,10 @@ pub fn section(ctx: &LongContext, entries: &[LongEntry]) -> String {
         entries.len(),
         ctx.speed,
         core_hours / 2.0,
-        entries
-            .iter()
-            .map(|e| e.run.particle_steps())
-            .fold(0.0, f64::max)
-            / ctx.speed
-            / 3600.0
+        entries.iter().map(entry_cost).fold(0.0, f64::max) / ctx.speed / 3600.0
     );
-    s += "| run | state | N | seed | bands: paper | bands: granrot | final count (paper's) | onset turn | merges | verdict |\n\
-          |---|---|---|---|---|---|---|---|---|---|\n";
+    s += "| run | state | N | seed | dt | bands: paper | bands: granrot | final count (paper's) | onset turn | merges | verdict |\n\
+          |---|---|---|---|---|---|---|---|---|---|---|\n";
     for e in entries {
         let p = &e.run.preset;
         let paper_final = super::paper_counts(&p.paper_bands).map_or(0, |c| c.1);
@@ -412,11 +551,12 @@ pub fn section(ctx: &LongContext, entries: &[LongEntry]) -> String {
                 let merges = m.events.iter().filter(|e| e.kind == "merge").count();
                 let _ = writeln!(
                     s,
-                    "| {} | {} | {} | {} | {} | {}{} | {} ({}) | {} | {} | {} |",
+                    "| {} | {} | {} | {} | {} | {} | {}{} | {} ({}) | {} | {} | {} |",
                     p.id,
                     state_text(r),
                     r.particles,
                     r.seed,
+                    r.dt,
                     p.paper_bands,
                     r.bands,
                     if r.complete { "" } else { " so far" },
@@ -432,11 +572,12 @@ pub fn section(ctx: &LongContext, entries: &[LongEntry]) -> String {
             None => {
                 let _ = writeln!(
                     s,
-                    "| {} | not started (0 of {} turns) | {} | {} | {} | - | - ({}) | - | - | - |",
+                    "| {} | not started (0 of {} turns) | {} | {} | {} | {} | - | - ({}) | - | - | - |",
                     p.id,
                     turns_text(e.run.turns),
                     e.run.particles,
                     e.run.seed,
+                    e.run.preset.config.dt,
                     p.paper_bands,
                     paper_final
                 );
@@ -475,8 +616,8 @@ pub fn section(ctx: &LongContext, entries: &[LongEntry]) -> String {
         };
         let _ = writeln!(
             s,
-            "**{}**, {from}; simulation wall time {}. Bands{}{}: {}; final count {} (paper {}); \
-             onset turn {}; count stable from turn {}; final wavelength {}.\n",
+            "**{}**, {from}{}; simulation wall time {}. Bands{}{}: {}; final count {} (paper \
+             {}); onset turn {}; count stable from turn {}; final wavelength {}.\n",
             if r.complete {
                 format!("Complete: {} turns", turns_text(r.last_turn))
             } else {
@@ -486,6 +627,7 @@ pub fn section(ctx: &LongContext, entries: &[LongEntry]) -> String {
                     turns_text(r.planned_turns)
                 )
             },
+            dt_note(r.dt),
             super::hours_minutes(r.wall_seconds),
             if r.complete { "" } else { " so far" },
             if r.complete {
@@ -560,6 +702,9 @@ pub fn section(ctx: &LongContext, entries: &[LongEntry]) -> String {
             let _ = writeln!(s, "Other pattern events: {}.\n", others.join("; "));
         }
     }
+    if let Some(check) = &ctx.dt_check {
+        s += check;
+    }
     s
 }
 
@@ -631,6 +776,7 @@ mod tests {
             summary_dir: "docs/repro/long".into(),
             commit: None,
             speed: 5.3e6,
+            dt_check: None,
         };
         let text = section(&ctx, std::slice::from_ref(&entry));
         assert!(
@@ -650,11 +796,48 @@ mod tests {
             &ctx,
             &[LongEntry {
                 result: Some((s, m, Source::Files)),
-                ..entry
+                ..entry.clone()
             }],
         );
         assert!(text.contains("Verdict: agrees."), "{text}");
         assert!(text.contains("1 of 1 runs complete"), "{text}");
+        assert!(!text.contains("the paper's 0.005"), "{text}");
+        // At twice the paper's dt the run says so, and costs half.
+        let (mut s2, m2) = summarise(&run, &a, &report, true, 2).unwrap();
+        s2.dt = 0.01;
+        let check = DtCheck {
+            id: "A".into(),
+            seed: 1,
+            turns: DT_CHECK_TURNS,
+            runs: [(0.005, "long run"), (0.01, "dt check")]
+                .map(|(dt, source)| DtCheckRun {
+                    dt,
+                    ..DtCheck::run_of(&a, source, &format!("dt-check-A-{dt}.png"))
+                })
+                .to_vec(),
+        };
+        let text2 = section(
+            &LongContext {
+                dt_check: Some(check.markdown(|n| format!("long/{n}"))),
+                ..ctx.clone()
+            },
+            &[LongEntry {
+                result: Some((s2, m2, Source::Files)),
+                ..entry.clone()
+            }],
+        );
+        assert!(
+            text2.contains("at dt = 0.01, 2x the paper's 0.005"),
+            "{text2}"
+        );
+        assert!(
+            text2.contains("| A | complete (60 turns) | 4664 | 1 | 0.01 |"),
+            "{text2}"
+        );
+        assert!(text2.contains("### dt check: A's first 300 turns at dt 0.005 and 0.01"));
+        assert!(text2.contains("](long/dt-check-A-0.01.png)"), "{text2}");
+        let cost = |t: &str| t.split("particle-steps:").next().unwrap().to_string();
+        assert_ne!(cost(&text), cost(&text2));
         // At the paper's length, no bands is a disagreement, not "not yet"; 8 agrees within
         // the tolerance but is named beside the paper's 6.
         let mut none = a.clone();
