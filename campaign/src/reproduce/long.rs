@@ -493,7 +493,7 @@ fn dt_note(dt: f64) -> String {
     let paper = paper_dt();
     if (dt - paper).abs() > 1e-12 {
         format!(
-            " at dt = {dt}, {:.3}x the paper's {paper}: the outcome study of docs/ACCURACY.md \
+            " at dt = {dt}, {}x the paper's {paper}: the outcome study of docs/ACCURACY.md \
              finds the segregation outcomes unchanged at this step (see the dt check below)",
             (dt / paper * 1000.0).round() / 1000.0
         )
