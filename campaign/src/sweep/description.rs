@@ -1,0 +1,272 @@
+//! The sweep description as written (TOML): its keys, the axes of the grid (lists or
+//! numeric ranges), seeds, Slurm options and cost settings, and the checks a value must
+//! pass before a plan is made of it.
+
+use crate::error::{CampaignError, Result};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// An axis of the grid: a list of values or a numeric range.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(untagged)]
+enum Axis {
+    List(Vec<toml::Value>),
+    Range {
+        from: f64,
+        to: f64,
+        #[serde(default)]
+        step: Option<f64>,
+        #[serde(default)]
+        count: Option<usize>,
+    },
+}
+
+fn seeds_default() -> Seeds {
+    Seeds::Count(1)
+}
+
+fn threads_default() -> usize {
+    1
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(untagged)]
+pub(super) enum Seeds {
+    Count(u64),
+    List(Vec<u64>),
+}
+
+/// Most runs one sweep may plan.
+pub const MAX_RUNS: usize = 100_000;
+
+/// A sweep's output folder must be a plain path: no control characters (they would end a
+/// line of the job script), and a relative path may not climb out of the current folder
+/// (`../x`); an absolute path says where it goes and is taken as given.
+pub(super) fn check_output_dir(dir: &Path) -> std::result::Result<(), String> {
+    let text = dir.to_string_lossy();
+    if text.chars().any(char::is_control) {
+        return Err(format!(
+            "output {text:?} holds a control character; use a plain folder name"
+        ));
+    }
+    if dir.is_relative()
+        && dir
+            .components()
+            .any(|c| matches!(c, std::path::Component::ParentDir))
+    {
+        return Err(format!(
+            "output {text:?} leaves the current folder; give a folder inside it, or an absolute path"
+        ));
+    }
+    Ok(())
+}
+
+/// Whether `s` is a time limit in one of Slurm's forms: `M`, `M:S`, `H:M:S`, `D-H`,
+/// `D-H:M`, `D-H:M:S` (digits only in every field).
+fn slurm_time(s: &str) -> bool {
+    let digits = |x: &str| !x.is_empty() && x.chars().all(|c| c.is_ascii_digit());
+    let (days, rest) = match s.split_once('-') {
+        Some((d, r)) => (Some(d), r),
+        None => (None, s),
+    };
+    let fields: Vec<&str> = rest.split(':').collect();
+    // With or without days, one to three fields follow (M, M:S, H:M:S or H, H:M, H:M:S).
+    days.is_none_or(digits) && fields.iter().all(|f| digits(f)) && (1..=3).contains(&fields.len())
+}
+
+/// Whether `s` is a memory size as `sbatch --mem` takes it: digits and one optional unit.
+fn slurm_mem(s: &str) -> bool {
+    let body = s
+        .strip_suffix(['K', 'M', 'G', 'T', 'k', 'm', 'g', 't'])
+        .unwrap_or(s);
+    !body.is_empty() && body.chars().all(|c| c.is_ascii_digit())
+}
+
+/// Slurm settings of a sweep (`[slurm]`); every field is optional.
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SlurmOptions {
+    /// `--partition`.
+    pub partition: Option<String>,
+    /// `--time` of one task (e.g. "02:00:00"); default: 3 x the estimated time, at least 10 min.
+    pub time: Option<String>,
+    /// `--mem` of one task (e.g. "1G").
+    pub mem: Option<String>,
+    /// `--array` throttle: at most this many tasks at once (`%N`).
+    pub max_running: Option<usize>,
+    /// Further `sbatch` options, one per element (e.g. "--account=geo").
+    #[serde(default)]
+    pub extra: Vec<String>,
+    /// Commands run at the start of every task (e.g. "module load ..."). Trusted input:
+    /// they are shell lines by design, so running a sweep description runs them.
+    #[serde(default)]
+    pub setup: Vec<String>,
+}
+
+impl SlurmOptions {
+    /// Refuses values that are not what their `#SBATCH` line takes: the script is shell, and
+    /// a newline in any of them would put a command into every task.
+    pub fn check(&self) -> std::result::Result<(), String> {
+        if let Some(p) = &self.partition
+            && (p.is_empty()
+                || !p
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || "_.,-".contains(c)))
+        {
+            return Err(format!(
+                "[slurm] partition {p:?}: use letters, digits, _ . , - only"
+            ));
+        }
+        if let Some(t) = &self.time
+            && !slurm_time(t)
+        {
+            return Err(format!(
+                "[slurm] time {t:?}: use Slurm's forms M, M:S, H:M:S, D-H, D-H:M or D-H:M:S"
+            ));
+        }
+        if let Some(m) = &self.mem
+            && !slurm_mem(m)
+        {
+            return Err(format!(
+                "[slurm] mem {m:?}: use a number with an optional unit K, M, G or T (e.g. 2G)"
+            ));
+        }
+        for e in &self.extra {
+            if !e.starts_with('-') || e.chars().any(char::is_control) {
+                return Err(format!(
+                    "[slurm] extra {e:?}: each entry is one sbatch option such as \"--account=geo\", on one line"
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct Cost {
+    /// Particle-steps per second of one core.
+    pub(super) speed: Option<f64>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct Description {
+    pub(super) name: Option<String>,
+    pub(super) output: Option<PathBuf>,
+    pub(super) preset: Option<String>,
+    pub(super) config: Option<PathBuf>,
+    pub(super) turns: f64,
+    #[serde(default = "seeds_default")]
+    pub(super) seeds: Seeds,
+    #[serde(default = "threads_default")]
+    pub(super) threads: usize,
+    #[serde(default)]
+    pub(super) set: toml::Table,
+    #[serde(default)]
+    pub(super) vary: toml::Table,
+    #[serde(default)]
+    pub(super) record: toml::Table,
+    #[serde(default)]
+    pub(super) slurm: SlurmOptions,
+    #[serde(default)]
+    pub(super) cost: Cost,
+}
+
+pub(super) fn bad(path: &Path, reason: impl Into<String>) -> CampaignError {
+    CampaignError::Description {
+        path: path.to_owned(),
+        reason: reason.into(),
+    }
+}
+
+/// Keys a description may not set through `[set]` or `[vary]`: they have their own keys or
+/// belong to the runner.
+pub(super) const RESERVED: &[&str] = &["seed", "turns", "threads", "record", "name"];
+
+pub(super) fn axis_values(path: &Path, key: &str, axis: toml::Value) -> Result<Vec<toml::Value>> {
+    let axis: Axis = axis.try_into().map_err(|e: toml::de::Error| {
+        bad(
+            path,
+            format!(
+                "[vary] {key}: {}; give a list [a, b, ...] or {{ from, to, step }} / {{ from, to, count }}",
+                e.message().trim()
+            ),
+        )
+    })?;
+    let values = match axis {
+        Axis::List(v) => v,
+        Axis::Range {
+            from,
+            to,
+            step,
+            count,
+        } => {
+            if !(from.is_finite() && to.is_finite()) {
+                return Err(bad(path, format!("[vary] {key}: from/to must be numbers")));
+            }
+            let xs: Vec<f64> = match (step, count) {
+                (Some(s), None) => {
+                    if !(s.is_finite() && s > 0.0) || to < from {
+                        return Err(bad(
+                            path,
+                            format!("[vary] {key}: need from <= to and step > 0"),
+                        ));
+                    }
+                    let n = ((to - from) / s + 1e-9).floor().min(1e9) as usize + 1;
+                    if n > 100_000 {
+                        return Err(bad(path, format!("[vary] {key}: {n} values is too many")));
+                    }
+                    (0..n).map(|i| from + i as f64 * s).collect()
+                }
+                (None, Some(n)) if n > 100_000 => {
+                    return Err(bad(path, format!("[vary] {key}: {n} values is too many")));
+                }
+                (None, Some(n)) if n >= 1 => {
+                    if n == 1 {
+                        vec![from]
+                    } else {
+                        (0..n)
+                            .map(|i| from + (to - from) * i as f64 / (n - 1) as f64)
+                            .collect()
+                    }
+                }
+                _ => {
+                    return Err(bad(
+                        path,
+                        format!("[vary] {key}: give exactly one of step (> 0) or count (>= 1)"),
+                    ));
+                }
+            };
+            // Round away the binary noise of from + i * step (0.30000000000000004).
+            xs.into_iter()
+                .map(|x| toml::Value::Float((x * 1e9).round() / 1e9))
+                .collect()
+        }
+    };
+    if values.is_empty() {
+        return Err(bad(path, format!("[vary] {key}: the list is empty")));
+    }
+    Ok(values)
+}
+
+/// Short text of a TOML value for names, tables and plots (`10`, `2.5`, `capped`).
+pub fn value_text(v: &toml::Value) -> String {
+    match v {
+        toml::Value::String(s) => s.clone(),
+        toml::Value::Float(f) => {
+            let s = format!("{f}");
+            s.strip_suffix(".0").map(str::to_owned).unwrap_or(s)
+        }
+        other => other.to_string(),
+    }
+}
+
+/// A TOML value as a number, for axes of plots (strings and booleans are not numbers).
+pub fn value_number(v: &toml::Value) -> Option<f64> {
+    match v {
+        toml::Value::Float(f) => Some(*f),
+        toml::Value::Integer(i) => Some(*i as f64),
+        _ => None,
+    }
+}
