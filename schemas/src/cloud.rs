@@ -42,19 +42,7 @@ pub fn point_cloud(time: f64, species: &[u32], xyz: &[f64]) -> fg::PointCloud {
     fg::PointCloud {
         timestamp: Some(timestamp(time)),
         frame_id: topics::FRAME_ID.into(),
-        pose: Some(fg::Pose {
-            position: Some(fg::Vector3 {
-                x: 0.0,
-                y: 0.0,
-                z: 0.0,
-            }),
-            orientation: Some(fg::Quaternion {
-                x: 0.0,
-                y: 0.0,
-                z: 0.0,
-                w: 1.0,
-            }),
-        }),
+        pose: Some(crate::pose::identity()),
         point_stride: STRIDE as u32,
         fields: FIELDS
             .iter()

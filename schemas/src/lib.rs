@@ -14,6 +14,7 @@ pub mod descriptor;
 mod error;
 pub mod info;
 pub mod metadata;
+pub mod pose;
 pub mod reader;
 pub mod topics;
 pub mod writer;

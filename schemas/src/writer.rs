@@ -49,9 +49,11 @@ use foxglove::Encode;
 use foxglove::messages as fg;
 use prost::Message;
 
+use glam::{DQuat, DVec3};
+
 use crate::cloud::timestamp;
 use crate::codec::{self, Layout};
-use crate::{Error, Result, RunMetadata, descriptor, pb, time_to_ns, topics};
+use crate::{Error, Result, RunMetadata, descriptor, pb, pose, time_to_ns, topics};
 
 /// How the file is written.
 #[derive(Debug, Clone, PartialEq)]
@@ -572,7 +574,7 @@ fn species_colour(species: u32) -> fg::Color {
 }
 
 fn vector(x: f64, y: f64, z: f64) -> fg::Vector3 {
-    fg::Vector3 { x, y, z }
+    pose::vector(DVec3::new(x, y, z))
 }
 
 fn scene_update(
@@ -582,12 +584,6 @@ fn scene_update(
     xyz: &[f64],
     metadata: &RunMetadata,
 ) -> fg::SceneUpdate {
-    let identity = fg::Quaternion {
-        x: 0.0,
-        y: 0.0,
-        z: 0.0,
-        w: 1.0,
-    };
     let entity = |id: &str, spheres, cylinders| fg::SceneEntity {
         timestamp: Some(timestamp(time)),
         frame_id: topics::FRAME_ID.into(),
@@ -604,29 +600,18 @@ fn scene_update(
         let spheres = (0..species.len())
             .filter(|&i| species[i] == kind)
             .map(|i| fg::SpherePrimitive {
-                pose: Some(fg::Pose {
-                    position: Some(vector(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2])),
-                    orientation: Some(identity),
-                }),
+                pose: Some(pose::pose(
+                    DVec3::new(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]),
+                    DQuat::IDENTITY,
+                )),
                 size: Some(vector(diameters[i], diameters[i], diameters[i])),
                 color: Some(species_colour(kind)),
             })
             .collect();
         entities.push(entity(name, spheres, Vec::new()));
     }
-    // Foxglove's cylinder has its axis along its own z; ours lies along y, so turn it by -90
-    // degrees about x.
-    let half = std::f64::consts::FRAC_1_SQRT_2;
     let cylinder = fg::CylinderPrimitive {
-        pose: Some(fg::Pose {
-            position: Some(vector(0.0, 0.0, 0.0)),
-            orientation: Some(fg::Quaternion {
-                x: -half,
-                y: 0.0,
-                z: 0.0,
-                w: half,
-            }),
-        }),
+        pose: Some(pose::pose(DVec3::ZERO, pose::drum_axis())),
         size: Some(vector(
             metadata.diameter,
             metadata.diameter,

@@ -21,6 +21,8 @@
 //! at y < 0). The two species then have unequal numbers (e.g. 2,200 small and 1,140 big for
 //! V), the price of matching the table's N.
 
+use glam::DVec3;
+
 use crate::params::{Ends, InitialState, RunConfig};
 use crate::rng::Rng;
 
@@ -136,17 +138,20 @@ fn fill_region(d: f64, y_centre: f64, length: f64, a: f64, closed: bool) -> Vec<
         return Vec::new();
     }
     let (cx, cy) = (d / nx as f64, box_y / ny as f64);
+    // Site = corner + (cell index + offset in the cell) * cell size, component by component
+    // (the order of operations the checkpoints and golden trajectories pin).
+    let corner = DVec3::new(-0.5 * d, y_centre - 0.5 * box_y, -0.5 * d);
+    let cell = DVec3::new(cx, cy, cx);
     let keep2 = (0.5 * d - 1.0).powi(2);
     let mut out = Vec::new();
     for iy in 0..ny {
         for ix in 0..nx {
             for iz in 0..nx {
+                let index = DVec3::new(ix as f64, iy as f64, iz as f64);
                 for off in FCC {
-                    let x = -0.5 * d + (ix as f64 + off[0]) * cx;
-                    let z = -0.5 * d + (iz as f64 + off[2]) * cx;
-                    let y = y_centre - 0.5 * box_y + (iy as f64 + off[1]) * cy;
-                    if x * x + z * z < keep2 {
-                        out.push([x, y, z]);
+                    let p = corner + (index + DVec3::from_array(off)) * cell;
+                    if p.x * p.x + p.z * p.z < keep2 {
+                        out.push(p.to_array());
                     }
                 }
             }
