@@ -5,7 +5,7 @@
 use crate::contact::{self, Coefficients};
 use crate::dispatch::{Kernels, vector_kernel};
 use crate::engine::lanes::{BATCH, LawLanes};
-use crate::engine::{Checkpoint, Engine};
+use crate::engine::{Checkpoint, Engine, Tuning};
 use crate::error::SimError;
 use crate::params::RunConfig;
 use crate::real::Real;
@@ -31,18 +31,6 @@ impl Settled {
         };
         Engine::from_checkpoint(&cfg, &self.species, &self.diameters, &self.checkpoint)
     }
-}
-
-/// Engine settings that change the work of a step but not its results.
-#[derive(Clone, Copy, Debug)]
-pub struct Knobs {
-    /// List builds between re-sorts of the particle arrays by cell (0: never).
-    pub rearrange_every: u64,
-    /// Particles per block of the pair pass's wavefront (0: three sweeps; `None`: the
-    /// engine's choice for the drum's size).
-    pub pair_block: Option<usize>,
-    /// The local rebuild trigger behind the half-skin test (`Engine::set_local_trigger`).
-    pub local_trigger: bool,
 }
 
 /// One timing of one scene on one thread count.
@@ -119,19 +107,15 @@ pub fn shuffled(s: &Settled, seed: u64) -> Settled {
 }
 
 /// Time `steps` steps from the settled state on `threads` threads with the engine set by
-/// `knobs`.
+/// `tuning`.
 pub fn measure<R: Real>(
     s: &Settled,
     threads: usize,
     steps: u64,
-    knobs: Knobs,
+    tuning: Tuning,
 ) -> Result<BenchResult, SimError> {
     let mut e = s.engine::<R>(threads)?;
-    e.set_rearrange_every(knobs.rearrange_every);
-    if let Some(b) = knobs.pair_block {
-        e.set_pair_block(b);
-    }
-    e.set_local_trigger(knobs.local_trigger);
+    e.set_tuning(tuning);
     let builds0 = e.rebuilds();
     let t = Instant::now();
     e.run_steps(steps)?;
@@ -142,9 +126,9 @@ pub fn measure<R: Real>(
     Ok(BenchResult {
         scene: s.config.name.clone(),
         arithmetic: R::NAME,
-        rearrange_every: knobs.rearrange_every,
+        rearrange_every: tuning.rearrange_every,
         pair_block: e.pair_block(),
-        local_trigger: knobs.local_trigger,
+        local_trigger: tuning.local_trigger,
         particles: n,
         threads,
         steps,

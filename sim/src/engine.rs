@@ -88,6 +88,20 @@ pub struct Engine<R: Real> {
     threads: usize,
 }
 
+/// Engine settings that change the work of a step but never its results: each is one
+/// setter of [`Engine`], and this is all of them, for a caller that sets them together.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Tuning {
+    /// List builds between re-sorts of the particle arrays by cell (0: never;
+    /// [`Engine::set_rearrange_every`]).
+    pub rearrange_every: u64,
+    /// Particles per block of the pair pass's wavefront (0: three sweeps; `None`: the
+    /// engine's choice for the drum's size; [`Engine::set_pair_block`]).
+    pub pair_block: Option<usize>,
+    /// The local rebuild trigger behind the half-skin test ([`Engine::set_local_trigger`]).
+    pub local_trigger: bool,
+}
+
 impl<R: Real> Engine<R> {
     /// A new run from the configuration's initial state.
     pub fn new(cfg: &RunConfig) -> Result<Self, SimError> {
@@ -287,6 +301,15 @@ impl<R: Real> Engine<R> {
         if let Some(t) = &mut self.trigger {
             t.assign(&s.ref_pos);
         }
+    }
+
+    /// Applies every setting of `t` at once (what `granrot-sim bench` varies).
+    pub fn set_tuning(&mut self, t: Tuning) {
+        self.set_rearrange_every(t.rearrange_every);
+        if let Some(b) = t.pair_block {
+            self.set_pair_block(b);
+        }
+        self.set_local_trigger(t.local_trigger);
     }
 
     /// Whether a list is kept past the usual test (some particle moved half the skin) while

@@ -8,6 +8,9 @@
 //! start from [`init`].
 
 pub mod audit;
+/// The timing harness behind `granrot-sim bench` and the criterion benches (it needs the
+/// engine's lanes); not part of the model's API.
+#[doc(hidden)]
 pub mod bench;
 mod chunks;
 pub mod contact;

@@ -414,7 +414,7 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
             }
             continue;
         }
-        let knobs = bench::Knobs {
+        let tuning = sim::engine::Tuning {
             rearrange_every: b.rearrange_every,
             pair_block: b.pair_block,
             local_trigger: matches!(b.trigger, Trigger::Local),
@@ -422,8 +422,8 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
         for &t in &b.threads {
             let mut runs: Vec<bench::BenchResult> = (0..b.repeat.max(1))
                 .map(|_| match b.arithmetic {
-                    Arithmetic::F64 => bench::measure::<f64>(&settled, t, b.steps, knobs),
-                    Arithmetic::F32 => bench::measure::<f32>(&settled, t, b.steps, knobs),
+                    Arithmetic::F64 => bench::measure::<f64>(&settled, t, b.steps, tuning),
+                    Arithmetic::F32 => bench::measure::<f32>(&settled, t, b.steps, tuning),
                 })
                 .collect::<Result<_, _>>()
                 .map_err(|e| Failure::Run(e.into()))?;
