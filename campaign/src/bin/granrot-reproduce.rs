@@ -4,6 +4,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
+use campaign::reproduce::dtcheck;
 use campaign::reproduce::long::{self, LongContext, LongEntry, Source};
 use campaign::reproduce::seeds::{self, SeedEntry, SeedSummary};
 use campaign::reproduce::{self, PlannedRun, ReportContext, ReportRow, Tier};
@@ -162,7 +163,7 @@ fn run(a: Args) -> Result<()> {
                 // A shorter --turns (a trial of the tier) shortens the check too.
                 Some(
                     a.turns
-                        .map_or(long::DT_CHECK_TURNS, |t| t.min(long::DT_CHECK_TURNS)),
+                        .map_or(dtcheck::DT_CHECK_TURNS, |t| t.min(dtcheck::DT_CHECK_TURNS)),
                 ),
                 a.seed,
                 Some(&only),
@@ -337,7 +338,7 @@ fn long_report(
     }
     let check = match dt_check {
         Some((long_run, check)) => Some(run_dt_check(long_run, check, &dir)?),
-        None => long::DtCheck::load(&dir)?,
+        None => dtcheck::DtCheck::load(&dir)?,
     };
     let ctx = LongContext {
         command: command.to_string(),
@@ -356,7 +357,7 @@ fn long_report(
 
 /// The dt check from the files of `check` and the first turns of `long_run`'s, stored
 /// (summary and both space-time pictures) in `dir`.
-fn run_dt_check(long_run: &PlannedRun, check: &PlannedRun, dir: &Path) -> Result<long::DtCheck> {
+fn run_dt_check(long_run: &PlannedRun, check: &PlannedRun, dir: &Path) -> Result<dtcheck::DtCheck> {
     let id = &check.preset.id;
     let mut runs = Vec::new();
     for (run, source) in [(long_run, "long run"), (check, "dt check")] {
@@ -376,9 +377,9 @@ fn run_dt_check(long_run: &PlannedRun, check: &PlannedRun, dir: &Path) -> Result
             Some((&dir.join(&name), reproduce::QUICK_PICTURE)),
         )
         .with_context(|| format!("analysing {}", run.spec.output.display()))?;
-        runs.push(long::DtCheck::run_of(&analysis, source, &name));
+        runs.push(dtcheck::DtCheck::run_of(&analysis, source, &name));
     }
-    let c = long::DtCheck {
+    let c = dtcheck::DtCheck {
         id: id.clone(),
         seed: check.seed,
         turns: check.turns,

@@ -1,0 +1,122 @@
+//! The dt check of the long tier: one run's first turns at its long run's time step and at
+//! another, analysed over the same turns with the same tracker settings (`--dt-check`), the
+//! evidence beside docs/ACCURACY.md's outcome ensembles that a run at a cheaper dt has the
+//! same outcome. Stored as `dt-check.json` beside the long tier's summaries.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::long::pretty;
+use super::{RunAnalysis, turns_text};
+use crate::error::{CampaignError, Result, io};
+
+/// Turns of the dt check: the quick tier's length, long enough for bands to form.
+pub const DT_CHECK_TURNS: f64 = super::QUICK_TURNS;
+
+/// One run's first [`DT_CHECK_TURNS`] turns in the dt check.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DtCheckRun {
+    pub dt: f64,
+    /// Where its files are: the long run's folder or the check's.
+    pub source: String,
+    pub onset_turn: Option<f64>,
+    pub bands: String,
+    pub final_count: usize,
+    pub stable_from_turn: Option<f64>,
+    pub final_wavelength: Option<f64>,
+    /// Space-time picture, file name in the summary folder.
+    pub picture: String,
+}
+
+/// A long run's first turns at its own dt and at another (`dt-check.json`): the evidence
+/// that the dt a run used does not change its outcome, beside the outcome ensembles of
+/// docs/ACCURACY.md.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DtCheck {
+    pub id: String,
+    pub seed: u64,
+    pub turns: f64,
+    pub runs: Vec<DtCheckRun>,
+}
+
+impl DtCheck {
+    pub const FILE: &'static str = "dt-check.json";
+
+    pub fn run_of(a: &RunAnalysis, source: &str, picture: &str) -> DtCheckRun {
+        DtCheckRun {
+            dt: a.dt,
+            source: source.to_string(),
+            onset_turn: a.onset_turn,
+            bands: a.summary.table.clone(),
+            final_count: a.summary.final_count,
+            stable_from_turn: a.summary.stable_from_turn,
+            final_wavelength: a.summary.final_wavelength,
+            picture: picture.to_string(),
+        }
+    }
+
+    pub fn store(&self, dir: &Path) -> Result<()> {
+        std::fs::create_dir_all(dir).map_err(io(dir))?;
+        tools::output::write_atomic(&dir.join(Self::FILE), pretty(self)?.as_bytes())?;
+        Ok(())
+    }
+
+    /// The check an earlier invocation stored in `dir`, if any.
+    pub fn load(dir: &Path) -> Result<Option<DtCheck>> {
+        let p = dir.join(Self::FILE);
+        if !p.exists() {
+            return Ok(None);
+        }
+        let text = std::fs::read_to_string(&p).map_err(io(&p))?;
+        serde_json::from_str(&text)
+            .map(Some)
+            .map_err(|e| CampaignError::Invalid(format!("{}: not a dt check: {e}", p.display())))
+    }
+
+    /// The section's paragraph, pictures relative to the report via `rel`.
+    pub fn markdown(&self, rel: impl Fn(&str) -> String) -> String {
+        let mut s = format!(
+            "### dt check: {}'s first {} turns at dt {}\n\n\
+             The same preset and seed (seed {}) at two time steps, analysed over the same \
+             turns with the same tracker settings, so that a run at a dt other than the \
+             paper's can be read beside the paper's.\n\n\
+             | dt | files | onset turn | bands | final count | count stable from | final wavelength |\n\
+             |---|---|---|---|---|---|---|\n",
+            self.id,
+            turns_text(self.turns),
+            self.runs
+                .iter()
+                .map(|r| format!("{}", r.dt))
+                .collect::<Vec<_>>()
+                .join(" and "),
+            self.seed
+        );
+        for r in &self.runs {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} | {} |",
+                r.dt,
+                r.source,
+                r.onset_turn.map_or("-".into(), |t| format!("{t:.1}")),
+                r.bands,
+                r.final_count,
+                r.stable_from_turn.map_or("-".into(), |t| format!("{t:.1}")),
+                r.final_wavelength.map_or("-".into(), |w| format!("{w:.1}")),
+            );
+        }
+        s.push('\n');
+        for r in &self.runs {
+            let _ = writeln!(
+                s,
+                "![run {} at dt {}, turns 0-{}]({})\n",
+                self.id,
+                r.dt,
+                turns_text(self.turns),
+                rel(&r.picture)
+            );
+        }
+        s
+    }
+}

@@ -1,0 +1,164 @@
+use super::*;
+use crate::reproduce::report::block_start;
+
+#[test]
+fn paper_band_column_parses() {
+    assert_eq!(paper_counts("8->6"), Some((8, 6)));
+    assert_eq!(paper_counts("2-6"), Some((2, 6)));
+    assert_eq!(paper_counts("8"), Some((8, 8)));
+    assert_eq!(paper_counts("-"), None);
+}
+
+#[test]
+fn rules_classify_table_one_as_the_paper_does() {
+    let rule = |id: &str| Rule::of(&presets::find(id).unwrap());
+    for id in ["A", "B", "C", "D", "L", "M"] {
+        assert_eq!(rule(id), Rule::WallFavoursBig, "{id}");
+    }
+    for id in ["E", "N"] {
+        assert_eq!(rule(id), Rule::EqualWallsBigRougher, "{id}");
+    }
+    assert_eq!(rule("W"), Rule::EqualWallsBigNotRougher);
+    for id in ["F", "G", "H"] {
+        assert_eq!(rule(id), Rule::WallFavoursSmall, "{id}");
+    }
+    // The paper's outcome column agrees with the rule for every quick-tier run.
+    for id in QUICK_RUNS {
+        let p = presets::find(id).unwrap();
+        assert_eq!(
+            paper_counts(&p.paper_bands).is_some(),
+            Rule::of(&p).predicts_bands(),
+            "{id}"
+        );
+    }
+}
+
+fn analysis(id: &str, bands: usize) -> RunAnalysis {
+    RunAnalysis {
+        id: id.into(),
+        particles: 0,
+        first_turn: 0.0,
+        last_turn: 40.0,
+        seed: 1,
+        dt: 0.005,
+        wall_seconds: 0.0,
+        summary: BandSummary {
+            initial: bands,
+            final_count: bands,
+            min: bands,
+            max: bands,
+            table: bands.to_string(),
+            stable_from_turn: None,
+            final_wavelength: None,
+        },
+        onset_turn: None,
+        segregated: bands > 0,
+    }
+}
+
+#[test]
+fn verdicts_follow_the_papers_outcome_column() {
+    let judge =
+        |id: &str, bands: usize| Verdict::judge(&presets::find(id).unwrap(), &analysis(id, bands));
+    // A: 8 -> 6 in the paper; 4 to 10 agree.
+    assert_eq!(judge("A", 8), Verdict::Agrees);
+    assert_eq!(judge("A", 4), Verdict::Agrees);
+    assert_eq!(judge("A", 10), Verdict::Agrees);
+    assert_eq!(judge("A", 12), Verdict::CountDiffers);
+    assert_eq!(judge("A", 2), Verdict::CountDiffers);
+    assert_eq!(judge("A", 0), Verdict::NoBands);
+    assert_eq!(judge("F", 0), Verdict::Agrees);
+    assert_eq!(judge("F", 2), Verdict::SpuriousBands);
+    // W starts segregated and the paper sees it mix.
+    assert_eq!(judge("W", 2), Verdict::NotMixedYet);
+    assert_eq!(judge("W", 0), Verdict::Agrees);
+    assert_eq!(judge("V", 2), Verdict::Agrees);
+}
+
+#[test]
+fn blocks_are_replaced_in_place_and_kept_across_a_rewrite() {
+    let one = splice(
+        "# Report\n\ntext\n",
+        long::BLOCK,
+        "## Long\n\nA in progress\n",
+    );
+    assert!(one.starts_with("# Report\n\ntext\n\n<!-- granrot-reproduce: long tier -->\n## Long"));
+    let two = splice(&one, seeds::BLOCK, "## Seeds");
+    let three = splice(&two, long::BLOCK, "## Long\n\nA complete");
+    assert!(!three.contains("in progress"), "{three}");
+    assert_eq!(
+        three.matches(&block_start(long::BLOCK)).count(),
+        1,
+        "{three}"
+    );
+    // The long block stays before the seed block it preceded.
+    assert!(three.find("## Long").unwrap() < three.find("## Seeds").unwrap());
+    assert_eq!(
+        block_body(&three, long::BLOCK),
+        Some("## Long\n\nA complete")
+    );
+    assert_eq!(block_body(&three, "other"), None);
+    // A tier's report rewritten from scratch keeps both blocks.
+    let rewritten = keep_blocks(&three, "# New report\n");
+    assert!(rewritten.starts_with("# New report\n"));
+    assert_eq!(block_body(&rewritten, seeds::BLOCK), Some("## Seeds"));
+    assert_eq!(
+        block_body(&rewritten, long::BLOCK),
+        Some("## Long\n\nA complete")
+    );
+}
+
+#[test]
+fn the_long_tier_is_five_runs_at_the_papers_lengths_and_b_on_request() {
+    let dir = Path::new("/nonexistent");
+    let runs = plan(Tier::Long, None, 1, None, dir).unwrap();
+    let got: Vec<(String, f64)> = runs
+        .iter()
+        .map(|r| (r.preset.id.clone(), r.turns))
+        .collect();
+    let want = [
+        ("A", 4300.0),
+        ("L", 1600.0),
+        ("M", 3500.0),
+        ("N", 3800.0),
+        ("W", 3900.0),
+    ];
+    assert_eq!(got, want.map(|(i, t)| (i.to_string(), t)));
+    let b = plan(Tier::Long, None, 1, Some(&["B".to_string()]), dir).unwrap();
+    assert_eq!(b[0].turns, 5800.0);
+    assert!(plan(Tier::Long, None, 1, Some(&["C".to_string()]), dir).is_err());
+}
+
+#[test]
+fn a_run_at_another_dt_passes_it_on_and_costs_accordingly() {
+    let dir = Path::new("/nonexistent");
+    let mut runs = plan(Tier::Long, None, 1, Some(&["M".to_string()]), dir).unwrap();
+    let paper = runs[0].particle_steps();
+    set_dt(&mut runs, 0.01).unwrap();
+    let args = &runs[0].spec.args;
+    assert_eq!(&args[args.len() - 2..], ["--dt", "0.01"]);
+    // Half the steps per turn at twice the step.
+    assert!((runs[0].particle_steps() / paper - 0.5).abs() < 1e-3);
+    for bad in [0.0, -0.01, f64::NAN, f64::INFINITY] {
+        assert!(set_dt(&mut runs, bad).is_err(), "{bad}");
+    }
+}
+
+#[test]
+fn plan_refuses_unknown_runs_and_bad_turns() {
+    let dir = Path::new("/nonexistent");
+    assert!(plan(Tier::Quick, Some(0.0), 1, None, dir).is_err());
+    assert!(plan(Tier::Quick, None, 1, Some(&["T".to_string()]), dir).is_err());
+    let ids = |v: &[PlannedRun]| v.iter().map(|r| r.preset.id.clone()).collect::<String>();
+    let only: Vec<String> = ["W", "a", "F"].iter().map(|s| s.to_string()).collect();
+    assert_eq!(
+        ids(&plan(Tier::Quick, None, 1, Some(&only), dir).unwrap()),
+        "WAF"
+    );
+    let runs = plan(Tier::Quick, Some(2.0), 7, Some(&["a".to_string()]), dir).unwrap();
+    assert_eq!(runs.len(), 1);
+    assert_eq!(runs[0].particles, 4664);
+    assert_eq!(runs[0].spec.output, dir.join("A.mcap"));
+    assert!(runs[0].spec.args.contains(&"7".to_string()));
+    assert_eq!(plan(Tier::Full, None, 1, None, dir).unwrap().len(), 24);
+}
