@@ -1,32 +1,59 @@
 //! granrot-reproduce as a user runs it: a tiny tier, its report, and the skipping of
 //! complete runs on a second invocation.
 
+use std::path::PathBuf;
+
 use granrot_e2e::{run, scratch, stderr};
+
+/// A scratch folder laid out as a checkout has it: the run files, the report and its
+/// pictures.
+struct Suite {
+    data: PathBuf,
+    report: PathBuf,
+    images: PathBuf,
+}
+
+impl Suite {
+    fn new(name: &str, data: &str, report: &str, images: &str) -> Suite {
+        let d = scratch(name);
+        Suite {
+            data: d.join(data),
+            report: d.join(report),
+            images: d.join(images),
+        }
+    }
+
+    /// `args` followed by the suite's folders.
+    fn args<'a>(&'a self, args: &[&'a str]) -> Vec<&'a str> {
+        let mut v = args.to_vec();
+        v.extend([
+            "-o",
+            self.data.to_str().unwrap(),
+            "--report",
+            self.report.to_str().unwrap(),
+            "--images",
+            self.images.to_str().unwrap(),
+        ]);
+        v
+    }
+
+    /// Runs granrot-reproduce with `args` (and the folders), which must succeed, and returns
+    /// the report.
+    fn go(&self, args: &[&str]) -> String {
+        let o = run("granrot-reproduce", &self.args(args));
+        assert!(o.status.success(), "{}", stderr(&o));
+        std::fs::read_to_string(&self.report).unwrap()
+    }
+}
 
 #[test]
 fn a_short_tier_writes_its_report_and_skips_complete_runs_when_rerun() {
-    let d = scratch("reproduce");
-    let data = d.join("data");
-    let report = d.join("docs/REPRODUCTION.md");
-    let images = d.join("docs/repro");
-    let args = [
-        "--runs",
-        "A,W",
-        "--turns",
-        "0.2",
-        "--threads",
-        "2",
-        "-q",
-        "-o",
-        data.to_str().unwrap(),
-        "--report",
-        report.to_str().unwrap(),
-        "--images",
-        images.to_str().unwrap(),
-    ];
+    let suite = Suite::new("reproduce", "data", "docs/REPRODUCTION.md", "docs/repro");
+    let (data, report, images) = (&suite.data, &suite.report, &suite.images);
+    let args = suite.args(&["--runs", "A,W", "--turns", "0.2", "--threads", "2", "-q"]);
     let o = run("granrot-reproduce", &args);
     assert!(o.status.success(), "{}", stderr(&o));
-    let text = std::fs::read_to_string(&report).unwrap();
+    let text = std::fs::read_to_string(report).unwrap();
     // Both runs are in the table beside the paper's entries, with their pictures linked
     // relative to the report.
     assert!(text.contains("| A | γ_bw > γ_sw"), "{text}");
@@ -56,7 +83,7 @@ fn a_short_tier_writes_its_report_and_skips_complete_runs_when_rerun() {
     longer.push("--report-only");
     let o = run("granrot-reproduce", &longer);
     assert!(o.status.success(), "{}", stderr(&o));
-    let text = std::fs::read_to_string(&report).unwrap();
+    let text = std::fs::read_to_string(report).unwrap();
     assert!(
         text.contains("0 of 2 runs complete (2 more stopped short of 0.5 turns"),
         "{text}"
@@ -254,10 +281,8 @@ fn the_long_section_reads_a_run_in_two_pieces_and_survives_its_files() {
 
 #[test]
 fn the_dt_check_compares_a_long_run_with_the_same_turns_at_another_dt() {
-    let d = scratch("reproduce-dt");
-    let data = d.join("data");
-    let report = d.join("R.md");
-    let images = d.join("img");
+    let suite = Suite::new("reproduce-dt", "data", "R.md", "img");
+    let (data, images) = (&suite.data, &suite.images);
     let base = [
         "--tier",
         "long",
@@ -269,20 +294,7 @@ fn the_dt_check_compares_a_long_run_with_the_same_turns_at_another_dt() {
         "2",
         "-q",
     ];
-    let paths = [
-        "-o",
-        data.to_str().unwrap(),
-        "--report",
-        report.to_str().unwrap(),
-        "--images",
-        images.to_str().unwrap(),
-    ];
-    let go = |extra: &[&str]| {
-        let v: Vec<&str> = base.iter().chain(&paths).chain(extra).copied().collect();
-        let o = run("granrot-reproduce", &v);
-        assert!(o.status.success(), "{}", stderr(&o));
-        std::fs::read_to_string(&report).unwrap()
-    };
+    let go = |extra: &[&str]| suite.go(&[&base[..], extra].concat());
     // The long run at the paper's dt, then the check at twice it: the long run, complete,
     // is not run again.
     go(&[]);
@@ -307,18 +319,21 @@ fn the_dt_check_compares_a_long_run_with_the_same_turns_at_another_dt() {
             .unwrap();
     assert_eq!(check["runs"][1]["dt"], 0.01);
     // Without the run files, the check is rendered from its stored summary.
-    std::fs::remove_dir_all(&data).unwrap();
+    std::fs::remove_dir_all(data).unwrap();
     let again = go(&["--report-only"]);
     assert!(again.contains("| 0.01 | dt check |"), "{again}");
 }
 
 #[test]
 fn a_seed_study_runs_each_seed_into_its_folder_and_reports_the_spread() {
-    let d = scratch("reproduce-seeds");
-    let data = d.join("seeds");
-    let report = d.join("docs/REPRODUCTION.md");
-    let images = d.join("docs/repro");
-    let args = [
+    let suite = Suite::new(
+        "reproduce-seeds",
+        "seeds",
+        "docs/REPRODUCTION.md",
+        "docs/repro",
+    );
+    let (data, report, images) = (&suite.data, &suite.report, &suite.images);
+    let args = suite.args(&[
         "--runs",
         "A",
         "--turns",
@@ -328,13 +343,7 @@ fn a_seed_study_runs_each_seed_into_its_folder_and_reports_the_spread() {
         "--threads",
         "2",
         "-q",
-        "-o",
-        data.to_str().unwrap(),
-        "--report",
-        report.to_str().unwrap(),
-        "--images",
-        images.to_str().unwrap(),
-    ];
+    ]);
     let mut plan = args.to_vec();
     plan.push("--plan");
     let o = run("granrot-reproduce", &plan);
@@ -350,7 +359,7 @@ fn a_seed_study_runs_each_seed_into_its_folder_and_reports_the_spread() {
         assert!(data.join(format!("s{k}/A.mcap")).exists());
         assert!(images.join(format!("seeds/A-s{k}.json")).exists());
     }
-    let text = std::fs::read_to_string(&report).unwrap();
+    let text = std::fs::read_to_string(report).unwrap();
     assert!(text.contains("## Seed study: A at 0.2 turns"), "{text}");
     assert!(text.contains("| 1 | complete (0.2 turns) |"), "{text}");
     assert!(text.contains("| 2 | complete (0.2 turns) |"), "{text}");
