@@ -344,9 +344,7 @@ impl RunWriter {
             sequences: BTreeMap::new(),
             options,
             last_flush: Instant::now(),
-            periodic_y: metadata
-                .periodic
-                .then(|| (metadata.y_min(), metadata.length)),
+            periodic_y: periodic_y(metadata),
             keyframe: None,
         })
     }
@@ -552,6 +550,13 @@ impl Drop for RunWriter {
     }
 }
 
+/// The periodic box `(y_min, L)` the frames of a run wrap y into, if its ends are periodic.
+pub fn periodic_y(metadata: &RunMetadata) -> Option<(f64, f64)> {
+    metadata
+        .periodic
+        .then(|| (metadata.y_min(), metadata.length))
+}
+
 fn check_particle_arrays(species: usize, diameters: Option<usize>, xyz: usize) -> Result<()> {
     if xyz != 3 * species || diameters.is_some_and(|d| d != species) {
         return Err(bad_input(format!(
@@ -575,7 +580,10 @@ fn vector(x: f64, y: f64, z: f64) -> fg::Vector3 {
     fg::Vector3 { x, y, z }
 }
 
-fn scene_update(
+/// The `/scene` update [`RunWriter::write_scene`] writes: one entity per species holding all
+/// its spheres and one with the cylinder (also what `granrot-sim --live` serves). The caller
+/// checks that the array lengths match.
+pub fn scene_update(
     time: f64,
     species: &[u32],
     diameters: &[f64],
