@@ -18,6 +18,10 @@ pub enum SimError {
     /// Writing the run's file failed.
     #[error("recording failed: {0}")]
     Output(String),
+    /// The live view's server could not start (`granrot-sim --live`): the address is taken
+    /// or not this machine's.
+    #[error("--live: {0}")]
+    Live(String),
     /// A checkpoint that does not fit the run it is meant to continue.
     #[error("cannot resume: {0}")]
     Resume(String),

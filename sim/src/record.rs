@@ -129,6 +129,54 @@ impl Recorder {
     }
 }
 
+/// The `/granrot/particles` message of an engine: species and diameter per particle id.
+pub fn particles_message<R: Real>(e: &Engine<R>) -> pb::Particles {
+    pb::Particles {
+        species: e.species().iter().map(|&s| s as u32).collect(),
+        diameters: e.diameters().to_vec(),
+    }
+}
+
+/// The `/granrot/slices` message of the engine's current state (slice volumes `v`).
+pub fn slices_message<R: Real>(e: &Engine<R>, v: &SliceVolumes) -> pb::SliceConcentrations {
+    let (step, time, turn) = Recorder::stamp(e);
+    pb::SliceConcentrations {
+        step,
+        time,
+        turn,
+        y_min: v.y_min,
+        slice_width: v.slice_width,
+        small_fraction: v.small_fraction(),
+        small_volume: v.small_volume.clone(),
+        big_volume: v.big_volume.clone(),
+    }
+}
+
+/// The `/granrot/diagnostics` message: `d` of the engine's current state, with the speed
+/// `rate` (particle-steps/s) and the `wall` seconds since the run started.
+pub fn diagnostics_message<R: Real>(
+    e: &Engine<R>,
+    d: &Diagnostics,
+    rate: f64,
+    wall: f64,
+) -> pb::Diagnostics {
+    let (step, time, turn) = Recorder::stamp(e);
+    pb::Diagnostics {
+        step,
+        time,
+        turn,
+        kinetic_translational: d.kinetic_translational,
+        kinetic_rotational: d.kinetic_rotational,
+        potential: d.potential,
+        max_overlap: d.max_overlap,
+        mean_overlap: d.mean_overlap,
+        contacts: d.contacts,
+        rebuilds: e.rebuilds(),
+        particle_steps_per_second: rate,
+        wall_seconds: wall,
+    }
+}
+
 fn flat(v: &[[f64; 3]]) -> Vec<f64> {
     v.iter().flatten().copied().collect()
 }
@@ -153,12 +201,10 @@ pub fn checkpoint_message(c: &Checkpoint, dt: f64, steps_per_turn: f64) -> pb::C
 
 impl<R: Real> Observer<R> for Recorder {
     fn particles(&mut self, e: &Engine<R>) -> Result<(), SimError> {
-        let msg = pb::Particles {
-            species: e.species().iter().map(|&s| s as u32).collect(),
-            diameters: e.diameters().to_vec(),
-        };
         let t = e.time();
-        self.w()?.write_particles(t, &msg).map_err(out)
+        self.w()?
+            .write_particles(t, &particles_message(e))
+            .map_err(out)
     }
 
     fn frame(&mut self, e: &Engine<R>) -> Result<(), SimError> {
@@ -175,18 +221,7 @@ impl<R: Real> Observer<R> for Recorder {
     }
 
     fn slices(&mut self, e: &Engine<R>, v: &SliceVolumes) -> Result<(), SimError> {
-        let (step, time, turn) = Self::stamp(e);
-        let msg = pb::SliceConcentrations {
-            step,
-            time,
-            turn,
-            y_min: v.y_min,
-            slice_width: v.slice_width,
-            small_fraction: v.small_fraction(),
-            small_volume: v.small_volume.clone(),
-            big_volume: v.big_volume.clone(),
-        };
-        self.w()?.write_slices(&msg).map_err(out)
+        self.w()?.write_slices(&slices_message(e, v)).map_err(out)
     }
 
     fn diagnostics(
@@ -196,21 +231,7 @@ impl<R: Real> Observer<R> for Recorder {
         rate: f64,
         wall: f64,
     ) -> Result<(), SimError> {
-        let (step, time, turn) = Self::stamp(e);
-        let msg = pb::Diagnostics {
-            step,
-            time,
-            turn,
-            kinetic_translational: d.kinetic_translational,
-            kinetic_rotational: d.kinetic_rotational,
-            potential: d.potential,
-            max_overlap: d.max_overlap,
-            mean_overlap: d.mean_overlap,
-            contacts: d.contacts,
-            rebuilds: e.rebuilds(),
-            particle_steps_per_second: rate,
-            wall_seconds: wall,
-        };
+        let msg = diagnostics_message(e, d, rate, wall);
         self.w()?.write_diagnostics(&msg).map_err(out)
     }
 

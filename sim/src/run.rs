@@ -77,6 +77,17 @@ pub trait Observer<R: Real> {
     fn point_cloud(&mut self, _e: &Engine<R>) -> Result<(), SimError> {
         Ok(())
     }
+    /// Turns between calls of [`Observer::live`] this observer wants (0: none). Asked once,
+    /// when the run starts; a schedule of its own because a live view wants the grains more
+    /// often than a file keeps them.
+    fn live_every(&self) -> f64 {
+        0.0
+    }
+    /// The state for a live view, every [`Observer::live_every`] turns, at the start and at
+    /// the end.
+    fn live(&mut self, _e: &Engine<R>) -> Result<(), SimError> {
+        Ok(())
+    }
     /// Called about every 0.1 s of wall time and once at the end.
     fn progress(&mut self, _step: u64, _total: u64, _wall: f64) {}
 }
@@ -84,6 +95,58 @@ pub trait Observer<R: Real> {
 /// An observer that records nothing.
 pub struct Nothing;
 impl<R: Real> Observer<R> for Nothing {}
+
+/// Hands every snapshot to each of its observers in turn (the file, the live view, the
+/// progress display); the first error stops the run. [`Observer::live_every`] is the shortest
+/// interval any of them asks for.
+pub struct Fanout<'a, R: Real>(pub Vec<&'a mut dyn Observer<R>>);
+
+impl<R: Real> Observer<R> for Fanout<'_, R> {
+    fn particles(&mut self, e: &Engine<R>) -> Result<(), SimError> {
+        self.0.iter_mut().try_for_each(|o| o.particles(e))
+    }
+    fn frame(&mut self, e: &Engine<R>) -> Result<(), SimError> {
+        self.0.iter_mut().try_for_each(|o| o.frame(e))
+    }
+    fn slices(&mut self, e: &Engine<R>, v: &SliceVolumes) -> Result<(), SimError> {
+        self.0.iter_mut().try_for_each(|o| o.slices(e, v))
+    }
+    fn diagnostics(
+        &mut self,
+        e: &Engine<R>,
+        d: &Diagnostics,
+        rate: f64,
+        wall: f64,
+    ) -> Result<(), SimError> {
+        self.0
+            .iter_mut()
+            .try_for_each(|o| o.diagnostics(e, d, rate, wall))
+    }
+    fn checkpoint(&mut self, e: &Engine<R>, c: &Checkpoint) -> Result<(), SimError> {
+        self.0.iter_mut().try_for_each(|o| o.checkpoint(e, c))
+    }
+    fn scene(&mut self, e: &Engine<R>) -> Result<(), SimError> {
+        self.0.iter_mut().try_for_each(|o| o.scene(e))
+    }
+    fn point_cloud(&mut self, e: &Engine<R>) -> Result<(), SimError> {
+        self.0.iter_mut().try_for_each(|o| o.point_cloud(e))
+    }
+    fn live_every(&self) -> f64 {
+        self.0
+            .iter()
+            .map(|o| o.live_every())
+            .filter(|&t| t > 0.0)
+            .fold(0.0, |a: f64, t| if a > 0.0 { a.min(t) } else { t })
+    }
+    fn live(&mut self, e: &Engine<R>) -> Result<(), SimError> {
+        self.0.iter_mut().try_for_each(|o| o.live(e))
+    }
+    fn progress(&mut self, step: u64, total: u64, wall: f64) {
+        for o in &mut self.0 {
+            o.progress(step, total, wall);
+        }
+    }
+}
 
 /// How a run ended.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -155,6 +218,9 @@ pub fn run<R: Real>(
         every(rec.scene_every, spt),
         every(rec.point_cloud_every, spt),
     );
+    // The live view's schedule only splits the stepping into more calls; a trajectory does
+    // not depend on how its steps are grouped, so the file and checkpoints keep their bits.
+    let lv = every(obs.live_every(), spt);
     let start = Instant::now();
     let first = e.step_count();
     let mut last_progress = 0.0;
@@ -191,6 +257,9 @@ pub fn run<R: Real>(
     // scheduled items), so that its pieces join without a gap: a reader of the chain takes
     // each piece up to the step the next one starts at (schemas::chain).
     emit(e, obs, &mut since_diag, 0.0, first == 0)?;
+    if lv > 0 {
+        obs.live(e)?;
+    }
     let mut interrupted = false;
     while e.step_count() < end_step {
         if stop.load(Ordering::Relaxed) {
@@ -200,7 +269,7 @@ pub fn run<R: Real>(
         // Advance to the next scheduled snapshot in one call (fewer pool entries).
         let s = e.step_count();
         let mut next = end_step;
-        for iv in [fr, sl, dg, ck, sc, pc] {
+        for iv in [fr, sl, dg, ck, sc, pc, lv] {
             if let Some(k) = s.checked_div(iv) {
                 next = next.min((k + 1) * iv);
             }
@@ -209,6 +278,9 @@ pub fn run<R: Real>(
         e.run_steps(next - s)?;
         let wall = start.elapsed().as_secs_f64();
         emit(e, obs, &mut since_diag, wall, false)?;
+        if due(e.step_count(), lv) {
+            obs.live(e)?;
+        }
         if wall - last_progress > 0.1 {
             obs.progress(e.step_count(), end_step, wall);
             last_progress = wall;
@@ -230,6 +302,9 @@ pub fn run<R: Real>(
         // Like the frames, so that playback ends on the final state.
         if pc > 0 && !due(s, pc) {
             obs.point_cloud(e)?;
+        }
+        if lv > 0 && !due(s, lv) {
+            obs.live(e)?;
         }
     }
     obs.checkpoint(e, &e.checkpoint())?;

@@ -2,16 +2,14 @@
 
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use sim::engine::Engine;
+use sim::live::{self, LiveServer};
 use sim::params::{Arithmetic, Ends, InitialState, RunConfig};
+use sim::progress::{Progress, hms};
 use sim::real::Real;
 use sim::record::{self, Recorder, ResumePoint};
-use sim::run::{self, Observer};
-use sim::slices::SliceVolumes;
-use sim::{Checkpoint, Diagnostics};
+use sim::run::{self, Fanout, Observer};
 use sim::{SimError, init, presets};
-use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
@@ -272,6 +270,34 @@ struct RunArgs {
     /// Axial slice width [length units; default 1].
     #[arg(long, allow_hyphen_values = true, help_heading = "Recording")]
     slice_width: Option<f64>,
+
+    /// Serve the run live over the Foxglove WebSocket protocol at ADDR (HOST:PORT; without a
+    /// value 127.0.0.1:8765, this machine only), and open ws://ADDR in Foxglove (Open
+    /// connection -> Foxglove WebSocket). Topics and schemas are the file's, plus
+    /// /granrot/run (the configuration) and /particles point clouds every --live-every turns;
+    /// the file is written as without it. The engine never waits for a viewer: what a slow
+    /// one cannot take is dropped and counted. Any other address than 127.0.0.1 or [::1]
+    /// lets everyone who reaches it watch the run, without password or encryption.
+    #[arg(
+        long,
+        value_name = "ADDR",
+        num_args = 0..=1,
+        default_missing_value = live::DEFAULT_ADDR,
+        value_parser = live::parse_addr,
+        help_heading = "Live view"
+    )]
+    live: Option<std::net::SocketAddr>,
+    /// Turns between the live /particles point clouds (13 B per grain each).
+    #[arg(
+        long,
+        value_name = "TURNS",
+        default_value_t = 0.1,
+        help_heading = "Live view"
+    )]
+    live_every: f64,
+    /// Wait for a viewer to connect and subscribe before the first step (Ctrl-C gives up).
+    #[arg(long, requires = "live", help_heading = "Live view")]
+    live_wait: bool,
 }
 
 /// Exit codes: 0 done, 1 failed while running, 2 invalid input, 130 interrupted.
@@ -541,122 +567,6 @@ fn presets_table(json: bool) -> Result<()> {
     Ok(())
 }
 
-/// Progress on stderr: a bar on a terminal, a plain line every ~10 s otherwise.
-struct Progress {
-    bar: Option<ProgressBar>,
-    plain: bool,
-    last_line: f64,
-    last_step: u64,
-    n: usize,
-    spt: f64,
-    first: u64,
-}
-
-impl Progress {
-    fn new(quiet: bool, n: usize, spt: f64, first: u64, total: u64) -> Self {
-        let tty = std::io::stderr().is_terminal();
-        let bar = (!quiet && tty).then(|| {
-            let b =
-                ProgressBar::with_draw_target(Some(total - first), ProgressDrawTarget::stderr());
-            b.set_style(
-                ProgressStyle::with_template("{bar:30.cyan/blue} {percent:>3}% {msg}")
-                    .expect("valid template"),
-            );
-            b
-        });
-        Self {
-            bar,
-            plain: !quiet && !tty,
-            last_line: -1e9,
-            last_step: u64::MAX,
-            n,
-            spt,
-            first,
-        }
-    }
-
-    fn report(&mut self, step: u64, total: u64, wall: f64) {
-        let done = step - self.first;
-        let rate = if wall > 0.0 { done as f64 / wall } else { 0.0 };
-        let eta = if rate > 0.0 {
-            (total - step) as f64 / rate
-        } else {
-            0.0
-        };
-        let msg = format!(
-            "turn {:.2}/{:.2}  {:.1} turns/min  {:.2} M particle-steps/s  ETA {}",
-            step as f64 / self.spt,
-            total as f64 / self.spt,
-            60.0 * rate / self.spt,
-            rate * self.n as f64 / 1e6,
-            hms(eta)
-        );
-        if let Some(b) = &self.bar {
-            b.set_position(done);
-            b.set_message(msg);
-        } else if self.plain
-            && step != self.last_step
-            && (wall - self.last_line >= 10.0 || step == total)
-        {
-            eprintln!("granrot-sim: {msg}");
-            self.last_line = wall;
-            self.last_step = step;
-        }
-    }
-
-    fn finish(&self) {
-        if let Some(b) = &self.bar {
-            b.finish_and_clear();
-        }
-    }
-}
-
-fn hms(s: f64) -> String {
-    let s = s.max(0.0) as u64;
-    format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
-}
-
-/// The progress display plus, when recording, the file.
-struct Tee<'a> {
-    progress: &'a mut Progress,
-    file: Option<&'a mut Recorder>,
-}
-
-impl<R: Real> Observer<R> for Tee<'_> {
-    fn particles(&mut self, e: &Engine<R>) -> Result<(), SimError> {
-        self.file.as_mut().map_or(Ok(()), |f| f.particles(e))
-    }
-    fn frame(&mut self, e: &Engine<R>) -> Result<(), SimError> {
-        self.file.as_mut().map_or(Ok(()), |f| f.frame(e))
-    }
-    fn slices(&mut self, e: &Engine<R>, v: &SliceVolumes) -> Result<(), SimError> {
-        self.file.as_mut().map_or(Ok(()), |f| f.slices(e, v))
-    }
-    fn diagnostics(
-        &mut self,
-        e: &Engine<R>,
-        d: &Diagnostics,
-        rate: f64,
-        wall: f64,
-    ) -> Result<(), SimError> {
-        self.file
-            .as_mut()
-            .map_or(Ok(()), |f| f.diagnostics(e, d, rate, wall))
-    }
-    fn checkpoint(&mut self, e: &Engine<R>, c: &Checkpoint) -> Result<(), SimError> {
-        self.file.as_mut().map_or(Ok(()), |f| f.checkpoint(e, c))
-    }
-    fn scene(&mut self, e: &Engine<R>) -> Result<(), SimError> {
-        self.file.as_mut().map_or(Ok(()), |f| f.scene(e))
-    }
-    fn point_cloud(&mut self, e: &Engine<R>) -> Result<(), SimError> {
-        self.file.as_mut().map_or(Ok(()), |f| f.point_cloud(e))
-    }
-    fn progress(&mut self, step: u64, total: u64, wall: f64) {
-        self.progress.report(step, total, wall);
-    }
-}
-
 fn run_typed<R: Real>(
     a: &RunArgs,
     cfg: &RunConfig,
@@ -705,6 +615,12 @@ fn run_typed<R: Real>(
             sim::run::NOMINAL_SPEED_PER_CORE / 1e6
         );
     }
+    // Before the file: a taken address leaves nothing behind, and Ctrl-C while waiting for
+    // a viewer ends the process at once.
+    let mut live = match a.live {
+        Some(addr) => Some(start_live(a, addr, cfg, &engine, signals)?),
+        None => None,
+    };
     // From here a signal stops the run at a step boundary with a complete file.
     signals.setup.store(false, Ordering::SeqCst);
     let mut recorder = match &a.output {
@@ -721,14 +637,20 @@ fn run_typed<R: Real>(
         None => None,
     };
     let mut progress = Progress::new(a.quiet, n, cfg.steps_per_turn(), engine.step_count(), total);
+    let mut feed = live.as_mut().and_then(LiveServer::feed);
     let result = {
-        let mut obs = Tee {
-            progress: &mut progress,
-            file: recorder.as_mut(),
-        };
-        run::run(&mut engine, &cfg.record, total, &mut obs, stop)
+        let mut all: Vec<&mut dyn Observer<R>> = Vec::new();
+        if let Some(r) = recorder.as_mut() {
+            all.push(r);
+        }
+        if let Some(f) = feed.as_mut() {
+            all.push(f);
+        }
+        all.push(&mut progress);
+        run::run(&mut engine, &cfg.record, total, &mut Fanout(all), stop)
     };
     progress.finish();
+    let report = live.map(|l| l.finish(feed));
     // Close the file whatever happened, so what was written so far stays readable.
     let (frames, frame_bytes) = recorder
         .as_ref()
@@ -751,6 +673,9 @@ fn run_typed<R: Real>(
             outcome.particle_steps_per_second(n) / 1e6,
             engine.rebuilds()
         );
+        if let Some(r) = report {
+            eprintln!("granrot-sim: live: {}", r.summary());
+        }
         if let (Some(path), true) = (&a.output, frames > 0) {
             eprintln!(
                 "granrot-sim: wrote {} ({} frames, {:.2} bytes per particle per frame)",
@@ -761,6 +686,39 @@ fn run_typed<R: Real>(
         }
     }
     Ok(outcome.interrupted)
+}
+
+/// Starts the live view (exit 2 if its address is taken) and, with --live-wait, waits for
+/// a viewer.
+fn start_live<R: Real>(
+    a: &RunArgs,
+    addr: std::net::SocketAddr,
+    cfg: &RunConfig,
+    engine: &Engine<R>,
+    signals: &Signals,
+) -> Result<LiveServer, Failure> {
+    let options = live::LiveOptions {
+        addr,
+        every: a.live_every,
+    };
+    let server = LiveServer::for_run(&options, cfg, engine).map_err(input)?;
+    if !a.quiet {
+        eprintln!(
+            "granrot-sim: live at {} (Foxglove: Open connection -> Foxglove WebSocket)",
+            server.url()
+        );
+        if let Some(note) = live::exposure(server.addr()) {
+            eprintln!("granrot-sim: warning: {note}");
+        }
+    }
+    if a.live_wait {
+        if !a.quiet {
+            eprintln!("granrot-sim: waiting for a viewer (Ctrl-C to give up)");
+        }
+        // SIGINT ends the process here (the setup flag is still set); `stop` stays clear.
+        server.wait_for_viewer(&signals.stop);
+    }
+    Ok(server)
 }
 
 fn worker_threads(t: usize) -> usize {

@@ -1,0 +1,431 @@
+//! The live view (`granrot-sim --live`): serves a running simulation over the Foxglove
+//! WebSocket protocol through the `foxglove` crate's server, so that Foxglove's app (or any
+//! client of the protocol) watches the grains, the slices and the diagnostics while the run
+//! goes on.
+//!
+//! **Topics.** Those of the file, with its schemas (`schemas/FORMAT.md`): `/granrot/particles`,
+//! `/granrot/frame`, `/granrot/slices`, `/granrot/diagnostics` and `/scene` on the file's
+//! schedule, `/particles` point clouds every [`LiveOptions::every`] turns (a schedule of its
+//! own: a viewer wants the grains more often than a file keeps them), and `/granrot/run`, JSON
+//! with the `granrot.run` metadata and the `run.toml` text. `/granrot/checkpoint` is not
+//! served (full f64 state for restarts, of no use to a viewer). The protocol has no latched
+//! messages, so `/granrot/run`, `/granrot/particles` and the latest `/scene` are kept and
+//! sent to each viewer when it subscribes: a viewer that connects late has the run's
+//! description and the drum at once.
+//!
+//! **Never blocking the engine.** The engine thread ([`Feed`], an [`Observer`]) does only
+//! this per message: when some viewer subscribes to the topic, it copies what the message
+//! needs (the positions, 24 B per grain, or the small slices and diagnostics messages) and
+//! offers it to a bounded queue of [`QUEUE`] messages without waiting; when the queue is
+//! full the message is dropped and counted ([`LiveReport::dropped`]). With no viewer it
+//! does nothing at all. A publisher thread encodes (point clouds, frame codec, scenes) and
+//! hands each message to the server, which queues up to [`BACKLOG`] messages per viewer and
+//! drops a slow viewer's oldest; the server's sockets run on a runtime of one worker thread.
+//! So a viewer that is slow, leaves or never reads costs the engine nothing but that one
+//! copy; what the two extra threads take from a machine's cores is measured in
+//! `docs/PERFORMANCE.md`. [`LiveServer::finish`] stops the server within [`STOP_WAIT`] also
+//! with viewers still connected (one that never reads is cut off).
+//!
+//! Recording is untouched: the file is written by its own observer, and the live schedule
+//! only splits the stepping into more calls, on which no trajectory depends.
+
+mod feed;
+#[cfg(test)]
+mod tests;
+
+pub use feed::Feed;
+use feed::{Encoder, Item, publish};
+
+use crate::engine::Engine;
+use crate::error::SimError;
+use crate::real::Real;
+use crate::record;
+use foxglove::messages as fg;
+use foxglove::websocket::{ChannelView, Client, ServerListener};
+use foxglove::{Context, Encode, PartialMetadata, RawChannel, Schema, WebSocketServer};
+use prost::Message;
+use schemas::{RunMetadata, descriptor, pb, topics};
+use std::net::SocketAddr;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{SyncSender, sync_channel};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+/// Where `--live` without an address serves: this machine only.
+pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
+/// Messages the engine thread may have waiting for the publisher; more are dropped.
+pub const QUEUE: usize = 32;
+/// Messages the server keeps per viewer before it drops that viewer's oldest (the SDK's
+/// default is 1,024; a point cloud of a 250,000-grain drum is 3 MB, so fewer).
+pub const BACKLOG: usize = 64;
+/// How long [`LiveServer::finish`] waits for the server's connections to close.
+pub const STOP_WAIT: Duration = Duration::from_secs(2);
+/// Topic of the run's description: JSON `{"metadata": {...}, "run_toml": "..."}`.
+pub const RUN_TOPIC: &str = "/granrot/run";
+/// A viewer subscribes to its topics one message at a time; `--live-wait` starts the run
+/// once this long has passed without a new subscription.
+const SETTLE: Duration = Duration::from_millis(300);
+
+/// The served topics, in [`TOPICS`] order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Topic {
+    Run,
+    Particles,
+    Frame,
+    Slices,
+    Diagnostics,
+    Scene,
+    Cloud,
+}
+
+/// Every served topic's name, indexed by [`Topic`].
+pub const TOPICS: [&str; 7] = [
+    RUN_TOPIC,
+    topics::PARTICLES,
+    topics::FRAME,
+    topics::SLICES,
+    topics::DIAGNOSTICS,
+    topics::SCENE,
+    topics::POINT_CLOUD,
+];
+
+/// Parses `--live`'s HOST:PORT (`127.0.0.1:8765`, `[::1]:8765`, `localhost:8765`;
+/// port 0 picks a free one).
+pub fn parse_addr(s: &str) -> Result<SocketAddr, String> {
+    use std::net::ToSocketAddrs;
+    let bad = |why: String| format!("{s:?} is not HOST:PORT ({why}); e.g. {DEFAULT_ADDR}");
+    if let Ok(a) = s.parse() {
+        return Ok(a);
+    }
+    let mut found = s.to_socket_addrs().map_err(|e| bad(e.to_string()))?;
+    found.next().ok_or_else(|| bad("no address".into()))
+}
+
+/// What serving on `addr` exposes, for people: nothing beyond this machine for a loopback
+/// address; else a warning that anyone who reaches it watches the run.
+pub fn exposure(addr: SocketAddr) -> Option<String> {
+    (!addr.ip().is_loopback()).then(|| {
+        format!(
+            "{addr} is reachable from other machines: anyone who can connect to it can watch this run (no password, no encryption); use 127.0.0.1 and an SSH tunnel to watch from elsewhere"
+        )
+    })
+}
+
+/// How the live view is served.
+#[derive(Clone, Debug)]
+pub struct LiveOptions {
+    /// Address to listen on (port 0: any free port, see [`LiveServer::addr`]).
+    pub addr: SocketAddr,
+    /// Turns between `/particles` point clouds.
+    pub every: f64,
+}
+
+/// Messages per topic, in [`TOPICS`] order.
+pub type Counts = [u64; 7];
+
+/// What the live view did, for the closing summary.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LiveReport {
+    /// Messages handed to the server, per topic (sent to every subscribed viewer).
+    pub published: Counts,
+    /// Messages dropped because the engine's queue was full, per topic.
+    pub dropped: Counts,
+    /// Viewers that connected during the run.
+    pub viewers: u64,
+    /// Viewers still connected at the end.
+    pub connected_at_end: usize,
+    /// Whether every connection closed within [`STOP_WAIT`] (else they were cut off).
+    pub closed_cleanly: bool,
+}
+
+impl LiveReport {
+    /// One line for people: viewers, messages published and dropped per topic.
+    pub fn summary(&self) -> String {
+        let list = |c: &Counts| {
+            let parts: Vec<String> = TOPICS
+                .iter()
+                .zip(c)
+                .filter(|(_, n)| **n > 0)
+                .map(|(t, n)| format!("{n} {t}"))
+                .collect();
+            if parts.is_empty() {
+                "none".to_string()
+            } else {
+                parts.join(", ")
+            }
+        };
+        format!(
+            "{} viewers ({} still connected at the end{}); published {}; dropped (queue full) {} = {}",
+            self.viewers,
+            self.connected_at_end,
+            if self.closed_cleanly { "" } else { ", cut off" },
+            list(&self.published),
+            self.dropped.iter().sum::<u64>(),
+            list(&self.dropped)
+        )
+    }
+}
+
+/// A kept message: its log time and bytes.
+type Latched = (u64, Arc<[u8]>);
+
+/// What the engine thread, the publisher and the server's listener share.
+struct Shared {
+    channels: Vec<Arc<RawChannel>>,
+    /// The last message of each latched topic (log time, bytes), for late viewers.
+    latched: Mutex<Vec<Option<Latched>>>,
+    start: Instant,
+    subscriptions: AtomicU64,
+    /// Milliseconds from `start` to the latest subscription.
+    last_subscription_ms: AtomicU64,
+    connects: AtomicU64,
+}
+
+impl Shared {
+    fn wanted(&self, t: Topic) -> bool {
+        self.channels[t as usize].has_sinks()
+    }
+
+    fn latch(&self, t: Topic, log_time: u64, bytes: Arc<[u8]>) {
+        if let Ok(mut l) = self.latched.lock() {
+            l[t as usize] = Some((log_time, bytes));
+        }
+    }
+}
+
+fn at(log_time: u64) -> PartialMetadata {
+    PartialMetadata {
+        log_time: Some(log_time),
+    }
+}
+
+struct Listener(Arc<Shared>);
+
+impl ServerListener for Listener {
+    fn on_subscribe(&self, client: Client, channel: ChannelView) {
+        let s = &self.0;
+        s.subscriptions.fetch_add(1, Ordering::Relaxed);
+        s.last_subscription_ms
+            .store(s.start.elapsed().as_millis() as u64, Ordering::Relaxed);
+        let Some(k) = s.channels.iter().position(|c| c.id() == channel.id()) else {
+            return;
+        };
+        // Clone out of the lock: logging takes the client's own locks.
+        let latched = s.latched.lock().ok().and_then(|l| l[k].clone());
+        if let Some((t, bytes)) = latched {
+            s.channels[k].log_with_meta_to_sink(&bytes, at(t), client.sink_id());
+        }
+    }
+
+    fn on_client_connect(&self) {
+        self.0.connects.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
+/// The running server, its runtime and the publisher thread.
+pub struct LiveServer {
+    runtime: tokio::runtime::Runtime,
+    handle: foxglove::WebSocketServerHandle,
+    shared: Arc<Shared>,
+    publisher: JoinHandle<Counts>,
+    addr: SocketAddr,
+    feed: Option<(SyncSender<Item>, f64)>,
+    /// The server and the channels hold the context weakly; it lives as long as this.
+    _context: Arc<Context>,
+}
+
+fn live_error(what: impl std::fmt::Display) -> SimError {
+    SimError::Live(what.to_string())
+}
+
+impl LiveServer {
+    /// Starts serving the run described by `meta` and `run_toml`, whose particles have
+    /// `species` and `diameters` (id order). A taken address is an error naming it.
+    pub fn start(
+        options: &LiveOptions,
+        meta: &RunMetadata,
+        run_toml: &str,
+        species: &[u8],
+        diameters: &[f64],
+    ) -> Result<LiveServer, SimError> {
+        let ctx = Context::new();
+        let granrot = |name: &'static str| {
+            Some(Schema::new(
+                name,
+                topics::ENCODING,
+                descriptor::FILE_DESCRIPTOR_SET,
+            ))
+        };
+        let run_schema = Schema::new(
+            "granrot.Run",
+            "jsonschema",
+            br#"{"type":"object","properties":{"metadata":{"type":"object","additionalProperties":{"type":"string"}},"run_toml":{"type":"string"}}}"#.as_slice(),
+        );
+        let specs: [(Option<Schema>, &str); 7] = [
+            (Some(run_schema), "json"),
+            (granrot(descriptor::PARTICLES), topics::ENCODING),
+            (granrot(descriptor::PARTICLE_FRAME), topics::ENCODING),
+            (granrot(descriptor::SLICE_CONCENTRATIONS), topics::ENCODING),
+            (granrot(descriptor::DIAGNOSTICS), topics::ENCODING),
+            (<fg::SceneUpdate as Encode>::get_schema(), topics::ENCODING),
+            (<fg::PointCloud as Encode>::get_schema(), topics::ENCODING),
+        ];
+        let channels = specs
+            .into_iter()
+            .zip(TOPICS)
+            .map(|((schema, encoding), topic)| {
+                ctx.channel_builder(topic)
+                    .message_encoding(encoding)
+                    .schema(schema)
+                    .build_raw()
+                    .map_err(live_error)
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let map = meta.to_map().map_err(live_error)?;
+        let run = serde_json::json!({ "metadata": map, "run_toml": run_toml });
+        let particles = pb::Particles {
+            species: species.iter().map(|&s| u32::from(s)).collect(),
+            diameters: diameters.to_vec(),
+        };
+        let mut latched = vec![None; TOPICS.len()];
+        latched[Topic::Run as usize] = Some((0, run.to_string().into_bytes().into()));
+        latched[Topic::Particles as usize] =
+            Some((schemas::time_to_ns(0.0), particles.encode_to_vec().into()));
+        let shared = Arc::new(Shared {
+            channels,
+            latched: Mutex::new(latched),
+            start: Instant::now(),
+            subscriptions: AtomicU64::new(0),
+            last_subscription_ms: AtomicU64::new(0),
+            connects: AtomicU64::new(0),
+        });
+        // One worker: the server only moves bytes, and the engine's threads want the cores.
+        let runtime = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(1)
+            .thread_name("granrot-live")
+            .enable_all()
+            .build()
+            .map_err(live_error)?;
+        let server = WebSocketServer::new()
+            .name(format!("granrot-sim {}", meta.name))
+            .bind(options.addr.ip().to_string(), options.addr.port())
+            .context(&ctx)
+            .listener(Arc::new(Listener(Arc::clone(&shared))))
+            .message_backlog_size(BACKLOG);
+        let handle = runtime.block_on(server.start()).map_err(|e| {
+            let why = match e {
+                foxglove::FoxgloveError::Bind(io) => io.to_string(),
+                other => other.to_string(),
+            };
+            live_error(format!(
+                "cannot serve on {}: {why}; pass a free address, e.g. --live 127.0.0.1:0 for any free port",
+                options.addr
+            ))
+        })?;
+        let addr = SocketAddr::new(options.addr.ip(), handle.port());
+        let (tx, rx) = sync_channel(QUEUE);
+        let enc = Encoder {
+            species: species.iter().map(|&s| u32::from(s)).collect(),
+            diameters: diameters.to_vec(),
+            meta: meta.clone(),
+        };
+        let for_publisher = Arc::clone(&shared);
+        let publisher = std::thread::Builder::new()
+            .name("granrot-live-publish".into())
+            .spawn(move || publish(rx, for_publisher, enc))
+            .map_err(live_error)?;
+        Ok(LiveServer {
+            runtime,
+            handle,
+            shared,
+            publisher,
+            addr,
+            feed: Some((tx, options.every)),
+            _context: ctx,
+        })
+    }
+
+    /// [`LiveServer::start`] for a run of `cfg` whose engine is `e` (set up, not yet run).
+    pub fn for_run<R: Real>(
+        options: &LiveOptions,
+        cfg: &crate::RunConfig,
+        e: &Engine<R>,
+    ) -> Result<LiveServer, SimError> {
+        if !(options.every.is_finite() && options.every > 0.0) {
+            return Err(live_error(format!(
+                "--live-every {} is not a positive number of turns",
+                options.every
+            )));
+        }
+        let meta = record::metadata(cfg, e.len());
+        let toml = toml::to_string(cfg).map_err(live_error)?;
+        Self::start(options, &meta, &toml, e.species(), e.diameters())
+    }
+
+    /// The address served (with the port chosen when 0 was asked for).
+    pub fn addr(&self) -> SocketAddr {
+        self.addr
+    }
+
+    /// The URL to open in Foxglove (*Open connection -> Foxglove WebSocket*).
+    pub fn url(&self) -> String {
+        format!("ws://{}", self.addr)
+    }
+
+    /// The engine's side: the [`Observer`] to hand to the run loop (once; `None` after).
+    pub fn feed(&mut self) -> Option<Feed> {
+        self.feed.take().map(|(tx, every)| Feed {
+            tx,
+            shared: Arc::clone(&self.shared),
+            every,
+            dropped: Counts::default(),
+        })
+    }
+
+    /// Waits until a viewer has subscribed to its topics (none new for 0.3 s), or until
+    /// `stop` is set; returns whether a viewer came.
+    pub fn wait_for_viewer(&self, stop: &AtomicBool) -> bool {
+        let s = &self.shared;
+        loop {
+            if stop.load(Ordering::Relaxed) {
+                return false;
+            }
+            let last = Duration::from_millis(s.last_subscription_ms.load(Ordering::Relaxed));
+            if s.subscriptions.load(Ordering::Relaxed) > 0 && s.start.elapsed() > last + SETTLE {
+                return true;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// Ends the view after the run: the publisher sends what is queued, then the server
+    /// stops, closing every connection within [`STOP_WAIT`] or cutting it off.
+    pub fn finish(self, feed: Option<Feed>) -> LiveReport {
+        let dropped = feed.map(|f| f.dropped).unwrap_or_default();
+        let LiveServer {
+            runtime,
+            handle,
+            shared,
+            publisher,
+            feed: unused,
+            ..
+        } = self;
+        drop(unused);
+        // The publisher ends once every sender is gone; it never waits on a viewer.
+        let published = publisher.join().unwrap_or_default();
+        let connected_at_end = handle.client_count();
+        let stopping = handle.stop();
+        let closed_cleanly = runtime
+            .block_on(async { tokio::time::timeout(STOP_WAIT, stopping.wait()).await })
+            .is_ok();
+        runtime.shutdown_timeout(Duration::from_millis(500));
+        LiveReport {
+            published,
+            dropped,
+            viewers: shared.connects.load(Ordering::Relaxed),
+            connected_at_end,
+            closed_cleanly,
+        }
+    }
+}

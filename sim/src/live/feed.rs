@@ -1,0 +1,203 @@
+//! The live view's two ends of the queue: [`Feed`], the [`Observer`] on the engine thread
+//! that copies what a watched topic needs and offers it without waiting, and [`publish`],
+//! the thread that encodes it and hands it to the server.
+
+use super::{Counts, Shared, Topic, at};
+use crate::engine::{Diagnostics, Engine};
+use crate::error::SimError;
+use crate::real::Real;
+use crate::record;
+use crate::run::Observer;
+use crate::slices::SliceVolumes;
+use prost::Message;
+use schemas::{RunMetadata, pb};
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, SyncSender, TrySendError};
+
+/// A message on its way from the engine thread to the publisher.
+pub(super) enum Item {
+    Frame {
+        step: u64,
+        time: f64,
+        turn: f64,
+        xyz: Vec<f64>,
+    },
+    Slices(pb::SliceConcentrations),
+    Diagnostics(pb::Diagnostics),
+    Scene {
+        time: f64,
+        xyz: Vec<f64>,
+    },
+    Cloud {
+        time: f64,
+        xyz: Vec<f64>,
+    },
+}
+
+impl Item {
+    fn topic(&self) -> Topic {
+        match self {
+            Item::Frame { .. } => Topic::Frame,
+            Item::Slices(_) => Topic::Slices,
+            Item::Diagnostics(_) => Topic::Diagnostics,
+            Item::Scene { .. } => Topic::Scene,
+            Item::Cloud { .. } => Topic::Cloud,
+        }
+    }
+}
+
+/// What the publisher needs to encode messages beyond what the engine hands it.
+pub(super) struct Encoder {
+    pub(super) species: Vec<u32>,
+    pub(super) diameters: Vec<f64>,
+    pub(super) meta: RunMetadata,
+}
+
+impl Encoder {
+    /// The message's log time (simulated time, as in the file) and bytes.
+    fn encode(&self, item: Item) -> Result<(u64, Vec<u8>), schemas::Error> {
+        let ns = schemas::time_to_ns;
+        Ok(match item {
+            Item::Frame {
+                step,
+                time,
+                turn,
+                xyz,
+            } => {
+                let p = self.meta.frame_precision;
+                let periodic = schemas::writer::periodic_y(&self.meta);
+                let f = schemas::codec::encode_positions(&xyz, p, periodic)?;
+                let msg = pb::ParticleFrame {
+                    step,
+                    time,
+                    turn,
+                    precision: p,
+                    count: f.count,
+                    codec: pb::FrameCodec::Key as i32,
+                    reference_step: step,
+                    data: f.data,
+                };
+                (ns(time), msg.encode_to_vec())
+            }
+            Item::Slices(m) => (ns(m.time), m.encode_to_vec()),
+            Item::Diagnostics(m) => (ns(m.time), m.encode_to_vec()),
+            Item::Scene { time, xyz } => {
+                let u = schemas::writer::scene_update(
+                    time,
+                    &self.species,
+                    &self.diameters,
+                    &xyz,
+                    &self.meta,
+                );
+                (ns(time), u.encode_to_vec())
+            }
+            Item::Cloud { time, xyz } => {
+                let c = schemas::cloud::point_cloud(time, &self.species, &xyz);
+                (ns(time), c.encode_to_vec())
+            }
+        })
+    }
+}
+
+/// The publisher thread: encodes what the engine queued and hands it to the server until
+/// the engine's side of the queue is dropped; returns the messages published per topic.
+pub(super) fn publish(rx: Receiver<Item>, shared: Arc<Shared>, enc: Encoder) -> Counts {
+    let mut published = Counts::default();
+    while let Ok(item) = rx.recv() {
+        let t = item.topic();
+        // Encoding cannot fail on the engine's own arrays; a message that did is skipped
+        // rather than stopping the view.
+        let Ok((log_time, bytes)) = enc.encode(item) else {
+            continue;
+        };
+        if t == Topic::Scene {
+            shared.latch(t, log_time, bytes.clone().into());
+        }
+        if shared.wanted(t) {
+            shared.channels[t as usize].log_with_meta(&bytes, at(log_time));
+            published[t as usize] += 1;
+        }
+    }
+    published
+}
+
+/// The engine thread's side of the live view: copies what a subscribed topic needs and
+/// offers it to the publisher without ever waiting (see the module docs).
+pub struct Feed {
+    pub(super) tx: SyncSender<Item>,
+    pub(super) shared: Arc<Shared>,
+    pub(super) every: f64,
+    pub(super) dropped: Counts,
+}
+
+impl Feed {
+    fn offer(&mut self, item: Item) {
+        let t = item.topic();
+        match self.tx.try_send(item) {
+            Ok(()) => {}
+            Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) => {
+                self.dropped[t as usize] += 1;
+            }
+        }
+    }
+}
+
+impl<R: Real> Observer<R> for Feed {
+    fn frame(&mut self, e: &Engine<R>) -> Result<(), SimError> {
+        if self.shared.wanted(Topic::Frame) {
+            self.offer(Item::Frame {
+                step: e.step_count(),
+                time: e.time(),
+                turn: e.turn(),
+                xyz: e.positions_xyz(),
+            });
+        }
+        Ok(())
+    }
+
+    fn slices(&mut self, e: &Engine<R>, v: &SliceVolumes) -> Result<(), SimError> {
+        if self.shared.wanted(Topic::Slices) {
+            self.offer(Item::Slices(record::slices_message(e, v)));
+        }
+        Ok(())
+    }
+
+    fn diagnostics(
+        &mut self,
+        e: &Engine<R>,
+        d: &Diagnostics,
+        rate: f64,
+        wall: f64,
+    ) -> Result<(), SimError> {
+        if self.shared.wanted(Topic::Diagnostics) {
+            self.offer(Item::Diagnostics(record::diagnostics_message(
+                e, d, rate, wall,
+            )));
+        }
+        Ok(())
+    }
+
+    /// Always, also unwatched: the latest scene is what a late viewer of `/scene` gets at
+    /// once (the drum's cylinder with it), and scenes are rare (every 10 turns by default).
+    fn scene(&mut self, e: &Engine<R>) -> Result<(), SimError> {
+        self.offer(Item::Scene {
+            time: e.time(),
+            xyz: e.positions_xyz(),
+        });
+        Ok(())
+    }
+
+    fn live_every(&self) -> f64 {
+        self.every
+    }
+
+    fn live(&mut self, e: &Engine<R>) -> Result<(), SimError> {
+        if self.shared.wanted(Topic::Cloud) {
+            self.offer(Item::Cloud {
+                time: e.time(),
+                xyz: e.positions_xyz(),
+            });
+        }
+        Ok(())
+    }
+}
