@@ -1,0 +1,368 @@
+//! `granrot-sim --live` against real viewers: `tests/live/client.mjs`, the npm
+//! `@foxglove/ws-protocol` client (the protocol library of Foxglove's app) decoding every
+//! message with protobufjs from the schemas the server advertises. A viewer there from the
+//! start gets every message the file has (grain counts, slice lengths, turns in order); one
+//! that comes late still gets the run's description, the particles and the drum at once; one
+//! that leaves, or stops reading, neither stops nor holds the run; and the file of a run with
+//! `--live` is the file of the same run without it, checkpoints byte for byte.
+//!
+//! Needs Node and `npm ci --prefix tests/live` (.ci/run does both). Without them the tests
+//! fail with the reason when `CI` or `GRANROT_REQUIRE_NODE` (.ci/run sets it) is set, and
+//! otherwise say why they are skipped.
+
+use granrot_e2e::{SMALL_DRUM, bin, root, same_run, scratch};
+use schemas::reader::RunReader;
+use schemas::topics;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+/// Why the Node client cannot run here, if it cannot.
+fn node_unavailable() -> Option<String> {
+    match Command::new("node").arg("--version").output() {
+        Ok(o) if o.status.success() => {}
+        Ok(o) => return Some(format!("node --version failed: {}", o.status)),
+        Err(e) => {
+            return Some(format!(
+                "node cannot be run ({e}); install Node 20 or later"
+            ));
+        }
+    }
+    let module = root().join("tests/live/node_modules/@foxglove/ws-protocol");
+    if !module.exists() {
+        return Some(format!(
+            "{} is missing; run `npm ci --prefix tests/live`",
+            module.display()
+        ));
+    }
+    None
+}
+
+fn required() -> Option<&'static str> {
+    ["CI", "GRANROT_REQUIRE_NODE"]
+        .into_iter()
+        .find(|k| std::env::var_os(k).is_some_and(|v| !v.is_empty() && v != "false" && v != "0"))
+}
+
+/// True when the test may go on; panics when Node is missing and `CI` or
+/// `GRANROT_REQUIRE_NODE` is set.
+fn need_node() -> bool {
+    match node_unavailable() {
+        None => true,
+        Some(why) if required().is_some() => panic!(
+            "{} is set but the live viewer cannot run: {why}",
+            required().unwrap_or_default()
+        ),
+        Some(why) => {
+            eprintln!("SKIPPED: the live-view test needs Node: {why}");
+            false
+        }
+    }
+}
+
+/// A port nobody listens on now (the kernel's choice; free until the simulator takes it).
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .expect("a free port")
+        .port()
+}
+
+/// The small drum with its progress shown: the live summary is on stderr.
+fn drum(extra: &[&str]) -> Vec<String> {
+    SMALL_DRUM
+        .iter()
+        .filter(|a| **a != "-q")
+        .chain(extra)
+        .map(|s| s.to_string())
+        .collect()
+}
+
+fn spawn_sim(args: &[String]) -> Child {
+    Command::new(bin("granrot-sim"))
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn granrot-sim")
+}
+
+fn spawn_client(port: u16, extra: &[&str]) -> Child {
+    Command::new("node")
+        .arg(root().join("tests/live/client.mjs"))
+        .args([
+            "--url",
+            &format!("ws://127.0.0.1:{port}"),
+            "--timeout",
+            "60",
+        ])
+        .args(extra)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn node")
+}
+
+/// Waits for `child` at most `within`, killing it past that (a hung process fails the test
+/// instead of hanging it).
+fn finish(mut child: Child, within: Duration, what: &str) -> Output {
+    let start = Instant::now();
+    while child.try_wait().expect("wait").is_none() {
+        if start.elapsed() > within {
+            let _ = child.kill();
+            let o = child.wait_with_output().expect("output");
+            panic!(
+                "{what} did not end within {within:?}; stderr:\n{}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.wait_with_output().expect("output")
+}
+
+fn err(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// The client's JSON summary; its checks (grain counts, slice lengths, turn order) passed.
+fn summary(o: &Output) -> Value {
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {
+        panic!(
+            "client printed no summary ({e}): {}{}",
+            String::from_utf8_lossy(&o.stdout),
+            err(o)
+        )
+    });
+    assert!(o.status.success(), "client failed: {v:#}\n{}", err(o));
+    assert_eq!(v["errors"], serde_json::json!([]), "{v:#}");
+    v
+}
+
+fn count(v: &Value, topic: &str) -> u64 {
+    v["topics"][topic]["count"].as_u64().unwrap_or(0)
+}
+
+/// The simulator's closing `live:` line.
+fn live_line(o: &Output) -> String {
+    err(o)
+        .lines()
+        .find(|l| l.starts_with("granrot-sim: live: "))
+        .unwrap_or_else(|| panic!("no live summary in:\n{}", err(o)))
+        .to_owned()
+}
+
+fn out(dir: &Path, name: &str) -> PathBuf {
+    dir.join(name)
+}
+
+#[test]
+fn a_viewer_from_the_start_gets_every_message_the_file_has() {
+    if !need_node() {
+        return;
+    }
+    let d = scratch("live-from-start");
+    let (live_file, plain_file) = (out(&d, "live.mcap"), out(&d, "plain.mcap"));
+    let common = [
+        "--turns",
+        "1.5",
+        "--frame-every",
+        "0.25",
+        "--scene-every",
+        "0.5",
+        "--checkpoint-every",
+        "0.5",
+    ];
+    let port = free_port();
+    let addr = format!("127.0.0.1:{port}");
+    let mut args = drum(&common);
+    args.extend(["--live", &addr, "--live-wait", "-o"].map(String::from));
+    args.push(live_file.display().to_string());
+    let sim = spawn_sim(&args);
+    let client = spawn_client(port, &[]);
+    let sim = finish(sim, Duration::from_secs(60), "granrot-sim --live");
+    assert!(sim.status.success(), "{}", err(&sim));
+    let v = summary(&finish(client, Duration::from_secs(30), "the client"));
+    let line = live_line(&sim);
+    assert!(line.contains("dropped (queue full) 0 ="), "{line}");
+    assert!(line.contains("1 viewers (1 still connected"), "{line}");
+    assert_eq!(v["reason"], "server closed", "{v:#}");
+
+    let r = RunReader::open(&live_file).unwrap();
+    assert!(r.is_complete());
+    let n = r.metadata().n_particles;
+    assert_eq!(v["n_particles"], n);
+    assert_eq!(v["topics"][topics::POINT_CLOUD]["grains"], n);
+    assert_eq!(v["slices"], 12);
+    let mut served = LIVE_TOPICS.to_vec();
+    served.sort();
+    assert_eq!(v["advertised"], serde_json::json!(served));
+    // Everything the file has but the checkpoints, message for message.
+    let counts = r.message_counts();
+    for (topic, &c) in counts {
+        if topic != topics::CHECKPOINT {
+            assert_eq!(count(&v, topic), c, "{topic}: {v:#}");
+        }
+    }
+    // Clouds on their own schedule, every 0.1 turn from turn 0 and the final state: the
+    // slices' schedule here.
+    assert_eq!(count(&v, topics::POINT_CLOUD), counts[topics::SLICES]);
+    assert_eq!(count(&v, RUN), 1);
+    let last = r.last_checkpoint().unwrap().unwrap();
+    for t in [topics::SLICES, topics::DIAGNOSTICS, topics::FRAME] {
+        assert_eq!(v["topics"][t]["first_turn"], 0.0);
+        assert_eq!(v["topics"][t]["last_turn"], last.turn, "{t}");
+    }
+
+    // The same run without --live writes the same file: every deterministic message, the
+    // same topics and counts, the checkpoints byte for byte.
+    let mut args = drum(&common);
+    args.extend(["-q", "-o"].map(String::from));
+    args.push(plain_file.display().to_string());
+    let plain = finish(spawn_sim(&args), Duration::from_secs(60), "granrot-sim");
+    assert!(plain.status.success(), "{}", err(&plain));
+    same_run(&live_file, &plain_file).unwrap();
+    let p = RunReader::open(&plain_file).unwrap();
+    assert_eq!(r.message_counts(), p.message_counts());
+    let raw = |r: &RunReader| -> Vec<Vec<u8>> {
+        r.raw_messages(topics::CHECKPOINT, 0, u64::MAX)
+            .map(|m| m.unwrap().data)
+            .collect()
+    };
+    assert_eq!(raw(&r).len(), 3);
+    assert_eq!(raw(&r), raw(&p));
+}
+
+/// The run's description, served live only.
+const RUN: &str = "/granrot/run";
+
+/// Every topic `--live` serves: the file's but the checkpoints, and the description.
+const LIVE_TOPICS: [&str; 7] = [
+    RUN,
+    topics::PARTICLES,
+    topics::FRAME,
+    topics::SLICES,
+    topics::DIAGNOSTICS,
+    topics::SCENE,
+    topics::POINT_CLOUD,
+];
+
+#[test]
+fn a_late_viewer_gets_the_run_particles_and_drum_at_once() {
+    if !need_node() {
+        return;
+    }
+    let d = scratch("live-late");
+    let f = out(&d, "run.mcap");
+    let port = free_port();
+    let addr = format!("127.0.0.1:{port}");
+    // Long enough that the viewer arrives mid-run; /scene is written at the start only.
+    let mut args = drum(&["--turns", "8", "--live", &addr, "-o"]);
+    args.push(f.display().to_string());
+    let sim = spawn_sim(&args);
+    std::thread::sleep(Duration::from_millis(1500));
+    let client = spawn_client(port, &[]);
+    let sim = finish(sim, Duration::from_secs(120), "granrot-sim --live");
+    assert!(sim.status.success(), "{}", err(&sim));
+    let v = summary(&finish(client, Duration::from_secs(30), "the client"));
+    assert_eq!(v["reason"], "server closed", "{v:#}");
+    let r = RunReader::open(&f).unwrap();
+    assert!(r.is_complete());
+    // Sent on subscription: the description, the particles, the scene of turn 0.
+    assert_eq!(count(&v, RUN), 1, "{v:#}");
+    assert_eq!(count(&v, topics::PARTICLES), 1, "{v:#}");
+    assert_eq!(count(&v, topics::SCENE), 1, "{v:#}");
+    assert_eq!(r.message_counts()[topics::SCENE], 1);
+    assert_eq!(v["n_particles"], r.metadata().n_particles);
+    // It came in mid-run and saw the rest to the end.
+    let clouds = &v["topics"][topics::POINT_CLOUD];
+    let end = r.last_checkpoint().unwrap().unwrap().time;
+    assert!(clouds["first_time"].as_f64().unwrap() > 0.0, "{v:#}");
+    assert!(
+        (clouds["last_time"].as_f64().unwrap() - end).abs() < 1e-6,
+        "{v:#}"
+    );
+    assert!(count(&v, topics::SLICES) < r.message_counts()[topics::SLICES]);
+}
+
+#[test]
+fn a_viewer_that_leaves_or_stops_reading_neither_stops_nor_holds_the_run() {
+    if !need_node() {
+        return;
+    }
+    let d = scratch("live-leave");
+    let f = out(&d, "run.mcap");
+    let port = free_port();
+    let addr = format!("127.0.0.1:{port}");
+    // Clouds every ~5 steps, so that a viewer that stops reading fills its socket and
+    // the server's backlog for it.
+    let mut args = drum(&[
+        "--turns",
+        "3",
+        "--live",
+        &addr,
+        "--live-every",
+        "0.002",
+        "--live-wait",
+        "-o",
+    ]);
+    args.push(f.display().to_string());
+    let sim = spawn_sim(&args);
+    let leaver = spawn_client(port, &["--leave-after", "3"]);
+    let stuck = spawn_client(port, &["--stall", "600", "--topics", "/particles"]);
+    let left = summary(&finish(
+        leaver,
+        Duration::from_secs(30),
+        "the leaving client",
+    ));
+    assert_eq!(left["reason"], "left");
+    assert_eq!(count(&left, topics::POINT_CLOUD), 3);
+    // A viewer that comes after one has left is served as well.
+    std::thread::sleep(Duration::from_millis(200));
+    let next = spawn_client(port, &["--topics", "/granrot/run,/particles"]);
+    let sim = finish(sim, Duration::from_secs(60), "granrot-sim --live");
+    assert!(sim.status.success(), "{}", err(&sim));
+    let line = live_line(&sim);
+    // The stuck viewer is still connected at the end; the run ended all the same, its
+    // server stopped and the process exited.
+    assert!(line.contains("3 viewers"), "{line}");
+    assert!(line.contains("still connected"), "{line}");
+    let next = summary(&finish(next, Duration::from_secs(30), "the next client"));
+    assert_eq!(next["reason"], "server closed", "{next:#}");
+    assert!(count(&next, topics::POINT_CLOUD) > 0, "{next:#}");
+    let mut stuck = stuck;
+    let _ = stuck.kill();
+    let _ = stuck.wait();
+    let r = RunReader::open(&f).unwrap();
+    assert!(r.is_complete());
+    assert_eq!(r.metadata().n_particles, next["n_particles"]);
+}
+
+#[test]
+fn a_taken_address_is_refused_in_one_line_before_anything_is_written() {
+    let d = scratch("live-taken");
+    let f = out(&d, "run.mcap");
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = taken.local_addr().unwrap().to_string();
+    let mut args = drum(&["--turns", "0.1", "--live", &addr, "-o"]);
+    args.push(f.display().to_string());
+    let o = finish(spawn_sim(&args), Duration::from_secs(60), "granrot-sim");
+    assert_eq!(o.status.code(), Some(2), "{}", err(&o));
+    let line = err(&o)
+        .lines()
+        .find(|l| l.contains("error"))
+        .unwrap()
+        .to_owned();
+    assert!(line.contains(&addr) && line.contains("in use"), "{line}");
+    assert!(!f.exists(), "a refused run left {}", f.display());
+    let o = finish(
+        spawn_sim(&drum(&["--live", "nowhere"])),
+        Duration::from_secs(30),
+        "granrot-sim",
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", err(&o));
+    assert!(err(&o).contains("HOST:PORT"), "{}", err(&o));
+}
