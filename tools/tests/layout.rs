@@ -3,7 +3,13 @@
 //! `foxglovePanelTitle`, plots against `.turn`, three slices inside the run's axis, and only
 //! message paths that name fields of the granrot schemas (the FileDescriptorSet compiled from
 //! `schemas/proto/granrot/v1`, the one written into every file); `examples/foxglove-layout.json`
-//! is the layout of preset A as generated.
+//! is the layout of preset A as generated. On a real run of granrot-sim, the layout that
+//! `granrot-info --foxglove-layout` writes names only topics the file has and fields of the
+//! schema records the file itself carries (what Foxglove decodes with), the 3D panel shows
+//! topics of the file with the schema it expects, and colours the cloud by a field its
+//! messages have.
+
+mod common;
 
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -95,7 +101,30 @@ fn check_path(path: &str, slices: usize) {
     }
 }
 
+/// Every split of a layout tree is what Foxglove's mosaic reads: `first` and `second`
+/// (each a panel id or a split), a `direction` of `row` or `column` and a
+/// `splitPercentage` strictly between 0 and 100.
+fn check_tree(node: &Value) {
+    match node {
+        Value::String(id) => assert!(id.contains('!'), "panel id {id} without its type"),
+        Value::Object(split) => {
+            let keys: BTreeSet<_> = split.keys().map(String::as_str).collect();
+            assert_eq!(
+                keys,
+                BTreeSet::from(["first", "second", "direction", "splitPercentage"])
+            );
+            assert!(["row", "column"].contains(&split["direction"].as_str().unwrap()));
+            let pct = split["splitPercentage"].as_f64().unwrap();
+            assert!(pct > 0.0 && pct < 100.0, "{pct}");
+            check_tree(&split["first"]);
+            check_tree(&split["second"]);
+        }
+        other => panic!("not a layout node: {other}"),
+    }
+}
+
 fn check_layout(l: &Value, m: &RunMetadata) {
+    check_tree(&l["layout"]);
     let config = l["configById"].as_object().unwrap();
     let ids = panel_ids(&l["layout"]);
     let placed: BTreeSet<_> = ids.iter().map(String::as_str).collect();
@@ -190,4 +219,122 @@ fn the_example_layout_is_preset_a_as_generated() {
     );
     let parsed: Value = serde_json::from_str(&example).unwrap();
     check_layout(&parsed, &metadata("A", 128.0, 16.0, 1.0));
+}
+
+/// Topic -> (schema name, message fields by name: (repeated, type)) from a run file's own
+/// schema and channel records.
+type FileSchemas = BTreeMap<String, (String, BTreeMap<String, (bool, Type)>)>;
+
+fn file_schemas(path: &std::path::Path) -> FileSchemas {
+    let bytes = std::fs::read(path).unwrap();
+    let summary = mcap::read::Summary::read(&bytes).unwrap().unwrap();
+    let mut out = BTreeMap::new();
+    for ch in summary.channels.values() {
+        let schema = ch.schema.as_ref().unwrap();
+        assert_eq!(schema.encoding, "protobuf", "{}", ch.topic);
+        let set = FileDescriptorSet::decode(&schema.data[..]).unwrap();
+        let mut fields = None;
+        for file in &set.file {
+            for msg in &file.message_type {
+                if format!("{}.{}", file.package(), msg.name()) == schema.name {
+                    fields = Some(
+                        msg.field
+                            .iter()
+                            .map(|f| {
+                                (
+                                    f.name().to_owned(),
+                                    (f.label() == Label::Repeated, f.r#type()),
+                                )
+                            })
+                            .collect(),
+                    );
+                }
+            }
+        }
+        let fields = fields.unwrap_or_else(|| {
+            panic!("{}: {} is not in its own descriptor set", ch.topic, schema.name)
+        });
+        out.insert(ch.topic.clone(), (schema.name.clone(), fields));
+    }
+    out
+}
+
+#[test]
+fn the_layout_of_a_real_run_names_its_topics_and_fields() {
+    let exe = std::env::current_exe().unwrap();
+    let sim = exe.parent().and_then(|d| d.parent()).unwrap().join("granrot-sim");
+    if !sim.exists() {
+        eprintln!("SKIP: {} is not built in this profile", sim.display());
+        return;
+    }
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("granrot-layout-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for clouds in [false, true] {
+        let run = dir.join(format!("run-{clouds}.mcap"));
+        let mut args: Vec<&str> = common::SMALL_DRUM.to_vec();
+        args.extend(["--turns", "0.2", "--threads", "1", "-q"]);
+        if clouds {
+            args.extend(["--point-cloud-every", "0.1"]);
+        }
+        let o = std::process::Command::new(&sim)
+            .args(&args)
+            .arg("-o")
+            .arg(&run)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let out = dir.join(format!("layout-{clouds}.json"));
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_granrot-info"))
+            .arg(&run)
+            .args(["--foxglove-layout", "-o"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let l: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+        let r = schemas::RunReader::open(&run).unwrap();
+        check_layout(&l, r.metadata());
+        let schemas = file_schemas(&run);
+        let slices = r.slices().next().unwrap().unwrap().small_fraction.len();
+        for path in message_paths(&l) {
+            let (topic, rest) = path.split_once('.').unwrap();
+            let (_, fields) = schemas
+                .get(topic)
+                .unwrap_or_else(|| panic!("{path}: the file has no topic {topic}"));
+            let (field, index) = match rest.split_once('[') {
+                Some((f, k)) => (f, Some(k.trim_end_matches(']').parse::<usize>().unwrap())),
+                None => (rest, None),
+            };
+            let &(repeated, kind) = fields
+                .get(field)
+                .unwrap_or_else(|| panic!("{path}: no field {field} in the file's schema"));
+            assert_eq!(repeated, index.is_some(), "{path}");
+            assert!(matches!(kind, Type::Double | Type::Float), "{path}: {kind:?}");
+            if let Some(k) = index {
+                assert!(k < slices, "{path}: the file's slices have {slices} values");
+            }
+        }
+        // The 3D panel: what it shows is in the file, with the schema the panel draws.
+        let view = l["configById"]["3D!granrot"]["topics"].as_object().unwrap();
+        for (topic, settings) in view {
+            let want = match topic.as_str() {
+                topics::SCENE => "foxglove.SceneUpdate",
+                topics::POINT_CLOUD => "foxglove.PointCloud",
+                other => panic!("3D panel shows {other}"),
+            };
+            match schemas.get(topic) {
+                Some((name, _)) => assert_eq!(name, want),
+                None => assert_eq!(settings["visible"], false, "{topic} shown, not in the file"),
+            }
+        }
+        assert_eq!(schemas.contains_key(topics::POINT_CLOUD), clouds);
+        if clouds {
+            let cloud = r.point_clouds().next().unwrap().unwrap();
+            let field = view[topics::POINT_CLOUD]["colorField"].as_str().unwrap();
+            assert!(cloud.fields.iter().any(|f| f.name == field), "{field}");
+            assert_eq!(view[topics::POINT_CLOUD]["visible"], true);
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }
