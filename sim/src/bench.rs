@@ -406,3 +406,45 @@ impl<R: Real> LawOverLanes<R> {
         acc.iter().flatten().fold(R::zero(), |a, &b| a + b)
     }
 }
+
+/// The table `granrot-sim bench` prints: one row per timing, the first column as wide as
+/// the longest scene name (`T@L1280+shuffled`).
+pub fn table(rows: &[BenchResult]) -> String {
+    use std::fmt::Write;
+    let mut out = String::new();
+    let w = rows.iter().map(|r| r.scene.len()).max().unwrap_or(0).max(5);
+    let _ = writeln!(
+        out,
+        "{:<w$} arith  N       threads  re-sort  Mpart-steps/s  ns/part-step  rebuilds/1k  contacts/p  neighbours/p  engine B/p  peak RSS B/p  trigger  pair pass",
+        "scene"
+    );
+    for r in rows {
+        let resort = match r.rearrange_every {
+            0 => "never".to_string(),
+            k => format!("/{k}"),
+        };
+        let pass = match r.pair_block {
+            0 => "sweeps".to_string(),
+            p => format!("blocks of {p}"),
+        };
+        let _ = writeln!(
+            out,
+            "{:<w$} {:<6} {:<7} {:>7} {:>8} {:>14.2} {:>13.1} {:>12.1} {:>11.2} {:>13.1} {:>11.0} {:>13.0}  {:<7}  {}",
+            r.scene,
+            r.arithmetic,
+            r.particles,
+            r.threads,
+            resort,
+            r.particle_steps_per_second / 1e6,
+            r.ns_per_particle_step,
+            r.rebuilds_per_1000_steps,
+            r.contacts_per_particle,
+            r.neighbors_per_particle,
+            r.engine_bytes_per_particle,
+            r.peak_rss_bytes_per_particle,
+            if r.local_trigger { "local" } else { "usual" },
+            pass
+        );
+    }
+    out
+}

@@ -75,6 +75,62 @@ fn parse_row(line: &str) -> Result<Preset, String> {
     })
 }
 
+/// Every preset with the particle count our filling rule gives, for `granrot-sim presets
+/// --json`.
+pub fn json() -> serde_json::Value {
+    let v: Vec<_> = all()
+        .into_iter()
+        .map(|p| {
+            let n = crate::init::particle_count(&p.config);
+            serde_json::json!({
+                "id": p.id, "length": p.config.length, "diameter": p.config.diameter,
+                "density": p.config.density, "big": p.config.big, "omega": p.config.omega,
+                "ends": p.config.ends, "init": p.config.init,
+                "gamma_bb": p.config.gamma_bb, "gamma_ss": p.config.gamma_ss,
+                "gamma_bw": p.config.gamma_bw, "gamma_sw": p.config.gamma_sw,
+                "turns": p.config.turns, "paper_n": p.paper_n, "n": n, "paper_bands": p.paper_bands,
+            })
+        })
+        .collect();
+    serde_json::Value::Array(v)
+}
+
+/// The table `granrot-sim presets` prints: Table I with our particle count beside the
+/// paper's.
+pub fn table() -> String {
+    use std::fmt::Write;
+    let mut out = String::from(
+        "id     L    D  rho     b  omega  ends      init        bb  ss  bw  sw    turns  paper N       N   diff  bands\n",
+    );
+    for p in all() {
+        let n = crate::init::particle_count(&p.config);
+        let c = &p.config;
+        let diff = 100.0 * (n as f64 - p.paper_n as f64) / p.paper_n as f64;
+        let _ = writeln!(
+            out,
+            "{:<3} {:>4} {:>4} {:>4} {:>5} {:>6}  {:<9} {:<10} {:>3} {:>3} {:>3} {:>3} {:>8} {:>8} {:>7} {:>5.1}%  {}",
+            p.id,
+            c.length,
+            c.diameter,
+            c.density,
+            c.big,
+            c.omega,
+            format!("{:?}", c.ends).to_lowercase(),
+            format!("{:?}", c.init).to_lowercase(),
+            c.gamma_bb,
+            c.gamma_ss,
+            c.gamma_bw,
+            c.gamma_sw,
+            c.turns,
+            p.paper_n,
+            n,
+            diff,
+            p.paper_bands
+        );
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
