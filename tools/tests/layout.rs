@@ -219,6 +219,21 @@ fn the_example_layout_is_preset_a_as_generated() {
     );
     let parsed: Value = serde_json::from_str(&example).unwrap();
     check_layout(&parsed, &metadata("A", 128.0, 16.0, 1.0));
+    // The layout for watching preset A live (`granrot-sim --live` always serves clouds):
+    // the same with /particles shown. GRANROT_BLESS=1 rewrites it.
+    let live = root.join("examples/foxglove-layout-live.json");
+    let generated = layout::layout_text(&metadata("A", 128.0, 16.0, 1.0), true).unwrap();
+    if std::env::var_os("GRANROT_BLESS").is_some() {
+        std::fs::write(&live, &generated).unwrap();
+    }
+    let example = std::fs::read_to_string(&live).unwrap();
+    assert_eq!(example, generated, "regenerate with GRANROT_BLESS=1");
+    let parsed: Value = serde_json::from_str(&example).unwrap();
+    check_layout(&parsed, &metadata("A", 128.0, 16.0, 1.0));
+    assert_eq!(
+        parsed["configById"]["3D!granrot"]["topics"][topics::POINT_CLOUD]["visible"],
+        true
+    );
 }
 
 /// Topic -> (schema name, message fields by name: (repeated, type)) from a run file's own
@@ -252,7 +267,10 @@ fn file_schemas(path: &std::path::Path) -> FileSchemas {
             }
         }
         let fields = fields.unwrap_or_else(|| {
-            panic!("{}: {} is not in its own descriptor set", ch.topic, schema.name)
+            panic!(
+                "{}: {} is not in its own descriptor set",
+                ch.topic, schema.name
+            )
         });
         out.insert(ch.topic.clone(), (schema.name.clone(), fields));
     }
@@ -262,7 +280,11 @@ fn file_schemas(path: &std::path::Path) -> FileSchemas {
 #[test]
 fn the_layout_of_a_real_run_names_its_topics_and_fields() {
     let exe = std::env::current_exe().unwrap();
-    let sim = exe.parent().and_then(|d| d.parent()).unwrap().join("granrot-sim");
+    let sim = exe
+        .parent()
+        .and_then(|d| d.parent())
+        .unwrap()
+        .join("granrot-sim");
     if !sim.exists() {
         eprintln!("SKIP: {} is not built in this profile", sim.display());
         return;
@@ -310,7 +332,10 @@ fn the_layout_of_a_real_run_names_its_topics_and_fields() {
                 .get(field)
                 .unwrap_or_else(|| panic!("{path}: no field {field} in the file's schema"));
             assert_eq!(repeated, index.is_some(), "{path}");
-            assert!(matches!(kind, Type::Double | Type::Float), "{path}: {kind:?}");
+            assert!(
+                matches!(kind, Type::Double | Type::Float),
+                "{path}: {kind:?}"
+            );
             if let Some(k) = index {
                 assert!(k < slices, "{path}: the file's slices have {slices} values");
             }
