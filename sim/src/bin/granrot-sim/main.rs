@@ -1,0 +1,579 @@
+//! `granrot-sim`: run a rotating-drum simulation (a Table I preset or any parameter set).
+
+mod cli;
+
+use anyhow::{Context, Result};
+use cli::{BenchArgs, Cli, Command, CompareArg, RunArgs, Trigger};
+use sim::engine::Engine;
+use sim::live::{self, LiveServer};
+use sim::params::{Arithmetic, RunConfig};
+use sim::progress::{Progress, hms};
+use sim::real::Real;
+use sim::record::{self, Recorder, ResumePoint};
+use sim::run::{self, Fanout, Observer};
+use sim::{SimError, init, presets};
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Exit codes: 0 done, 1 failed while running, 2 invalid input, 130 interrupted.
+enum Failure {
+    Input(anyhow::Error),
+    Run(anyhow::Error),
+}
+
+fn input<E: Into<anyhow::Error>>(e: E) -> Failure {
+    Failure::Input(e.into())
+}
+
+fn build_config(a: &RunArgs) -> Result<RunConfig, Failure> {
+    let mut cfg = match &a.preset {
+        Some(id) => {
+            presets::find(id)
+                .ok_or_else(|| {
+                    input(anyhow::anyhow!(
+                        "unknown preset `{id}`: use one of A-Y (see `granrot-sim presets`)"
+                    ))
+                })?
+                .config
+        }
+        None => RunConfig::default(),
+    };
+    if let Some(path) = &a.config {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read {}", path.display()))
+            .map_err(input)?;
+        cfg = RunConfig::merge_toml(&cfg, &text)
+            .map_err(|e| input(anyhow::anyhow!("{}: {e}", path.display())))?;
+    }
+    apply_overrides(cfg, a)
+}
+
+/// Lay the command-line flags over `cfg` and validate the result.
+fn apply_overrides(mut cfg: RunConfig, a: &RunArgs) -> Result<RunConfig, Failure> {
+    macro_rules! set {
+        ($($f:ident),*) => { $( if let Some(v) = a.$f.clone() { cfg.$f = v; } )* };
+    }
+    set!(
+        length, diameter, omega, ends, density, big, init, spread, init_speed, seed
+    );
+    set!(
+        gamma_bb, gamma_ss, gamma_bw, gamma_sw, gamma_n, gravity, kappa
+    );
+    set!(dt, turns, skin, threads, arithmetic, max_overlap);
+    macro_rules! rec {
+        ($($f:ident),*) => { $( if let Some(v) = a.$f { cfg.record.$f = v; } )* };
+    }
+    rec!(
+        frame_every,
+        slice_every,
+        diag_every,
+        checkpoint_every,
+        scene_every,
+        point_cloud_every,
+        precision,
+        slice_width
+    );
+    cfg.validate().map_err(input)?;
+    Ok(cfg)
+}
+
+fn bench(b: &BenchArgs) -> Result<(), Failure> {
+    use sim::bench;
+    let mut rows = Vec::new();
+    for id in &b.preset {
+        let mut cfg = if id.eq_ignore_ascii_case("small") {
+            RunConfig {
+                name: "small".into(),
+                length: 12.0,
+                diameter: 10.0,
+                ..RunConfig::default()
+            }
+        } else {
+            presets::find(id)
+                .ok_or_else(|| {
+                    input(anyhow::anyhow!(
+                        "unknown preset `{id}`: use one of A-Y or `small`"
+                    ))
+                })?
+                .config
+        };
+        if let Some(s) = b.skin {
+            cfg.skin = s;
+        }
+        if let Some(l) = b.length {
+            cfg.length = l;
+            cfg.name = format!("{}@L{l}", cfg.name);
+        }
+        if let Some(d) = b.diameter {
+            cfg.diameter = d;
+            cfg.name = format!("{}@D{d}", cfg.name);
+        }
+        cfg.validate().map_err(input)?;
+        if !b.json {
+            eprintln!(
+                "granrot-sim bench: settling {} ({} steps, not timed)...",
+                cfg.name, b.settle
+            );
+        }
+        let settled = match b.arithmetic {
+            Arithmetic::F64 => bench::settle::<f64>(&cfg, b.settle),
+            Arithmetic::F32 => bench::settle::<f32>(&cfg, b.settle),
+        }
+        .map_err(|e| Failure::Run(e.into()))?;
+        let settled = if b.shuffle {
+            let mut s = bench::shuffled(&settled, 1);
+            s.config.name = format!("{}+shuffled", s.config.name);
+            s
+        } else {
+            settled
+        };
+        if let Some(what) = b.compare {
+            let comparison = match what {
+                CompareArg::Trigger => bench::Comparison::Trigger,
+                CompareArg::PairBlock => bench::Comparison::PairBlock {
+                    block: b.pair_block.unwrap_or(8192).max(1),
+                },
+            };
+            for &t in &b.threads {
+                let c = match b.arithmetic {
+                    Arithmetic::F64 => {
+                        bench::compare::<f64>(&settled, t, comparison, b.pairs, b.segment)
+                    }
+                    Arithmetic::F32 => {
+                        bench::compare::<f32>(&settled, t, comparison, b.pairs, b.segment)
+                    }
+                }
+                .map_err(|e| Failure::Run(e.into()))?;
+                if b.json {
+                    println!(
+                        "{}",
+                        serde_json::to_string(&c).map_err(|e| Failure::Run(e.into()))?
+                    );
+                } else {
+                    println!("{c}");
+                }
+            }
+            continue;
+        }
+        let tuning = sim::engine::Tuning {
+            rearrange_every: b.rearrange_every,
+            pair_block: b.pair_block,
+            local_trigger: matches!(b.trigger, Trigger::Local),
+        };
+        for &t in &b.threads {
+            let mut runs: Vec<bench::BenchResult> = (0..b.repeat.max(1))
+                .map(|_| match b.arithmetic {
+                    Arithmetic::F64 => bench::measure::<f64>(&settled, t, b.steps, tuning),
+                    Arithmetic::F32 => bench::measure::<f32>(&settled, t, b.steps, tuning),
+                })
+                .collect::<Result<_, _>>()
+                .map_err(|e| Failure::Run(e.into()))?;
+            runs.sort_by(|x, y| x.wall_seconds.total_cmp(&y.wall_seconds));
+            let median = runs[runs.len() / 2].clone();
+            if !b.json {
+                eprintln!(
+                    "granrot-sim bench: {} on {} threads: {:.2} M particle-steps/s",
+                    median.scene,
+                    t,
+                    median.particle_steps_per_second / 1e6
+                );
+            }
+            rows.push(median);
+        }
+    }
+    if b.compare.is_some() {
+        return Ok(());
+    }
+    if b.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&rows).map_err(|e| Failure::Run(e.into()))?
+        );
+        return Ok(());
+    }
+    print!("{}", bench::table(&rows));
+    Ok(())
+}
+
+fn presets_table(json: bool) -> Result<()> {
+    if json {
+        println!("{}", serde_json::to_string_pretty(&presets::json())?);
+    } else {
+        print!("{}", presets::table());
+    }
+    Ok(())
+}
+
+fn run_typed<R: Real>(
+    a: &RunArgs,
+    cfg: &RunConfig,
+    signals: &Signals,
+    resume: Option<&ResumePoint>,
+) -> Result<bool, Failure> {
+    let stop = signals.stop.as_ref();
+    let classify = |e: SimError| match e {
+        SimError::Config(_) | SimError::Resume(_) => input(e),
+        other => Failure::Run(other.into()),
+    };
+    let mut engine = match resume {
+        Some(rp) => Engine::<R>::from_checkpoint(cfg, &rp.species, &rp.diameters, &rp.checkpoint),
+        None => Engine::<R>::new(cfg),
+    }
+    .map_err(classify)?;
+    let total = cfg.total_steps();
+    let n = engine.len();
+    if engine.step_count() >= total {
+        return Err(input(anyhow::anyhow!(
+            "the checkpoint is at turn {:.2}, already at or past --turns {}; pass a larger --turns",
+            engine.turn(),
+            cfg.turns
+        )));
+    }
+    if !a.quiet {
+        let threads = worker_threads(cfg.threads);
+        let remaining = (total - engine.step_count()) as f64 * n as f64;
+        eprintln!(
+            "granrot-sim: run {}: {} particles, L = {}, D = {}, {} ends, {} turns = {} steps of dt = {}, {} threads, {}",
+            cfg.name,
+            n,
+            cfg.length,
+            cfg.diameter,
+            format!("{:?}", cfg.ends).to_lowercase(),
+            cfg.turns,
+            total,
+            cfg.dt,
+            threads,
+            R::NAME
+        );
+        let to_go = (total - engine.step_count()) as f64 / cfg.steps_per_turn();
+        eprintln!(
+            "granrot-sim: {to_go:.2} turns to go, {remaining:.2e} particle-steps: about {} at {} M particle-steps/s per thread (--turns N for a shorter run)",
+            sim::run::estimated_time(remaining, threads),
+            sim::run::NOMINAL_SPEED_PER_CORE / 1e6
+        );
+    }
+    // Before the file: a taken address leaves nothing behind, and Ctrl-C while waiting for
+    // a viewer ends the process at once.
+    let mut live = match a.live {
+        Some(addr) => Some(start_live(a, addr, cfg, &engine, signals)?),
+        None => None,
+    };
+    // From here a signal stops the run at a step boundary with a complete file.
+    signals.setup.store(false, Ordering::SeqCst);
+    let mut recorder = match &a.output {
+        Some(path) => {
+            let lock = schemas::writer::lock_output(path).map_err(|e| match e {
+                schemas::Error::Locked { .. } => input(e),
+                other => Failure::Run(other.into()),
+            })?;
+            Some(
+                Recorder::create_locked(lock, cfg, n, resume.map(|rp| &rp.link))
+                    .map_err(|e| Failure::Run(e.into()))?,
+            )
+        }
+        None => None,
+    };
+    let mut progress = Progress::new(a.quiet, n, cfg.steps_per_turn(), engine.step_count(), total);
+    let mut feed = live.as_mut().and_then(LiveServer::feed);
+    let result = {
+        let mut all: Vec<&mut dyn Observer<R>> = Vec::new();
+        if let Some(r) = recorder.as_mut() {
+            all.push(r);
+        }
+        if let Some(f) = feed.as_mut() {
+            all.push(f);
+        }
+        all.push(&mut progress);
+        run::run(&mut engine, &cfg.record, total, &mut Fanout(all), stop)
+    };
+    progress.finish();
+    let report = live.map(|l| l.finish(feed));
+    // Close the file whatever happened, so what was written so far stays readable.
+    let (frames, frame_bytes) = recorder
+        .as_ref()
+        .map_or((0, 0), |r| (r.frames, r.frame_bytes));
+    let closed = recorder.map(Recorder::finish).transpose();
+    let outcome = result.map_err(|e| Failure::Run(e.into()))?;
+    closed.map_err(|e| Failure::Run(e.into()))?;
+    if !a.quiet {
+        eprintln!(
+            "granrot-sim: {} {} particles, {} steps ({:.2} turns) in {} wall, {:.2} M particle-steps/s, {} neighbour-list builds",
+            if outcome.interrupted {
+                "interrupted:"
+            } else {
+                "done:"
+            },
+            n,
+            outcome.steps,
+            outcome.steps as f64 / cfg.steps_per_turn(),
+            hms(outcome.wall_seconds),
+            outcome.particle_steps_per_second(n) / 1e6,
+            engine.rebuilds()
+        );
+        if let Some(r) = report {
+            eprintln!("granrot-sim: live: {}", r.summary());
+        }
+        if let (Some(path), true) = (&a.output, frames > 0) {
+            eprintln!(
+                "granrot-sim: wrote {} ({} frames, {:.2} bytes per particle per frame)",
+                path.display(),
+                frames,
+                frame_bytes as f64 / (frames as f64 * n as f64)
+            );
+        }
+    }
+    Ok(outcome.interrupted)
+}
+
+/// Starts the live view (exit 2 if its address is taken) and, with --live-wait, waits for
+/// a viewer.
+fn start_live<R: Real>(
+    a: &RunArgs,
+    addr: std::net::SocketAddr,
+    cfg: &RunConfig,
+    engine: &Engine<R>,
+    signals: &Signals,
+) -> Result<LiveServer, Failure> {
+    let options = live::LiveOptions {
+        addr,
+        every: a.live_every,
+    };
+    let server = LiveServer::for_run(&options, cfg, engine).map_err(input)?;
+    if !a.quiet {
+        eprintln!(
+            "granrot-sim: live at {} (Foxglove: Open connection -> Foxglove WebSocket)",
+            server.url()
+        );
+        if let Some(note) = live::exposure(server.addr()) {
+            eprintln!("granrot-sim: warning: {note}");
+        }
+    }
+    if a.live_wait {
+        if !a.quiet {
+            eprintln!("granrot-sim: waiting for a viewer (Ctrl-C to give up)");
+        }
+        // SIGINT ends the process here (the setup flag is still set); `stop` stays clear.
+        server.wait_for_viewer(&signals.stop);
+    }
+    Ok(server)
+}
+
+fn worker_threads(t: usize) -> usize {
+    if t == 0 {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    } else {
+        t
+    }
+}
+
+/// Lets a listing piped into `head` end quietly (the default action of SIGPIPE, which Rust
+/// ignores so that `println!` would panic). Only for the commands that print and exit: a
+/// simulation keeps running, and recording, whatever happens to its terminal.
+fn quiet_broken_pipe() {
+    // SAFETY: single-threaded at this point; resets one signal's disposition to the default.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
+/// Parses the command line, answering the hidden `--generate KIND` first: a shell
+/// completion script (bash, zsh, fish, elvish, powershell) or the man page (`man`), from the
+/// clap definition (the tools' `tools::cli::with_generate`; the model crate does not link
+/// the tools).
+fn parse_cli() -> Cli {
+    use clap::{CommandFactory, FromArgMatches};
+    let mut cmd = Cli::command().arg(
+        clap::Arg::new("generate")
+            .long("generate")
+            .value_name("KIND")
+            .value_parser(["bash", "zsh", "fish", "elvish", "powershell", "man"])
+            .exclusive(true)
+            .hide(true),
+    );
+    let m = cmd.get_matches_mut();
+    if let Some(kind) = m.get_one::<String>("generate") {
+        let mut out = std::io::stdout().lock();
+        let shell = match kind.as_str() {
+            "man" => {
+                let _ = clap_mangen::Man::new(cmd).render(&mut out);
+                std::process::exit(0);
+            }
+            "bash" => clap_complete::Shell::Bash,
+            "zsh" => clap_complete::Shell::Zsh,
+            "fish" => clap_complete::Shell::Fish,
+            "elvish" => clap_complete::Shell::Elvish,
+            _ => clap_complete::Shell::PowerShell,
+        };
+        clap_complete::generate(shell, &mut cmd, "granrot-sim", &mut out);
+        std::process::exit(0);
+    }
+    Cli::from_arg_matches(&m).unwrap_or_else(|e| e.format(&mut cmd).exit())
+}
+
+fn main() -> ExitCode {
+    let cli = parse_cli();
+    let r = match &cli.command {
+        Some(Command::Presets { json }) => {
+            quiet_broken_pipe();
+            presets_table(*json).map_err(Failure::Run).map(|_| false)
+        }
+        Some(Command::Bench(b)) => bench(b).map(|_| false),
+        None => real_main(&cli.run),
+    };
+    match r {
+        Ok(false) => ExitCode::SUCCESS,
+        Ok(true) => ExitCode::from(130),
+        Err(Failure::Input(e)) => {
+            eprintln!("granrot-sim: error: {e:#}");
+            ExitCode::from(2)
+        }
+        Err(Failure::Run(e)) => {
+            eprintln!("granrot-sim: error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// The physics of `a` and `b` agree (everything but length, threads and recording).
+fn same_physics(a: &RunConfig, b: &RunConfig) -> bool {
+    let strip = |c: &RunConfig| RunConfig {
+        turns: 0.0,
+        threads: 0,
+        record: Default::default(),
+        ..c.clone()
+    };
+    strip(a) == strip(b)
+}
+
+/// The run's signal flags. While `setup` is set (reading a resumed file, placing the
+/// lattice, first forces: nothing written yet), SIGINT or SIGTERM ends the process at once
+/// with status 130; after it, they set `stop`, which the run loop sees at the next step.
+struct Signals {
+    stop: Arc<AtomicBool>,
+    setup: Arc<AtomicBool>,
+}
+
+impl Signals {
+    fn install() -> Result<Signals, Failure> {
+        let s = Signals {
+            stop: Arc::new(AtomicBool::new(false)),
+            setup: Arc::new(AtomicBool::new(true)),
+        };
+        for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+            signal_hook::flag::register_conditional_shutdown(sig, 130, Arc::clone(&s.setup))
+                .map_err(|e| Failure::Run(e.into()))?;
+            signal_hook::flag::register(sig, Arc::clone(&s.stop))
+                .map_err(|e| Failure::Run(e.into()))?;
+        }
+        Ok(s)
+    }
+}
+
+/// Checks before any work that the output can be written and belongs to no other writer
+/// (without creating it: a refused or interrupted setup leaves nothing behind).
+fn check_output(path: &std::path::Path, resume: Option<&std::path::Path>) -> Result<(), Failure> {
+    if let Some(src) = resume
+        && schemas::writer::same_file(path, src)
+    {
+        return Err(input(anyhow::anyhow!(
+            "--output {} is the --resume file {} (by another path); write the continued run to a new file",
+            path.display(),
+            src.display()
+        )));
+    }
+    match std::fs::metadata(path) {
+        Ok(m) if m.is_dir() => {
+            return Err(input(anyhow::anyhow!(
+                "--output {} is a directory; give a file path",
+                path.display()
+            )));
+        }
+        Ok(_) => {
+            if schemas::writer::being_written(path) {
+                return Err(input(anyhow::anyhow!(
+                    "{}: another process is writing this file; wait for it to end or choose another output",
+                    path.display()
+                )));
+            }
+        }
+        Err(_) => {
+            let dir = match path.parent() {
+                Some(d) if !d.as_os_str().is_empty() => d,
+                _ => std::path::Path::new("."),
+            };
+            if let Err(e) = schemas::writer::probe_dir(dir) {
+                return Err(input(anyhow::anyhow!(
+                    "cannot write {} in folder {}: {e}",
+                    path.display(),
+                    dir.display()
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Refuses, from the parameters alone, a run expected to exceed `--max-particles`.
+fn check_size(cfg: &RunConfig, max: u64) -> Result<(), Failure> {
+    let expected = init::estimated_count(cfg);
+    if expected > max as f64 {
+        return Err(input(anyhow::anyhow!(
+            "this run would place about {:.0} particles (up to {:.0} MB of memory), more than --max-particles {max}; lower the length, diameter or density, or raise --max-particles",
+            expected,
+            expected * 1.8e3 / 1e6
+        )));
+    }
+    Ok(())
+}
+
+fn real_main(a: &RunArgs) -> Result<bool, Failure> {
+    let signals = Signals::install()?;
+    let (cfg, resume) = match &a.resume {
+        None => (build_config(a)?, None),
+        Some(path) => {
+            if a.preset.is_some() || a.config.is_some() {
+                return Err(input(anyhow::anyhow!(
+                    "--resume takes the run's parameters from the file; drop --preset/--config"
+                )));
+            }
+            if a.output.as_deref() == Some(path.as_path()) {
+                return Err(input(anyhow::anyhow!(
+                    "--output must differ from the --resume file"
+                )));
+            }
+            if let Some(out) = &a.output {
+                check_output(out, Some(path))?;
+            }
+            let rp = record::resume_point(path).map_err(input)?;
+            let cfg = apply_overrides(rp.config.clone(), a)?;
+            if !same_physics(&cfg, &rp.config) {
+                return Err(input(anyhow::anyhow!(
+                    "a resumed run keeps the file's physics; only --turns, --threads and recording settings may change"
+                )));
+            }
+            (cfg, Some(rp))
+        }
+    };
+    if a.print_config {
+        quiet_broken_pipe();
+        print!("{}", toml::to_string(&cfg).map_err(input)?);
+        return Ok(false);
+    }
+    if resume.is_none() {
+        check_size(&cfg, a.max_particles)?;
+    }
+    match &a.output {
+        Some(out) => check_output(out, a.resume.as_deref())?,
+        None if !a.quiet => eprintln!(
+            "granrot-sim: no --output given: nothing will be recorded (pass -o FILE.mcap to keep the run)"
+        ),
+        None => {}
+    }
+    match cfg.arithmetic {
+        Arithmetic::F64 => run_typed::<f64>(a, &cfg, &signals, resume.as_ref()),
+        Arithmetic::F32 => run_typed::<f32>(a, &cfg, &signals, resume.as_ref()),
+    }
+}
