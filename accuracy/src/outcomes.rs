@@ -1261,8 +1261,8 @@ pub fn write_report(out: &Path, opts: &OutcomeOptions) -> Result<Vec<PathBuf>> {
         ("table.md", markdown(opts, &records).into_bytes()),
         ("summary.json", json),
     ];
-    if let Some(img) = crate::outcome_chart::chart_of(opts, &ens) {
-        files.push(("outcomes.png", img.to_png()?));
+    if let Some(png) = crate::outcome_chart::chart_of(opts, &ens, tools::chart::Format::Png)? {
+        files.push(("outcomes.png", png));
     }
     let mut paths = Vec::new();
     for (name, bytes) in files {

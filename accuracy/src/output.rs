@@ -372,6 +372,8 @@ pub fn read_results(path: &Path) -> Result<Report> {
     })
 }
 
+const PNG: tools::chart::Format = tools::chart::Format::Png;
+
 /// Write every output of the study into `dir` (created if missing); returns the paths.
 pub fn write_all(rep: &Report, dir: &Path) -> Result<Vec<PathBuf>> {
     let json = serde_json::to_vec_pretty(rep).map_err(|e| AccuracyError::Write {
@@ -384,12 +386,12 @@ pub fn write_all(rep: &Report, dir: &Path) -> Result<Vec<PathBuf>> {
         ("table.md", markdown(rep).into_bytes()),
         (
             "accuracy-error-vs-cost.png",
-            charts::error_vs_cost(rep)?.to_png()?,
+            charts::error_vs_cost(rep, PNG)?,
         ),
-        ("accuracy-skin.png", charts::skin(rep).to_png()?),
-        ("accuracy-precision.png", charts::precision(rep).to_png()?),
-        ("accuracy-stability.png", charts::stability(rep).to_png()?),
-        ("accuracy-energy.png", charts::energy(rep).to_png()?),
+        ("accuracy-skin.png", charts::skin(rep, PNG)?),
+        ("accuracy-precision.png", charts::precision(rep, PNG)?),
+        ("accuracy-stability.png", charts::stability(rep, PNG)?),
+        ("accuracy-energy.png", charts::energy(rep, PNG)?),
     ];
     std::fs::create_dir_all(dir).map_err(|e| AccuracyError::Write {
         path: dir.display().to_string(),

@@ -23,7 +23,10 @@ use serde::Serialize;
 use sim::RunConfig;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use tools::raster::{Raster, Rgb};
+use tools::chart::plotters::prelude::*;
+use tools::chart::plotters::style::text_anchor::{HPos, VPos};
+use tools::chart::{self, Axis, Format};
+use tools::raster::Rgb;
 use tools::recording::Recording;
 use tools::tracking::{BandTracker, TrackerParams};
 
@@ -236,9 +239,8 @@ pub fn write(plan: &Plan, rows: &[Row], out: &Path, axes: Option<(&str, &str)>) 
         },
     };
     if let Some((x, y)) = pair {
-        let img = phase_diagram(plan, rows, &x, &y);
         let path = out.join(format!("phase-{x}-{y}.png"));
-        write_atomic(&path, &img.to_png()?)?;
+        write_atomic(&path, &phase_diagram(plan, rows, &x, &y, Format::Png)?)?;
         plots.push(path);
     }
     Ok(Written { csv, json, plots })
@@ -274,7 +276,7 @@ fn axis_values(plan: &Plan, key: &str) -> Vec<String> {
 
 const WHITE: Rgb = [255, 255, 255];
 const BLACK: Rgb = [0, 0, 0];
-const GREY: Rgb = [120, 120, 120];
+const GREY: Rgb = [110, 110, 110];
 const MIXED: Rgb = [190, 205, 225];
 const SEGREGATED: Rgb = [235, 140, 60];
 
@@ -283,12 +285,25 @@ fn blend(a: Rgb, b: Rgb, t: f64) -> Rgb {
     [0, 1, 2].map(|i| (a[i] as f64 + (b[i] as f64 - a[i] as f64) * t).round() as u8)
 }
 
-/// The phase diagram over `x` and `y`: one panel per combination of the other varied
-/// parameters; in each cell the colour is the fraction of the cell's complete runs that
-/// segregated (blue-grey none, orange all), the text is the band outcome ("4 -> 2", or
-/// "k/n seg." over several seeds) and a black frame with the run id marks a Table I run
-/// with the paper's outcome. Cells without a complete run are white with "not done".
-pub fn phase_diagram(plan: &Plan, rows: &[Row], x: &str, y: &str) -> Raster {
+/// Pixels of one cell of the phase diagram, and of a facet's margins.
+const CELL: (u32, u32) = (120, 70);
+const FACET_MARGIN: (u32, u32) = (
+    chart::PLOT_LEFT + chart::PLOT_RIGHT,
+    40 + chart::PLOT_TOP + chart::PLOT_BOTTOM,
+);
+
+/// The phase diagram over `x` and `y` in `format`: one panel per combination of the other
+/// varied parameters; in each cell the colour is the fraction of the cell's complete runs
+/// that segregated (blue-grey none, orange all), the text is the band outcome ("4 -> 2", or
+/// "k/n seg." over several seeds) and a black frame with the run id marks a Table I run with
+/// the paper's outcome. Cells without a complete run are white with "not done".
+pub fn phase_diagram(
+    plan: &Plan,
+    rows: &[Row],
+    x: &str,
+    y: &str,
+    format: Format,
+) -> Result<Vec<u8>> {
     let xs = axis_values(plan, x);
     let ys = axis_values(plan, y);
     let others: Vec<&str> = plan
@@ -311,150 +326,153 @@ pub fn phase_diagram(plan: &Plan, rows: &[Row], x: &str, y: &str) -> Raster {
     if facets.is_empty() {
         facets.push(BTreeMap::new());
     }
-    let (cw, ch) = (104i64, 56i64);
-    let (left, top, bottom, right) = (70i64, 40i64, 44i64, 16i64);
-    let pw = left + cw * xs.len() as i64 + right;
-    let ph = top + ch * ys.len() as i64 + bottom;
-    let cols = (facets.len() as f64).sqrt().ceil() as i64;
-    let nrows = (facets.len() as i64 + cols - 1) / cols;
-    let (header, footer) = (44i64, 40i64);
-    let title = format!(
-        "granrot sweep {}: band formation over {} and {}",
-        plan.name, x, y
-    );
-    let note = "framed: parameters of a Table I run (\"A: 8->6\" = the paper's bands there, on its own drum length)";
-    let width = (cols * pw)
-        .max(Raster::text_width(&title, 2) + 20)
-        .max(Raster::text_width(note, 1) + 20);
-    let height = header + nrows * ph + footer;
-    let mut img = Raster::new(width as usize, height as usize, WHITE);
-    img.text(10, 10, &title, 2, BLACK);
+    let cols = (facets.len() as f64).sqrt().ceil() as usize;
+    let nrows = facets.len().div_ceil(cols);
+    let pw = FACET_MARGIN.0 + CELL.0 * xs.len() as u32;
+    let ph = FACET_MARGIN.1 + CELL.1 * ys.len() as u32;
+    let (header, footer) = (62u32, 56u32);
+    let width = (cols as u32 * pw).max(900);
+    let height = header + nrows as u32 * ph + footer;
     let fixed_turns = plan.points.first().map_or(0.0, |p| p.turns);
-    img.text(
-        10,
-        30,
-        &format!(
-            "{} runs, {} turns each; colour = fraction of seeds with bands at the end",
-            plan.points.len(),
-            fixed_turns
-        ),
-        1,
-        GREY,
+    let title = format!(
+        "granrot sweep {}: band formation over {x} and {y}",
+        plan.name
     );
-    for (fi, facet) in facets.iter().enumerate() {
-        let ox = (fi as i64 % cols) * pw;
-        let oy = header + (fi as i64 / cols) * ph;
-        let ftitle = if facet.is_empty() {
-            String::new()
-        } else {
-            facet
+    let subtitle = format!(
+        "{} runs, {} turns each; colour = fraction of seeds with bands at the end",
+        plan.points.len(),
+        fixed_turns
+    );
+    Ok(chart::draw(format, (width, height), |root| {
+        let (head, rest) = root.split_vertically(header);
+        let below = chart::title(&head, &title)?;
+        below.draw(&Text::new(
+            subtitle.clone(),
+            (width as i32 / 2, 10),
+            chart::text_at(chart::TICK_SIZE, GREY, HPos::Center, VPos::Center),
+        ))?;
+        let (grid, foot) = rest.split_vertically(nrows as u32 * ph);
+        for (fi, facet) in facets.iter().enumerate() {
+            let (c, r) = ((fi % cols) as i32, (fi / cols) as i32);
+            let area = grid
+                .clone()
+                .shrink(((c as u32) * pw, (r as u32) * ph), (pw, ph));
+            let ftitle: String = facet
                 .iter()
-                .map(|(k, v)| format!("{k}={v}"))
+                .map(|(k, v)| format!("{k} = {v}"))
                 .collect::<Vec<_>>()
-                .join("  ")
-        };
-        img.text(ox + left, oy + 14, &ftitle, 1, BLACK);
-        for (iy, yv) in ys.iter().enumerate() {
-            // y grows upwards.
-            let cy = oy + top + ch * (ys.len() - 1 - iy) as i64;
-            let label = yv.to_string();
-            img.text(
-                ox + left - 8 - Raster::text_width(&label, 1),
-                cy + ch / 2 - 4,
-                &label,
-                1,
-                BLACK,
-            );
-            for (ix, xv) in xs.iter().enumerate() {
-                let cx = ox + left + cw * ix as i64;
-                let cell: Vec<&Row> = rows
-                    .iter()
-                    .filter(|r| {
-                        key_value(r, x) == *xv
-                            && key_value(r, y) == *yv
-                            && others
-                                .iter()
-                                .all(|k| facet.get(*k).is_some_and(|v| *v == key_value(r, k)))
-                    })
-                    .collect();
-                let done: Vec<&&Row> = cell.iter().filter(|r| r.segregated.is_some()).collect();
-                let seg = done.iter().filter(|r| r.segregated == Some(true)).count();
-                let (fill, text) = if done.is_empty() {
-                    (
-                        WHITE,
-                        if cell.is_empty() {
-                            String::new()
-                        } else {
-                            "not done".into()
-                        },
-                    )
-                } else if done.len() == 1 {
-                    (
-                        blend(MIXED, SEGREGATED, seg as f64),
-                        done[0].bands.clone().unwrap_or_default(),
-                    )
-                } else {
-                    (
-                        blend(MIXED, SEGREGATED, seg as f64 / done.len() as f64),
-                        format!("{seg}/{} seg.", done.len()),
-                    )
-                };
-                img.fill_rect(cx + 2, cy + 2, cw - 4, ch - 4, fill);
-                img.stroke_rect(cx + 2, cy + 2, cw - 4, ch - 4, GREY);
-                let tw = Raster::text_width(&text, 2);
-                let (ts, tw) = if tw <= cw - 8 {
-                    (2, tw)
-                } else {
-                    (1, Raster::text_width(&text, 1))
-                };
-                img.text(cx + (cw - tw) / 2, cy + 10, &text, ts, BLACK);
-                if let Some(t1) = cell.iter().find_map(|r| r.table1.clone()) {
-                    img.stroke_rect(cx + 2, cy + 2, cw - 4, ch - 4, BLACK);
-                    img.stroke_rect(cx + 3, cy + 3, cw - 6, ch - 6, BLACK);
-                    let paper = cell
+                .join(", ");
+            let (top, area) = area.split_vertically(40);
+            top.draw(&Text::new(
+                ftitle,
+                (chart::PLOT_LEFT as i32, 20),
+                chart::text_at(chart::LABEL_SIZE, BLACK, HPos::Left, VPos::Center),
+            ))?;
+            let xa = Axis::categories(x, xs.clone());
+            let ya = Axis::categories(y, ys.clone());
+            let nx = xs.len().max(1) as f64;
+            let ny = ys.len().max(1) as f64;
+            let chart = chart::axes(
+                &area,
+                (&xa, (-0.5, nx - 0.5)),
+                (&ya, (-0.5, ny - 0.5)),
+                false,
+                None,
+            )?;
+            let plotting = chart.plotting_area();
+            let screen = plotting.use_screen_coord();
+            for (iy, yv) in ys.iter().enumerate() {
+                for (ix, xv) in xs.iter().enumerate() {
+                    let cell: Vec<&Row> = rows
                         .iter()
-                        .find_map(|r| r.table1_bands.clone())
-                        .unwrap_or_default();
-                    let mark = format!("{t1}: {paper}");
-                    let mw = Raster::text_width(&mark, 1);
-                    img.text(cx + (cw - mw) / 2, cy + ch - 18, &mark, 1, BLACK);
+                        .filter(|r| {
+                            key_value(r, x) == *xv
+                                && key_value(r, y) == *yv
+                                && others
+                                    .iter()
+                                    .all(|k| facet.get(*k).is_some_and(|v| *v == key_value(r, k)))
+                        })
+                        .collect();
+                    let done: Vec<&&Row> = cell.iter().filter(|r| r.segregated.is_some()).collect();
+                    let seg = done.iter().filter(|r| r.segregated == Some(true)).count();
+                    let (fill, text) = if done.is_empty() {
+                        (
+                            WHITE,
+                            if cell.is_empty() {
+                                String::new()
+                            } else {
+                                "not done".into()
+                            },
+                        )
+                    } else if done.len() == 1 {
+                        (
+                            blend(MIXED, SEGREGATED, seg as f64),
+                            done[0].bands.clone().unwrap_or_default(),
+                        )
+                    } else {
+                        (
+                            blend(MIXED, SEGREGATED, seg as f64 / done.len() as f64),
+                            format!("{seg}/{} seg.", done.len()),
+                        )
+                    };
+                    let (cx, cy) = (ix as f64, iy as f64);
+                    let a = plotting.map_coordinate(&(cx - 0.5, cy + 0.5));
+                    let b = plotting.map_coordinate(&(cx + 0.5, cy - 0.5));
+                    let (a, b) = ((a.0 + 3, a.1 + 3), (b.0 - 3, b.1 - 3));
+                    screen.draw(&Rectangle::new([a, b], chart::color(fill).filled()))?;
+                    let t1 = cell.iter().find_map(|r| r.table1.clone());
+                    let frame = if t1.is_some() {
+                        chart::color(BLACK).stroke_width(3)
+                    } else {
+                        chart::color(GREY).stroke_width(1)
+                    };
+                    screen.draw(&Rectangle::new([a, b], frame))?;
+                    let mid = ((a.0 + b.0) / 2, (a.1 + b.1) / 2);
+                    screen.draw(&Text::new(
+                        text,
+                        (mid.0, mid.1 - if t1.is_some() { 9 } else { 0 }),
+                        chart::text_at(chart::LABEL_SIZE, BLACK, HPos::Center, VPos::Center),
+                    ))?;
+                    if let Some(t1) = t1 {
+                        let paper = cell
+                            .iter()
+                            .find_map(|r| r.table1_bands.clone())
+                            .unwrap_or_default();
+                        screen.draw(&Text::new(
+                            format!("{t1}: {paper}"),
+                            (mid.0, mid.1 + 14),
+                            chart::text_at(chart::TICK_SIZE, BLACK, HPos::Center, VPos::Center),
+                        ))?;
+                    }
                 }
             }
         }
-        for (ix, xv) in xs.iter().enumerate() {
-            let cx = ox + left + cw * ix as i64;
-            let w = Raster::text_width(xv, 1);
-            img.text(
-                cx + (cw - w) / 2,
-                oy + top + ch * ys.len() as i64 + 6,
-                xv,
-                1,
-                BLACK,
-            );
+        let note = "framed: parameters of a Table I run (\"A: 8 -> 6\" = the paper's bands there, on its own drum length)";
+        let row = |k: i32| 14 + 22 * k;
+        foot.draw(&Text::new(
+            note,
+            (10, row(0)),
+            chart::text_at(chart::TICK_SIZE, GREY, HPos::Left, VPos::Center),
+        ))?;
+        let mut xk = 10;
+        for (label, c) in [("no bands", MIXED), ("bands at the end", SEGREGATED)] {
+            foot.draw(&Rectangle::new(
+                [(xk, row(1) - 7), (xk + 18, row(1) + 7)],
+                chart::color(c).filled(),
+            ))?;
+            foot.draw(&Text::new(
+                label,
+                (xk + 24, row(1)),
+                chart::text_at(chart::TICK_SIZE, GREY, HPos::Left, VPos::Center),
+            ))?;
+            xk += 24
+                + foot
+                    .estimate_text_size(label, &chart::text(chart::TICK_SIZE, GREY))?
+                    .0 as i32
+                + 24;
         }
-        let xt = x.to_string();
-        let w = Raster::text_width(&xt, 1);
-        img.text(
-            ox + left + (cw * xs.len() as i64 - w) / 2,
-            oy + top + ch * ys.len() as i64 + 22,
-            &xt,
-            1,
-            BLACK,
-        );
-        img.text_vertical(
-            ox + 8,
-            oy + top + (ch * ys.len() as i64 - Raster::text_width(y, 1)) / 2,
-            y,
-            1,
-            BLACK,
-        );
-    }
-    img.text(10, height - 26, note, 1, GREY);
-    img.fill_rect(10, height - 12, 10, 8, MIXED);
-    img.text(24, height - 12, "no bands", 1, GREY);
-    img.fill_rect(100, height - 12, 10, 8, SEGREGATED);
-    img.text(114, height - 12, "bands at the end", 1, GREY);
-    img
+        Ok(())
+    })?)
 }
 
 /// A one-line description of a row for the terminal.

@@ -25,10 +25,11 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 use sim::presets::{self, Preset};
-use tools::raster::Raster;
 use tools::recording::Recording;
 use tools::scene::AxialGrid;
-use tools::spacetime::{SpaceTimeAccumulator, SpaceTimeConfig, SpaceTimeStyle};
+use tools::spacetime::{
+    Marks, SpaceTimeAccumulator, SpaceTimeConfig, SpaceTimeMatrix, SpaceTimeStyle,
+};
 use tools::tracking::{BandSummary, BandTracker, TrackingReport};
 
 use crate::error::{CampaignError, Result};
@@ -268,7 +269,7 @@ pub fn analyse_run(
     let (first_turn, last_turn) = rec
         .turn_span()
         .ok_or_else(|| CampaignError::Invalid(format!("{} has no messages", first.display())))?;
-    let (report, image) = track_stream(
+    let (report, matrix) = track_stream(
         grid,
         (first_turn, last_turn),
         picture.map(|p| p.1),
@@ -277,8 +278,18 @@ pub fn analyse_run(
             Ok(())
         },
     )?;
-    if let (Some((path, _)), Some(image)) = (picture, image) {
-        tools::output::write_atomic(path, &image.to_png()?)?;
+    if let (Some((path, _)), Some(matrix)) = (picture, matrix) {
+        let style = SpaceTimeStyle {
+            axes: true,
+            title: format!(
+                "run {}: small-grain fraction, {}",
+                rec.metadata().name,
+                tools::chart::turn_span(matrix.from_turn, matrix.to_turn)
+            ),
+            ..SpaceTimeStyle::default()
+        };
+        let format = tools::chart::Format::of_path(path)?;
+        tools::output::write_atomic(path, &matrix.draw(format, &style, &Marks::default())?)?;
     }
     let mut wall = 0.0;
     for piece in rec.chain().pieces() {
@@ -299,14 +310,14 @@ pub fn analyse_run(
 
 /// Tracks bands over a slice history spanning `span` (first and last turn) that `feed`
 /// pushes snapshot by snapshot, with the band tracker's defaults for that span (as
-/// `granrot-bands` with no options); renders the space-time picture of `picture` columns ×
-/// rows (with axes) alongside when asked.
+/// `granrot-bands` with no options); accumulates the space-time matrix of `picture` columns ×
+/// rows alongside when asked.
 pub fn track_stream(
     grid: AxialGrid,
     span: (f64, f64),
     picture: Option<(usize, usize)>,
     feed: impl FnOnce(&mut dyn FnMut(f64, &[f64]) -> tools::Result<()>) -> Result<()>,
-) -> Result<(TrackingReport, Option<Raster>)> {
+) -> Result<(TrackingReport, Option<SpaceTimeMatrix>)> {
     let (first_turn, last_turn) = span;
     let params = tools::cli::TrackerArgs::default().params(last_turn - first_turn);
     let mut tracker = BandTracker::new(params, grid)?;
@@ -329,15 +340,7 @@ pub fn track_stream(
         Ok(())
     })?;
     let report = tracker.finish()?;
-    let image = picture_acc.map(|acc| {
-        acc.finish()
-            .render(&SpaceTimeStyle {
-                axes: true,
-                ..SpaceTimeStyle::default()
-            })
-            .image
-    });
-    Ok((report, image))
+    Ok((report, picture_acc.map(|acc| acc.finish())))
 }
 
 /// The Table I view of a tracking report.

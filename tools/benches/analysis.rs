@@ -130,11 +130,14 @@ fn main() {
         h.for_each(|t, c| acc.push(t, c).expect("push"));
         acc.finish()
     });
-    measure("spacetime render + PNG", || {
+    measure("spacetime chart with axes, PNG", || {
+        let style = tools::spacetime::SpaceTimeStyle {
+            axes: true,
+            title: "bench".into(),
+            ..Default::default()
+        };
         matrix
-            .render(&Default::default())
-            .image
-            .to_png()
+            .draw(tools::chart::Format::Png, &style, &Default::default())
             .expect("png")
             .len()
     });

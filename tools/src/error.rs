@@ -22,6 +22,9 @@ pub enum ToolsError {
     /// input or cannot be written, a parameter out of range. Tools exit with code 2.
     #[error("{0}")]
     Usage(String),
+    /// Drawing a chart failed (a font or backend error from plotters).
+    #[error("drawing the chart failed: {0}")]
+    Chart(String),
     /// PNG encoding failed.
     #[error("PNG encoding failed: {0}")]
     Png(#[from] png::EncodingError),

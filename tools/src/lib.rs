@@ -20,6 +20,7 @@
 //! small-particle diameters, times in turns of the cylinder.
 
 pub mod bands;
+pub mod chart;
 pub mod cli;
 pub mod colormap;
 pub mod error;
@@ -27,7 +28,6 @@ pub mod export;
 pub mod layout;
 pub mod merges;
 pub mod output;
-pub mod plot;
 pub mod profile;
 pub mod raster;
 pub mod recording;

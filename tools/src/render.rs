@@ -19,6 +19,10 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, VPos};
+
+use crate::chart::{self, Format};
 use crate::error::{Result, invalid_param};
 use crate::profile::{ProfileParams, SurfaceAccumulator};
 use crate::raster::{Raster, Rgb};
@@ -423,6 +427,67 @@ fn draw_cage(img: &mut Raster, depth: &[f32], cam: &Camera, c: &Container) {
             }
         }
     }
+}
+
+/// A length for the scale bar: 1, 2 or 5 times a power of ten, at most `max` units.
+fn bar_length(max: f64) -> f64 {
+    let mag = 10f64.powf(max.log10().floor());
+    [5.0, 2.0, 1.0]
+        .into_iter()
+        .map(|m| m * mag)
+        .find(|&l| l <= max)
+        .unwrap_or(mag)
+}
+
+/// The rendered image in `format` with a label (run and turn) at the top left and a scale
+/// bar in small-grain diameters at the bottom left. In the oblique view the bar holds at
+/// the depth of the cylinder's axis (nearer things are larger). The image's pixels are
+/// kept; the two are drawn over it on pale boxes.
+pub fn figure(img: &Raster, cam: &Camera, label: &str, format: Format) -> Result<Vec<u8>> {
+    let (w, h) = (img.width() as u32, img.height() as u32);
+    let per_unit = cam.project([0.0, 0.0, 0.0]).pixels_per_unit;
+    chart::draw(format, (w, h), |root| {
+        img.blit(root, (0, 0))?;
+        let size = chart::LABEL_SIZE;
+        let box_style = chart::color([255, 255, 255]).mix(0.8).filled();
+        let ink = chart::INK;
+        let tw = root.estimate_text_size(label, &chart::text(size, ink))?.0 as i32;
+        root.draw(&Rectangle::new(
+            [(6, 6), (18 + tw, 14 + size as i32)],
+            box_style,
+        ))?;
+        root.draw(&Text::new(
+            label.to_string(),
+            (12, 10 + size as i32 / 2),
+            chart::text_at(size, ink, HPos::Left, VPos::Center),
+        ))?;
+        if per_unit.is_finite() && per_unit > 0.0 {
+            let units = bar_length(0.25 * w as f64 / per_unit);
+            let len = (units * per_unit).round() as i32;
+            let text = format!(
+                "{} small-grain diameter{}",
+                units,
+                if units == 1.0 { "" } else { "s" }
+            );
+            let lw = root.estimate_text_size(&text, &chart::text(size, ink))?.0 as i32;
+            let (x0, y0) = (14, h as i32 - 14);
+            let top = y0 - 12 - size as i32;
+            root.draw(&Rectangle::new(
+                [(6, top - 6), (22 + len.max(lw), h as i32 - 6)],
+                box_style,
+            ))?;
+            root.draw(&Rectangle::new(
+                [(x0, y0 - 5), (x0 + len, y0)],
+                chart::color(ink).filled(),
+            ))?;
+            root.draw(&Text::new(
+                text,
+                (x0, top + size as i32 / 2),
+                chart::text_at(size, ink, HPos::Left, VPos::Center),
+            ))?;
+        }
+        Ok(())
+    })
 }
 
 /// Angle of the free surface of a frame in degrees (positive when higher at +x), for the

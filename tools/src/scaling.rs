@@ -3,9 +3,9 @@
 //! per step and the cost per particle-step against N. Linear cost shows as a straight line
 //! through the origin in the first chart and a flat line in the second.
 
+use crate::chart::{self, Axis, Format, Legend, Marker, Plot, Series};
 use crate::error::{Result, ToolsError};
-use crate::plot::{ChartSpec, FitLine, Scale, Series, chart};
-use crate::raster::{Raster, Rgb};
+use crate::raster::Rgb;
 use serde::Deserialize;
 
 /// One timing row, as `granrot-sim bench --json` writes it (fields not needed are ignored).
@@ -105,80 +105,65 @@ fn by_threads(rows: &[BenchRow], fits: &[Fit], y: impl Fn(&BenchRow) -> f64) -> 
                 .map(|r| (r.particles as f64 / 1000.0, y(r)))
                 .collect();
             pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-            Series {
-                label: format!(
-                    "{} thread{}",
-                    f.threads,
-                    if f.threads == 1 { "" } else { "s" }
-                ),
-                color: COLORS[k % COLORS.len()],
-                marker_radius: 4.0,
-                points: pts,
-            }
+            let label = format!(
+                "{} thread{}",
+                f.threads,
+                if f.threads == 1 { "" } else { "s" }
+            );
+            Series::points(label, COLORS[k % COLORS.len()], Marker::Circle, 5).with(pts)
         })
         .collect()
 }
 
-/// Two charts side by side: time per step against N with the fitted lines, and ns per
-/// particle-step against N.
-pub fn chart_png(rows: &[BenchRow], title: &str) -> Raster {
+/// Pixels of each of the two panels.
+const PANEL: (u32, u32) = (600, 440);
+
+/// Two charts side by side in `format`: time per step against N with the fitted lines
+/// through the origin, and ns per particle-step against N. Both y axes start at zero, so
+/// one scene (one point) still gives a readable chart.
+pub fn chart(rows: &[BenchRow], title: &str, format: Format) -> crate::Result<Vec<u8>> {
     let f = fits(rows);
     let nmax = rows.iter().map(|r| r.particles).max().unwrap_or(1) as f64 / 1000.0;
-    let x_range = Some((0.0, nmax * 1.05));
-    let lines: Vec<FitLine> = f
-        .iter()
-        .enumerate()
-        .map(|(k, fit)| FitLine {
-            color: COLORS[k % COLORS.len()],
-            slope: fit.slope * 1000.0,
-            intercept: 0.0,
-            x_from: 0.0,
-            x_to: nmax * 1.05,
-        })
-        .collect();
-    let left = chart(
-        &ChartSpec {
-            width: 520,
-            height: 380,
-            title,
-            x_title: "particles N [thousands]",
-            y_title: "wall time per step [ms]",
-            x_range,
-            scales: (Scale::Linear, Scale::Linear),
+    let x = Axis::linear("particles N (thousands)").range(0.0, nmax * 1.1);
+    let mut left = by_threads(rows, &f, BenchRow::ms_per_step);
+    for (k, fit) in f.iter().enumerate() {
+        left.push(
+            Series::line(
+                format!("fit t = {:.0} ns x N", fit.slope * 1e6),
+                COLORS[k % COLORS.len()],
+                2,
+            )
+            .dashed()
+            .with(vec![
+                (0.0, 0.0),
+                (nmax * 1.1, fit.slope * 1000.0 * nmax * 1.1),
+            ]),
+        );
+    }
+    let panels = [
+        Plot {
+            title: title.to_string(),
+            x: x.clone(),
+            y: Axis::linear("wall time per step (ms)").from_zero(),
+            series: left,
+            headroom: 0.25,
+            ..Plot::default()
         },
-        &by_threads(rows, &f, BenchRow::ms_per_step),
-        &lines,
-    );
-    let mut with_zero = by_threads(rows, &f, |r| r.ns_per_particle_step);
-    // Invisible points: the y axis starts at zero (a flat line must not look steep), and
-    // room above the data keeps the legend clear of it. The axes are drawn over them.
-    let top = rows
-        .iter()
-        .map(|r| r.ns_per_particle_step)
-        .fold(0.0, f64::max);
-    with_zero.push(Series {
-        label: String::new(),
-        color: [255, 255, 255],
-        marker_radius: 0.0,
-        points: vec![(0.0, 0.0), (0.0, 1.4 * top)],
-    });
-    let right = chart(
-        &ChartSpec {
-            width: 520,
-            height: 380,
-            title: "cost per particle-step",
-            x_title: "particles N [thousands]",
-            y_title: "ns per particle-step",
-            x_range,
-            scales: (Scale::Linear, Scale::Linear),
+        Plot {
+            title: "cost per particle-step".into(),
+            x,
+            y: Axis::linear("ns per particle-step").from_zero(),
+            series: by_threads(rows, &f, |r| r.ns_per_particle_step),
+            legend: Legend::LowerRight,
+            ..Plot::default()
         },
-        &with_zero,
-        &[],
-    );
-    let mut out = Raster::new(left.width() + right.width(), left.height(), [255, 255, 255]);
-    out.blit(&left, 0, 0);
-    out.blit(&right, left.width() as i64, 0);
-    out
+    ];
+    chart::draw(format, (2 * PANEL.0, PANEL.1), |root| {
+        for (area, p) in root.split_evenly((1, 2)).iter().zip(&panels) {
+            chart::draw_plot(area, p)?;
+        }
+        Ok(())
+    })
 }
 
 #[cfg(test)]
@@ -243,7 +228,10 @@ mod tests {
             row(62_244, 1, 320.0),
             row(4664, 2, 170.0),
         ];
-        let img = chart_png(&rows, "t");
-        assert_eq!((img.width(), img.height()), (1040, 380));
+        let png = chart(&rows, "t", Format::Png).unwrap();
+        assert_eq!(
+            u32::from_be_bytes(png[16..20].try_into().unwrap()),
+            2 * PANEL.0
+        );
     }
 }

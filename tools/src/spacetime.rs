@@ -11,10 +11,13 @@
 
 use std::fmt::Write as _;
 
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, VPos};
+
+use crate::chart::{self, Axis, Canvas, Format, INK, Marker, PLOT_BOTTOM, PLOT_LEFT, PLOT_RIGHT};
 use crate::colormap::Colormap;
 use crate::error::{Result, invalid_param};
-use crate::plot::{self, INK, PAPER, PlotArea};
-use crate::raster::Raster;
+use crate::raster::{Raster, Rgb};
 use crate::scene::AxialGrid;
 
 /// Default number of time columns (pixels) of a space-time plot.
@@ -216,23 +219,41 @@ pub struct SpaceTimeMatrix {
 }
 
 /// How a space-time matrix is drawn.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct SpaceTimeStyle {
     pub colormap: Colormap,
-    /// Frame, ticks and labels in turns and length units, and a colour key.
+    /// Axes in turns and small-grain diameters, a numeric colour bar and the title; false:
+    /// the bare cell image, one pixel per cell.
     pub axes: bool,
+    /// The title, e.g. "run A: small-grain fraction, turns 0-60".
+    pub title: String,
 }
 
-/// A drawn space-time plot and where its data area lies in the image (for overlays).
-#[derive(Clone, Debug)]
-pub struct SpaceTimePlot {
-    pub image: Raster,
-    /// Maps (turn, axial position) to pixels.
-    pub area: PlotArea,
+/// An event marked on a space-time plot: a marker at (turn, position), or a bar over the
+/// plot from `turn` to `end_turn` when there is no position (a drift).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mark {
+    pub turn: f64,
+    pub end_turn: Option<f64>,
+    pub position: Option<f64>,
+    pub marker: Marker,
+    pub color: Rgb,
 }
 
-const KEY_WIDTH: i64 = 12;
-const KEY_MARGIN: i64 = 60;
+/// Marks and their legend (label, marker; None for a bar, colour).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Marks {
+    pub legend: Vec<(String, Option<Marker>, Rgb)>,
+    pub marks: Vec<Mark>,
+}
+
+/// Pixels right of the plot holding the colour bar and its ticks and label.
+const BAR_AREA: u32 = 110;
+const BAR_WIDTH: i32 = 18;
+/// Height of the legend row of marks.
+const MARK_ROW: u32 = 30;
+/// Radius of an event marker, pixels.
+const MARK_RADIUS: u32 = 7;
 
 impl SpaceTimeMatrix {
     /// Small fraction of cell (col, row), row 0 lowest.
@@ -274,51 +295,176 @@ impl SpaceTimeMatrix {
         s
     }
 
-    /// Draws the plot: one pixel per cell, plus axes and a colour key when asked.
-    pub fn render(&self, style: &SpaceTimeStyle) -> SpaceTimePlot {
-        let (w, h) = (self.columns as i64, self.rows as i64);
-        let (x0, y0, width, height) = if style.axes {
-            (
-                plot::MARGIN_LEFT,
-                plot::MARGIN_TOP,
-                plot::MARGIN_LEFT + w + KEY_MARGIN + 16,
-                plot::MARGIN_TOP + h + plot::MARGIN_BOTTOM,
-            )
-        } else {
-            (0, 0, w, h)
-        };
-        let area = PlotArea {
-            x0,
-            y0,
-            width: w,
-            height: h,
-            x_range: (self.from_turn, self.to_turn),
-            y_range: (self.y_min, self.y_min + self.length),
-        };
-        let mut img = Raster::new(width as usize, height as usize, PAPER);
+    /// The cells as an image, one pixel per cell, the lowest axial row at the bottom.
+    pub fn image(&self, colormap: Colormap) -> Raster {
+        let mut img = Raster::new(self.columns, self.rows, [255, 255, 255]);
         for row in 0..self.rows {
-            let py = y0 + h - 1 - row as i64;
+            let py = (self.rows - 1 - row) as i64;
             for col in 0..self.columns {
-                img.put(
-                    x0 + col as i64,
-                    py,
-                    style.colormap.color(self.value(col, row)),
-                );
+                img.put(col as i64, py, colormap.color(self.value(col, row)));
             }
         }
-        if style.axes {
-            plot::draw_axes(&mut img, &area, "turns", "axial position y");
-            let kx = x0 + w + 16;
-            for k in 0..h {
-                let c = 1.0 - k as f64 / (h - 1).max(1) as f64;
-                img.fill_rect(kx, y0 + k, KEY_WIDTH, 1, style.colormap.color(c));
-            }
-            img.stroke_rect(kx - 1, y0 - 1, KEY_WIDTH + 2, h + 2, INK);
-            img.text(kx + KEY_WIDTH + 4, y0, "small", 1, INK);
-            img.text(kx + KEY_WIDTH + 4, y0 + h - 8, "big", 1, INK);
-        }
-        SpaceTimePlot { image: img, area }
+        img
     }
+
+    /// Size in pixels of the drawn plot.
+    pub fn figure_size(&self, style: &SpaceTimeStyle, marks: &Marks) -> (u32, u32) {
+        let (w, h) = (self.columns as u32, self.rows as u32);
+        if !style.axes {
+            return (w, h);
+        }
+        let legend = if marks.legend.is_empty() { 0 } else { MARK_ROW };
+        (
+            PLOT_LEFT + w + PLOT_RIGHT + BAR_AREA,
+            chart::title_height() + legend + chart::PLOT_TOP + h + PLOT_BOTTOM,
+        )
+    }
+
+    /// Draws the plot in `format`: the cells pixel for pixel, with axes (time in turns,
+    /// axial position in small-grain diameters), a colour bar of the small-grain fraction
+    /// 0-1, the title and the marks when `style.axes`; the bare cells otherwise.
+    pub fn draw(&self, format: Format, style: &SpaceTimeStyle, marks: &Marks) -> Result<Vec<u8>> {
+        let size = self.figure_size(style, marks);
+        let img = self.image(style.colormap);
+        chart::draw(format, size, |root| {
+            if !style.axes {
+                return img.blit(root, (0, 0));
+            }
+            self.draw_axes(root, style, marks, &img)
+        })
+    }
+
+    fn draw_axes(
+        &self,
+        root: &Canvas,
+        style: &SpaceTimeStyle,
+        marks: &Marks,
+        img: &Raster,
+    ) -> Result<()> {
+        let mut area = chart::title(root, &style.title)?;
+        if !marks.legend.is_empty() {
+            let (row, rest) = area.split_vertically(MARK_ROW);
+            legend_row(&row, &marks.legend)?;
+            area = rest;
+        }
+        let (left, right) = area.split_horizontally(PLOT_LEFT + self.columns as u32 + PLOT_RIGHT);
+        let x = Axis::linear("time (turns)");
+        let y = Axis::linear("axial y (small diameters)");
+        let (y0, y1) = (self.y_min, self.y_min + self.length);
+        let chart = chart::axes(
+            &left,
+            (&x, (self.from_turn, self.to_turn)),
+            (&y, (y0, y1)),
+            false,
+            Some(img),
+        )?;
+        let plotting = chart.plotting_area();
+        let screen = plotting.use_screen_coord();
+        // Drift bars go in the margin above the plot, outside the plotting area's clip.
+        let above = left.use_screen_coord();
+        let (xs, ys) = plotting.get_pixel_range();
+        for m in &marks.marks {
+            let px = plotting.map_coordinate(&(m.turn, y0)).0;
+            match m.position {
+                Some(p) => {
+                    let at = plotting.map_coordinate(&(m.turn, p));
+                    // A white halo keeps the marker visible on dark and light bands.
+                    chart::draw_marker(&screen, at, m.marker, MARK_RADIUS + 2, [255, 255, 255])?;
+                    chart::draw_marker(&screen, at, m.marker, MARK_RADIUS, m.color)?;
+                }
+                None => {
+                    let end = plotting
+                        .map_coordinate(&(m.end_turn.unwrap_or(m.turn), y0))
+                        .0;
+                    above.draw(&Rectangle::new(
+                        [
+                            (px.max(xs.start), ys.start - 10),
+                            ((end).max(px + 2).min(xs.end), ys.start - 3),
+                        ],
+                        chart::color(m.color).filled(),
+                    ))?;
+                }
+            }
+        }
+        colour_bar(&right, style.colormap, self.rows as u32)
+    }
+}
+
+/// A row of legend entries (marker or bar swatch, label) from the left of `area`.
+fn legend_row(area: &Canvas, entries: &[(String, Option<Marker>, Rgb)]) -> Result<()> {
+    let style = chart::text(chart::TICK_SIZE, INK);
+    let mut x = PLOT_LEFT as i32;
+    let cy = (MARK_ROW / 2) as i32;
+    for (label, marker, c) in entries {
+        match marker {
+            Some(m) => chart::draw_marker(area, (x + 8, cy), *m, MARK_RADIUS, *c)?,
+            None => area.draw(&Rectangle::new(
+                [(x, cy - 3), (x + 18, cy + 3)],
+                chart::color(*c).filled(),
+            ))?,
+        }
+        area.draw(&Text::new(
+            label.clone(),
+            (x + 24, cy),
+            chart::text_at(chart::TICK_SIZE, INK, HPos::Left, VPos::Center),
+        ))?;
+        x += 24 + area.estimate_text_size(label, &style)?.0 as i32 + 22;
+    }
+    Ok(())
+}
+
+/// The colour bar: the map from small-grain fraction 1 (top) to 0 (bottom) with ticks
+/// every 0.2 and its label, as tall as the plot (`rows` pixels).
+fn colour_bar(area: &Canvas, map: Colormap, rows: u32) -> Result<()> {
+    let bar = {
+        let mut r = Raster::new(BAR_WIDTH as usize, rows as usize, [255, 255, 255]);
+        for y in 0..rows as i64 {
+            let c = map.color(1.0 - y as f64 / (rows as f64 - 1.0).max(1.0));
+            for x in 0..BAR_WIDTH as i64 {
+                r.put(x, y, c);
+            }
+        }
+        r
+    };
+    let (w, _) = area.dim_in_pixel();
+    let ticks: Vec<f64> = (0..=5).map(|k| k as f64 * 0.2).collect();
+    let mut chart = ChartBuilder::on(area)
+        .margin_top(chart::PLOT_TOP)
+        .margin_left(16)
+        .x_label_area_size(PLOT_BOTTOM)
+        .right_y_label_area_size(w.saturating_sub(16 + BAR_WIDTH as u32))
+        .build_cartesian_2d(
+            chart::Ticked {
+                range: (0.0, 1.0),
+                major: vec![],
+                minor: vec![],
+            },
+            chart::Ticked {
+                range: (0.0, 1.0),
+                major: ticks.clone(),
+                minor: vec![],
+            },
+        )?;
+    let plotting = chart.plotting_area().clone();
+    let (xs, ys) = plotting.get_pixel_range();
+    bar.blit(&plotting.use_screen_coord(), (xs.start, ys.start))?;
+    let fmt = |v: &f64| chart::tick_label(*v, &ticks);
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_desc("small-grain fraction")
+        .y_labels(12)
+        .y_label_formatter(&fmt)
+        .label_style(chart::text(chart::TICK_SIZE, INK))
+        .axis_desc_style(chart::text(chart::LABEL_SIZE, INK))
+        .set_all_tick_mark_size(5)
+        .draw()?;
+    area.use_screen_coord().draw(&Rectangle::new(
+        [(xs.start - 1, ys.start - 1), (xs.end, ys.end)],
+        chart::color(INK).stroke_width(1),
+    ))?;
+    Ok(())
 }
 
 #[cfg(test)]
@@ -390,16 +536,74 @@ mod tests {
         let style = SpaceTimeStyle {
             colormap: Colormap::Gray,
             axes: true,
+            title: "t".into(),
         };
         let mut sizes = Vec::new();
         for (turns, n) in [(10.0, 64), (38000.0, 320)] {
             let mut acc =
                 SpaceTimeAccumulator::new(SpaceTimeConfig::new(0.0, turns), grid(n)).unwrap();
             acc.push(0.0, &vec![0.5; n]).unwrap();
-            let p = acc.finish().render(&style);
-            sizes.push((p.image.width(), p.image.height()));
+            let m = acc.finish();
+            let png = m.draw(Format::Png, &style, &Marks::default()).unwrap();
+            let (w, h, _) = decode(&png);
+            assert_eq!((w, h), m.figure_size(&style, &Marks::default()));
+            sizes.push((w, h));
         }
         assert_eq!(sizes[0], sizes[1]);
+    }
+
+    fn decode(png: &[u8]) -> (u32, u32, Vec<u8>) {
+        let mut r = png::Decoder::new(std::io::Cursor::new(png))
+            .read_info()
+            .unwrap();
+        let mut buf = vec![0; r.output_buffer_size().unwrap()];
+        let info = r.next_frame(&mut buf).unwrap();
+        (info.width, info.height, buf)
+    }
+
+    #[test]
+    fn the_chart_holds_every_cell_pixel_for_pixel() {
+        let cfg = SpaceTimeConfig {
+            columns: 50,
+            rows: 40,
+            from_turn: 0.0,
+            to_turn: 5.0,
+        };
+        let mut acc = SpaceTimeAccumulator::new(cfg, grid(8)).unwrap();
+        for k in 0..50 {
+            let c: Vec<f64> = (0..8).map(|i| ((i * 7 + k) % 11) as f64 / 10.0).collect();
+            acc.push(k as f64 * 0.1, &c).unwrap();
+        }
+        let m = acc.finish();
+        let style = SpaceTimeStyle {
+            axes: true,
+            title: "cells".into(),
+            ..SpaceTimeStyle::default()
+        };
+        let (w, _, px) = decode(&m.draw(Format::Png, &style, &Marks::default()).unwrap());
+        let img = m.image(style.colormap);
+        let (x0, y0) = (
+            PLOT_LEFT as usize,
+            (chart::title_height() + chart::PLOT_TOP) as usize,
+        );
+        for y in 0..40 {
+            for x in 0..50 {
+                let o = ((y0 + y) * w as usize + x0 + x) * 3;
+                assert_eq!(
+                    img.get(x, y).unwrap(),
+                    [px[o], px[o + 1], px[o + 2]],
+                    "cell {x},{y}"
+                );
+            }
+        }
+        // The bare picture is exactly the cells.
+        let bare = SpaceTimeStyle {
+            axes: false,
+            ..style
+        };
+        let (bw, bh, bpx) = decode(&m.draw(Format::Png, &bare, &Marks::default()).unwrap());
+        assert_eq!((bw, bh), (50, 40));
+        assert_eq!(bpx, img.data());
     }
 
     #[test]
@@ -413,9 +617,9 @@ mod tests {
         let mut acc = SpaceTimeAccumulator::new(cfg, grid(4)).unwrap();
         // Small particles in the lowest slice only.
         acc.push(0.5, &[1.0, 0.0, 0.0, 0.0]).unwrap();
-        let p = acc.finish().render(&SpaceTimeStyle::default());
-        let bottom = p.image.get(0, 3).unwrap();
-        let top = p.image.get(0, 0).unwrap();
+        let img = acc.finish().image(Colormap::Gray);
+        let bottom = img.get(0, 3).unwrap();
+        let top = img.get(0, 0).unwrap();
         assert!(
             bottom[0] < 50 && top[0] > 200,
             "bottom {bottom:?} top {top:?}"

@@ -113,7 +113,7 @@ fn spacetime_picture_has_the_same_size_for_runs_of_any_length() {
     let plain = dir().join("st-plain.png");
     let v = json(&tool(
         "spacetime",
-        &[s(run_file()), "-o", s(&plain), "--json"],
+        &[s(run_file()), "-o", s(&plain), "--no-axes", "--json"],
     ));
     assert_eq!(v["png"]["width"], 800);
     let (w, h, px) = decode(&plain);
@@ -226,7 +226,7 @@ fn profile_recovers_the_bed_slope() {
             .starts_with("x,small,big,all")
     );
     let (w, h, _) = decode(&png);
-    assert_eq!((w, h), (720, 480));
+    assert_eq!((w, h), (760, 520));
 }
 
 fn species_pixels(px: &[u8]) -> (usize, usize) {

@@ -13,9 +13,8 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
+use tools::chart::{self, Axis, Format, Legend, Plot, Series};
 use tools::merges::{EventKind, EventParams, detect_events};
-use tools::plot::{ChartSpec, Scale, Series, chart};
-use tools::raster::Raster;
 use tools::scene::Species;
 use tools::tracking::TrackingReport;
 
@@ -26,7 +25,7 @@ use crate::error::{CampaignError, Result, io};
 pub const PICTURE: (usize, usize) = (800, 128);
 
 /// Pixels of the band-count chart.
-const CHART: (usize, usize) = (640, 200);
+const CHART: (u32, u32) = (760, 300);
 
 /// Name of the report block the long tier owns (see [`super::splice`]).
 pub const BLOCK: &str = "long tier";
@@ -197,8 +196,9 @@ fn verdict_text(run: &PlannedRun, a: &RunAnalysis) -> String {
     }
 }
 
-/// The band count over time as a step chart, from the first to the last turn reached.
-pub fn count_chart(s: &LongSummary) -> Raster {
+/// The band count over time as a step chart in `format`, from the first to the last turn
+/// reached, beside the paper's final count.
+pub fn count_chart(s: &LongSummary, format: Format) -> Result<Vec<u8>> {
     let mut points = Vec::new();
     let mut current: Option<usize> = None;
     for c in &s.counts {
@@ -225,47 +225,29 @@ pub fn count_chart(s: &LongSummary) -> Raster {
             turns_text(s.planned_turns)
         )
     };
-    // The paper's final count as a flat reference line, drawn first so that granrot's count
-    // stays visible where the two coincide.
+    // The paper's final count as a dashed reference line, drawn first so that granrot's
+    // count stays visible where the two coincide.
     let (label, paper) = match super::paper_counts(&s.paper_bands) {
         Some((_, last)) => (format!("paper's final count ({last})"), last as f64),
         None => ("paper: no bands".to_string(), 0.0),
     };
-    let top = points.iter().map(|p| p.1).fold(paper, f64::max);
-    let series = vec![
-        Series {
-            label,
-            color: [220, 60, 40],
-            marker_radius: 0.0,
-            points: vec![(s.first_turn, paper), (s.planned_turns, paper)],
-        },
-        Series {
-            label: "granrot".into(),
-            color: [30, 90, 200],
-            marker_radius: 0.0,
-            points,
-        },
-        // One point, not drawn: headroom above the data for the legend.
-        Series {
-            label: String::new(),
-            color: [255, 255, 255],
-            marker_radius: 0.0,
-            points: vec![(s.first_turn, top * 1.5 + 1.0)],
-        },
-    ];
-    chart(
-        &ChartSpec {
-            width: CHART.0,
-            height: CHART.1,
-            title: &title,
-            x_title: "turns",
-            y_title: "bands",
-            x_range: Some((s.first_turn, s.planned_turns.max(s.last_turn))),
-            scales: (Scale::Linear, Scale::Linear),
-        },
-        &series,
-        &[],
-    )
+    let plot = Plot {
+        title,
+        x: Axis::linear("time (turns)").range(s.first_turn, s.planned_turns.max(s.last_turn)),
+        y: Axis::linear("bands").from_zero(),
+        series: vec![
+            Series::line(label, [220, 60, 40], 2)
+                .dashed()
+                .with(vec![(s.first_turn, paper), (s.planned_turns, paper)]),
+            Series::line("granrot", [30, 90, 200], 3).with(points),
+        ],
+        legend: Legend::LowerRight,
+        headroom: 0.15,
+        ..Plot::default()
+    };
+    Ok(chart::draw(format, CHART, |root| {
+        chart::draw_plot(root, &plot)
+    })?)
 }
 
 /// Writes a run's summary, events and chart into `dir` as `<ID>-bands.json`,
@@ -282,7 +264,7 @@ pub fn store(dir: &Path, s: &LongSummary, m: &MergesFile) -> Result<()> {
     )?;
     tools::output::write_atomic(
         &dir.join(format!("{}-bands.png", s.id)),
-        &count_chart(s).to_png()?,
+        &count_chart(s, Format::Png)?,
     )?;
     Ok(())
 }
@@ -697,10 +679,16 @@ mod tests {
         let (mut s, _) = summarise(&run, &a, &report, true, 1).unwrap();
         s.planned_turns = s.last_turn;
         // From turn ~32 to 40 granrot's 6 lies on the paper's final 6: still drawn, in blue.
-        let img = count_chart(&s);
-        let blue_right = (img.width() * 9 / 10..img.width())
-            .flat_map(|x| (0..img.height()).map(move |y| (x, y)))
-            .filter(|&(x, y)| img.get(x, y) == Some([30, 90, 200]))
+        let png = count_chart(&s, Format::Png).unwrap();
+        let mut reader = png::Decoder::new(std::io::Cursor::new(png))
+            .read_info()
+            .unwrap();
+        let mut px = vec![0; reader.output_buffer_size().unwrap()];
+        let info = reader.next_frame(&mut px).unwrap();
+        let (w, h) = (info.width as usize, info.height as usize);
+        let blue_right = (w * 9 / 10..w)
+            .flat_map(|x| (0..h).map(move |y| (x, y)))
+            .filter(|&(x, y)| px[(y * w + x) * 3..(y * w + x) * 3 + 3] == [30, 90, 200])
             .count();
         assert!(
             blue_right > 10,

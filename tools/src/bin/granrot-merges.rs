@@ -7,13 +7,13 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use clap::Parser;
 use serde_json::json;
+use tools::chart::{self, Format, Marker};
 use tools::cli::{self, TrackerArgs};
 use tools::colormap::Colormap;
 use tools::merges::{Event, EventKind, EventParams, detect_events};
 use tools::output::{csv_num, write_atomic};
-use tools::plot::PlotArea;
-use tools::raster::{Raster, Rgb};
-use tools::spacetime::{SpaceTimeAccumulator, SpaceTimeConfig, SpaceTimeStyle};
+use tools::raster::Rgb;
+use tools::spacetime::{Mark, Marks, SpaceTimeAccumulator, SpaceTimeConfig, SpaceTimeStyle};
 use tools::tracking::BandTracker;
 
 /// Events in the band pattern of a run.
@@ -29,7 +29,8 @@ use tools::tracking::BandTracker;
 /// of the bands' own axial travel, at --min-speed or more in one direction, with the mean
 /// speed and displacement). Turns are those of the first window showing a change;
 /// positions in small-particle diameters; speeds in diameters per turn, positive towards
-/// +y. --overlay writes the space-time plot (with axes) with the events marked.
+/// +y. --overlay writes the space-time plot (.svg or .png, with axes, colour bar and
+/// title) with the events marked and a legend of the markers.
 #[derive(Debug, Parser)]
 #[command(name = "granrot-merges", version = schemas::VERSION)]
 struct Args {
@@ -40,7 +41,7 @@ struct Args {
     /// Least drift speed reported, small-particle diameters per turn.
     #[arg(value_parser = cli::finite, allow_hyphen_values = true, long, default_value_t = 0.01, value_name = "SPEED")]
     min_speed: f64,
-    /// Also write the space-time plot with the events marked to this PNG file.
+    /// Also write the space-time plot with the events marked to this file (.svg or .png).
     #[arg(long, value_name = "FILE")]
     overlay: Option<PathBuf>,
     /// Colour map of the overlay plot.
@@ -65,34 +66,45 @@ fn marker_color(kind: EventKind) -> Rgb {
     }
 }
 
-fn mark(img: &mut Raster, area: &PlotArea, e: &Event) {
-    let c = marker_color(e.kind);
-    let x = area.px(e.turn).round() as i64;
-    match (e.kind, e.position) {
-        (EventKind::Drift, _) => {
-            let x1 = area.px(e.end_turn.unwrap_or(e.turn)).round() as i64;
-            img.fill_rect(x, area.y0 - 6, (x1 - x).max(1), 4, c);
-        }
-        (_, Some(y)) => {
-            let y = area.py(y).round() as i64;
-            let r = 5;
-            match e.kind {
-                EventKind::Birth => {
-                    for d in [-1, 0, 1] {
-                        img.line(x - r, y + d, x + r, y + d, c);
-                        img.line(x + d, y - r, x + d, y + r, c);
-                    }
-                }
-                EventKind::Formation => img.disc(x as f64, y as f64, 2.5, c),
-                _ => {
-                    for d in [-1, 0, 1] {
-                        img.line(x - r + d, y - r, x + r + d, y + r, c);
-                        img.line(x - r + d, y + r, x + r + d, y - r, c);
-                    }
-                }
-            }
-        }
-        _ => {}
+fn marker(kind: EventKind) -> Option<Marker> {
+    match kind {
+        EventKind::Merge | EventKind::Vanish | EventKind::Reorganisation => Some(Marker::Cross),
+        EventKind::Birth => Some(Marker::Plus),
+        EventKind::Formation => Some(Marker::Circle),
+        EventKind::Drift => None,
+    }
+}
+
+/// The events as marks on the space-time plot, with a legend of the kinds.
+fn marks(events: &[Event]) -> Marks {
+    let legend = [
+        ("merge", EventKind::Merge),
+        ("vanish", EventKind::Vanish),
+        ("birth", EventKind::Birth),
+        ("formation", EventKind::Formation),
+        ("other change", EventKind::Reorganisation),
+        ("drift", EventKind::Drift),
+    ];
+    Marks {
+        legend: legend
+            .iter()
+            .map(|(l, k)| (l.to_string(), marker(*k), marker_color(*k)))
+            .collect(),
+        marks: events
+            .iter()
+            .filter(|e| e.kind == EventKind::Drift || e.position.is_some())
+            .map(|e| Mark {
+                turn: e.turn,
+                end_turn: e.end_turn,
+                position: if e.kind == EventKind::Drift {
+                    None
+                } else {
+                    e.position
+                },
+                marker: marker(e.kind).unwrap_or(Marker::Circle),
+                color: marker_color(e.kind),
+            })
+            .collect(),
     }
 }
 
@@ -104,6 +116,7 @@ fn ids(v: &[u32]) -> String {
 }
 
 fn run(args: Args) -> Result<()> {
+    let format = args.overlay.as_deref().map(Format::of_path).transpose()?;
     let rec = args.run.open("granrot-merges", &[args.overlay.as_ref()])?;
     let grid = rec
         .slice_grid()?
@@ -128,30 +141,18 @@ fn run(args: Args) -> Result<()> {
         min_speed: args.min_speed,
     };
     let events = detect_events(&report, &params)?;
-    if let (Some(path), Some(acc)) = (&args.overlay, plot) {
-        let mut p = acc.finish().render(&SpaceTimeStyle {
+    if let (Some(path), Some(acc), Some(format)) = (&args.overlay, plot, format) {
+        let matrix = acc.finish();
+        let style = SpaceTimeStyle {
             colormap: args.colormap,
             axes: true,
-        });
-        for e in &events {
-            mark(&mut p.image, &p.area, e);
-        }
-        let legend = [
-            ("merge", EventKind::Merge),
-            ("vanish", EventKind::Vanish),
-            ("birth", EventKind::Birth),
-            ("formation", EventKind::Formation),
-            ("other", EventKind::Reorganisation),
-            ("drift", EventKind::Drift),
-        ];
-        let mut x = p.area.x0 + 140;
-        for (label, kind) in legend {
-            p.image.fill_rect(x, 8, 8, 8, marker_color(kind));
-            p.image.text(x + 11, 8, label, 1, [20, 20, 20]);
-            x += 22 + Raster::text_width(label, 1);
-        }
-        p.image.text(p.area.x0, 8, "events", 1, [20, 20, 20]);
-        write_atomic(path, &p.image.to_png()?)?;
+            title: format!(
+                "run {}: band events, {}",
+                rec.metadata().name,
+                chart::turn_span(matrix.from_turn, matrix.to_turn)
+            ),
+        };
+        write_atomic(path, &matrix.draw(format, &style, &marks(&events))?)?;
     }
     let text = if args.json {
         let v = json!({

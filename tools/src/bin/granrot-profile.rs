@@ -6,9 +6,9 @@ use std::path::PathBuf;
 use anyhow::{Result, bail};
 use clap::Parser;
 use serde_json::json;
+use tools::chart::{self, Axis, Format, Marker, Note, Plot, Series};
 use tools::cli;
 use tools::output::write_atomic;
-use tools::plot::{self, ChartSpec, FitLine, Scale, Series};
 use tools::profile::{ProfileParams, SlopeFit, SurfaceAccumulator, SurfaceProfile};
 use tools::render::{BIG_COLOR, SMALL_COLOR};
 use tools::scene::FrameView;
@@ -23,14 +23,15 @@ use tools::scene::FrameView;
 /// the run (default 10), or those ending at the frame nearest --at. Each curve's slope is a
 /// least-squares line over the central --fit-fraction of the bed's x extent (away from the
 /// wall), given as an angle in degrees, positive when the surface rises towards +x (the
-/// rising wall). The PNG shows both curves (marker size = particle size) and the fitted
-/// lines; --csv writes the curves (x, small, big, all, columns behind each).
+/// rising wall). The chart (-o, .svg or .png by its extension) shows both curves (marker
+/// size = particle size) and the fitted lines with their angles; --csv writes the curves
+/// (x, small, big, all, columns behind each).
 #[derive(Debug, Parser)]
 #[command(name = "granrot-profile", version = schemas::VERSION)]
 struct Args {
     #[command(flatten)]
     run: cli::RunFiles,
-    /// Write the plot to this PNG file.
+    /// Write the chart to this file: .svg or .png.
     #[arg(short, long, value_name = "FILE")]
     output: Option<PathBuf>,
     /// Write the curves to this CSV file.
@@ -60,53 +61,56 @@ fn angle(f: &Option<SlopeFit>) -> String {
     f.map_or_else(|| "-".into(), |f| format!("{:.2} deg", f.angle_deg))
 }
 
-fn chart(p: &SurfaceProfile, title: &str, radius: f64) -> tools::raster::Raster {
+/// Darker shades of the species colours for the fitted lines and their angles.
+const SMALL_FIT: [u8; 3] = [20, 40, 120];
+const BIG_FIT: [u8; 3] = [170, 110, 20];
+
+fn chart(p: &SurfaceProfile, title: &str, radius: f64, format: Format) -> Result<Vec<u8>> {
     let pts = |h: &[f64]| p.x.iter().copied().zip(h.iter().copied()).collect();
-    let series = [
-        Series {
-            label: "small".into(),
-            color: SMALL_COLOR,
-            marker_radius: 2.5,
-            points: pts(&p.small),
-        },
-        Series {
-            label: "big".into(),
-            color: BIG_COLOR,
-            marker_radius: 3.25,
-            points: pts(&p.big),
-        },
+    let mut series = vec![
+        Series::points("small grains", SMALL_COLOR, Marker::Circle, 4).with(pts(&p.small)),
+        Series::points("big grains", BIG_COLOR, Marker::Circle, 5).with(pts(&p.big)),
     ];
-    let lines: Vec<FitLine> = [(p.fit_small, SMALL_COLOR), (p.fit_big, BIG_COLOR)]
-        .iter()
-        .filter_map(|(f, c)| {
-            f.map(|f| FitLine {
-                color: *c,
-                slope: f.slope,
-                intercept: f.intercept,
-                x_from: f.x_from,
-                x_to: f.x_to,
-            })
-        })
-        .collect();
-    plot::chart(
-        &ChartSpec {
-            width: 720,
-            height: 480,
-            title,
-            x_title: "x across the cylinder (small diameters)",
-            y_title: "surface height z",
-            x_range: Some((-radius, radius)),
-            scales: (Scale::Linear, Scale::Linear),
-        },
-        &series,
-        &lines,
-    )
+    let mut notes = Vec::new();
+    // The angles at the lines' low ends: the small one above its line, the big one below.
+    for (name, fit, c, offset) in [
+        ("small", p.fit_small, SMALL_FIT, (-30, -34)),
+        ("big", p.fit_big, BIG_FIT, (4, 10)),
+    ] {
+        let Some(f) = fit else { continue };
+        let y = |x: f64| f.intercept + f.slope * x;
+        series.push(
+            Series::line(format!("fit {name}: {:.1}\u{b0}", f.angle_deg), c, 3)
+                .with(vec![(f.x_from, y(f.x_from)), (f.x_to, y(f.x_to))]),
+        );
+        let mut note = Note::new(
+            (f.x_from, y(f.x_from)),
+            offset,
+            format!("{name} {:.1}\u{b0}", f.angle_deg),
+        );
+        note.color = c;
+        note.size = chart::LABEL_SIZE;
+        notes.push(note);
+    }
+    let plot = Plot {
+        title: title.to_string(),
+        x: Axis::linear("x across the drum (small diameters)").range(-radius, radius),
+        y: Axis::linear("surface height z (small diameters)"),
+        series,
+        notes,
+        headroom: 0.3,
+        ..Plot::default()
+    };
+    Ok(chart::draw(format, (760, 520), |root| {
+        chart::draw_plot(root, &plot)
+    })?)
 }
 
 fn run(args: Args) -> Result<()> {
     if args.frames == 0 {
         return Err(cli::usage("--frames must be at least 1").into());
     }
+    let format = args.output.as_deref().map(Format::of_path).transpose()?;
     let rec = args.run.open(
         "granrot-profile",
         &[args.output.as_ref(), args.csv.as_ref()],
@@ -146,11 +150,13 @@ fn run(args: Args) -> Result<()> {
     let profile = acc.finish();
     let m = rec.metadata();
     let title = format!(
-        "run {}: surface height, {} frames, turns {:.1}..{:.1}",
-        m.name, profile.frames, t_first, t_last
+        "run {}: free surface, {} frames, {}",
+        m.name,
+        profile.frames,
+        chart::turn_span(t_first, t_last)
     );
-    if let Some(path) = &args.output {
-        write_atomic(path, &chart(&profile, &title, container.radius()).to_png()?)?;
+    if let (Some(path), Some(format)) = (&args.output, format) {
+        write_atomic(path, &chart(&profile, &title, container.radius(), format)?)?;
     }
     if let Some(path) = &args.csv {
         write_atomic(path, profile.to_csv().as_bytes())?;
@@ -197,7 +203,7 @@ fn run(args: Args) -> Result<()> {
             );
         }
         if let Some(p) = &args.output {
-            let _ = writeln!(o, "png  {}", p.display());
+            let _ = writeln!(o, "chart {}", p.display());
         }
         if let Some(p) = &args.csv {
             let _ = writeln!(o, "csv  {}", p.display());

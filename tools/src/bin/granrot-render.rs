@@ -6,9 +6,10 @@ use std::time::Instant;
 use anyhow::{Result, bail};
 use clap::Parser;
 use serde_json::json;
+use tools::chart::{self, Format};
 use tools::cli;
 use tools::output::write_atomic;
-use tools::render::{RenderParams, SpeciesFilter, View, render, surface_tilt};
+use tools::render::{RenderParams, SpeciesFilter, View, figure, render, surface_tilt};
 use tools::scene::FrameView;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -30,13 +31,15 @@ enum ViewArg {
 /// "below" looks straight up; "oblique" is a perspective from the low side of the surface,
 /// raised by --elevation and turned towards +y by --azimuth (degrees). --species shows one
 /// species only, as the paper's views of the interior. Image --width pixels wide; the
-/// height follows the view's aspect ratio unless --height is given.
+/// height follows the view's aspect ratio unless --height is given. The picture (.svg or
+/// .png by the output's extension) carries the run and turn at the top left and a scale bar
+/// in small-grain diameters (at the axis' depth in the oblique view); --bare leaves both out.
 #[derive(Debug, Parser)]
 #[command(name = "granrot-render", version = schemas::VERSION)]
 struct Args {
     #[command(flatten)]
     run: cli::RunFiles,
-    /// Output PNG file.
+    /// Output file: .png, or .svg (the image embedded, label and scale bar as text).
     #[arg(short, long, value_name = "FILE")]
     output: PathBuf,
     /// Turn of the frame drawn (the nearest frame is used; default: the last one).
@@ -65,12 +68,16 @@ struct Args {
     /// Leave out the container cage.
     #[arg(long)]
     no_cage: bool,
+    /// The image alone: no label and no scale bar.
+    #[arg(long)]
+    bare: bool,
     /// Print what was drawn as JSON.
     #[arg(long)]
     json: bool,
 }
 
 fn run(args: Args) -> Result<()> {
+    let format = Format::of_path(&args.output)?;
     let rec = args.run.open("granrot-render", &[Some(&args.output)])?;
     let container = rec.container()?;
     let particles = rec.particles()?;
@@ -111,9 +118,25 @@ fn run(args: Args) -> Result<()> {
         cage: !args.no_cage,
     };
     let started = Instant::now();
-    let (img, _) = render(&container, &view_frame, &params)?;
+    let (img, cam) = render(&container, &view_frame, &params)?;
     let render_ms = started.elapsed().as_secs_f64() * 1e3;
-    let png = img.to_png()?;
+    let which = match args.species {
+        SpeciesFilter::All => String::new(),
+        SpeciesFilter::Small => ", small grains".into(),
+        SpeciesFilter::Big => ", big grains".into(),
+    };
+    let label = format!(
+        "run {}, turn {}{which}",
+        rec.metadata().name,
+        chart::turns(frame.turn)
+    );
+    let png = match (args.bare, format) {
+        (true, Format::Png) => img.to_png()?,
+        _ if args.bare => chart::draw(format, (img.width() as u32, img.height() as u32), |a| {
+            img.blit(a, (0, 0))
+        })?,
+        _ => figure(&img, &cam, &label, format)?,
+    };
     write_atomic(&args.output, &png)?;
     let drawn = particles
         .species
@@ -133,6 +156,7 @@ fn run(args: Args) -> Result<()> {
             "height": img.height(),
             "render_ms": render_ms,
             "png": args.output,
+            "format": format.extension(),
             "bytes": png.len(),
         });
         serde_json::to_string_pretty(&v)? + "\n"

@@ -22,7 +22,7 @@ struct Args {
     /// Files holding `granrot-sim bench --json` output (JSON arrays of timing rows).
     #[arg(required = true)]
     bench: Vec<PathBuf>,
-    /// Write the chart to this PNG file.
+    /// Write the chart to this file: .svg or .png.
     #[arg(short, long, value_name = "FILE")]
     output: Option<PathBuf>,
     /// Title of the chart.
@@ -34,6 +34,7 @@ fn run(a: Args) -> Result<()> {
     let inputs: Vec<&std::path::Path> = a.bench.iter().map(|p| p.as_path()).collect();
     let outputs: Vec<&std::path::Path> = a.output.iter().map(|p| p.as_path()).collect();
     tools::output::check_outputs(&inputs, &outputs)?;
+    tools::chart::check_formats(outputs.iter().copied())?;
     let mut rows: Vec<BenchRow> = Vec::new();
     for p in &a.bench {
         let text = std::fs::read_to_string(p).with_context(|| format!("{}", p.display()))?;
@@ -73,8 +74,8 @@ fn run(a: Args) -> Result<()> {
         )?;
     }
     if let Some(path) = &a.output {
-        let png = scaling::chart_png(&rows, &a.title).to_png()?;
-        write_atomic(path, &png)?;
+        let format = tools::chart::Format::of_path(path)?;
+        write_atomic(path, &scaling::chart(&rows, &a.title, format)?)?;
     }
     cli::print(&out)?;
     Ok(())

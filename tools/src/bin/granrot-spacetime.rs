@@ -5,11 +5,12 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 use serde_json::json;
+use tools::chart::{self, Format};
 use tools::cli;
 use tools::colormap::Colormap;
 use tools::output::write_atomic;
 use tools::spacetime::{
-    DEFAULT_COLUMNS, DEFAULT_ROWS, SpaceTimeAccumulator, SpaceTimeConfig, SpaceTimeStyle,
+    DEFAULT_COLUMNS, DEFAULT_ROWS, Marks, SpaceTimeAccumulator, SpaceTimeConfig, SpaceTimeStyle,
 };
 
 /// Space-time plot of a run: axial concentration profile against time.
@@ -22,13 +23,16 @@ use tools::spacetime::{
 /// slices by their overlap with a row, then averaged with the other snapshots falling in
 /// the same column; columns no snapshot falls in repeat the previous column. Shading: dark =
 /// pure small, light = pure big, grey = mixed; cells without particles are red. Snapshots are
-/// streamed, so memory does not grow with the run.
+/// streamed, so memory does not grow with the run. The picture (-o, .svg or .png by its
+/// extension) has axes in turns and small-grain diameters, a colour bar of the small-grain
+/// fraction 0-1 and a title naming the run and turn span; the cells are drawn one pixel each
+/// (--no-axes: the cells alone, COLUMNS x ROWS pixels).
 #[derive(Debug, Parser)]
 #[command(name = "granrot-spacetime", version = schemas::VERSION)]
 struct Args {
     #[command(flatten)]
     run: cli::RunFiles,
-    /// Write the plot to this PNG file.
+    /// Write the plot to this file: .svg or .png.
     #[arg(short, long, value_name = "FILE")]
     output: Option<PathBuf>,
     /// Write the plot's matrix to this CSV file (one line per axial row, lowest y first, one
@@ -47,9 +51,12 @@ struct Args {
     /// Axial rows (pixels) of the plot.
     #[arg(long, default_value_t = DEFAULT_ROWS)]
     rows: usize,
-    /// Add a frame with axes labelled in turns and length units, and a colour key.
-    #[arg(long)]
+    /// Axes, colour bar and title (the default; kept for older scripts).
+    #[arg(long, hide = true, conflicts_with = "no_axes")]
     axes: bool,
+    /// The cells alone, one pixel each: no axes, colour bar or title.
+    #[arg(long)]
+    no_axes: bool,
     /// Colour map (gray as in the paper; viridis and cividis are perceptually uniform).
     #[arg(long, value_enum, default_value_t)]
     colormap: Colormap,
@@ -60,8 +67,12 @@ struct Args {
 
 fn run(args: Args) -> Result<()> {
     if args.output.is_none() && args.csv.is_none() {
-        return Err(cli::usage("nothing to write: give -o FILE.png and/or --csv FILE.csv").into());
+        return Err(cli::usage(
+            "nothing to write: give -o FILE.svg (or .png) and/or --csv FILE.csv",
+        )
+        .into());
     }
+    let format = args.output.as_deref().map(Format::of_path).transpose()?;
     let rec = args.run.open(
         "granrot-spacetime",
         &[args.output.as_ref(), args.csv.as_ref()],
@@ -87,21 +98,28 @@ fn run(args: Args) -> Result<()> {
     if matrix.snapshots_used == 0 {
         bail!("no slice snapshot between turns {from} and {to}");
     }
+    let m = rec.metadata();
     let style = SpaceTimeStyle {
         colormap: args.colormap,
-        axes: args.axes,
+        axes: !args.no_axes,
+        title: format!(
+            "run {}: small-grain fraction, {}",
+            m.name,
+            chart::turn_span(matrix.from_turn, matrix.to_turn)
+        ),
     };
-    let plot = matrix.render(&style);
-    let png = plot.image.to_png()?;
-    if let Some(path) = &args.output {
-        write_atomic(path, &png)?;
+    let (width, height) = matrix.figure_size(&style, &Marks::default());
+    let mut bytes = 0;
+    if let (Some(path), Some(format)) = (&args.output, format) {
+        let picture = matrix.draw(format, &style, &Marks::default())?;
+        bytes = picture.len();
+        write_atomic(path, &picture)?;
     }
     if let Some(path) = &args.csv {
         write_atomic(path, matrix.to_csv().as_bytes())?;
     }
-    let m = rec.metadata();
     let text = if args.json {
-        let v = json!({
+        let mut v = json!({
             "run": args.run.named(),
             "pieces": rec.paths(),
             "name": m.name,
@@ -115,14 +133,15 @@ fn run(args: Args) -> Result<()> {
             "length": matrix.length,
             "turns_per_column": (matrix.to_turn - matrix.from_turn) / matrix.columns as f64,
             "length_per_row": matrix.length / matrix.rows as f64,
-            "png": args.output.as_ref().map(|p| json!({
-                "path": p,
-                "width": plot.image.width(),
-                "height": plot.image.height(),
-                "bytes": png.len(),
-            })),
             "csv": args.csv,
         });
+        // Keyed by the format, "png" or "svg".
+        v[format.map_or("png", Format::extension)] = json!(args.output.as_ref().map(|p| json!({
+            "path": p,
+            "width": width,
+            "height": height,
+            "bytes": bytes,
+        })));
         serde_json::to_string_pretty(&v)? + "\n"
     } else {
         let mut s = format!(
@@ -146,11 +165,9 @@ fn run(args: Args) -> Result<()> {
         );
         if let Some(p) = &args.output {
             s += &format!(
-                "png  {} ({} x {} px, {} bytes)\n",
+                "{}  {} ({width} x {height} px, {bytes} bytes)\n",
+                format.map_or("png", Format::extension),
                 p.display(),
-                plot.image.width(),
-                plot.image.height(),
-                png.len()
             );
         }
         if let Some(p) = &args.csv {
