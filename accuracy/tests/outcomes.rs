@@ -434,3 +434,29 @@ fn another_skin_changes_no_outcome_and_f32_runs_the_same_study() {
         f.contrast
     );
 }
+
+#[path = "../../tools/tests/common/svg.rs"]
+mod svg;
+
+/// The outcome chart as SVG parses with a real SVG parser and holds its panels' titles,
+/// axis labels, tick labels and the shared legend as text.
+#[test]
+fn the_outcome_chart_is_an_svg_with_its_labels_and_ticks() {
+    let o = opts(&[0.0025, 0.005, 0.01], false);
+    let mut r = ensemble(dt(0.0025), 2.0, 0.0, 0.0);
+    r.extend(ensemble(dt(0.005), 1.0, 0.0, 1.0));
+    r.extend(ensemble(dt(0.01), 0.5, 0.05, 6.0));
+    let ens = ensembles(&o, &r);
+    let bytes = accuracy::outcome_chart::chart_of(&o, &ens, tools::chart::Format::Svg)
+        .unwrap()
+        .expect("a chart");
+    let v = svg::parse(&bytes);
+    v.has("CPU core-seconds per turn (1 thread)")
+        .has("deviation from the reference")
+        .has("1")
+        .has("2")
+        .has("0.01")
+        .mentions("A: onset")
+        .has("bar: +- band of chance (the rule)")
+        .has("reference (smallest dt, f64)");
+}

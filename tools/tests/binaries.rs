@@ -1,6 +1,8 @@
 //! The binaries run on small synthetic run files written through the real file format.
 
 mod common;
+#[path = "common/svg.rs"]
+mod svg;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -356,4 +358,77 @@ fn help_explains_method_and_units() {
     ] {
         assert!(bands.contains(opt), "{opt}");
     }
+}
+
+/// Every chart kind of the tools, written as SVG, parses with a real SVG parser and holds
+/// its title, axis labels with units, tick labels and (space-time) colour-bar ticks as text.
+#[test]
+fn every_chart_kind_is_an_svg_with_its_labels_and_ticks() {
+    let read = |p: &Path| svg::parse(&std::fs::read(p).unwrap());
+    let st = dir().join("chart-st.svg");
+    ok(&tool("spacetime", &[s(run_file()), "-o", s(&st)]));
+    let v = read(&st);
+    v.has("time (turns)")
+        .has("axial y (small diameters)")
+        .has("small-grain fraction")
+        .mentions("small-grain fraction, turns 0")
+        .has("100")
+        .has("-40");
+    for t in ["0.0", "0.2", "0.4", "0.6", "0.8", "1.0"] {
+        v.has(t);
+    }
+    // The heat map and the colour bar, embedded pixel for pixel.
+    assert_eq!(v.images, 2);
+
+    let ev = dir().join("chart-events.svg");
+    ok(&tool("merges", &[s(run_file()), "--overlay", s(&ev)]));
+    read(&ev)
+        .has("merge")
+        .has("birth")
+        .has("drift")
+        .has("time (turns)")
+        .has("1.0")
+        .mentions("band events");
+
+    let pr = dir().join("chart-profile.svg");
+    ok(&tool("profile", &[s(run_file()), "-o", s(&pr)]));
+    read(&pr)
+        .has("x across the drum (small diameters)")
+        .has("surface height z (small diameters)")
+        .mentions("fit small: ")
+        .mentions("\u{b0}")
+        .has("0")
+        .mentions("free surface, 10 frames");
+
+    let r = dir().join("chart-render.svg");
+    ok(&tool(
+        "render",
+        &[s(run_file()), "--turn", "100", "-o", s(&r)],
+    ));
+    let v = read(&r);
+    v.mentions("turn 100").mentions("small-grain diameters");
+    assert_eq!(v.images, 1);
+
+    let rows: Vec<tools::scaling::BenchRow> = tools::scaling::parse(
+        r#"[{"scene":"A","particles":4664,"threads":1,"ns_per_particle_step":300}]"#,
+        "one.json",
+    )
+    .unwrap();
+    let one = tools::scaling::chart(&rows, "one scene", tools::chart::Format::Svg).unwrap();
+    let v = svg::parse(&one);
+    v.has("particles N (thousands)")
+        .has("wall time per step (ms)")
+        .has("ns per particle-step")
+        .has("one scene");
+    // One point: both axes start at zero, no negative ticks.
+    assert!(v.texts.iter().all(|t| !t.starts_with('-')), "{:?}", v.texts);
+
+    // Any other extension is refused before any work, naming the supported ones.
+    let out = tool("spacetime", &[s(run_file()), "-o", "/tmp/granrot-x.jpg"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains(".svg or .png") && err.lines().count() == 1,
+        "{err}"
+    );
 }

@@ -1,0 +1,36 @@
+//! The study's charts, drawn from the quick study (about a second) as SVG, parse with a
+//! real SVG parser and hold their titles, axis labels with units and tick labels as text.
+
+#[path = "../../tools/tests/common/svg.rs"]
+mod svg;
+
+use accuracy::charts;
+use accuracy::study::{self, Silent, StudyOptions};
+use tools::chart::Format;
+
+#[test]
+fn every_study_chart_is_an_svg_with_its_labels_and_ticks() {
+    let rep = study::run(&StudyOptions::quick(), &mut Silent).unwrap();
+    let parse = |b: Vec<u8>| svg::parse(&b);
+    parse(charts::error_vs_cost(&rep, Format::Svg).unwrap())
+        .has("granular temperature: relative error")
+        .has("CPU seconds per turn (1 thread)")
+        .has("|x - x_ref| / x_ref")
+        .has("0.1")
+        .has("default (dt 0.005, skin 0.4, f64)");
+    parse(charts::skin(&rep, Format::Svg).unwrap())
+        .has("skin (small-grain diameters)")
+        .has("simulated turns per CPU hour")
+        .has("0");
+    parse(charts::precision(&rep, Format::Svg).unwrap())
+        .has("keyframe bytes per particle")
+        .has("max |c - c_exact|");
+    parse(charts::stability(&rep, Format::Svg).unwrap())
+        .has("dt (time units)")
+        .has("max relative overlap 1 - r/d")
+        .has("0.0");
+    parse(charts::energy(&rep, Format::Svg).unwrap())
+        .has("dt (time units)")
+        .has("max |dE| per grain (reduced units)")
+        .mentions("exponent");
+}
