@@ -254,7 +254,14 @@ fn long_report(
         let st = dir.join(format!("{id}-spacetime.png"));
         let chart = dir.join(format!("{id}-bands.png"));
         let result = if history.is_empty() {
-            long::load_for(&dir, r)?.map(|(s, m)| (s, m, Source::Stored))
+            let stored = long::load_for(&dir, r)?;
+            // The band-count chart is redrawn from the stored summary (charts change; the
+            // summary is what the run files said).
+            if let Some((s, _)) = &stored {
+                let format = tools::chart::Format::of_path(&chart)?;
+                tools::output::write_atomic(&chart, &long::count_chart(s, format)?)?;
+            }
+            stored.map(|(s, m)| (s, m, Source::Stored))
         } else {
             std::fs::create_dir_all(&dir)
                 .with_context(|| format!("cannot create {}", dir.display()))?;
