@@ -13,6 +13,7 @@
 //! - [`export`]: the run's frames in the formats of OVITO, ParaView, LAMMPS and numpy.
 //! - [`scaling`]: benchmark timings against particle count (reads `granrot-sim bench --json`).
 //! - [`thermo`]: the diagnostics as a LAMMPS-style thermo table and as CSV.
+//! - [`chart`]: every chart and picture as SVG or PNG (plotters, embedded font).
 //! - [`layout`]: the Foxglove layout of a run (3D view, slice and energy plots by turn).
 //!
 //! [`recording`] is the one module that reads run files (through `schemas`) and feeds the
