@@ -45,19 +45,19 @@ pub enum Format {
 }
 
 impl Format {
-    /// The format named by `path`'s extension (case-insensitive); any other extension is a
-    /// usage error naming the supported ones.
+    /// The format named by `path`'s extension (case-insensitive); a path without one (a
+    /// device such as /dev/stdout) is PNG, as every picture was before SVG; any other
+    /// extension is a usage error naming the supported ones.
     pub fn of_path(path: &Path) -> Result<Format> {
         let ext = path
             .extension()
             .map(|e| e.to_string_lossy().to_ascii_lowercase());
         match ext.as_deref() {
             Some("svg") => Ok(Format::Svg),
-            Some("png") => Ok(Format::Png),
-            other => Err(ToolsError::Usage(format!(
-                "{}: {} extension; charts are written as .svg or .png",
-                path.display(),
-                other.map_or_else(|| "no".to_string(), |e| format!("unknown .{e}"))
+            Some("png") | None => Ok(Format::Png),
+            Some(other) => Err(ToolsError::Usage(format!(
+                "{}: unknown extension .{other}; charts are written as .svg or .png",
+                path.display()
             ))),
         }
     }
@@ -1149,7 +1149,11 @@ mod tests {
     fn the_extension_picks_the_format() {
         assert_eq!(Format::of_path(Path::new("a.SVG")).unwrap(), Format::Svg);
         assert_eq!(Format::of_path(Path::new("a/b.png")).unwrap(), Format::Png);
-        for bad in ["a.jpg", "a", "a.pdf"] {
+        assert_eq!(
+            Format::of_path(Path::new("/dev/stdout")).unwrap(),
+            Format::Png
+        );
+        for bad in ["a.jpg", "a.pdf"] {
             let e = Format::of_path(Path::new(bad)).unwrap_err().to_string();
             assert!(e.contains(".svg or .png"), "{e}");
         }

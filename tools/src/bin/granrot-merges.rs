@@ -116,8 +116,8 @@ fn ids(v: &[u32]) -> String {
 }
 
 fn run(args: Args) -> Result<()> {
-    let format = args.overlay.as_deref().map(Format::of_path).transpose()?;
     let rec = args.run.open("granrot-merges", &[args.overlay.as_ref()])?;
+    let format = args.overlay.as_deref().map(Format::of_path).transpose()?;
     let grid = rec
         .slice_grid()?
         .context("the run has no slice snapshots (/granrot/slices)")?;

@@ -110,11 +110,11 @@ fn run(args: Args) -> Result<()> {
     if args.frames == 0 {
         return Err(cli::usage("--frames must be at least 1").into());
     }
-    let format = args.output.as_deref().map(Format::of_path).transpose()?;
     let rec = args.run.open(
         "granrot-profile",
         &[args.output.as_ref(), args.csv.as_ref()],
     )?;
+    let format = args.output.as_deref().map(Format::of_path).transpose()?;
     let container = rec.container()?;
     let particles = rec.particles()?;
     if rec.frame_count() == 0 {

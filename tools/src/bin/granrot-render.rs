@@ -77,8 +77,8 @@ struct Args {
 }
 
 fn run(args: Args) -> Result<()> {
-    let format = Format::of_path(&args.output)?;
     let rec = args.run.open("granrot-render", &[Some(&args.output)])?;
+    let format = Format::of_path(&args.output)?;
     let container = rec.container()?;
     let particles = rec.particles()?;
     if rec.frame_count() == 0 {

@@ -72,11 +72,11 @@ fn run(args: Args) -> Result<()> {
         )
         .into());
     }
-    let format = args.output.as_deref().map(Format::of_path).transpose()?;
     let rec = args.run.open(
         "granrot-spacetime",
         &[args.output.as_ref(), args.csv.as_ref()],
     )?;
+    let format = args.output.as_deref().map(Format::of_path).transpose()?;
     let grid = rec
         .slice_grid()?
         .context("the run has no slice snapshots (/granrot/slices)")?;
