@@ -13,6 +13,7 @@
 //! - [`export`]: the run's frames in the formats of OVITO, ParaView, LAMMPS and numpy.
 //! - [`scaling`]: benchmark timings against particle count (reads `granrot-sim bench --json`).
 //! - [`thermo`]: the diagnostics as a LAMMPS-style thermo table and as CSV.
+//! - [`chart`]: every chart and picture as SVG or PNG (plotters, embedded font).
 //! - [`layout`]: the Foxglove layout of a run (3D view, slice and energy plots by turn).
 //!
 //! [`recording`] is the one module that reads run files (through `schemas`) and feeds the
@@ -20,6 +21,7 @@
 //! small-particle diameters, times in turns of the cylinder.
 
 pub mod bands;
+pub mod chart;
 pub mod cli;
 pub mod colormap;
 pub mod error;
@@ -27,7 +29,6 @@ pub mod export;
 pub mod layout;
 pub mod merges;
 pub mod output;
-pub mod plot;
 pub mod profile;
 pub mod raster;
 pub mod recording;

@@ -169,10 +169,16 @@ fn the_chart_shows_the_count_where_it_meets_the_papers_line() {
     let (mut s, _) = summarise(&run, &a, &report, true, 1).unwrap();
     s.planned_turns = s.last_turn;
     // From turn ~32 to 40 granrot's 6 lies on the paper's final 6: still drawn, in blue.
-    let img = count_chart(&s);
-    let blue_right = (img.width() * 9 / 10..img.width())
-        .flat_map(|x| (0..img.height()).map(move |y| (x, y)))
-        .filter(|&(x, y)| img.get(x, y) == Some([30, 90, 200]))
+    let png = count_chart(&s, Format::Png).unwrap();
+    let mut reader = png::Decoder::new(std::io::Cursor::new(png))
+        .read_info()
+        .unwrap();
+    let mut px = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut px).unwrap();
+    let (w, h) = (info.width as usize, info.height as usize);
+    let blue_right = (w * 9 / 10..w)
+        .flat_map(|x| (0..h).map(move |y| (x, y)))
+        .filter(|&(x, y)| px[(y * w + x) * 3..(y * w + x) * 3 + 3] == [30, 90, 200])
         .count();
     assert!(
         blue_right > 10,
