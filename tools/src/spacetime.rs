@@ -349,7 +349,12 @@ impl SpaceTimeMatrix {
         }
         let (left, right) = area.split_horizontally(PLOT_LEFT + self.columns as u32 + PLOT_RIGHT);
         let x = Axis::linear("time (turns)");
-        let y = Axis::linear("axial y (small diameters)");
+        // A label longer than the plot is tall would be cut at the figure's edges.
+        let y = Axis::linear(fitting(
+            root,
+            &["axial y (small diameters)", "y (small diam.)", "y"],
+            self.rows as u32,
+        )?);
         let (y0, y1) = (self.y_min, self.y_min + self.length);
         let chart = chart::axes(
             &left,
@@ -413,6 +418,18 @@ fn legend_row(area: &Canvas, entries: &[(String, Option<Marker>, Rgb)]) -> Resul
     Ok(())
 }
 
+/// The first of `labels` (longest first) whose text at the axis-label size fits along
+/// `length` pixels, else the last.
+fn fitting<'a>(area: &Canvas, labels: &[&'a str], length: u32) -> Result<&'a str> {
+    let style = chart::text(chart::LABEL_SIZE, INK);
+    for label in labels {
+        if area.estimate_text_size(label, &style)?.0 + 8 <= length {
+            return Ok(label);
+        }
+    }
+    Ok(labels.last().copied().unwrap_or(""))
+}
+
 /// The colour bar: the map from small-grain fraction 1 (top) to 0 (bottom) with ticks
 /// every 0.2 and its label, as tall as the plot (`rows` pixels).
 fn colour_bar(area: &Canvas, map: Colormap, rows: u32) -> Result<()> {
@@ -453,7 +470,11 @@ fn colour_bar(area: &Canvas, map: Colormap, rows: u32) -> Result<()> {
         .configure_mesh()
         .disable_mesh()
         .disable_x_axis()
-        .y_desc("small-grain fraction")
+        .y_desc(fitting(
+            area,
+            &["small-grain fraction", "small fraction", "small"],
+            rows,
+        )?)
         .y_labels(12)
         .y_label_formatter(&fmt)
         .label_style(chart::text(chart::TICK_SIZE, INK))
