@@ -1,5 +1,6 @@
 //! Pieces shared by the command-line tools: the run files argument, the band-tracking
-//! option group, one-line error reporting, and printing that tolerates a closed pipe.
+//! option group, the figure formats option, one-line error reporting, and printing that
+//! tolerates a closed pipe.
 
 use std::fmt::Display;
 use std::io::Write;
@@ -51,6 +52,28 @@ impl RunFiles {
             .last()
             .map(PathBuf::as_path)
             .unwrap_or(Path::new(""))
+    }
+}
+
+/// The formats of the figures a command names itself (the accuracy study's charts, the
+/// reproduction report's pictures, the sweep's phase diagrams).
+#[derive(Clone, Debug, clap::Args)]
+pub struct FigureArgs {
+    /// Formats of the figures this command names itself, comma-separated: png, svg or
+    /// png,svg. Each figure is written once per format; a markdown report links the first.
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        default_value = "png",
+        value_name = "FORMATS"
+    )]
+    pub figures: Vec<crate::chart::Format>,
+}
+
+impl FigureArgs {
+    pub fn figures(&self) -> crate::chart::Figures {
+        crate::chart::Figures::new(&self.figures)
     }
 }
 
