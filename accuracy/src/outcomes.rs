@@ -558,8 +558,13 @@ struct Summary<'a> {
 }
 
 /// Writes `table.md`, `summary.json` and (once a setting besides the reference has runs)
-/// `outcomes.png` into `out` from the records there; returns the paths written.
-pub fn write_report(out: &Path, opts: &OutcomeOptions) -> Result<Vec<PathBuf>> {
+/// the chart `outcomes` in each of `figures`' formats into `out` from the records there;
+/// returns the paths written.
+pub fn write_report(
+    out: &Path,
+    opts: &OutcomeOptions,
+    figures: &tools::chart::Figures,
+) -> Result<Vec<PathBuf>> {
     let records = load(out, opts)?;
     let ens = ensembles(opts, &records);
     let dec = decide(opts, &ens);
@@ -574,11 +579,16 @@ pub fn write_report(out: &Path, opts: &OutcomeOptions) -> Result<Vec<PathBuf>> {
         why: e.to_string(),
     })?;
     let mut files = vec![
-        ("table.md", markdown(opts, &records).into_bytes()),
-        ("summary.json", json),
+        (
+            "table.md".to_string(),
+            markdown(opts, &records).into_bytes(),
+        ),
+        ("summary.json".to_string(), json),
     ];
-    if let Some(png) = crate::outcome_chart::chart_of(opts, &ens, tools::chart::Format::Png)? {
-        files.push(("outcomes.png", png));
+    for &f in figures.formats() {
+        if let Some(chart) = crate::outcome_chart::chart_of(opts, &ens, f)? {
+            files.push((format!("outcomes.{}", f.extension()), chart));
+        }
     }
     let mut paths = Vec::new();
     for (name, bytes) in files {

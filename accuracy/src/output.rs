@@ -1,5 +1,5 @@
 //! What the study writes: `results.json` (everything), `settings.csv` (one row per
-//! setting), `table.md` (the tables of docs/ACCURACY.md) and the PNG charts.
+//! setting), `table.md` (the tables of docs/ACCURACY.md) and the charts (PNG, SVG or both).
 //! Everything is computed before the first file is written, and each file is written under
 //! a temporary name and renamed, so an interrupted write leaves no half file.
 
@@ -8,6 +8,7 @@ use crate::error::{AccuracyError, Result};
 use crate::study::Report;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+use tools::chart::{Figures, Format};
 
 fn fmt(x: f64, digits: usize) -> String {
     if !x.is_finite() {
@@ -372,27 +373,35 @@ pub fn read_results(path: &Path) -> Result<Report> {
     })
 }
 
-const PNG: tools::chart::Format = tools::chart::Format::Png;
+/// The study's charts: file stem and drawing.
+type Chart = (&'static str, fn(&Report, Format) -> Result<Vec<u8>>);
 
-/// Write every output of the study into `dir` (created if missing); returns the paths.
-pub fn write_all(rep: &Report, dir: &Path) -> Result<Vec<PathBuf>> {
+const CHARTS: [Chart; 5] = [
+    ("accuracy-error-vs-cost", charts::error_vs_cost),
+    ("accuracy-skin", charts::skin),
+    ("accuracy-precision", charts::precision),
+    ("accuracy-stability", charts::stability),
+    ("accuracy-energy", charts::energy),
+];
+
+/// Write every output of the study into `dir` (created if missing), the charts in each of
+/// `figures`' formats; returns the paths.
+pub fn write_all(rep: &Report, dir: &Path, figures: &Figures) -> Result<Vec<PathBuf>> {
     let json = serde_json::to_vec_pretty(rep).map_err(|e| AccuracyError::Write {
         path: "results.json".into(),
         why: e.to_string(),
     })?;
-    let files: Vec<(&str, Vec<u8>)> = vec![
-        ("results.json", json),
-        ("settings.csv", csv(rep).into_bytes()),
-        ("table.md", markdown(rep).into_bytes()),
-        (
-            "accuracy-error-vs-cost.png",
-            charts::error_vs_cost(rep, PNG)?,
-        ),
-        ("accuracy-skin.png", charts::skin(rep, PNG)?),
-        ("accuracy-precision.png", charts::precision(rep, PNG)?),
-        ("accuracy-stability.png", charts::stability(rep, PNG)?),
-        ("accuracy-energy.png", charts::energy(rep, PNG)?),
+    let mut files: Vec<(String, Vec<u8>)> = vec![
+        ("results.json".into(), json),
+        ("settings.csv".into(), csv(rep).into_bytes()),
+        ("table.md".into(), markdown(rep).into_bytes()),
     ];
+    // Everything is drawn before the first file is written.
+    for (stem, chart) in CHARTS {
+        for &f in figures.formats() {
+            files.push((format!("{stem}.{}", f.extension()), chart(rep, f)?));
+        }
+    }
     std::fs::create_dir_all(dir).map_err(|e| AccuracyError::Write {
         path: dir.display().to_string(),
         why: e.to_string(),

@@ -115,7 +115,9 @@ fn a_tiny_study_measures_from_recorded_slices_resumes_and_chooses_by_the_rule() 
         Setting::f64(0.005)
     };
     assert_eq!(dec.chosen, Some(expected));
-    let written = outcomes::write_report(&out, &opts).unwrap();
+    use tools::chart::{Figures, Format};
+    let figures = Figures::new(&[Format::Svg, Format::Png]);
+    let written = outcomes::write_report(&out, &opts, &figures).unwrap();
     let table = std::fs::read_to_string(out.join("table.md")).unwrap();
     assert!(
         table.contains("**Cheapest acceptable setting**: dt "),
@@ -123,6 +125,8 @@ fn a_tiny_study_measures_from_recorded_slices_resumes_and_chooses_by_the_rule() 
     );
     assert!(table.contains("Every planned run is recorded."));
     assert!(written.iter().any(|p| p.ends_with("outcomes.png")));
+    let svg = std::fs::read(out.join("outcomes.svg")).unwrap();
+    assert!(svg.starts_with(b"<svg"), "outcomes.svg is an SVG");
     std::fs::remove_dir_all(&out).unwrap();
 }
 

@@ -129,11 +129,18 @@ fn the_accuracy_study_runs_quick_and_writes_its_table_and_charts() {
             "--redraw",
             src.to_str().unwrap(),
             "-q",
+            "--figures",
+            "png,svg",
             "-o",
             again.to_str().unwrap(),
         ],
     );
     assert!(o.status.success(), "{}", stderr(&o));
+    // --figures png,svg adds each chart as SVG beside the same PNG.
+    for f in ["accuracy-error-vs-cost.svg", "accuracy-energy.svg"] {
+        let svg = std::fs::read(again.join(f)).unwrap();
+        assert!(svg.starts_with(b"<svg"), "{f} is not an SVG");
+    }
     for f in [
         "results.json",
         "settings.csv",

@@ -18,7 +18,8 @@ use std::path::PathBuf;
 /// with dissipation off (fitted dt exponent) and the wall-power/dissipation balance.
 ///
 /// Writes into --out: results.json, settings.csv, table.md (the tables of
-/// docs/ACCURACY.md) and accuracy-{error-vs-cost,skin,precision,stability,energy}.png.
+/// docs/ACCURACY.md) and accuracy-{error-vs-cost,skin,precision,stability,energy}.png
+/// (--figures svg or png,svg for SVG).
 /// Reduced units: length = small diameter, time with g = 5. The full study takes about
 /// 10-20 minutes on one core; --quick under a minute.
 ///
@@ -54,6 +55,8 @@ struct Args {
     /// earlier study (e.g. after a change to the charts)
     #[arg(long, value_name = "RESULTS.json")]
     redraw: Option<PathBuf>,
+    #[command(flatten)]
+    figures: tools::cli::FigureArgs,
     /// No progress bar
     #[arg(short, long)]
     quiet: bool,
@@ -81,7 +84,7 @@ enum Command {
 /// Each finished run is written as --out/runs/<scene>-L<L>-T<turns>-<setting>-seed<k>.json;
 /// a rerun skips runs whose file exists, so it resumes, and parts (--scenes, --settings,
 /// --seeds) can run one after another or in separate processes into the same folder.
-/// After every run --out/table.md, summary.json and outcomes.png are rewritten from all the
+/// After every run --out/table.md, summary.json and outcomes.png (--figures) are rewritten from all the
 /// records there. The full study (2 scenes x 9 settings x 5 seeds x 150 turns, 2,288
 /// grains) is 6.2e10 particle-steps (--plan): about 2.6 core-hours at the 6.5 M
 /// particle-steps per CPU second measured on one thread.
@@ -131,9 +134,11 @@ struct OutcomeArgs {
     /// Run nothing: print the plan (runs not recorded yet, particle-steps)
     #[arg(long)]
     plan: bool,
-    /// Run nothing: rewrite table.md, summary.json and outcomes.png from --out/runs
+    /// Run nothing: rewrite table.md, summary.json and the outcomes chart from --out/runs
     #[arg(long)]
     report_only: bool,
+    #[command(flatten)]
+    figures: tools::cli::FigureArgs,
     /// No progress bar
     #[arg(short, long)]
     quiet: bool,
@@ -229,7 +234,7 @@ fn outcomes(a: &OutcomeArgs) -> anyhow::Result<()> {
             tools::cli::print(&text)?;
         }
         if a.report_only {
-            for f in oc::write_report(&a.out, &opts)? {
+            for f in oc::write_report(&a.out, &opts, &a.figures.figures())? {
                 eprintln!("  {}", f.display());
             }
         }
@@ -271,7 +276,7 @@ fn outcomes(a: &OutcomeArgs) -> anyhow::Result<()> {
             .map(|d| d.join(name.replace(".json", ".mcap")));
         let rec = oc::run_one(&opts, r, mcap.as_deref(), &mut progress)?;
         let p = oc::save(&a.out, &opts, &rec)?;
-        oc::write_report(&a.out, &opts)?;
+        oc::write_report(&a.out, &opts, &a.figures.figures())?;
         let line = match &rec.outcomes {
             Some(o) => format!(
                 "{}: onset {:?}, bands {:?}, wavelength {:?}, contrast {:.3}; {:.2} CPU s/turn ({:.2} M particle-steps/CPU s)",
@@ -297,7 +302,7 @@ fn outcomes(a: &OutcomeArgs) -> anyhow::Result<()> {
     if let Some(b) = &progress.0 {
         b.finish_and_clear();
     }
-    for f in oc::write_report(&a.out, &opts)? {
+    for f in oc::write_report(&a.out, &opts, &a.figures.figures())? {
         eprintln!("  {}", f.display());
     }
     Ok(())
@@ -338,7 +343,7 @@ fn run() -> anyhow::Result<()> {
     if let Some(src) = &a.redraw {
         let report = accuracy::output::read_results(src)?;
         // Read fully before writing: --out may be the folder it came from.
-        let files = accuracy::output::write_all(&report, &a.out)?;
+        let files = accuracy::output::write_all(&report, &a.out, &a.figures.figures())?;
         if !a.quiet {
             eprintln!("redrew from {}:", src.display());
             for f in files {
@@ -379,7 +384,7 @@ fn run() -> anyhow::Result<()> {
     if let Some(b) = &progress.0 {
         b.finish_and_clear();
     }
-    let files = accuracy::output::write_all(&report, &a.out)?;
+    let files = accuracy::output::write_all(&report, &a.out, &a.figures.figures())?;
     if !a.quiet {
         eprintln!(
             "{} grains, {} settings, {:.0} s; wrote:",
