@@ -1,5 +1,5 @@
 //! Collecting a sweep: the band analysis of every finished run in one table (CSV/JSON) and
-//! phase-diagram plots (PNG) over two chosen parameters, with the outcomes of the paper's
+//! phase-diagram plots (PNG or SVG) over two chosen parameters, with the outcomes of the paper's
 //! Table I marked where a run has the parameters of a Table I run.
 //!
 //! Per run, the slice history (relative small-particle concentration per axial slice, the
@@ -204,9 +204,16 @@ pub struct Written {
 }
 
 /// Write `table.csv`, `table.json` and, when the sweep varies at least one parameter, the
-/// phase diagram `phase-<x>-<y>.png` into `out`. `axes` are the plot's x and y keys
-/// (default: the first two varied keys; with one varied key the y axis is the seed).
-pub fn write(plan: &Plan, rows: &[Row], out: &Path, axes: Option<(&str, &str)>) -> Result<Written> {
+/// phase diagram `phase-<x>-<y>` (in each of `figures`' formats) into `out`. `axes` are the
+/// plot's x and y keys (default: the first two varied keys; with one varied key the y axis
+/// is the seed).
+pub fn write(
+    plan: &Plan,
+    rows: &[Row],
+    out: &Path,
+    axes: Option<(&str, &str)>,
+    figures: &tools::chart::Figures,
+) -> Result<Written> {
     let csv = out.join("table.csv");
     write_atomic(&csv, to_csv(plan, rows).as_bytes())?;
     let json = out.join("table.json");
@@ -239,9 +246,8 @@ pub fn write(plan: &Plan, rows: &[Row], out: &Path, axes: Option<(&str, &str)>) 
         },
     };
     if let Some((x, y)) = pair {
-        let path = out.join(format!("phase-{x}-{y}.png"));
-        write_atomic(&path, &phase_diagram(plan, rows, &x, &y, Format::Png)?)?;
-        plots.push(path);
+        let stem = out.join(format!("phase-{x}-{y}"));
+        plots.extend(figures.write(&stem, |f| phase_diagram(plan, rows, &x, &y, f))?);
     }
     Ok(Written { csv, json, plots })
 }

@@ -81,6 +81,14 @@ fn local_run_skips_complete_runs_and_collect_finds_them_all() {
     assert_eq!(rows.len(), 4, "{csv}");
     assert!(rows.iter().all(|r| r.contains(",complete,")), "{csv}");
     assert!(out.join("collect/phase-gamma_bw-gamma_sw.png").exists());
+    // --figures svg writes the phase diagram as SVG instead.
+    let svg_dir = out.join("collect-svg");
+    collect.extend(["--figures", "svg", "-o", svg_dir.to_str().unwrap()]);
+    let o = sweep(&collect);
+    assert!(o.status.success(), "{}", text(&o));
+    let svg = std::fs::read(svg_dir.join("phase-gamma_bw-gamma_sw.svg")).unwrap();
+    assert!(svg.starts_with(b"<svg"));
+    assert!(!svg_dir.join("phase-gamma_bw-gamma_sw.png").exists());
 }
 
 /// Children of `pid` (any thread), from /proc.

@@ -100,7 +100,7 @@ enum Command {
     },
     /// Run the band analysis on every finished run and write one table (table.csv,
     /// table.json: parameters, seed, segregated yes/no, initial -> final bands, onset turn,
-    /// wavelength [length units], matching Table I run) and a phase diagram PNG over two
+    /// wavelength [length units], matching Table I run) and a phase diagram (--figures) over two
     /// varied parameters, with Table I outcomes marked. Unfinished runs are listed as such.
     Collect {
         #[command(flatten)]
@@ -117,6 +117,8 @@ enum Command {
         /// Exit with status 1 unless every run is complete.
         #[arg(long)]
         require_all: bool,
+        #[command(flatten)]
+        figures: tools::cli::FigureArgs,
     },
     /// Run one run of a written plan (what each Slurm array task calls).
     #[command(hide = true)]
@@ -233,12 +235,13 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
             x,
             y,
             require_all,
+            figures,
         } => {
             let plan = common.plan()?;
             let rows = collect::collect(&plan, std::io::stderr().is_terminal())?;
             let out = output.unwrap_or_else(|| plan.dir.join("collect"));
             let axes = x.as_deref().zip(y.as_deref());
-            let w = collect::write(&plan, &rows, &out, axes)?;
+            let w = collect::write(&plan, &rows, &out, axes, &figures.figures())?;
             for r in &rows {
                 println!("{}", collect::row_line(r));
             }
