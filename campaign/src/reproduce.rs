@@ -30,6 +30,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 use sim::presets::{self, Preset};
+use tools::chart::Figures;
 use tools::recording::Recording;
 use tools::scene::AxialGrid;
 use tools::spacetime::{
@@ -53,11 +54,9 @@ pub const QUICK_TURNS: f64 = 300.0;
 /// How far a band count may stray outside the paper's range and still agree.
 pub const COUNT_TOLERANCE: usize = 2;
 
-/// Columns × rows of the space-time pictures in the report (small enough to commit).
-const PICTURE: (usize, usize) = (400, 128);
-
-/// [`PICTURE`], for the other reports' pictures of a quick-tier length.
-pub const QUICK_PICTURE: (usize, usize) = PICTURE;
+/// Columns × rows of the space-time pictures of the quick and full tiers, the seed study
+/// and the dt check (small enough to commit).
+pub const QUICK_PICTURE: (usize, usize) = (400, 128);
 
 /// Runs of the long tier, at the paper's lengths: the coarsening runs A (8 -> 6 over 4,300
 /// turns) and L (8 -> 6 over 1,600), the late segregators M and N, and W, whose segregated
@@ -270,18 +269,38 @@ pub struct RunAnalysis {
     pub segregated: bool,
 }
 
+/// A run's space-time picture: where (a path without extension), in which formats, and how
+/// many columns × rows.
+#[derive(Clone, Copy, Debug)]
+pub struct Picture<'a> {
+    pub stem: &'a Path,
+    pub figures: &'a Figures,
+    pub size: (usize, usize),
+}
+
+impl<'a> Picture<'a> {
+    /// The quick tier's size ([`QUICK_PICTURE`]).
+    pub fn quick(stem: &'a Path, figures: &'a Figures) -> Picture<'a> {
+        Picture {
+            stem,
+            figures,
+            size: QUICK_PICTURE,
+        }
+    }
+}
+
 /// Analyses a finished run from its files, oldest first (one file, or the pieces of a run
 /// that was stopped and continued, as [`crate::runner::segments`] lists them); writes its
-/// space-time picture to `picture` when given.
-pub fn analyse(files: &[PathBuf], picture: Option<&Path>) -> Result<RunAnalysis> {
-    Ok(analyse_run(files, picture.map(|p| (p, PICTURE)))?.0)
+/// space-time picture when given.
+pub fn analyse(files: &[PathBuf], picture: Option<Picture>) -> Result<RunAnalysis> {
+    Ok(analyse_run(files, picture)?.0)
 }
 
 /// [`analyse`] with the tracker's full report (count history, transitions for the merge
-/// events) and a picture of the given columns × rows.
+/// events).
 pub fn analyse_run(
     files: &[PathBuf],
-    picture: Option<(&Path, (usize, usize))>,
+    picture: Option<Picture>,
 ) -> Result<(RunAnalysis, TrackingReport)> {
     analyse_until(files, f64::INFINITY, picture)
 }
@@ -291,7 +310,7 @@ pub fn analyse_run(
 pub fn analyse_until(
     files: &[PathBuf],
     until: f64,
-    picture: Option<(&Path, (usize, usize))>,
+    picture: Option<Picture>,
 ) -> Result<(RunAnalysis, TrackingReport)> {
     let Some(first) = files.first() else {
         return Err(CampaignError::Invalid("no run file to analyse".into()));
@@ -308,7 +327,7 @@ pub fn analyse_until(
     let (report, matrix) = track_stream(
         grid,
         (first_turn, last_turn),
-        picture.map(|p| p.1),
+        picture.map(|p| p.size),
         |push| {
             rec.stream_slices(
                 &grid,
@@ -319,7 +338,7 @@ pub fn analyse_until(
             Ok(())
         },
     )?;
-    if let (Some((path, _)), Some(matrix)) = (picture, matrix) {
+    if let (Some(picture), Some(matrix)) = (picture, matrix) {
         let style = SpaceTimeStyle {
             axes: true,
             title: format!(
@@ -329,8 +348,9 @@ pub fn analyse_until(
             ),
             ..SpaceTimeStyle::default()
         };
-        let format = tools::chart::Format::of_path(path)?;
-        tools::output::write_atomic(path, &matrix.draw(format, &style, &Marks::default())?)?;
+        picture
+            .figures
+            .write(picture.stem, |f| matrix.draw(f, &style, &Marks::default()))?;
     }
     let mut wall = 0.0;
     for piece in rec.chain().pieces() {

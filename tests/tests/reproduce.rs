@@ -376,3 +376,24 @@ fn a_seed_study_runs_each_seed_into_its_folder_and_reports_the_spread() {
     let b = std::fs::read(data.join("s2/A.mcap")).unwrap();
     assert_ne!(a, b);
 }
+
+#[test]
+fn figures_are_written_in_each_asked_format_and_the_report_links_the_first() {
+    let suite = Suite::new("reproduce-svg", "data", "R.md", "img");
+    let text = suite.go(&[
+        "--runs",
+        "W",
+        "--turns",
+        "0.2",
+        "--threads",
+        "2",
+        "-q",
+        "--figures",
+        "svg,png",
+    ]);
+    assert!(text.contains("](img/W-spacetime.svg)"), "{text}");
+    let svg = std::fs::read_to_string(suite.images.join("W-spacetime.svg")).unwrap();
+    assert!(svg.starts_with("<svg") || svg.starts_with("<?xml"), "{svg:.80}");
+    let png = std::fs::read(suite.images.join("W-spacetime.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+}

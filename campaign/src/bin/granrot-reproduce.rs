@@ -7,9 +7,10 @@ use anyhow::{Context, Result, bail};
 use campaign::reproduce::dtcheck;
 use campaign::reproduce::long::{self, LongContext, LongEntry, Source};
 use campaign::reproduce::seeds::{self, SeedEntry, SeedSummary};
-use campaign::reproduce::{self, PlannedRun, ReportContext, ReportRow, Tier};
+use campaign::reproduce::{self, Picture, PlannedRun, ReportContext, ReportRow, Tier};
 use campaign::runner::{self, RunState};
 use clap::{Parser, ValueEnum};
+use tools::chart::Figures;
 use tools::cli;
 
 /// Reproduce the paper's Table I: run a tier of its presets with granrot-sim, analyse every
@@ -73,9 +74,12 @@ struct Args {
     /// Where the report is written.
     #[arg(long, default_value = "docs/REPRODUCTION.md", value_name = "FILE")]
     report: PathBuf,
-    /// Folder of the report's space-time pictures (PNG), relative paths written into it.
+    /// Folder of the report's pictures and the long tier's and seed study's summaries;
+    /// the report links the pictures by paths relative to itself.
     #[arg(long, default_value = "docs/repro", value_name = "DIR")]
     images: PathBuf,
+    #[command(flatten)]
+    figures: tools::cli::FigureArgs,
     /// Runs at a time.
     #[arg(short = 'j', long, default_value_t = 1)]
     jobs: usize,
@@ -229,20 +233,17 @@ fn run(a: Args) -> Result<()> {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => String::new(),
         Err(e) => return Err(e).with_context(|| format!("cannot read {}", a.report.display())),
     };
+    let figures = a.figures.figures();
+    let pictures = Pictures {
+        images: &a.images,
+        report_dir: &report_dir,
+        figures: &figures,
+    };
     let (text, analysed) = if seed_study.is_some() {
-        seed_report(&runs, &data, &a.images, &report_dir, &command, &old)?
+        seed_report(&runs, &data, &pictures, &command, &old)?
     } else if tier == Tier::Long {
         let dt_check = dt_check.as_ref().map(|(l, c)| (l, c));
-        long_report(
-            &runs,
-            dt_check,
-            &data,
-            &a.images,
-            &report_dir,
-            &command,
-            speed,
-            &old,
-        )?
+        long_report(&runs, dt_check, &data, &pictures, &command, speed, &old)?
     } else {
         let mut rows = Vec::new();
         for r in runs {
@@ -252,10 +253,10 @@ fn run(a: Args) -> Result<()> {
             let (analysis, picture) = if history.is_empty() {
                 (None, None)
             } else {
-                let png = a.images.join(format!("{}-spacetime.png", r.preset.id));
-                let analysis = reproduce::analyse(&history, Some(&png))
+                let stem = a.images.join(format!("{}-spacetime", r.preset.id));
+                let analysis = reproduce::analyse(&history, Some(Picture::quick(&stem, &figures)))
                     .with_context(|| format!("analysing {}", r.spec.output.display()))?;
-                (Some(analysis), Some(relative(&png, &report_dir)))
+                (Some(analysis), Some(pictures.link(&stem)))
             };
             rows.push(ReportRow {
                 run: r,
@@ -295,56 +296,77 @@ fn run(a: Args) -> Result<()> {
 /// The report with the long tier's section: each run analysed from its files (and its
 /// summary stored under `<images>/long/`), or read back from a stored summary when its files
 /// are not here.
-#[allow(clippy::too_many_arguments)]
+/// Where a report's pictures go, in which formats, and how the report links them.
+struct Pictures<'a> {
+    images: &'a Path,
+    report_dir: &'a Path,
+    figures: &'a Figures,
+}
+
+impl Pictures<'_> {
+    /// The report's link to the figure `stem` (its first format's file).
+    fn link(&self, stem: &Path) -> String {
+        relative(&self.figures.linked(stem), self.report_dir)
+    }
+    fn exists(&self, stem: &Path) -> bool {
+        self.figures.linked(stem).exists()
+    }
+}
+
 fn long_report(
     runs: &[PlannedRun],
     dt_check: Option<(&PlannedRun, &PlannedRun)>,
     data: &Path,
-    images: &Path,
-    report_dir: &Path,
+    pictures: &Pictures,
     command: &str,
     speed: f64,
     old: &str,
 ) -> Result<(String, (usize, usize))> {
-    let dir = images.join("long");
+    let dir = pictures.images.join("long");
+    let figures = pictures.figures;
     let mut entries = Vec::new();
     let mut analysed = 0;
     for r in runs {
         let id = &r.preset.id;
         let history = runner::history(&r.spec);
-        let st = dir.join(format!("{id}-spacetime.png"));
-        let chart = dir.join(format!("{id}-bands.png"));
+        let st = dir.join(format!("{id}-spacetime"));
+        let chart = dir.join(format!("{id}-bands"));
         let result = if history.is_empty() {
             let stored = long::load_for(&dir, r)?;
             // The band-count chart is redrawn from the stored summary (charts change; the
             // summary is what the run files said).
             if let Some((s, _)) = &stored {
-                let format = tools::chart::Format::of_path(&chart)?;
-                tools::output::write_atomic(&chart, &long::count_chart(s, format)?)?;
+                figures.write(&chart, |f| long::count_chart(s, f))?;
             }
             stored.map(|(s, m)| (s, m, Source::Stored))
         } else {
             std::fs::create_dir_all(&dir)
                 .with_context(|| format!("cannot create {}", dir.display()))?;
-            let (analysis, report) =
-                reproduce::analyse_run(&history, Some((&st, long::PICTURE)))
-                    .with_context(|| format!("analysing {}", r.spec.output.display()))?;
+            let (analysis, report) = reproduce::analyse_run(
+                &history,
+                Some(Picture {
+                    stem: &st,
+                    figures,
+                    size: long::PICTURE,
+                }),
+            )
+            .with_context(|| format!("analysing {}", r.spec.output.display()))?;
             let complete = runner::state(&r.spec) == RunState::Complete;
             let (s, m) = long::summarise(r, &analysis, &report, complete, history.len())?;
-            long::store(&dir, &s, &m)?;
+            long::store(&dir, &s, &m, figures)?;
             analysed += 1;
             Some((s, m, Source::Files))
         };
-        let pictures = (result.is_some() && st.exists() && chart.exists())
-            .then(|| (relative(&st, report_dir), relative(&chart, report_dir)));
+        let links = (result.is_some() && pictures.exists(&st) && pictures.exists(&chart))
+            .then(|| (pictures.link(&st), pictures.link(&chart)));
         entries.push(LongEntry {
             run: r.clone(),
             result,
-            pictures,
+            pictures: links,
         });
     }
     let check = match dt_check {
-        Some((long_run, check)) => Some(run_dt_check(long_run, check, &dir)?),
+        Some((long_run, check)) => Some(run_dt_check(long_run, check, &dir, figures)?),
         None => dtcheck::DtCheck::load(&dir)?,
     };
     let ctx = LongContext {
@@ -353,7 +375,7 @@ fn long_report(
         summary_dir: dir.to_string_lossy().into_owned(),
         commit: git_commit(),
         speed,
-        dt_check: check.map(|c| c.markdown(|name| relative(&dir.join(name), report_dir))),
+        dt_check: check.map(|c| c.markdown(|name| relative(&dir.join(name), pictures.report_dir))),
     };
     let body = long::section(&ctx, &entries);
     Ok((
@@ -364,7 +386,12 @@ fn long_report(
 
 /// The dt check from the files of `check` and the first turns of `long_run`'s, stored
 /// (summary and both space-time pictures) in `dir`.
-fn run_dt_check(long_run: &PlannedRun, check: &PlannedRun, dir: &Path) -> Result<dtcheck::DtCheck> {
+fn run_dt_check(
+    long_run: &PlannedRun,
+    check: &PlannedRun,
+    dir: &Path,
+    figures: &Figures,
+) -> Result<dtcheck::DtCheck> {
     let id = &check.preset.id;
     let mut runs = Vec::new();
     for (run, source) in [(long_run, "long run"), (check, "dt check")] {
@@ -377,14 +404,19 @@ fn run_dt_check(long_run: &PlannedRun, check: &PlannedRun, dir: &Path) -> Result
             );
         }
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-        let name = format!("dt-check-{id}-{}.png", source.replace(' ', "-"));
+        let stem = format!("dt-check-{id}-{}", source.replace(' ', "-"));
         let (analysis, _) = reproduce::analyse_until(
             &history,
             check.turns,
-            Some((&dir.join(&name), reproduce::QUICK_PICTURE)),
+            Some(Picture::quick(&dir.join(&stem), figures)),
         )
         .with_context(|| format!("analysing {}", run.spec.output.display()))?;
-        runs.push(dtcheck::DtCheck::run_of(&analysis, source, &name));
+        let name = Figures::path(Path::new(&stem), figures.formats()[0]);
+        runs.push(dtcheck::DtCheck::run_of(
+            &analysis,
+            source,
+            &name.to_string_lossy(),
+        ));
     }
     let c = dtcheck::DtCheck {
         id: id.clone(),
@@ -401,31 +433,31 @@ fn run_dt_check(long_run: &PlannedRun, check: &PlannedRun, dir: &Path) -> Result
 fn seed_report(
     runs: &[PlannedRun],
     data: &Path,
-    images: &Path,
-    report_dir: &Path,
+    pictures: &Pictures,
     command: &str,
     old: &str,
 ) -> Result<(String, (usize, usize))> {
-    let dir = images.join("seeds");
+    let dir = pictures.images.join("seeds");
     let mut entries = Vec::new();
     let mut analysed = 0;
     for r in runs {
         let history = runner::history(&r.spec);
-        let png = dir.join(format!("{}-s{}-spacetime.png", r.preset.id, r.seed));
+        let stem = dir.join(format!("{}-s{}-spacetime", r.preset.id, r.seed));
         let (summary, stored) = if history.is_empty() {
             (SeedSummary::load(&dir, &r.preset.id, r.seed)?, true)
         } else {
             std::fs::create_dir_all(&dir)
                 .with_context(|| format!("cannot create {}", dir.display()))?;
-            let analysis = reproduce::analyse(&history, Some(&png))
-                .with_context(|| format!("analysing {}", r.spec.output.display()))?;
+            let analysis =
+                reproduce::analyse(&history, Some(Picture::quick(&stem, pictures.figures)))
+                    .with_context(|| format!("analysing {}", r.spec.output.display()))?;
             let complete = runner::state(&r.spec) == RunState::Complete;
             let s = SeedSummary::of(r, &analysis, complete);
             s.store(&dir)?;
             analysed += 1;
             (Some(s), false)
         };
-        let picture = (summary.is_some() && png.exists()).then(|| relative(&png, report_dir));
+        let picture = (summary.is_some() && pictures.exists(&stem)).then(|| pictures.link(&stem));
         entries.push(SeedEntry {
             run: r.clone(),
             summary,

@@ -13,7 +13,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
-use tools::chart::{self, Axis, Format, Legend, Plot, Series};
+use tools::chart::{self, Axis, Figures, Format, Legend, Plot, Series};
 use tools::merges::{EventKind, EventParams, detect_events};
 use tools::scene::Species;
 use tools::tracking::TrackingReport;
@@ -261,8 +261,8 @@ pub fn count_chart(s: &LongSummary, format: Format) -> Result<Vec<u8>> {
 }
 
 /// Writes a run's summary, events and chart into `dir` as `<ID>-bands.json`,
-/// `<ID>-merges.json` and `<ID>-bands.png`.
-pub fn store(dir: &Path, s: &LongSummary, m: &MergesFile) -> Result<()> {
+/// `<ID>-merges.json` and `<ID>-bands.<ext>` (one per format of `figures`).
+pub fn store(dir: &Path, s: &LongSummary, m: &MergesFile, figures: &Figures) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     tools::output::write_atomic(
         &dir.join(format!("{}-bands.json", s.id)),
@@ -272,10 +272,7 @@ pub fn store(dir: &Path, s: &LongSummary, m: &MergesFile) -> Result<()> {
         &dir.join(format!("{}-merges.json", s.id)),
         pretty(m)?.as_bytes(),
     )?;
-    tools::output::write_atomic(
-        &dir.join(format!("{}-bands.png", s.id)),
-        &count_chart(s, Format::Png)?,
-    )?;
+    figures.write(&dir.join(format!("{}-bands", s.id)), |f| count_chart(s, f))?;
     Ok(())
 }
 

@@ -151,11 +151,13 @@ fn summaries_survive_a_round_trip_and_the_chart_is_small() {
     let (run, a, report) = eight_to_six(40.0);
     let (s, m) = summarise(&run, &a, &report, false, 1).unwrap();
     let dir = std::env::temp_dir().join(format!("granrot-long-{}", std::process::id()));
-    store(&dir, &s, &m).unwrap();
+    store(&dir, &s, &m, &Figures::new(&[Format::Png, Format::Svg])).unwrap();
     assert_eq!(load(&dir, "A").unwrap(), Some((s.clone(), m)));
     assert_eq!(load(&dir, "L").unwrap(), None);
     let png = std::fs::metadata(dir.join("A-bands.png")).unwrap().len();
     assert!(png < 300_000, "{png} bytes");
+    let svg = std::fs::read_to_string(dir.join("A-bands.svg")).unwrap();
+    assert!(svg.contains("<svg"), "{svg:.80}");
     // The step chart goes from 0 bands to 8 and then 6.
     let counts: Vec<usize> = s.counts.iter().map(|c| c.count).collect();
     assert_eq!(counts.last(), Some(&6), "{counts:?}");
