@@ -16,6 +16,7 @@
 //! - oblique: perspective from the low (-x) side, raised by `elevation_deg` and turned
 //!   by `azimuth_deg` about the vertical towards +y.
 
+use glam::DVec3;
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -91,37 +92,14 @@ impl Default for RenderParams {
     }
 }
 
-type V3 = [f64; 3];
-
-fn dot(a: V3, b: V3) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn cross(a: V3, b: V3) -> V3 {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-fn sub(a: V3, b: V3) -> V3 {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn scale(a: V3, s: f64) -> V3 {
-    [a[0] * s, a[1] * s, a[2] * s]
-}
-fn normalize(a: V3) -> V3 {
-    let n = dot(a, a).sqrt();
-    scale(a, 1.0 / n)
-}
-
 /// A camera fitted to the container: projects world points to pixels.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
-    right: V3,
-    up: V3,
-    forward: V3,
+    right: DVec3,
+    up: DVec3,
+    forward: DVec3,
     /// Perspective: the eye position; orthographic: None.
-    eye: Option<V3>,
+    eye: Option<DVec3>,
     /// Pixels per length unit (orthographic) or focal length in pixels (perspective).
     focal: f64,
     /// Pixel position of the projection origin.
@@ -157,9 +135,9 @@ impl Camera {
                     return Err(invalid_param("tilt", "must be within +-80 degrees"));
                 }
                 let t = tilt_deg.to_radians();
-                ([t.sin(), 0.0, -t.cos()], [0.0, 1.0, 0.0], None)
+                (DVec3::new(t.sin(), 0.0, -t.cos()), DVec3::Y, None)
             }
-            View::Below => ([0.0, 0.0, 1.0], [0.0, 1.0, 0.0], None),
+            View::Below => (DVec3::Z, DVec3::Y, None),
             View::Oblique {
                 elevation_deg,
                 azimuth_deg,
@@ -171,14 +149,14 @@ impl Camera {
                     return Err(invalid_param("azimuth", "must be within +-80 degrees"));
                 }
                 let (e, a) = (elevation_deg.to_radians(), azimuth_deg.to_radians());
-                let f = [e.cos() * a.cos(), e.cos() * a.sin(), -e.sin()];
-                let r = normalize(cross(f, [0.0, 0.0, 1.0]));
+                let f = DVec3::new(e.cos() * a.cos(), e.cos() * a.sin(), -e.sin());
+                let r = f.cross(DVec3::Z).normalize();
                 // Far enough that the near end of the cylinder is not distorted much.
                 let dist = 0.9 * container.length.max(container.diameter) + container.diameter;
-                (f, r, Some(scale(f, -dist)))
+                (f, r, Some(-dist * f))
             }
         };
-        let up = cross(right, forward);
+        let up = right.cross(forward);
         let mut cam = Camera {
             right,
             up,
@@ -196,7 +174,7 @@ impl Camera {
         for end in [-hl, hl] {
             for k in 0..96 {
                 let a = k as f64 / 96.0 * std::f64::consts::TAU;
-                let p = cam.project([r * a.cos(), end, r * a.sin()]);
+                let p = cam.project(DVec3::new(r * a.cos(), end, r * a.sin()));
                 x0 = x0.min(p.x);
                 x1 = x1.max(p.x);
                 y0 = y0.min(p.y);
@@ -219,21 +197,21 @@ impl Camera {
     }
 
     /// Projects a world point. Points behind a perspective camera get a negative depth.
-    pub fn project(&self, p: V3) -> Projected {
+    pub fn project(&self, p: DVec3) -> Projected {
         match self.eye {
             None => Projected {
-                x: self.cx + self.focal * dot(p, self.right),
-                y: self.cy - self.focal * dot(p, self.up),
-                depth: dot(p, self.forward),
+                x: self.cx + self.focal * p.dot(self.right),
+                y: self.cy - self.focal * p.dot(self.up),
+                depth: p.dot(self.forward),
                 pixels_per_unit: self.focal,
             },
             Some(eye) => {
-                let q = sub(p, eye);
-                let depth = dot(q, self.forward);
+                let q = p - eye;
+                let depth = q.dot(self.forward);
                 let inv = if depth > 1e-9 { 1.0 / depth } else { 0.0 };
                 Projected {
-                    x: self.cx + self.focal * dot(q, self.right) * inv,
-                    y: self.cy - self.focal * dot(q, self.up) * inv,
+                    x: self.cx + self.focal * q.dot(self.right) * inv,
+                    y: self.cy - self.focal * q.dot(self.up) * inv,
                     depth,
                     pixels_per_unit: self.focal * inv,
                 }
@@ -276,7 +254,7 @@ pub fn render(
             if !(p.iter().all(|v| v.is_finite()) && d.is_finite() && d > 0.0) {
                 return None;
             }
-            let q = cam.project(p);
+            let q = cam.project(DVec3::from_array(p));
             if q.depth <= 0.0 && cam.eye.is_some() {
                 return None;
             }
@@ -382,7 +360,8 @@ fn draw_splat(
 fn draw_cage(img: &mut Raster, depth: &[f32], cam: &Camera, c: &Container) {
     let (r, hl) = (c.radius(), c.length / 2.0);
     let n_rings = ((c.length / c.diameter.max(c.length / 8.0)).round() as usize).max(1);
-    let mut segments: Vec<(V3, V3)> = Vec::new();
+    let mut segments: Vec<(DVec3, DVec3)> = Vec::new();
+    let at = |a: f64, y: f64| DVec3::new(r * a.cos(), y, r * a.sin());
     let around = 96;
     for k in 0..=n_rings {
         let y = -hl + c.length * k as f64 / n_rings as f64;
@@ -391,15 +370,12 @@ fn draw_cage(img: &mut Raster, depth: &[f32], cam: &Camera, c: &Container) {
                 j as f64 / around as f64 * std::f64::consts::TAU,
                 (j + 1) as f64 / around as f64 * std::f64::consts::TAU,
             );
-            segments.push(([r * a.cos(), y, r * a.sin()], [r * b.cos(), y, r * b.sin()]));
+            segments.push((at(a, y), at(b, y)));
         }
     }
     for j in 0..16 {
         let a = j as f64 / 16.0 * std::f64::consts::TAU;
-        segments.push((
-            [r * a.cos(), -hl, r * a.sin()],
-            [r * a.cos(), hl, r * a.sin()],
-        ));
+        segments.push((at(a, -hl), at(a, hl)));
     }
     let (w, h) = (img.width(), img.height());
     for (a, b) in segments {
@@ -411,11 +387,7 @@ fn draw_cage(img: &mut Raster, depth: &[f32], cam: &Camera, c: &Container) {
         let steps = ((len * 2.0).ceil() as usize).clamp(1, 1 << 16);
         for s in 0..=steps {
             let t = s as f64 / steps as f64;
-            let p = cam.project([
-                a[0] + (b[0] - a[0]) * t,
-                a[1] + (b[1] - a[1]) * t,
-                a[2] + (b[2] - a[2]) * t,
-            ]);
+            let p = cam.project(a.lerp(b, t));
             let (x, y) = (p.x.floor(), p.y.floor());
             if x < 0.0 || y < 0.0 || x >= w as f64 || y >= h as f64 {
                 continue;
@@ -445,7 +417,7 @@ fn bar_length(max: f64) -> f64 {
 /// kept; the two are drawn over it on pale boxes.
 pub fn figure(img: &Raster, cam: &Camera, label: &str, format: Format) -> Result<Vec<u8>> {
     let (w, h) = (img.width() as u32, img.height() as u32);
-    let per_unit = cam.project([0.0, 0.0, 0.0]).pixels_per_unit;
+    let per_unit = cam.project(DVec3::ZERO).pixels_per_unit;
     chart::draw(format, (w, h), |root| {
         img.blit(root, (0, 0))?;
         let size = chart::LABEL_SIZE;
@@ -511,8 +483,8 @@ mod tests {
         (c, pos, dia, sp)
     }
 
-    fn color_at(img: &Raster, cam: &Camera, p: V3) -> Rgb {
-        let q = cam.project(p);
+    fn color_at(img: &Raster, cam: &Camera, p: [f64; 3]) -> Rgb {
+        let q = cam.project(DVec3::from_array(p));
         img.get(q.x as usize, q.y as usize).unwrap()
     }
 
