@@ -53,6 +53,8 @@ use glam::{DQuat, DVec3};
 
 use crate::cloud::timestamp;
 use crate::codec::{self, Layout};
+use crate::lock::io_error;
+pub use crate::lock::{LockedOutput, being_written, lock_output, probe_dir, same_file};
 use crate::{Error, Result, RunMetadata, descriptor, pb, pose, time_to_ns, topics};
 
 /// How the file is written.
@@ -120,13 +122,6 @@ pub struct RunWriter {
     keyframe: Option<Keyframe>,
 }
 
-fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
-    move |cause| Error::Io {
-        path: path.to_owned(),
-        cause,
-    }
-}
-
 fn bad_input(msg: String) -> Error {
     Error::Input(msg)
 }
@@ -140,85 +135,6 @@ fn mcap_error(path: &Path, e: mcap::McapError) -> Error {
             cause,
         },
         other => Error::Mcap(other),
-    }
-}
-
-/// An output file opened for writing and locked against other writers, not yet truncated:
-/// a caller can take it before long preparations and hand it to [`RunWriter::create_locked`]
-/// (so a refused second writer costs nothing and destroys nothing).
-#[derive(Debug)]
-pub struct LockedOutput {
-    file: File,
-    path: PathBuf,
-    /// Whether the file did not exist before (so a caller that gives up removes it).
-    pub created: bool,
-}
-
-impl LockedOutput {
-    /// Gives up before writing: removes the file if this lock created it, else leaves the
-    /// earlier content as it was.
-    pub fn abandon(self) {
-        if self.created {
-            let _ = std::fs::remove_file(&self.path);
-        }
-    }
-}
-
-/// Opens `path` for writing (creating it if missing, never truncating) and takes the
-/// writer's exclusive lock; [`Error::Locked`] if another process is writing it.
-pub fn lock_output(path: impl AsRef<Path>) -> Result<LockedOutput> {
-    let path = path.as_ref().to_owned();
-    let created = !path.exists();
-    let file = std::fs::OpenOptions::new()
-        .write(true)
-        .create(true)
-        .truncate(false)
-        .open(&path)
-        .map_err(io_error(&path))?;
-    match file.try_lock() {
-        Ok(()) => Ok(LockedOutput {
-            file,
-            path,
-            created,
-        }),
-        Err(std::fs::TryLockError::WouldBlock) => Err(Error::Locked {
-            path,
-            what:
-                "another process is writing this file; wait for it to end or choose another output"
-                    .into(),
-        }),
-        Err(std::fs::TryLockError::Error(e)) => Err(io_error(&path)(e)),
-    }
-}
-
-/// Whether `a` and `b` name the same existing file (same device and inode: through `./`,
-/// symlinks and hard links alike). Used to refuse an output that is an input.
-pub fn same_file(a: &Path, b: &Path) -> bool {
-    use std::os::unix::fs::MetadataExt;
-    match (std::fs::metadata(a), std::fs::metadata(b)) {
-        (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
-        _ => false,
-    }
-}
-
-/// Checks that the folder `dir` takes new files by creating and removing a probe file
-/// (permission bits say nothing for root or a read-only mount).
-pub fn probe_dir(dir: &Path) -> std::io::Result<()> {
-    let probe = dir.join(format!(".granrot-probe-{}", std::process::id()));
-    std::fs::OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .open(&probe)?;
-    let _ = std::fs::remove_file(&probe);
-    Ok(())
-}
-
-/// Whether another process holds the writer's lock on `path` (a run still being recorded).
-/// False for files that cannot be opened.
-pub fn being_written(path: impl AsRef<Path>) -> bool {
-    match File::open(path.as_ref()) {
-        Ok(f) => matches!(f.try_lock_shared(), Err(std::fs::TryLockError::WouldBlock)),
-        Err(_) => false,
     }
 }
 

@@ -393,7 +393,10 @@ fn figures_are_written_in_each_asked_format_and_the_report_links_the_first() {
     ]);
     assert!(text.contains("](img/W-spacetime.svg)"), "{text}");
     let svg = std::fs::read_to_string(suite.images.join("W-spacetime.svg")).unwrap();
-    assert!(svg.starts_with("<svg") || svg.starts_with("<?xml"), "{svg:.80}");
+    assert!(
+        svg.starts_with("<svg") || svg.starts_with("<?xml"),
+        "{svg:.80}"
+    );
     let png = std::fs::read(suite.images.join("W-spacetime.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");
 }

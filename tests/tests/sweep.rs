@@ -267,3 +267,68 @@ fn a_shortened_sweep_keeps_longer_runs_and_analyses_them_up_to_its_turns() {
         "{csv}"
     );
 }
+
+/// `granrot-sweep plan` of a small description around A with `text` added (top-level keys
+/// before the first table, tables after it), run in `dir`.
+fn plan(dir: &Path, file: &str, text: &str) -> std::process::Output {
+    let desc = dir.join(file);
+    let (top, tables) = if text.starts_with('[') {
+        ("", text)
+    } else {
+        (text, "")
+    };
+    std::fs::write(
+        &desc,
+        format!("preset = \"A\"\nturns = 1\n{top}[set]\nlength = 12\ndiameter = 10\n{tables}"),
+    )
+    .unwrap();
+    Command::new(bin("granrot-sweep"))
+        .current_dir(dir)
+        .args(["plan", desc.to_str().unwrap()])
+        .output()
+        .unwrap()
+}
+
+/// Sweep descriptions (audit item 6): values of #SBATCH lines are validated, so no newline reaches the
+/// job script; an output folder above the current one is refused.
+#[test]
+fn sweep_descriptions_cannot_inject_job_script_lines() {
+    let d = scratch("sweep-injection");
+    for (what, text, words) in [
+        (
+            "partition",
+            "[slurm]\npartition = \"debug\\ntouch /tmp/pwned\"\n",
+            "partition",
+        ),
+        ("mem", "[slurm]\nmem = \"1G\\nid\"\n", "mem"),
+        ("time", "[slurm]\ntime = \"1:00\\nid\"\n", "time"),
+        (
+            "extra",
+            "[slurm]\nextra = [\"--account=x\\nid\"]\n",
+            "extra",
+        ),
+        ("output", "output = \"out\\nid\"\n", "control character"),
+        (
+            "output above",
+            "output = \"../x\"\n",
+            "leaves the current folder",
+        ),
+    ] {
+        let o = plan(&d, &format!("{}.toml", what.replace(' ', "-")), text);
+        assert_ne!(o.status.code(), Some(0), "{what}: accepted");
+        assert!(
+            stderr(&o).contains(words),
+            "{what}: {:?} lacks {words:?}",
+            stderr(&o)
+        );
+    }
+    // Plans whose size would not fit in memory are refused, not allocated.
+    for text in [
+        "[vary]\ngamma_bw = { from = 1, to = 2, count = 1000000000000 }\n",
+        "seeds = 100000000000\n",
+    ] {
+        let o = plan(&d, "huge.toml", text);
+        assert_eq!(o.status.code(), Some(2), "{text}: {}", stderr(&o));
+        assert!(stderr(&o).contains("too many") || stderr(&o).contains("more than"));
+    }
+}
