@@ -400,3 +400,36 @@ fn figures_are_written_in_each_asked_format_and_the_report_links_the_first() {
     let png = std::fs::read(suite.images.join("W-spacetime.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");
 }
+
+#[test]
+fn check_dt_sets_the_papers_step_beside_long_runs_at_another() {
+    let suite = Suite::new("reproduce-check-dt", "data", "R.md", "img");
+    let base = [
+        "--tier",
+        "long",
+        "--runs",
+        "A",
+        "--turns",
+        "0.3",
+        "--threads",
+        "2",
+        "-q",
+        "--dt",
+        "0.01",
+    ];
+    let go = |extra: &[&str]| suite.go(&[&base[..], extra].concat());
+    go(&[]);
+    let text = go(&["--dt-check", "A", "--check-dt", "0.005"]);
+    assert!(
+        text.contains("| A | complete (0.3 turns) | 4664 | 1 | 0.01 |"),
+        "{text}"
+    );
+    assert!(text.contains("| 0.01 | long run |"), "{text}");
+    assert!(text.contains("| 0.005 | dt check |"), "{text}");
+    // Without --dt-check the step of the check means nothing: refused.
+    let o = run(
+        "granrot-reproduce",
+        &suite.args(&[&base[..], &["--check-dt", "0.005"]].concat()),
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+}

@@ -62,11 +62,15 @@ struct Args {
     /// (a resumed run keeps the dt it started with).
     #[arg(long, value_name = "DT")]
     dt: Option<f64>,
-    /// Long tier: also run preset ID for 300 turns (or --turns if fewer; at --dt, else the
-    /// paper's dt) into <data>/dt-check/, and compare them with the same first turns of
-    /// ID's long run in <data> (the "dt check" of the report, stored as <images>/long/dt-check.json).
+    /// Long tier: also run preset ID for 300 turns (or --turns if fewer; at --check-dt)
+    /// into <data>/dt-check/, and compare them with the same first turns of ID's long run in
+    /// <data> (the "dt check" of the report, stored as <images>/long/dt-check.json).
     #[arg(long, value_name = "ID")]
     dt_check: Option<String>,
+    /// Time step of the dt check's run [time units; default: --dt, else the paper's 0.005]:
+    /// with the long runs at --dt 0.01, --check-dt 0.005 sets the paper's step beside them.
+    #[arg(long, value_name = "DT", requires = "dt_check")]
+    check_dt: Option<f64>,
     /// Folder of the run files (created if missing) [default: repro; repro-long for the long
     /// tier; repro-seeds for a seed study].
     #[arg(short = 'o', long = "data", value_name = "DIR")]
@@ -173,7 +177,7 @@ fn run(a: Args) -> Result<()> {
                 Some(&only),
                 &data.join("dt-check"),
             )?;
-            if let Some(dt) = a.dt {
+            if let Some(dt) = a.check_dt.or(a.dt) {
                 reproduce::set_dt(&mut check, dt)?;
             }
             let mut check = check.remove(0);
