@@ -279,22 +279,24 @@ fn the_long_section_reads_a_run_in_two_pieces_and_survives_its_files() {
     assert!(text.contains("| A | complete (0.4 turns) |"), "{text}");
 }
 
+/// A 0.3-turn long tier of run A alone.
+const LONG_A: [&str; 9] = [
+    "--tier",
+    "long",
+    "--runs",
+    "A",
+    "--turns",
+    "0.3",
+    "--threads",
+    "2",
+    "-q",
+];
+
 #[test]
 fn the_dt_check_compares_a_long_run_with_the_same_turns_at_another_dt() {
     let suite = Suite::new("reproduce-dt", "data", "R.md", "img");
     let (data, images) = (&suite.data, &suite.images);
-    let base = [
-        "--tier",
-        "long",
-        "--runs",
-        "A",
-        "--turns",
-        "0.3",
-        "--threads",
-        "2",
-        "-q",
-    ];
-    let go = |extra: &[&str]| suite.go(&[&base[..], extra].concat());
+    let go = |extra: &[&str]| suite.go(&[&LONG_A[..], extra].concat());
     // The long run at the paper's dt, then the check at twice it: the long run, complete,
     // is not run again.
     go(&[]);
@@ -404,19 +406,7 @@ fn figures_are_written_in_each_asked_format_and_the_report_links_the_first() {
 #[test]
 fn check_dt_sets_the_papers_step_beside_long_runs_at_another() {
     let suite = Suite::new("reproduce-check-dt", "data", "R.md", "img");
-    let base = [
-        "--tier",
-        "long",
-        "--runs",
-        "A",
-        "--turns",
-        "0.3",
-        "--threads",
-        "2",
-        "-q",
-        "--dt",
-        "0.01",
-    ];
+    let base = [&LONG_A[..], &["--dt", "0.01"]].concat();
     let go = |extra: &[&str]| suite.go(&[&base[..], extra].concat());
     go(&[]);
     let text = go(&["--dt-check", "A", "--check-dt", "0.005"]);
