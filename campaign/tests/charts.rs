@@ -23,9 +23,24 @@ fn the_band_count_chart_is_an_svg_with_its_labels_and_ticks() {
         .has("bands")
         .has("granrot")
         .has("0")
-        .has("4")
         .mentions("run A: bands against turns")
         .mentions("paper");
+    // The count axis reaches the largest count of the run (the summary is the committed one,
+    // so its counts change as the run goes on; the axis must follow). The time axis's ticks
+    // are thousands of turns, far above twice any band count.
+    let most = s.counts.iter().map(|c| c.count).max().unwrap();
+    let ticks: Vec<usize> = v
+        .texts
+        .iter()
+        .filter_map(|t| t.trim().parse().ok())
+        .collect();
+    assert!(
+        ticks
+            .iter()
+            .any(|&t| t > 0 && (most..=2 * most).contains(&t)),
+        "no tick at or above {most} bands in {:?}",
+        v.texts
+    );
 }
 
 #[test]
