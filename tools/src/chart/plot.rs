@@ -333,6 +333,8 @@ pub const PLOT_LEFT: u32 = 78;
 pub const PLOT_BOTTOM: u32 = 58;
 pub const PLOT_TOP: u32 = 12;
 pub const PLOT_RIGHT: u32 = 22;
+/// Left margin of the y axis's title, inside [`PLOT_LEFT`].
+const Y_TITLE_MARGIN: u32 = 5;
 
 /// Builds the axes of a chart over `x` and `y` (coordinates: values or their log10) on
 /// `area`, with ticks, titles, a grid when asked and a frame just outside the plotting area,
@@ -351,8 +353,12 @@ pub fn axes<'a, 'b>(
     let mut chart = ChartBuilder::on(area)
         .margin_top(PLOT_TOP)
         .margin_right(PLOT_RIGHT)
+        // The y title is drawn rotated at the label area's left edge, its descenders
+        // towards the figure's edge: a few pixels of margin keep them (the plotting area
+        // still starts PLOT_LEFT from the left, as the pixel-exact layouts assume).
+        .margin_left(Y_TITLE_MARGIN)
         .x_label_area_size(PLOT_BOTTOM)
-        .y_label_area_size(PLOT_LEFT)
+        .y_label_area_size(PLOT_LEFT - Y_TITLE_MARGIN)
         .build_cartesian_2d(
             Ticked {
                 range: x.1,
