@@ -287,6 +287,14 @@ fn prepare(spec: &RunSpec, threads: usize) -> Result<Option<Attempt>> {
     }
 }
 
+/// The first of the run's files (partial, output, stopped pieces) that a writer holds locked.
+fn being_written(spec: &RunSpec) -> Option<PathBuf> {
+    [partial_path(&spec.output), spec.output.clone()]
+        .into_iter()
+        .chain(existing_segments(&spec.output))
+        .find(|p| schemas::writer::being_written(p))
+}
+
 /// The file is complete (closed by its writer) and its last checkpoint reaches `turns`.
 fn finished(path: &Path, turns: f64) -> bool {
     reached(path).is_some_and(|r| {
@@ -328,6 +336,17 @@ pub fn run_one(spec: &RunSpec, threads: usize, log_dir: &Path, sim: &Path) -> Re
         wall_seconds: 0.0,
         message: String::new(),
     };
+    // Another process (a second runner of the same campaign) writing one of the run's files:
+    // moving or removing it would take the file from under its writer. Nothing is touched,
+    // the log included.
+    if let Some(busy) = being_written(spec) {
+        outcome.message = format!(
+            "{} is being written by another process (another runner of this campaign?); \
+             left alone, run again once it has stopped",
+            busy.display()
+        );
+        return Ok(outcome);
+    }
     let Some(attempt) = prepare(spec, threads)? else {
         outcome.skipped = true;
         outcome.ok = true;
@@ -544,6 +563,37 @@ mod tests {
         std::fs::write(partial_path(&s.output), b"nor this").unwrap();
         assert_eq!(state(&s), RunState::Missing);
         assert!(segments(&s).is_empty());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn files_being_written_by_another_process_are_left_alone() {
+        let dir = std::env::temp_dir().join(format!("granrot-runner-busy-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let s = spec(&dir);
+        let part = partial_path(&s.output);
+        std::fs::write(&part, b"a run's first bytes").unwrap();
+        // The writer's lock, held as a running granrot-sim holds it (flock conflicts between
+        // two opens of the file, in one process as in two).
+        let lock = schemas::writer::lock_output(&part).unwrap();
+        let o = run_one(
+            &s,
+            1,
+            &dir.join("logs"),
+            Path::new("/nonexistent/granrot-sim"),
+        )
+        .unwrap();
+        assert!(!o.ok && !o.skipped, "{o:?}");
+        assert!(
+            o.message.contains("being written by another process"),
+            "{}",
+            o.message
+        );
+        assert_eq!(std::fs::read(&part).unwrap(), b"a run's first bytes");
+        assert!(!dir.join("logs").exists(), "the log was touched");
+        assert!(!segment_path(&s.output, 1).exists());
+        drop(lock);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
