@@ -297,9 +297,6 @@ fn run(a: Args) -> Result<()> {
     Ok(())
 }
 
-/// The report with the long tier's section: each run analysed from its files (and its
-/// summary stored under `<images>/long/`), or read back from a stored summary when its files
-/// are not here.
 /// Where a report's pictures go, in which formats, and how the report links them.
 struct Pictures<'a> {
     images: &'a Path,
@@ -317,6 +314,9 @@ impl Pictures<'_> {
     }
 }
 
+/// The report with the long tier's section: each run analysed from its files (and its
+/// summary stored under `<images>/long/`), or read back from a stored summary when its files
+/// are not here.
 fn long_report(
     runs: &[PlannedRun],
     dt_check: Option<(&PlannedRun, &PlannedRun)>,
@@ -415,7 +415,7 @@ fn run_dt_check(
             Some(Picture::quick(&dir.join(&stem), figures)),
         )
         .with_context(|| format!("analysing {}", run.spec.output.display()))?;
-        let name = Figures::path(Path::new(&stem), figures.formats()[0]);
+        let name = figures.linked(Path::new(&stem));
         runs.push(dtcheck::DtCheck::run_of(
             &analysis,
             source,
