@@ -17,7 +17,7 @@
 //! - [`charts`], [`output`]: the PNG charts, the JSON/CSV/markdown tables;
 //! - [`outcomes`], [`outcome_chart`]: segregation outcomes (onset, band count, wavelength,
 //!   contrast) over seed ensembles against dt, f32 and skin, and the rule that picks the
-//!   cheapest setting that keeps them (issue 20).
+//!   cheapest setting that keeps them.
 //!
 //! The binary `granrot-accuracy` runs [`study::run`] and writes [`output::write_all`];
 //! `granrot-accuracy outcomes` runs the outcome ensembles.

@@ -1,4 +1,4 @@
-//! Segregation outcomes against the speed settings, over seed ensembles (issue 20, items 1-2).
+//! Segregation outcomes against the speed settings, over seed ensembles.
 //!
 //! The 5-turn study of [`crate::study`] measures bed observables; this one asks what a user
 //! of the model asks: *does a cheaper setting give the same segregation?* Each run starts
@@ -185,10 +185,7 @@ impl Setting {
     }
 
     pub fn label(&self) -> String {
-        let a = match self.arithmetic {
-            Arithmetic::F64 => "f64",
-            Arithmetic::F32 => "f32",
-        };
+        let a = self.arithmetic.name();
         format!("dt {} skin {} {a}", self.dt, self.skin)
     }
 }

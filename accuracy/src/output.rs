@@ -283,14 +283,14 @@ pub fn markdown(rep: &Report) -> String {
     let c = &rep.choice;
     let _ = writeln!(
         s,
-        "\n**Chosen by the tolerances** (dt at most 1/{} of the first unusable dt; a skin or f32 only when more than {}x faster by CPU time): dt {}, skin {}, arithmetic {:?} (f32 passes: {:?}, speed-up {}), \
+        "\n**Chosen by the tolerances** (dt at most 1/{} of the first unusable dt; a skin or f32 only when more than {}x faster by CPU time): dt {}, skin {}, arithmetic {} (f32 passes: {}, speed-up {}), \
          precision {}; stability: largest usable dt {}, first unusable {}.",
         o.stability_margin,
         crate::study::SPEED_NOISE,
         c.dt.map_or("none".into(), |x| x.to_string()),
         c.skin,
-        c.arithmetic,
-        c.f32_passes,
+        c.arithmetic.name(),
+        c.f32_passes.map_or("-", |p| if p { "yes" } else { "no" }),
         c.f32_speedup.map_or("-".into(), |x| format!("{x:.2}x")),
         c.precision.map_or("none".into(), |x| x.to_string()),
         c.stability_limit.map_or("none".into(), |x| x.to_string()),

@@ -56,10 +56,7 @@ pub struct Setting {
 
 impl Setting {
     pub fn label(&self) -> String {
-        let a = match self.arithmetic {
-            Arithmetic::F64 => "f64",
-            Arithmetic::F32 => "f32",
-        };
+        let a = self.arithmetic.name();
         let twin = match (self.knob, self.twin) {
             (Knob::Twin, 0 | 1) => " twin".to_string(),
             (Knob::Twin, k) => format!(" twin {k}"),

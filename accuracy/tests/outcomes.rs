@@ -1,4 +1,4 @@
-//! The outcome study (issue 20): its mechanics on a tiny scene, and the rule on synthetic
+//! The outcome study: its mechanics on a tiny scene, and the rule on synthetic
 //! ensembles.
 
 use accuracy::outcomes::{

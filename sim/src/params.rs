@@ -36,6 +36,16 @@ pub enum Arithmetic {
     F32,
 }
 
+impl Arithmetic {
+    /// The lowercase name, as in run.toml and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Arithmetic::F64 => "f64",
+            Arithmetic::F32 => "f32",
+        }
+    }
+}
+
 /// A complete run description. Field names are the TOML keys and the long CLI flags.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

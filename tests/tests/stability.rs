@@ -171,3 +171,38 @@ fn the_accuracy_study_runs_quick_and_writes_its_table_and_charts() {
     assert!(e.contains("junk.json") && e.lines().count() == 1, "{e}");
     assert!(!out.exists());
 }
+
+/// docs/ACCURACY.md's 5-turn study is drawn from the committed results.json: redrawing it
+/// gives the committed table.md and settings.csv byte for byte, and the page quotes that
+/// table verbatim, so the page cannot drift from the numbers it claims.
+#[test]
+fn the_committed_accuracy_study_redraws_to_the_tables_on_its_page() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let study = root.join("docs/accuracy-study");
+    let again = scratch("accuracy-committed-redraw");
+    let o = run(
+        "granrot-accuracy",
+        &[
+            "--redraw",
+            study.join("results.json").to_str().unwrap(),
+            "-q",
+            "--figures",
+            "svg",
+            "-o",
+            again.to_str().unwrap(),
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in ["table.md", "settings.csv"] {
+        assert!(
+            std::fs::read(study.join(f)).unwrap() == std::fs::read(again.join(f)).unwrap(),
+            "docs/accuracy-study/{f} is not what its results.json redraws to"
+        );
+    }
+    let table = std::fs::read_to_string(study.join("table.md")).unwrap();
+    let page = std::fs::read_to_string(root.join("docs/ACCURACY.md")).unwrap();
+    assert!(
+        page.contains(table.trim_end()),
+        "docs/ACCURACY.md does not quote docs/accuracy-study/table.md verbatim"
+    );
+}

@@ -1,5 +1,5 @@
 //! granrot-accuracy: run the speed-against-accuracy study and write its table and charts;
-//! `granrot-accuracy outcomes`: the segregation outcomes over seed ensembles (issue 20).
+//! `granrot-accuracy outcomes`: the segregation outcomes over seed ensembles.
 
 use accuracy::outcomes::{OutcomeOptions, RunId, Scene};
 use accuracy::study::{Progress, StudyOptions};
@@ -67,7 +67,7 @@ enum Command {
     Outcomes(OutcomeArgs),
 }
 
-/// Segregation outcomes against the speed settings over seed ensembles (issue 20).
+/// Segregation outcomes against the speed settings over seed ensembles.
 ///
 /// Runs a segregating scene (A: preset A's cross-section, D = 16, periodic, L = --length)
 /// and a control that stays mixed (F: preset F's friction coefficients, same geometry) from
