@@ -316,9 +316,10 @@ fn the_dt_check_compares_a_long_run_with_the_same_turns_at_another_dt() {
         text.contains("](img/long/dt-check-A-dt-check.png)"),
         "{text}"
     );
-    let check: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(images.join("long/dt-check.json")).unwrap())
-            .unwrap();
+    let check: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(images.join("long/dt-check-A.json")).unwrap(),
+    )
+    .unwrap();
     assert_eq!(check["runs"][1]["dt"], 0.01);
     // Without the run files, the check is rendered from its stored summary.
     std::fs::remove_dir_all(data).unwrap();
@@ -406,16 +407,39 @@ fn figures_are_written_in_each_asked_format_and_the_report_links_the_first() {
 #[test]
 fn check_dt_sets_the_papers_step_beside_long_runs_at_another() {
     let suite = Suite::new("reproduce-check-dt", "data", "R.md", "img");
-    let base = [&LONG_A[..], &["--dt", "0.01"]].concat();
+    let mut base = LONG_A.to_vec();
+    base[3] = "A,W";
+    base.extend(["--dt", "0.01"]);
     let go = |extra: &[&str]| suite.go(&[&base[..], extra].concat());
     go(&[]);
-    let text = go(&["--dt-check", "A", "--check-dt", "0.005"]);
+    // Two checks in one invocation, each with its own section, stored summary and files.
+    let text = go(&["--dt-check", "A,W", "--check-dt", "0.005"]);
     assert!(
         text.contains("| A | complete (0.3 turns) | 4664 | 1 | 0.01 |"),
         "{text}"
     );
+    let a = text.find("### dt check: A's first 0.3 turns at dt 0.01 and 0.005");
+    let w = text.find("### dt check: W's first 0.3 turns at dt 0.01 and 0.005");
+    assert!(a.is_some_and(|a| w.is_some_and(|w| a < w)), "{text}");
     assert!(text.contains("| 0.01 | long run |"), "{text}");
     assert!(text.contains("| 0.005 | dt check |"), "{text}");
+    assert!(
+        text.contains("](img/long/dt-check-W-dt-check.png)"),
+        "{text}"
+    );
+    for id in ["A", "W"] {
+        assert!(suite.data.join(format!("dt-check/{id}.mcap")).exists());
+        assert!(
+            suite
+                .images
+                .join(format!("long/dt-check-{id}.json"))
+                .exists()
+        );
+    }
+    // A later check of one run keeps the other's stored check in the section.
+    let again = go(&["--dt-check", "W", "--check-dt", "0.005", "--report-only"]);
+    assert!(again.contains("### dt check: A's first"), "{again}");
+    assert!(again.contains("### dt check: W's first"), "{again}");
     // Without --dt-check the step of the check means nothing: refused.
     let o = run(
         "granrot-reproduce",

@@ -62,11 +62,12 @@ struct Args {
     /// (a resumed run keeps the dt it started with).
     #[arg(long, value_name = "DT")]
     dt: Option<f64>,
-    /// Long tier: also run preset ID for 300 turns (or --turns if fewer; at --check-dt)
-    /// into <data>/dt-check/, and compare them with the same first turns of ID's long run in
-    /// <data> (the "dt check" of the report, stored as <images>/long/dt-check.json).
-    #[arg(long, value_name = "ID")]
-    dt_check: Option<String>,
+    /// Long tier: also run each preset ID (comma separated) for 300 turns (or --turns if
+    /// fewer; at --check-dt) into <data>/dt-check/, and compare them with the same first turns
+    /// of ID's long run in <data> (the "dt checks" of the report, each stored as
+    /// <images>/long/dt-check-<ID>.json and shown again by later reports).
+    #[arg(long, value_name = "IDS", value_delimiter = ',')]
+    dt_check: Vec<String>,
     /// Time step of the dt check's run [time units; default: --dt, else the paper's 0.005]:
     /// with the long runs at --dt 0.01, --check-dt 0.005 sets the paper's step beside them.
     #[arg(long, value_name = "DT", requires = "dt_check")]
@@ -158,34 +159,32 @@ fn run(a: Args) -> Result<()> {
     if let Some(dt) = a.dt {
         reproduce::set_dt(&mut runs, dt)?;
     }
-    // The dt check: the preset's first turns at --dt beside its long run's (in <data>).
-    let dt_check = match &a.dt_check {
-        Some(_) if tier != Tier::Long || seed_study.is_some() => {
-            bail!("--dt-check belongs to the long tier (--tier long, without --seeds)")
+    // The dt checks: each preset's first turns at --check-dt beside its long run's (in <data>).
+    if !a.dt_check.is_empty() && (tier != Tier::Long || seed_study.is_some()) {
+        bail!("--dt-check belongs to the long tier (--tier long, without --seeds)");
+    }
+    let mut dt_check = Vec::new();
+    for id in &a.dt_check {
+        let only = [id.clone()];
+        let long_run = reproduce::plan(tier, None, a.seed, Some(&only), &data)?.remove(0);
+        let mut check = reproduce::plan(
+            tier,
+            // A shorter --turns (a trial of the tier) shortens the check too.
+            Some(
+                a.turns
+                    .map_or(dtcheck::DT_CHECK_TURNS, |t| t.min(dtcheck::DT_CHECK_TURNS)),
+            ),
+            a.seed,
+            Some(&only),
+            &data.join("dt-check"),
+        )?;
+        if let Some(dt) = a.check_dt.or(a.dt) {
+            reproduce::set_dt(&mut check, dt)?;
         }
-        Some(id) => {
-            let only = [id.clone()];
-            let long_run = reproduce::plan(tier, None, a.seed, Some(&only), &data)?.remove(0);
-            let mut check = reproduce::plan(
-                tier,
-                // A shorter --turns (a trial of the tier) shortens the check too.
-                Some(
-                    a.turns
-                        .map_or(dtcheck::DT_CHECK_TURNS, |t| t.min(dtcheck::DT_CHECK_TURNS)),
-                ),
-                a.seed,
-                Some(&only),
-                &data.join("dt-check"),
-            )?;
-            if let Some(dt) = a.check_dt.or(a.dt) {
-                reproduce::set_dt(&mut check, dt)?;
-            }
-            let mut check = check.remove(0);
-            check.spec.name = format!("{}-dt-check", check.preset.id);
-            Some((long_run, check))
-        }
-        None => None,
-    };
+        let mut check = check.remove(0);
+        check.spec.name = format!("{}-dt-check", check.preset.id);
+        dt_check.push((long_run, check));
+    }
     if a.plan {
         cli::print(&reproduce::cost_table(&runs, speed))?;
         return Ok(());
@@ -246,8 +245,7 @@ fn run(a: Args) -> Result<()> {
     let (text, analysed) = if seed_study.is_some() {
         seed_report(&runs, &data, &pictures, &command, &old)?
     } else if tier == Tier::Long {
-        let dt_check = dt_check.as_ref().map(|(l, c)| (l, c));
-        long_report(&runs, dt_check, &data, &pictures, &command, speed, &old)?
+        long_report(&runs, &dt_check, &data, &pictures, &command, speed, &old)?
     } else {
         let mut rows = Vec::new();
         for r in runs {
@@ -319,7 +317,7 @@ impl Pictures<'_> {
 /// are not here.
 fn long_report(
     runs: &[PlannedRun],
-    dt_check: Option<(&PlannedRun, &PlannedRun)>,
+    dt_check: &[(PlannedRun, PlannedRun)],
     data: &Path,
     pictures: &Pictures,
     command: &str,
@@ -369,17 +367,33 @@ fn long_report(
             pictures: links,
         });
     }
-    let check = match dt_check {
-        Some((long_run, check)) => Some(run_dt_check(long_run, check, &dir, figures)?),
-        None => dtcheck::DtCheck::load(&dir)?,
+    // The checks run now replace their stored summaries; the others are shown as stored.
+    let mut checks = dtcheck::DtCheck::load_all(&dir)?;
+    for (long_run, check) in dt_check {
+        let c = run_dt_check(long_run, check, &dir, figures)?;
+        checks.retain(|k| k.id != c.id);
+        checks.push(c);
+    }
+    // In the tier's order (A, L, M, N, W), like the runs.
+    let order = |id: &str| {
+        runs.iter()
+            .position(|r| r.preset.id == id)
+            .unwrap_or(usize::MAX)
     };
+    checks.sort_by(|a, b| order(&a.id).cmp(&order(&b.id)).then(a.id.cmp(&b.id)));
     let ctx = LongContext {
         command: command.to_string(),
         data_dir: data.to_path_buf(),
         summary_dir: dir.to_string_lossy().into_owned(),
         commit: git_commit(),
         speed,
-        dt_check: check.map(|c| c.markdown(|name| relative(&dir.join(name), pictures.report_dir))),
+        dt_check: (!checks.is_empty()).then(|| {
+            checks
+                .iter()
+                .map(|c| c.markdown(|name| relative(&dir.join(name), pictures.report_dir)))
+                .collect::<Vec<_>>()
+                .join("\n")
+        }),
     };
     let body = long::section(&ctx, &entries);
     Ok((

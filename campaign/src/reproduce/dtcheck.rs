@@ -1,7 +1,8 @@
-//! The dt check of the long tier: one run's first turns at its long run's time step and at
+//! The dt checks of the long tier: a run's first turns at its long run's time step and at
 //! another, analysed over the same turns with the same tracker settings (`--dt-check`), the
 //! evidence beside docs/ACCURACY.md's outcome ensembles that a run at a cheaper dt has the
-//! same outcome. Stored as `dt-check.json` beside the long tier's summaries.
+//! same outcome. Each check is stored as `dt-check-<ID>.json` beside the long tier's
+//! summaries.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -30,7 +31,7 @@ pub struct DtCheckRun {
     pub picture: String,
 }
 
-/// A long run's first turns at its own dt and at another (`dt-check.json`): the evidence
+/// A long run's first turns at its own dt and at another (`dt-check-<ID>.json`): the evidence
 /// that the dt a run used does not change its outcome, beside the outcome ensembles of
 /// docs/ACCURACY.md.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -42,7 +43,10 @@ pub struct DtCheck {
 }
 
 impl DtCheck {
-    pub const FILE: &'static str = "dt-check.json";
+    /// The file a check of run `id` is stored in.
+    pub fn file(id: &str) -> String {
+        format!("dt-check-{id}.json")
+    }
 
     pub fn run_of(a: &RunAnalysis, source: &str, picture: &str) -> DtCheckRun {
         DtCheckRun {
@@ -59,20 +63,32 @@ impl DtCheck {
 
     pub fn store(&self, dir: &Path) -> Result<()> {
         std::fs::create_dir_all(dir).map_err(io(dir))?;
-        tools::output::write_atomic(&dir.join(Self::FILE), pretty(self)?.as_bytes())?;
+        tools::output::write_atomic(&dir.join(Self::file(&self.id)), pretty(self)?.as_bytes())?;
         Ok(())
     }
 
-    /// The check an earlier invocation stored in `dir`, if any.
-    pub fn load(dir: &Path) -> Result<Option<DtCheck>> {
-        let p = dir.join(Self::FILE);
-        if !p.exists() {
-            return Ok(None);
+    /// Every check earlier invocations stored in `dir`, by run id.
+    pub fn load_all(dir: &Path) -> Result<Vec<DtCheck>> {
+        let entries = match std::fs::read_dir(dir) {
+            Ok(e) => e,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+            Err(e) => return Err(io(dir)(e)),
+        };
+        let mut checks = Vec::new();
+        for entry in entries {
+            let p = entry.map_err(io(dir))?.path();
+            let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+            if !(name.starts_with("dt-check-") && name.ends_with(".json")) {
+                continue;
+            }
+            let text = std::fs::read_to_string(&p).map_err(io(&p))?;
+            let c: DtCheck = serde_json::from_str(&text).map_err(|e| {
+                CampaignError::Invalid(format!("{}: not a dt check: {e}", p.display()))
+            })?;
+            checks.push(c);
         }
-        let text = std::fs::read_to_string(&p).map_err(io(&p))?;
-        serde_json::from_str(&text)
-            .map(Some)
-            .map_err(|e| CampaignError::Invalid(format!("{}: not a dt check: {e}", p.display())))
+        checks.sort_by(|a, b| a.id.cmp(&b.id));
+        Ok(checks)
     }
 
     /// The section's paragraph, pictures relative to the report via `rel`.

@@ -345,7 +345,8 @@ pub struct LongContext {
     pub commit: Option<String>,
     /// Speed the cost assumes [particle-steps per second per one-thread job].
     pub speed: f64,
-    /// The dt check's markdown ([`super::dtcheck::DtCheck::markdown`]), when there is one.
+    /// The dt checks' markdown ([`super::dtcheck::DtCheck::markdown`], one after another), when
+    /// there are any.
     pub dt_check: Option<String>,
 }
 
@@ -364,7 +365,7 @@ fn dt_note(dt: f64) -> String {
     if (dt - paper).abs() > 1e-12 {
         format!(
             " at dt = {dt}, {}x the paper's {paper}: the outcome study of docs/ACCURACY.md \
-             finds the segregation outcomes unchanged at this step (see the dt check below)",
+             finds the segregation outcomes unchanged at this step (see the dt checks at the end of the section)",
             (dt / paper * 1000.0).round() / 1000.0
         )
     } else {
