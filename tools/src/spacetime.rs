@@ -448,8 +448,9 @@ fn colour_bar(area: &Canvas, map: Colormap, rows: u32) -> Result<()> {
     let mut chart = ChartBuilder::on(area)
         .margin_top(chart::PLOT_TOP)
         .margin_left(16)
+        .margin_right(chart::TITLE_MARGIN)
         .x_label_area_size(PLOT_BOTTOM)
-        .right_y_label_area_size(w.saturating_sub(16 + BAR_WIDTH as u32))
+        .right_y_label_area_size(w.saturating_sub(16 + BAR_WIDTH as u32 + chart::TITLE_MARGIN))
         .build_cartesian_2d(
             chart::Ticked {
                 range: (0.0, 1.0),

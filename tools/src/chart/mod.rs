@@ -33,7 +33,7 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 pub use backend::{Backend, Canvas, draw, encode_png};
 pub use plot::{
     Axis, Band, Bar, Legend, Marker, Note, PLOT_BOTTOM, PLOT_LEFT, PLOT_RIGHT, PLOT_TOP, Plot,
-    Scale, Series, axes, draw_marker, draw_plot, legend_box,
+    Scale, Series, TITLE_MARGIN, axes, draw_marker, draw_plot, legend_box,
 };
 pub use ticks::{Coords, Ticked, log_ticks, nice_ticks, power_label, tick_label};
 

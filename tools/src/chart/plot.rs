@@ -333,8 +333,10 @@ pub const PLOT_LEFT: u32 = 78;
 pub const PLOT_BOTTOM: u32 = 58;
 pub const PLOT_TOP: u32 = 12;
 pub const PLOT_RIGHT: u32 = 22;
-/// Left margin of the y axis's title, inside [`PLOT_LEFT`].
-const Y_TITLE_MARGIN: u32 = 5;
+/// Margin between a vertical axis title and the figure's edge (inside [`PLOT_LEFT`] for the
+/// y axis): plotters draws the rotated title flush with its label area's outer edge, where
+/// the glyphs' ascenders or descenders would be cut.
+pub const TITLE_MARGIN: u32 = 5;
 
 /// Builds the axes of a chart over `x` and `y` (coordinates: values or their log10) on
 /// `area`, with ticks, titles, a grid when asked and a frame just outside the plotting area,
@@ -356,9 +358,9 @@ pub fn axes<'a, 'b>(
         // The y title is drawn rotated at the label area's left edge, its descenders
         // towards the figure's edge: a few pixels of margin keep them (the plotting area
         // still starts PLOT_LEFT from the left, as the pixel-exact layouts assume).
-        .margin_left(Y_TITLE_MARGIN)
+        .margin_left(TITLE_MARGIN)
         .x_label_area_size(PLOT_BOTTOM)
-        .y_label_area_size(PLOT_LEFT - Y_TITLE_MARGIN)
+        .y_label_area_size(PLOT_LEFT - TITLE_MARGIN)
         .build_cartesian_2d(
             Ticked {
                 range: x.1,

@@ -160,3 +160,37 @@ fn rejects_bad_input() {
     let mut acc = SpaceTimeAccumulator::new(SpaceTimeConfig::new(0.0, 1.0), grid(4)).unwrap();
     assert!(acc.push(0.5, &[0.0; 3]).is_err());
 }
+
+/// The rotated axis titles (y on the left, the colour bar's on the right) keep clear of the
+/// figure's edges: plotters draws them flush with their label areas, where their glyphs were
+/// cut. Checked on the short picture (the long tier's), where the short titles are used, and
+/// on a tall one.
+#[test]
+fn no_text_touches_the_figures_left_or_right_edge() {
+    for (rows, cols) in [(64, 300), (256, 800)] {
+        let cfg = SpaceTimeConfig {
+            columns: cols,
+            rows,
+            from_turn: 0.0,
+            to_turn: 100.0,
+        };
+        let mut acc = SpaceTimeAccumulator::new(cfg, grid(16)).unwrap();
+        acc.push(0.0, &vec![0.5; 16]).unwrap();
+        let m = acc.finish();
+        let style = SpaceTimeStyle {
+            axes: true,
+            title: "edges".into(),
+            ..SpaceTimeStyle::default()
+        };
+        let (w, h, px) = decode(&m.draw(Format::Png, &style, &Marks::default()).unwrap());
+        for x in [0, 1, w as usize - 2, w as usize - 1] {
+            for y in 0..h as usize {
+                let o = (y * w as usize + x) * 3;
+                assert!(
+                    px[o..o + 3].iter().all(|&v| v > 200),
+                    "ink at column {x}, row {y} of a {w} x {h} figure ({rows} rows)"
+                );
+            }
+        }
+    }
+}
