@@ -447,3 +447,30 @@ fn check_dt_sets_the_papers_step_beside_long_runs_at_another() {
     );
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
 }
+
+#[test]
+fn check_turns_sets_the_checks_length_and_a_longer_check_continues_the_shorter() {
+    let suite = Suite::new("reproduce-check-turns", "data", "R.md", "img");
+    let base = [&LONG_A[..], &["--dt", "0.01"]].concat();
+    let go = |extra: &[&str]| suite.go(&[&base[..], extra].concat());
+    go(&[]);
+    let check = ["--dt-check", "A", "--check-dt", "0.005", "--check-turns"];
+    let short = go(&[&check[..], &["0.1"]].concat());
+    assert!(
+        short.contains("### dt check: A's first 0.1 turns at dt 0.01 and 0.005"),
+        "{short}"
+    );
+    // Longer than the long run: capped at its length, and the 0.1-turn check is continued.
+    let long = go(&[&check[..], &["5"]].concat());
+    assert!(
+        long.contains("### dt check: A's first 0.3 turns at dt 0.01 and 0.005"),
+        "{long}"
+    );
+    assert!(suite.data.join("dt-check/A.seg1.mcap").exists());
+    let o = run(
+        "granrot-reproduce",
+        &suite.args(&[&base[..], &check[..], &["0"]].concat()),
+    );
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--check-turns"), "{}", stderr(&o));
+}

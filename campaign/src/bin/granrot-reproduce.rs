@@ -62,9 +62,9 @@ struct Args {
     /// (a resumed run keeps the dt it started with).
     #[arg(long, value_name = "DT")]
     dt: Option<f64>,
-    /// Long tier: also run each preset ID (comma separated) for 300 turns (or --turns if
-    /// fewer; at --check-dt) into <data>/dt-check/, and compare them with the same first turns
-    /// of ID's long run in <data> (the "dt checks" of the report, each stored as
+    /// Long tier: also run each preset ID (comma separated) for --check-turns turns at
+    /// --check-dt into <data>/dt-check/, and compare them with the same first turns of ID's
+    /// long run in <data> (the "dt checks" of the report, each stored as
     /// <images>/long/dt-check-<ID>.json and shown again by later reports).
     #[arg(long, value_name = "IDS", value_delimiter = ',')]
     dt_check: Vec<String>,
@@ -72,6 +72,11 @@ struct Args {
     /// with the long runs at --dt 0.01, --check-dt 0.005 sets the paper's step beside them.
     #[arg(long, value_name = "DT", requires = "dt_check")]
     check_dt: Option<f64>,
+    /// Turns of each dt check [default: 300; at most the long run's length]: the check's run
+    /// is that long and the long run is compared over the same turns (a check of 300 turns
+    /// is continued from its checkpoint when this grows).
+    #[arg(long, value_name = "TURNS", requires = "dt_check")]
+    check_turns: Option<f64>,
     /// Folder of the run files (created if missing) [default: repro; repro-long for the long
     /// tier; repro-seeds for a seed study].
     #[arg(short = 'o', long = "data", value_name = "DIR")]
@@ -163,17 +168,19 @@ fn run(a: Args) -> Result<()> {
     if !a.dt_check.is_empty() && (tier != Tier::Long || seed_study.is_some()) {
         bail!("--dt-check belongs to the long tier (--tier long, without --seeds)");
     }
+    let check_turns = a.check_turns.unwrap_or(dtcheck::DT_CHECK_TURNS);
+    if !(check_turns.is_finite() && check_turns > 0.0) {
+        bail!("--check-turns must be a positive number of turns (got {check_turns})");
+    }
     let mut dt_check = Vec::new();
     for id in &a.dt_check {
         let only = [id.clone()];
-        let long_run = reproduce::plan(tier, None, a.seed, Some(&only), &data)?.remove(0);
+        let long_run = reproduce::plan(tier, a.turns, a.seed, Some(&only), &data)?.remove(0);
         let mut check = reproduce::plan(
             tier,
-            // A shorter --turns (a trial of the tier) shortens the check too.
-            Some(
-                a.turns
-                    .map_or(dtcheck::DT_CHECK_TURNS, |t| t.min(dtcheck::DT_CHECK_TURNS)),
-            ),
+            // Never longer than the long run it is compared with (a shorter --turns, a trial
+            // of the tier, shortens the check too).
+            Some(check_turns.min(long_run.turns)),
             a.seed,
             Some(&only),
             &data.join("dt-check"),
