@@ -175,7 +175,7 @@ fn no_text_touches_the_figures_left_or_right_edge() {
             to_turn: 100.0,
         };
         let mut acc = SpaceTimeAccumulator::new(cfg, grid(16)).unwrap();
-        acc.push(0.0, &vec![0.5; 16]).unwrap();
+        acc.push(0.0, &[0.5; 16]).unwrap();
         let m = acc.finish();
         let style = SpaceTimeStyle {
             axes: true,
