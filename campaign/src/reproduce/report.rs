@@ -363,10 +363,13 @@ pub(crate) fn gammas(p: &Preset) -> String {
 }
 
 pub(crate) fn hours_minutes(seconds: f64) -> String {
-    if seconds < 600.0 {
+    if seconds < 60.0 {
         return format!("{seconds:.0} s");
     }
     let m = (seconds / 60.0).round() as u64;
+    if m < 60 {
+        return format!("{m} min");
+    }
     format!("{}h{:02}", m / 60, m % 60)
 }
 

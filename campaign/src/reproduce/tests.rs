@@ -162,3 +162,13 @@ fn plan_refuses_unknown_runs_and_bad_turns() {
     assert!(runs[0].spec.args.contains(&"7".to_string()));
     assert_eq!(plan(Tier::Full, None, 1, None, dir).unwrap().len(), 24);
 }
+
+#[test]
+fn wall_times_read_in_one_unit_per_range() {
+    use super::report::hours_minutes;
+    assert_eq!(hours_minutes(42.0), "42 s");
+    assert_eq!(hours_minutes(504.0), "8 min");
+    assert_eq!(hours_minutes(624.0), "10 min");
+    assert_eq!(hours_minutes(3570.0), "1h00");
+    assert_eq!(hours_minutes(3844.0), "1h04");
+}
