@@ -467,6 +467,16 @@ fn check_turns_sets_the_checks_length_and_a_longer_check_continues_the_shorter()
         "{long}"
     );
     assert!(suite.data.join("dt-check/A.seg1.mcap").exists());
+    // --plan counts the check's run beside the tier's.
+    let o = run(
+        "granrot-reproduce",
+        &suite.args(&[&base[..], &check[..], &["0.2", "--plan"]].concat()),
+    );
+    let plan = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success() && plan.contains("| A-dt-check | 4664 | 0.2 |"),
+        "{plan}"
+    );
     let o = run(
         "granrot-reproduce",
         &suite.args(&[&base[..], &check[..], &["0"]].concat()),

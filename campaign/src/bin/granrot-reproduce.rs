@@ -193,7 +193,13 @@ fn run(a: Args) -> Result<()> {
         dt_check.push((long_run, check));
     }
     if a.plan {
-        cli::print(&reproduce::cost_table(&runs, speed))?;
+        // The checks are runs too: first, as they are run first.
+        let all: Vec<PlannedRun> = dt_check
+            .iter()
+            .map(|c| c.1.clone())
+            .chain(runs.iter().cloned())
+            .collect();
+        cli::print(&reproduce::cost_table(&all, speed))?;
         return Ok(());
     }
     std::fs::create_dir_all(&data)
