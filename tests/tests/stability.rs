@@ -6,7 +6,7 @@
 //! initial fall drives contacts past the guard's bound of 40% overlap within the first tenth
 //! of a turn). The paper's dt on the same scene passes the guard for 3 turns.
 
-use granrot_e2e::{SMALL_DRUM, run, scratch, stderr};
+use granrot_e2e::{SMALL_DRUM, root, run, scratch, stderr};
 use schemas::reader::RunReader;
 
 fn sim(args: &[&str]) -> std::process::Output {
@@ -177,7 +177,7 @@ fn the_accuracy_study_runs_quick_and_writes_its_table_and_charts() {
 /// table verbatim, so the page cannot drift from the numbers it claims.
 #[test]
 fn the_committed_accuracy_study_redraws_to_the_tables_on_its_page() {
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let root = root();
     let study = root.join("docs/accuracy-study");
     let again = scratch("accuracy-committed-redraw");
     let o = run(

@@ -67,7 +67,8 @@ impl DtCheck {
         Ok(())
     }
 
-    /// Every check earlier invocations stored in `dir`, by run id.
+    /// Every check earlier invocations stored in `dir`, in the directory's order (the
+    /// report sorts them).
     pub fn load_all(dir: &Path) -> Result<Vec<DtCheck>> {
         let entries = match std::fs::read_dir(dir) {
             Ok(e) => e,
@@ -87,7 +88,6 @@ impl DtCheck {
             })?;
             checks.push(c);
         }
-        checks.sort_by(|a, b| a.id.cmp(&b.id));
         Ok(checks)
     }
 
