@@ -7,7 +7,7 @@
 //! though the rule asks of the control only that it stays unsegregated.
 
 use crate::error::Result;
-use crate::outcomes::{Ensemble, Knob, OutcomeOptions, Scene, decide};
+use crate::outcomes::{Ensemble, Knob, OutcomeOptions, decide};
 use tools::chart::{self, Axis, Band, Bar, Format, Legend, Marker, Note, Plot, Series};
 use tools::raster::Rgb;
 
@@ -90,7 +90,7 @@ pub fn chart_of(
                 title: format!(
                     "{}{}: {name} (mean - ref., n = {})",
                     scene.id(),
-                    if scene == Scene::F { " control" } else { "" },
+                    if scene.is_control() { " control" } else { "" },
                     r.seeds.len()
                 ),
                 x: x.clone(),

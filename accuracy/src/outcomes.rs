@@ -84,45 +84,78 @@ use tools::tracking::{BandTracker, CountChange};
 /// Fewest runs an ensemble needs before [`decide`] judges it (a spread needs two).
 pub const MIN_SEEDS: usize = 2;
 
-/// The two scenes of the study.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub enum Scene {
-    /// Preset A's coefficients: segregates into bands within tens of turns.
-    A,
-    /// Preset F's coefficients, same geometry: stays mixed (the control).
-    F,
-}
+/// A scene of the study: a run of Table I (its coefficients, cross-section, ends, density,
+/// drum speed and start) on an axis of the study's length. `A` (segregating) and `F` (the
+/// control that stays mixed) are the study of docs/ACCURACY.md; the other kinds of scene
+/// Table I holds each have a run that differs from A in that one respect: `L` (b = 1),
+/// `R` (capped ends), `P` and `Q` (ρ = 0.4, 0.5), `J` (D = 24), `V` (segregated start),
+/// `U` (Ω = 0.1, capped).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct Scene(u8);
 
 impl Scene {
+    pub const A: Scene = Scene(b'A');
+    pub const F: Scene = Scene(b'F');
+
     pub fn id(self) -> &'static str {
-        match self {
-            Scene::A => "A",
-            Scene::F => "F",
-        }
+        const IDS: &str = "ABCDEFGHIJKLMNOPQRSTUVWXYZ";
+        let i = (self.0 - b'A') as usize;
+        &IDS[i..i + 1]
     }
 
+    /// A Table I id (one letter, either case).
     pub fn parse(s: &str) -> Result<Scene> {
-        match s.trim().to_ascii_uppercase().as_str() {
-            "A" => Ok(Scene::A),
-            "F" => Ok(Scene::F),
-            other => Err(AccuracyError::Invalid(format!(
-                "unknown scene {other:?} (A: segregating, F: control)"
+        let t = s.trim().to_ascii_uppercase();
+        match t.as_bytes() {
+            [c] if sim::presets::find(&t).is_some() => Ok(Scene(*c)),
+            _ => Err(AccuracyError::Invalid(format!(
+                "unknown scene {t:?}: a run of Table I (A-Y; A segregates, F is the control)"
             ))),
         }
     }
 
-    /// Whether the scene is the control that must stay unsegregated.
+    fn preset(self) -> sim::presets::Preset {
+        sim::presets::find(self.id()).expect("a Scene is always a Table I id")
+    }
+
+    /// Whether the scene is a control that must stay unsegregated: a mixed start whose
+    /// Table I outcome is "-" (F, G, H).
     pub fn is_control(self) -> bool {
-        self == Scene::F
+        let p = self.preset();
+        p.paper_bands.trim() == "-" && p.config.init == sim::params::InitialState::Mixed
+    }
+
+    /// What the scene is, for tables: `preset R (capped, D = 16, ρ = 0.3, b = 1.3, Ω = 0.5,
+    /// mixed start; γ_s 10/2/10/2)`.
+    pub fn describe(self) -> String {
+        let c = self.preset().config;
+        format!(
+            "preset {}: {}, D = {}, ρ = {}, b = {}, Ω = {}, {} start; γ_s^bb/ss/bw/sw = {}/{}/{}/{}",
+            self.id(),
+            match c.ends {
+                sim::params::Ends::Periodic => "periodic",
+                sim::params::Ends::Capped => "capped",
+            },
+            c.diameter,
+            c.density,
+            c.big,
+            c.omega,
+            match c.init {
+                sim::params::InitialState::Mixed => "mixed",
+                sim::params::InitialState::Segregated => "segregated",
+            },
+            c.gamma_bb,
+            c.gamma_ss,
+            c.gamma_bw,
+            c.gamma_sw
+        )
     }
 
     /// The preset's run with the axis set to `length`, one thread, `turns`, `seed`.
     /// Slices as every recorded run has them (every 0.1 turn, width 1); a recorded copy
     /// ([`run_one`]'s `record`) keeps frames only at the start and the end, and no scenes.
     pub fn config(self, length: f64, turns: f64, seed: u64) -> RunConfig {
-        let p = sim::presets::find(self.id())
-            .expect("presets A and F are in Table I")
-            .config;
+        let p = self.preset().config;
         RunConfig {
             length,
             turns,
@@ -136,6 +169,21 @@ impl Scene {
             },
             ..p
         }
+    }
+}
+
+// Written as the one-letter id, as the enum of scenes A and F was, so that the records of
+// the original study still read.
+impl Serialize for Scene {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        s.serialize_str(self.id())
+    }
+}
+
+impl<'de> Deserialize<'de> for Scene {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Scene, D::Error> {
+        let t = String::deserialize(d)?;
+        Scene::parse(&t).map_err(serde::de::Error::custom)
     }
 }
 
@@ -325,12 +373,12 @@ impl OutcomeOptions {
     /// then f32 and the skins, then the dts beyond 0.0125.
     fn tier(&self, scene: Scene, s: &Setting) -> u32 {
         let sweep = s.knob() == Knob::Dt;
-        match (scene, sweep) {
+        match (scene.is_control(), sweep) {
             _ if sweep && s.dt > 0.0125 => 4,
             (_, false) => 3,
-            (Scene::A, true) if *s == self.reference() || s.dt == PAPER_DT => 0,
-            (Scene::A, true) => 1,
-            (Scene::F, true) => 2,
+            (false, true) if *s == self.reference() || s.dt == PAPER_DT => 0,
+            (false, true) => 1,
+            (true, true) => 2,
         }
     }
 
@@ -351,7 +399,8 @@ impl OutcomeOptions {
         runs.sort_by_key(|r| {
             (
                 self.tier(r.scene, &r.setting),
-                r.scene as u8,
+                r.scene.is_control(),
+                r.scene,
                 r.setting.dt.to_bits(),
             )
         });
@@ -429,9 +478,9 @@ pub fn markdown(opts: &OutcomeOptions, records: &[RunRecord]) -> String {
             "**Scene {}** ({}), mean ± seed-to-seed standard deviation:\n\n",
             scene.id(),
             if scene.is_control() {
-                "control, preset F's coefficients"
+                format!("control, {}", scene.describe())
             } else {
-                "segregating, preset A's coefficients"
+                scene.describe()
             }
         ));
         if !ens.iter().any(|e| e.scene == scene) {

@@ -61,18 +61,17 @@ pub const QUICK_PICTURE: (usize, usize) = (400, 128);
 /// Runs of the long tier, at the paper's lengths: the coarsening runs A (8 -> 6 over 4,300
 /// turns) and L (8 -> 6 over 1,600), the late segregators M and N, and W, whose segregated
 /// start the paper sees mix. These are the quick tier's outcomes that 300 turns cannot show.
+/// With `--runs`, the long tier takes any run of Table I at its paper length (B coarsens
+/// 10 -> 6 over 5,800 turns, the wide drums cost days), each named run's summary kept as
+/// theirs are.
 pub const LONG_RUNS: [&str; 5] = ["A", "L", "M", "N", "W"];
-
-/// Runs the long tier also accepts with `--runs` (B coarsens 10 -> 6 over 5,800 turns, the
-/// longest of the 128 × 16 drums, so it is left out unless asked for).
-pub const LONG_OPTIONAL: [&str; 1] = ["B"];
 
 /// Which runs the suite covers.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub enum Tier {
     /// The 128 × 16 runs A-H, L-N, V and W, [`QUICK_TURNS`] turns each.
     Quick,
-    /// [`LONG_RUNS`] (and [`LONG_OPTIONAL`] on request) at the paper's lengths.
+    /// [`LONG_RUNS`] at the paper's lengths (any other run of Table I when named).
     Long,
     /// Every run of Table I at the paper's length.
     Full,
@@ -126,7 +125,7 @@ pub fn plan(
     let mut runs: Vec<Preset> = match tier {
         Tier::Quick => QUICK_RUNS.iter().map(find).collect(),
         // The optional runs are in the tier only when named.
-        Tier::Long if only.is_some() => LONG_RUNS.iter().chain(&LONG_OPTIONAL).map(find).collect(),
+        Tier::Long if only.is_some() => presets::all(),
         Tier::Long => LONG_RUNS.iter().map(find).collect(),
         Tier::Full => presets::all(),
     };

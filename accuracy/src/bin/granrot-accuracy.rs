@@ -102,7 +102,8 @@ struct OutcomeArgs {
     /// Seeds: N (1..=N), A-B, or a list A,B,C
     #[arg(long, default_value = "5")]
     seeds: String,
-    /// Scenes: A (segregating), F (control), comma separated
+    /// Scenes: runs of Table I, comma separated (A segregates, F is the control that stays
+    /// mixed; L, R, P, Q, J, U, V: one kind of scene each, judged against its own reference)
     #[arg(long, default_value = "A,F")]
     scenes: String,
     /// dt values of the sweep (f64, skin 0.4; the smallest is the reference) [time units]

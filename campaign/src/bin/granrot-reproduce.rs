@@ -23,9 +23,9 @@ use tools::cli;
 ///
 /// Tiers. quick: the 128 × 16 drums A-H, L-N, V and W, 300 turns each by default (about 1.5 h
 /// on 2 cores at 4 M particle-steps/s; --turns sets another length). long: A (4,300 turns), L
-/// (1,600), M (3,500), N (3,800) and W (3,900) at the paper's lengths, B (5,800) too when named
-/// in --runs (1.9e11 particle-steps, about 5 h with two one-thread jobs on 2 cores; --plan).
-/// full: all 24 runs of Table I at the paper's lengths (5.0e12 particle-steps).
+/// (1,600), M (3,500), N (3,800) and W (3,900) at the paper's lengths, and any other run of
+/// Table I named in --runs, each with its summary kept (the five: 1.9e11 particle-steps,
+/// about 5 h with two one-thread jobs on 2 cores; --plan). full: all 24 runs of Table I at the paper's lengths (5.0e12 particle-steps).
 ///
 /// Reports. quick and full write the whole report (keeping the long tier's and the seed
 /// study's sections of the file they replace); long writes only its own section into the

@@ -109,7 +109,7 @@ fn blocks_are_replaced_in_place_and_kept_across_a_rewrite() {
 }
 
 #[test]
-fn the_long_tier_is_five_runs_at_the_papers_lengths_and_b_on_request() {
+fn the_long_tier_is_five_runs_at_the_papers_lengths_and_any_other_on_request() {
     let dir = Path::new("/nonexistent");
     let runs = plan(Tier::Long, None, 1, None, dir).unwrap();
     let got: Vec<(String, f64)> = runs
@@ -126,7 +126,14 @@ fn the_long_tier_is_five_runs_at_the_papers_lengths_and_b_on_request() {
     assert_eq!(got, want.map(|(i, t)| (i.to_string(), t)));
     let b = plan(Tier::Long, None, 1, Some(&["B".to_string()]), dir).unwrap();
     assert_eq!(b[0].turns, 5800.0);
-    assert!(plan(Tier::Long, None, 1, Some(&["C".to_string()]), dir).is_err());
+    let named = ["C", "X", "T"].map(String::from);
+    let more = plan(Tier::Long, None, 1, Some(&named), dir).unwrap();
+    let got: Vec<(&str, f64)> = more
+        .iter()
+        .map(|r| (r.preset.id.as_str(), r.turns))
+        .collect();
+    assert_eq!(got, [("C", 500.0), ("X", 5400.0), ("T", 2500.0)]);
+    assert!(plan(Tier::Long, None, 1, Some(&["Z".to_string()]), dir).is_err());
 }
 
 #[test]
