@@ -349,14 +349,13 @@ pub fn csv(rep: &Report) -> String {
     s
 }
 
+/// Written as every tool writes (tools::output: a temporary file renamed into place, never
+/// over a run file or another user's file).
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = path.with_extension("part");
-    let werr = |why: std::io::Error| AccuracyError::Write {
+    tools::output::write_atomic(path, bytes).map_err(|e| AccuracyError::Write {
         path: path.display().to_string(),
-        why: why.to_string(),
-    };
-    std::fs::write(&tmp, bytes).map_err(werr)?;
-    std::fs::rename(&tmp, path).map_err(werr)
+        why: e.to_string(),
+    })
 }
 
 /// A study's `results.json`, as [`write_all`] wrote it.

@@ -15,6 +15,10 @@ pub enum Error {
     /// Another process holds the file's writer lock.
     #[error("{}: {what}", path.display())]
     Locked { path: PathBuf, what: String },
+    /// An output no writer may replace (a FIFO, another user's file, a piece of the run
+    /// being continued), refused before anything is written.
+    #[error("{}: {why}", path.display())]
+    Refused { path: PathBuf, why: String },
     #[error("MCAP: {0}")]
     Mcap(#[from] mcap::McapError),
     #[error("{path}: not an MCAP file")]

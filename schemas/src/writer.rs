@@ -54,7 +54,9 @@ use glam::{DQuat, DVec3};
 use crate::cloud::timestamp;
 use crate::codec::{self, Layout};
 use crate::lock::io_error;
-pub use crate::lock::{LockedOutput, being_written, lock_output, probe_dir, same_file};
+pub use crate::lock::{
+    LockedOutput, being_written, check_replaceable, is_mcap_file, lock_output, probe_dir, same_file,
+};
 use crate::{Error, Result, RunMetadata, descriptor, pb, pose, time_to_ns, topics};
 
 /// How the file is written.
@@ -120,6 +122,8 @@ pub struct RunWriter {
     last_flush: Instant,
     periodic_y: Option<(f64, f64)>,
     keyframe: Option<Keyframe>,
+    /// A regular file (synced at the end); a device need not support fsync.
+    regular: bool,
 }
 
 fn bad_input(msg: String) -> Error {
@@ -150,8 +154,10 @@ impl RunWriter {
         Self::create_locked(lock_output(path)?, options, metadata, run_toml)
     }
 
-    /// As [`RunWriter::create`], in a file already locked by [`lock_output`]. If writing the
-    /// header fails (a full disk, say), the file is removed rather than left empty or cut.
+    /// As [`RunWriter::create`], in a file already locked by [`lock_output`]. A regular file
+    /// is truncated and, if writing the header fails (a full disk, say), removed rather than
+    /// left empty or cut; a device is written into as it is (never truncated, never removed:
+    /// a failed `-o ./null` must leave the node in place).
     pub fn create_locked(
         out: LockedOutput,
         options: WriterOptions,
@@ -159,10 +165,6 @@ impl RunWriter {
         run_toml: &str,
     ) -> Result<Self> {
         let path = out.path.clone();
-        let removing = |e: Error| {
-            let _ = std::fs::remove_file(&path);
-            e
-        };
         if options.keyframe_interval == 0 {
             out.abandon();
             return Err(bad_input("keyframe_interval must be at least 1".into()));
@@ -174,8 +176,19 @@ impl RunWriter {
                 return Err(e);
             }
         };
+        let regular = out.regular;
+        // Only a regular file this writer may replace is removed on failure: what is there
+        // is the caller's to overwrite (`granrot-sim -o` replaces a run file), a device is not.
+        let removing = |e: Error| {
+            if regular {
+                let _ = std::fs::remove_file(&path);
+            }
+            e
+        };
         let file = out.file;
-        file.set_len(0).map_err(io_error(&path)).map_err(removing)?;
+        if regular {
+            file.set_len(0).map_err(io_error(&path)).map_err(removing)?;
+        }
         Self::start(
             file,
             path.clone(),
@@ -184,6 +197,10 @@ impl RunWriter {
             &metadata_map,
             run_toml,
         )
+        .map(|mut w| {
+            w.regular = regular;
+            w
+        })
         .map_err(removing)
     }
 
@@ -207,10 +224,14 @@ impl RunWriter {
             .create(BufWriter::new(file))
             .map_err(with_path)?;
 
+        // Every record goes through the buffered file, so any of them may be the one that
+        // meets a full disk: each error names the path and the OS's reason.
         let mut granrot_channel = |name: &str, topic: &str| -> Result<u16> {
-            let schema =
-                mcap.add_schema(name, topics::ENCODING, descriptor::FILE_DESCRIPTOR_SET)?;
-            Ok(mcap.add_channel(schema, topic, topics::ENCODING, &BTreeMap::new())?)
+            let schema = mcap
+                .add_schema(name, topics::ENCODING, descriptor::FILE_DESCRIPTOR_SET)
+                .map_err(with_path)?;
+            mcap.add_channel(schema, topic, topics::ENCODING, &BTreeMap::new())
+                .map_err(with_path)
         };
         let particles = granrot_channel(descriptor::PARTICLES, topics::PARTICLES)?;
         let frame = granrot_channel(descriptor::PARTICLE_FRAME, topics::FRAME)?;
@@ -219,8 +240,11 @@ impl RunWriter {
         let checkpoint = granrot_channel(descriptor::CHECKPOINT, topics::CHECKPOINT)?;
         let mut foxglove_channel = |schema: Option<foxglove::Schema>, topic: &str| -> Result<u16> {
             let schema = schema.ok_or_else(|| Error::Missing(format!("schema for {topic}")))?;
-            let id = mcap.add_schema(&schema.name, &schema.encoding, &schema.data)?;
-            Ok(mcap.add_channel(id, topic, topics::ENCODING, &BTreeMap::new())?)
+            let id = mcap
+                .add_schema(&schema.name, &schema.encoding, &schema.data)
+                .map_err(with_path)?;
+            mcap.add_channel(id, topic, topics::ENCODING, &BTreeMap::new())
+                .map_err(with_path)
         };
         let scene = foxglove_channel(<fg::SceneUpdate as Encode>::get_schema(), topics::SCENE)?;
         let point_cloud = if options.point_cloud {
@@ -264,6 +288,7 @@ impl RunWriter {
             last_flush: Instant::now(),
             periodic_y: periodic_y(metadata),
             keyframe: None,
+            regular: true,
         })
     }
 
@@ -453,7 +478,10 @@ impl RunWriter {
             path: self.path.clone(),
             cause: e.into_error(),
         })?;
-        file.sync_all().map_err(io_error(&self.path))
+        if self.regular {
+            file.sync_all().map_err(io_error(&self.path))?;
+        }
+        Ok(())
     }
 }
 

@@ -459,6 +459,27 @@ impl<R: Real> Engine<R> {
         })
     }
 
+    /// As [`Engine::run_steps`], but returns early, at a step boundary, once `stop` is set;
+    /// gives the steps taken. The flag is read before every step, so a signal is acted on
+    /// within one step whatever the batch (a batch of 200 steps of a 617k-grain drum is
+    /// 7.5 s on one thread, and Slurm's SIGKILL follows its SIGTERM after 30 s).
+    pub fn run_steps_until(
+        &mut self,
+        n: u64,
+        stop: &std::sync::atomic::AtomicBool,
+    ) -> Result<u64, SimError> {
+        use std::sync::atomic::Ordering;
+        Team::scope(self.threads(), || {
+            for k in 0..n {
+                if stop.load(Ordering::Relaxed) {
+                    return Ok(k);
+                }
+                self.step_inner()?;
+            }
+            Ok(n)
+        })
+    }
+
     /// Evaluate every force at the current positions and (half-step) velocities: each
     /// touching pair once, added straight into both particles' sums, slab by slab in three
     /// rounds ([`Slabs`], [`crate::wavefront`]; [`pair_pass`]); then each particle adds its

@@ -275,7 +275,8 @@ pub fn run<R: Real>(
             }
         }
         let next = next.min(s + 200);
-        e.run_steps(next - s)?;
+        // Stops within a step of a signal; the loop's head then ends the run.
+        e.run_steps_until(next - s, stop)?;
         let wall = start.elapsed().as_secs_f64();
         emit(e, obs, &mut since_diag, wall, false)?;
         if due(e.step_count(), lv) {
@@ -315,4 +316,43 @@ pub fn run<R: Real>(
         wall_seconds: wall,
         interrupted,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::RunConfig;
+    use std::sync::Arc;
+
+    /// A stop flag set while a batch of steps runs ends the run within a step, not at the
+    /// batch's end: a drum of ~30,000 grains on one thread takes several ms a step, so the
+    /// first batch the loop hands the engine (200 steps: nothing is scheduled earlier) lasts
+    /// about a second, and the flag comes 30 ms into it.
+    #[test]
+    fn a_stop_flag_ends_the_run_within_a_step_not_a_batch() {
+        let cfg = RunConfig {
+            length: 150.0,
+            diameter: 24.0,
+            threads: 1,
+            turns: 1.0,
+            ..RunConfig::default()
+        };
+        let mut e = Engine::<f64>::new(&cfg).unwrap();
+        let stop = Arc::new(AtomicBool::new(false));
+        let setter = {
+            let stop = Arc::clone(&stop);
+            std::thread::spawn(move || {
+                std::thread::sleep(std::time::Duration::from_millis(30));
+                stop.store(true, Ordering::Relaxed);
+            })
+        };
+        let out = run(&mut e, &cfg.record, cfg.total_steps(), &mut Nothing, &stop).unwrap();
+        setter.join().unwrap();
+        assert!(out.interrupted);
+        assert!(
+            out.steps < 200,
+            "stopped after {} steps: the flag was read only between batches",
+            out.steps
+        );
+    }
 }

@@ -257,6 +257,31 @@ fn cases() -> Vec<Case> {
             &["not a folder"],
             &["keep.mcap"],
         ),
+        // No tool replaces a run file (the corrupt copy is one, and not an input).
+        c(
+            "export over a run file",
+            "granrot-export",
+            "{run} --to xyz -o {dir}/corrupt.mcap",
+            2,
+            &["is a run file"],
+            &["corrupt.mcap"],
+        ),
+        c(
+            "space-time CSV over a run file",
+            "granrot-spacetime",
+            "{run} --csv {dir}/corrupt.mcap",
+            2,
+            &["is a run file"],
+            &["corrupt.mcap"],
+        ),
+        c(
+            "layout over a run file",
+            "granrot-info",
+            "{run} --foxglove-layout -o {dir}/corrupt.mcap",
+            2,
+            &["is a run file"],
+            &["corrupt.mcap"],
+        ),
         // 7. Corruption is reported as corruption and the rest is read.
         c(
             "info on a corrupt chunk",

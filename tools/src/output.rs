@@ -10,6 +10,10 @@
 //! - [`check_outputs`] refuses, before any work, an output that is one of the inputs by any
 //!   path (the same file through `./`, a symlink or a hard link) and an output whose folder
 //!   is missing or not writable.
+//! - No tool replaces a run file (an MCAP file: the tools write none, so one at the target
+//!   is a recording or a piece of one), a file a `granrot-sim` is recording (its writer's
+//!   lock), or another user's file; [`check_outputs`] refuses these before any work and
+//!   [`AtomicFile`] again before it renames.
 
 use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
@@ -77,6 +81,7 @@ pub fn check_outputs(inputs: &[&Path], outputs: &[&Path]) -> Result<()> {
             }
         }
         let target = resolve_links(out)?;
+        refuse_replacing(&target, out)?;
         if let Ok(m) = std::fs::metadata(&target)
             && !m.is_file()
         {
@@ -148,6 +153,41 @@ pub fn check_dir_writable(dir: &Path, out: &Path) -> Result<()> {
     })
 }
 
+/// Refuses to replace what a tool must never replace: a run file, a file being recorded,
+/// another user's file (see the module docs). Anything else, or nothing, at `target` passes.
+pub fn refuse_replacing(target: &Path, shown: &Path) -> Result<()> {
+    use std::os::unix::fs::MetadataExt;
+    let Ok(m) = std::fs::metadata(target) else {
+        return Ok(());
+    };
+    if !m.is_file() {
+        return Ok(());
+    }
+    let refuse = |why: String| {
+        Err(ToolsError::Usage(format!(
+            "output {}: {why}",
+            shown.display()
+        )))
+    };
+    if schemas::writer::being_written(target) {
+        return refuse("a granrot-sim is recording this file; choose another output path".into());
+    }
+    if schemas::writer::is_mcap_file(target) {
+        return refuse(
+            "is a run file (MCAP), which no tool replaces; choose another output path".into(),
+        );
+    }
+    // SAFETY: geteuid has no preconditions and cannot fail.
+    let me = unsafe { libc::geteuid() };
+    if m.uid() != me {
+        return refuse(format!(
+            "belongs to another user (uid {}), whose file no tool replaces; choose another output path",
+            m.uid()
+        ));
+    }
+    Ok(())
+}
+
 enum Mode {
     /// A temporary file beside `target`, renamed over it on commit.
     Replace { tmp: PathBuf },
@@ -186,6 +226,7 @@ impl AtomicFile {
                 )));
             }
             _ => {
+                refuse_replacing(&target, path)?;
                 let name = target.file_name().ok_or_else(|| {
                     ToolsError::Usage(format!("{} is not a file path", path.display()))
                 })?;
@@ -256,6 +297,13 @@ impl AtomicFile {
             match &self.mode {
                 Mode::Replace { tmp } => {
                     f.sync_all()?;
+                    // A recording may have started on the target while this file was
+                    // written; renaming over it would send that run into an unlinked file.
+                    if schemas::writer::being_written(&self.target) {
+                        return Err(std::io::Error::other(
+                            "a granrot-sim started recording this file meanwhile; the output was not written",
+                        ));
+                    }
                     std::fs::rename(tmp, &self.target)
                 }
                 // Devices need not support fsync; the data was handed over by the flush.
@@ -338,16 +386,54 @@ mod tests {
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
+    /// A character device made in a scratch folder (never the system's /dev/null); None
+    /// where this user may not make device nodes.
+    fn scratch_null(dir: &Path) -> Option<PathBuf> {
+        let p = dir.join("null");
+        let c = std::ffi::CString::new(p.to_str()?).ok()?;
+        // SAFETY: a valid NUL-terminated path; makedev(1, 3) is the null device.
+        let r = unsafe { libc::mknod(c.as_ptr(), libc::S_IFCHR | 0o666, libc::makedev(1, 3)) };
+        (r == 0).then_some(p)
+    }
+
     #[test]
     fn writes_into_a_device_without_replacing_it() {
-        write_atomic(Path::new("/dev/null"), b"discarded").unwrap();
         use std::os::unix::fs::FileTypeExt;
-        assert!(
-            std::fs::metadata("/dev/null")
-                .unwrap()
-                .file_type()
-                .is_char_device()
-        );
+        let dir = scratch("device");
+        let Some(null) = scratch_null(&dir) else {
+            eprintln!("skipped: cannot make a device node here (not root)");
+            return;
+        };
+        write_atomic(&null, b"discarded").unwrap();
+        let m = std::fs::symlink_metadata(&null).unwrap();
+        assert!(m.file_type().is_char_device());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn run_files_and_files_being_recorded_are_never_replaced() {
+        let dir = scratch("runfile");
+        // A run file: the MCAP magic at its start is enough to refuse it.
+        let run = dir.join("run.mcap");
+        let mut bytes = b"\x89MCAP0\r\n".to_vec();
+        bytes.extend_from_slice(b"the rest of a recording");
+        std::fs::write(&run, &bytes).unwrap();
+        let e = write_atomic(&run, b"an export").unwrap_err();
+        assert!(e.to_string().contains("is a run file"), "{e}");
+        let e = check_outputs(&[], &[&run]).unwrap_err();
+        assert!(matches!(e, ToolsError::Usage(_)), "{e}");
+        assert_eq!(std::fs::read(&run).unwrap(), bytes);
+        // A file a writer holds the lock of, before it has written anything.
+        let fresh = dir.join("fresh.mcap");
+        let lock = schemas::writer::lock_output(&fresh).unwrap();
+        let e = write_atomic(&fresh, b"an export").unwrap_err();
+        assert!(e.to_string().contains("is recording this file"), "{e}");
+        assert!(check_outputs(&[], &[&fresh]).is_err());
+        drop(lock);
+        // Once the writer is gone, an ordinary file is replaced as before.
+        write_atomic(&fresh, b"an export").unwrap();
+        assert_eq!(std::fs::read(&fresh).unwrap(), b"an export");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

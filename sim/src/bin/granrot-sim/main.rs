@@ -264,7 +264,7 @@ fn run_typed<R: Real>(
     let mut recorder = match &a.output {
         Some(path) => {
             let lock = schemas::writer::lock_output(path).map_err(|e| match e {
-                schemas::Error::Locked { .. } => input(e),
+                schemas::Error::Locked { .. } | schemas::Error::Refused { .. } => input(e),
                 other => Failure::Run(other.into()),
             })?;
             Some(
@@ -475,15 +475,22 @@ impl Signals {
 /// Checks before any work that the output can be written and belongs to no other writer
 /// (without creating it: a refused or interrupted setup leaves nothing behind).
 fn check_output(path: &std::path::Path, resume: Option<&std::path::Path>) -> Result<(), Failure> {
-    if let Some(src) = resume
-        && schemas::writer::same_file(path, src)
-    {
-        return Err(input(anyhow::anyhow!(
-            "--output {} is the --resume file {} (by another path); write the continued run to a new file",
-            path.display(),
-            src.display()
-        )));
+    if let Some(src) = resume {
+        // Every piece the continued run needs: the file resumed from and those it continues.
+        let chain = schemas::RunChain::open_discovering(src)
+            .map(|c| c.paths().iter().map(|p| p.to_path_buf()).collect())
+            .unwrap_or_else(|_| vec![src.to_path_buf()]);
+        for piece in chain.iter().rev() {
+            if schemas::writer::same_file(path, piece) {
+                return Err(input(anyhow::anyhow!(
+                    "--output {} is {}, a piece of the run being continued; write the continued run to a new file",
+                    path.display(),
+                    piece.display()
+                )));
+            }
+        }
     }
+    schemas::writer::check_replaceable(path).map_err(input)?;
     match std::fs::metadata(path) {
         Ok(m) if m.is_dir() => {
             return Err(input(anyhow::anyhow!(
@@ -537,11 +544,6 @@ fn real_main(a: &RunArgs) -> Result<bool, Failure> {
             if a.preset.is_some() || a.config.is_some() {
                 return Err(input(anyhow::anyhow!(
                     "--resume takes the run's parameters from the file; drop --preset/--config"
-                )));
-            }
-            if a.output.as_deref() == Some(path.as_path()) {
-                return Err(input(anyhow::anyhow!(
-                    "--output must differ from the --resume file"
                 )));
             }
             if let Some(out) = &a.output {
