@@ -15,7 +15,7 @@
 
 use crate::error::{CampaignError, Result, io};
 use crate::runner::{self, RunState};
-use crate::sweep::{Plan, duration_text, state_word, write_atomic};
+use crate::sweep::{Plan, check_name, duration_text, script_path, state_word, write_atomic};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -47,21 +47,49 @@ fn time_limit(plan: &Plan) -> String {
 }
 
 /// The batch script of the array: one task per run, index = the run's plan index.
-pub fn job_script(plan: &Plan, sweep_exe: &Path, sim_exe: &Path) -> String {
+///
+/// Every value that reaches the script is checked or quoted here, whatever made the plan:
+/// the folder and both binaries must be plain paths (UTF-8, no control characters: a line
+/// break would end a line of the script and run the rest as a command), the name is
+/// letters, digits, `-` and `_`, and the `[slurm]` values pass [`SlurmOptions::check`]
+/// (partition, time, memory, one option per `extra` entry). Values of `#SBATCH` lines are
+/// quoted for sbatch's own parser ([`sbatch_quote`]), the paths of the commands for the
+/// shell ([`shell_quote`]). Only the `setup` lines go in as written: they are shell by
+/// design (a sweep description is trusted code).
+///
+/// [`SlurmOptions::check`]: crate::sweep::SlurmOptions::check
+pub fn job_script(plan: &Plan, sweep_exe: &Path, sim_exe: &Path) -> Result<String> {
+    let refuse = |e: String| CampaignError::Invalid(format!("cannot write the job script: {e}"));
+    check_name(&plan.name).map_err(refuse)?;
+    plan.slurm.check().map_err(refuse)?;
+    let folder = script_path("the sweep folder", &plan.dir).map_err(refuse)?;
+    let sweep = script_path("the granrot-sweep binary", sweep_exe).map_err(refuse)?;
+    let sim = script_path("the granrot-sim binary", sim_exe).map_err(refuse)?;
+    // In a file name pattern `%` starts a replacement (`%%` is a plain `%`) and a backslash
+    // anywhere turns every replacement off, which would send all tasks to one file.
+    if folder.contains('\\') {
+        return Err(refuse(format!(
+            "the sweep folder {folder:?} holds a backslash, which turns off the %A_%a of Slurm's --output file name; use a folder without one"
+        )));
+    }
+    // Both lie in the checked folder, under plain names: lossless.
+    let logs = format!(
+        "{}/%A_%a.out",
+        slurm_dir(plan)
+            .join("logs")
+            .to_string_lossy()
+            .replace('%', "%%")
+    );
+    let plan_json = plan.dir.join("plan.json").to_string_lossy().into_owned();
+
     let mut s = String::from("#!/bin/bash\n");
-    let dir = slurm_dir(plan);
     let mut opt = |o: String| {
         s.push_str("#SBATCH ");
         s.push_str(&o);
         s.push('\n');
     };
     opt(format!("--job-name={}", job_name(plan)));
-    // The folder has no control characters (checked when the plan is made); quoting keeps
-    // one with spaces a single option.
-    opt(format!(
-        "--output={}",
-        shell_quote(&format!("{}/logs/%A_%a.out", dir.display()))
-    ));
+    opt(format!("--output={}", sbatch_quote(&logs)));
     opt("--ntasks=1".into());
     opt(format!("--cpus-per-task={}", plan.threads));
     opt(format!("--time={}", time_limit(plan)));
@@ -75,11 +103,10 @@ pub fn job_script(plan: &Plan, sweep_exe: &Path, sim_exe: &Path) -> String {
         opt(e.clone());
     }
     s.push_str(&format!(
-        "# granrot sweep {}: written by granrot-sweep submit; one task per run of {}/plan.json.\n\
+        "# granrot sweep {}: written by granrot-sweep submit; one task per run of {plan_json}.\n\
          # A task runs (or resumes) one granrot-sim run; a task that fails or times out is\n\
          # retried by the next `granrot-sweep submit`.\nset -u\n",
         plan.name,
-        plan.dir.display()
     ));
     for line in &plan.slurm.setup {
         s.push_str(line);
@@ -87,20 +114,40 @@ pub fn job_script(plan: &Plan, sweep_exe: &Path, sim_exe: &Path) -> String {
     }
     s.push_str(&format!(
         "export GRANROT_SIM={}\nexec {} task {} \"$SLURM_ARRAY_TASK_ID\"\n",
-        shell_quote(&sim_exe.to_string_lossy()),
-        shell_quote(&sweep_exe.to_string_lossy()),
-        shell_quote(&plan.dir.join("plan.json").to_string_lossy())
+        shell_quote(sim),
+        shell_quote(sweep),
+        shell_quote(&plan_json)
     ));
-    s
+    Ok(s)
 }
 
+/// `s` as one word of a shell command: as it is when it is plain, else in single quotes
+/// (each `'` written `'\''`).
 fn shell_quote(s: &str) -> String {
-    if s.chars()
-        .all(|c| c.is_ascii_alphanumeric() || "/._-+=:,%".contains(c))
+    if !s.is_empty()
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || "/._-+=:,%".contains(c))
     {
         s.to_string()
     } else {
         format!("'{}'", s.replace('\'', "'\\''"))
+    }
+}
+
+/// `s` as one argument of an `#SBATCH` line, as sbatch reads those lines (not as the shell
+/// does: to the shell they are comments): whitespace separates arguments, `'` and `"`
+/// group, a backslash makes the next character plain (inside quotes too) and an unquoted
+/// `#` starts a comment. A plain value is written as it is; any other goes in single
+/// quotes with each `\` and `'` escaped by a backslash. `s` holds no control characters
+/// (sbatch reads the script line by line).
+fn sbatch_quote(s: &str) -> String {
+    if !s.is_empty()
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || "/._-+=:,%@".contains(c))
+    {
+        s.to_string()
+    } else {
+        format!("'{}'", s.replace('\\', "\\\\").replace('\'', "\\'"))
     }
 }
 
@@ -195,11 +242,13 @@ pub fn submit(
     sbatch: &str,
     dry_run: bool,
 ) -> Result<Submission> {
+    // The script first: a value it cannot hold is refused before anything is written.
+    let text = job_script(plan, sweep_exe, sim_exe)?;
     plan.write()?;
     let dir = slurm_dir(plan);
     std::fs::create_dir_all(dir.join("logs")).map_err(io(dir.join("logs")))?;
     let script = dir.join("job.sh");
-    write_atomic(&script, job_script(plan, sweep_exe, sim_exe).as_bytes())?;
+    write_atomic(&script, text.as_bytes())?;
     let q = if dry_run {
         queued(plan).unwrap_or_default()
     } else {
@@ -493,9 +542,207 @@ mod tests {
         assert_eq!(array_ranges(&[]), "");
     }
 
+    use crate::sweep::SlurmOptions;
+
     #[test]
     fn paths_with_spaces_are_quoted() {
         assert_eq!(shell_quote("/a/b-c.toml"), "/a/b-c.toml");
         assert_eq!(shell_quote("/a b/it's"), "'/a b/it'\\''s'");
+        assert_eq!(shell_quote(""), "''");
+    }
+
+    /// Awkward but legal names: spaces, both quotes, `#`, `%`, `$`, a backtick, a backslash.
+    const AWKWARD: &[&str] = &[
+        "/a b/it's",
+        "/x#y/z",
+        "/say \"hi\" 'there'",
+        "/100%/%A_%a",
+        "/$HOME/`id`/$(id)",
+        "/back\\slash/\\ end\\",
+        "",
+    ];
+
+    /// The arguments sbatch takes from the rest of an `#SBATCH` line (a model of
+    /// `get_argument` in Slurm's src/sbatch/opt.c): whitespace separates, `'` and `"`
+    /// group, a backslash makes the next character plain (a space too, inside quotes too),
+    /// an unquoted `#` ends the line.
+    fn sbatch_words(line: &str) -> Vec<String> {
+        let mut words = Vec::new();
+        let mut chars = line.chars().peekable();
+        loop {
+            while chars.next_if(|c| c.is_whitespace()).is_some() {}
+            let Some(&first) = chars.peek() else {
+                return words;
+            };
+            if first == '#' {
+                return words;
+            }
+            let (mut word, mut quote) = (String::new(), None);
+            while let Some(c) = chars.next() {
+                match (c, quote) {
+                    ('\\', _) => word.extend(chars.next()),
+                    (c, Some(q)) if c == q => quote = None,
+                    (c, Some(_)) => word.push(c),
+                    ('\'' | '"', None) => quote = Some(c),
+                    ('#', None) => {
+                        words.push(word);
+                        return words;
+                    }
+                    (c, None) if c.is_whitespace() => break,
+                    (c, None) => word.push(c),
+                }
+            }
+            assert!(quote.is_none(), "unmatched quote in {line:?}");
+            words.push(word);
+        }
+    }
+
+    #[test]
+    fn sbatch_values_reach_sbatch_as_one_argument_as_written() {
+        for v in AWKWARD
+            .iter()
+            .copied()
+            .chain(["plain/path-1.out", "a=b:c,d@e"])
+        {
+            let line = format!(" --comment={}", sbatch_quote(v));
+            assert_eq!(
+                sbatch_words(&line),
+                [format!("--comment={v}")],
+                "{v:?} as {line:?}"
+            );
+        }
+        assert_eq!(sbatch_quote("plain/path-1.out"), "plain/path-1.out");
+    }
+
+    #[test]
+    fn shell_words_reach_the_command_as_written() {
+        for v in AWKWARD.iter().copied().chain(["plain/path-1.out"]) {
+            let o = Command::new("bash")
+                .args(["-c", &format!("printf %s {}", shell_quote(v))])
+                .output()
+                .expect("bash");
+            assert_eq!(String::from_utf8_lossy(&o.stdout), *v, "{v:?}");
+        }
+    }
+
+    fn plan_in(dir: &str) -> Plan {
+        Plan {
+            name: "t".into(),
+            dir: PathBuf::from(dir),
+            axes: Vec::new(),
+            threads: 1,
+            speed: 1e6,
+            slurm: SlurmOptions::default(),
+            points: Vec::new(),
+        }
+    }
+
+    /// Every line of a job script is the shebang, a directive, a comment, or one of the
+    /// three commands it runs.
+    fn assert_only_expected_lines(script: &str) {
+        for line in script.lines() {
+            assert!(
+                line == "#!/bin/bash"
+                    || line.starts_with("#SBATCH --")
+                    || line.starts_with("# ")
+                    || line == "set -u"
+                    || line.starts_with("export GRANROT_SIM=")
+                    || line.starts_with("exec "),
+                "unexpected line {line:?} in\n{script}"
+            );
+        }
+    }
+
+    #[test]
+    fn awkward_folders_are_quoted_for_sbatch_and_for_the_shell() {
+        for dir in [
+            "/a b/it's",
+            "/x#y/z",
+            "/say \"hi\"",
+            "/100%/%A_%a",
+            "/$HOME/`id`/$(id)",
+        ] {
+            let plan = plan_in(dir);
+            let script = job_script(
+                &plan,
+                Path::new("/bin dir/granrot-sweep"),
+                Path::new("/s'im"),
+            )
+            .unwrap_or_else(|e| panic!("{dir:?}: {e}"));
+            assert_only_expected_lines(&script);
+            let output = script
+                .lines()
+                .find_map(|l| l.strip_prefix("#SBATCH --output="))
+                .unwrap();
+            assert_eq!(
+                sbatch_words(&format!("--output={output}")),
+                [format!(
+                    "--output={}/slurm/logs/%A_%a.out",
+                    dir.replace('%', "%%")
+                )],
+                "{dir:?}"
+            );
+            // The commands' words, as bash reads them.
+            let exec = script
+                .lines()
+                .filter(|l| l.starts_with("export ") || l.starts_with("exec "))
+                .map(|l| l.replacen("exec ", "printf '%s\\n' ", 1))
+                .collect::<Vec<_>>()
+                .join("\n");
+            let o = Command::new("bash")
+                .args(["-c", &format!("{exec}\nprintf '%s\\n' \"$GRANROT_SIM\"")])
+                .env("SLURM_ARRAY_TASK_ID", "7")
+                .output()
+                .expect("bash");
+            assert_eq!(
+                String::from_utf8_lossy(&o.stdout),
+                format!("/bin dir/granrot-sweep\ntask\n{dir}/plan.json\n7\n/s'im\n"),
+                "{dir:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn values_the_script_cannot_hold_are_refused_with_the_value() {
+        let ok = Path::new("/bin/x");
+        let refused = |plan: &Plan, sweep: &Path, sim: &Path, needle: &str| {
+            let e = job_script(plan, sweep, sim)
+                .err()
+                .unwrap_or_else(|| panic!("accepted: {plan:?} {sweep:?} {sim:?}"))
+                .to_string();
+            assert!(e.contains(needle), "{e:?} lacks {needle:?}");
+            assert!(!e.contains('\n'), "{e:?} is more than one line");
+        };
+        refused(
+            &plan_in("/tmp/x\ntouch INJECTED\n"),
+            ok,
+            ok,
+            "the sweep folder \"/tmp/x\\ntouch INJECTED\\n\" holds a control character",
+        );
+        refused(&plan_in("/tmp/a\\b"), ok, ok, "backslash");
+        refused(
+            &plan_in("/tmp/a"),
+            Path::new("/b\rin/x"),
+            ok,
+            "granrot-sweep binary",
+        );
+        refused(
+            &plan_in("/tmp/a"),
+            ok,
+            Path::new("/b\nin/x"),
+            "granrot-sim binary",
+        );
+        {
+            use std::os::unix::ffi::OsStrExt;
+            let mut plan = plan_in("/tmp");
+            plan.dir = PathBuf::from(std::ffi::OsStr::from_bytes(b"/tmp/\xff"));
+            refused(&plan, ok, ok, "not valid UTF-8");
+        }
+        let mut plan = plan_in("/tmp/a");
+        plan.name = "t\nid".into();
+        refused(&plan, ok, ok, "name");
+        let mut plan = plan_in("/tmp/a");
+        plan.slurm.partition = Some("debug\nid".into());
+        refused(&plan, ok, ok, "partition");
     }
 }

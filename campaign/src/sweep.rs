@@ -31,6 +31,7 @@ mod description;
 
 use description::{Description, RESERVED, Seeds, axis_values, bad, check_output_dir};
 pub use description::{MAX_RUNS, SlurmOptions, value_number, value_text};
+pub(crate) use description::{check_name, script_path};
 
 use crate::error::{CampaignError, Result, io};
 use crate::runner::RunSpec;
@@ -94,16 +95,7 @@ impl Plan {
             path.file_stem()
                 .map_or("sweep".into(), |s| s.to_string_lossy().into_owned())
         });
-        if name.is_empty()
-            || !name
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
-        {
-            return Err(bad(
-                path,
-                format!("name {name:?}: use letters, digits, - and _ only"),
-            ));
-        }
+        check_name(&name).map_err(|e| bad(path, e))?;
         if !(d.turns.is_finite() && d.turns > 0.0) {
             return Err(bad(path, "turns must be a positive number"));
         }
@@ -186,12 +178,12 @@ impl Plan {
             Some(p) => p,
             None => PathBuf::from(format!("sweep-{name}")),
         };
-        check_output_dir(&dir).map_err(|e| bad(path, e))?;
-        let dir = if dir.is_absolute() {
-            dir
+        let cwd = if dir.is_absolute() {
+            PathBuf::new()
         } else {
-            std::env::current_dir().map_err(io("."))?.join(dir)
+            std::env::current_dir().map_err(io("."))?
         };
+        let dir = check_output_dir(&dir, &cwd).map_err(|e| bad(path, e))?;
 
         // The size is checked before anything is built, so that a huge grid is refused
         // rather than allocated.

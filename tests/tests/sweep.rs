@@ -332,3 +332,109 @@ fn sweep_descriptions_cannot_inject_job_script_lines() {
         assert!(stderr(&o).contains("too many") || stderr(&o).contains("more than"));
     }
 }
+
+/// `granrot-sweep <args>` run in `dir`.
+fn sweep_in(dir: &Path, args: &[&str]) -> Output {
+    Command::new(bin("granrot-sweep"))
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// A stand-in for sbatch in `dir` that answers a job id and leaves `sbatch-called` behind.
+fn fake_sbatch(dir: &Path) -> std::path::PathBuf {
+    use std::os::unix::fs::PermissionsExt;
+    let p = dir.join("fake-sbatch");
+    std::fs::write(
+        &p,
+        format!(
+            "#!/bin/sh\ntouch '{}'\necho 4242\n",
+            dir.join("sbatch-called").display()
+        ),
+    )
+    .unwrap();
+    std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
+    p
+}
+
+/// A sweep in a folder whose name holds line breaks (`x<newline>touch INJECTED<newline>`)
+/// would put `touch INJECTED` into the job script through its absolute paths; it is refused
+/// in one line with exit 2 before anything is written or submitted.
+#[test]
+fn sweep_in_a_folder_named_with_a_newline_is_refused() {
+    let d = scratch("sweep-newline-folder");
+    let sbatch = fake_sbatch(&d);
+    let evil = d.join("x\ntouch INJECTED\n");
+    std::fs::create_dir(&evil).unwrap();
+    tiny_sweep(&evil, 0.2);
+    let sbatch = sbatch.to_str().unwrap();
+    for args in [
+        &["submit", "tiny.toml", "--dry-run"][..],
+        &["submit", "tiny.toml", "--sbatch", sbatch],
+        &["plan", "tiny.toml"],
+    ] {
+        let o = sweep_in(&evil, args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o));
+        let e = stderr(&o);
+        assert_eq!(e.trim_end().lines().count(), 1, "{args:?}: {e}");
+        assert!(
+            e.contains("x\\ntouch INJECTED\\n/sweep-tiny\" holds a control character"),
+            "{args:?}: {e}"
+        );
+        assert!(
+            !evil.join("sweep-tiny").exists(),
+            "{args:?} wrote the sweep"
+        );
+        assert!(!d.join("sbatch-called").exists(), "{args:?} called sbatch");
+    }
+    assert!(!evil.join("INJECTED").exists() && !d.join("INJECTED").exists());
+}
+
+/// A folder with spaces, quotes, `#`, `%` and `$` in its name is legal: the job script
+/// quotes it, so that each line stays what it is and the task gets the exact paths.
+#[test]
+fn sweep_in_a_folder_with_quotes_and_spaces_gets_a_quoted_job_script() {
+    let d = scratch("sweep-awkward-folder");
+    let odd = d.join("a b'c #d %e $f");
+    std::fs::create_dir(&odd).unwrap();
+    tiny_sweep(&odd, 0.2);
+    let o = sweep_in(&odd, &["submit", "tiny.toml", "--dry-run"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let script = std::fs::read_to_string(odd.join("sweep-tiny/slurm/job.sh")).unwrap();
+    for line in script.lines() {
+        assert!(
+            line == "#!/bin/bash"
+                || line.starts_with("#SBATCH --")
+                || line.starts_with("# ")
+                || line == "set -u"
+                || line.starts_with("export GRANROT_SIM=")
+                || line.starts_with("exec "),
+            "unexpected line {line:?} in\n{script}"
+        );
+    }
+    // sbatch reads `'...'` with `\'` for a quote; `%%` is Slurm's plain `%`.
+    let folder = odd.join("sweep-tiny").display().to_string();
+    let want = format!(
+        "#SBATCH --output='{}/slurm/logs/%A_%a.out'",
+        folder.replace('%', "%%").replace('\'', "\\'")
+    );
+    assert!(
+        script.lines().any(|l| l == want),
+        "{want:?} not in\n{script}"
+    );
+    // The task's command, as bash reads it.
+    let exec = script.lines().find(|l| l.starts_with("exec ")).unwrap();
+    let o = Command::new("bash")
+        .args(["-c", &exec.replacen("exec ", "printf '%s\\n' ", 1)])
+        .env("SLURM_ARRAY_TASK_ID", "3")
+        .output()
+        .unwrap();
+    let words = String::from_utf8_lossy(&o.stdout).into_owned();
+    let words: Vec<&str> = words.lines().collect();
+    assert_eq!(
+        words[1..],
+        ["task", &format!("{folder}/plan.json"), "3"],
+        "{exec}"
+    );
+}

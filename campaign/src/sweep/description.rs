@@ -39,26 +39,61 @@ pub(super) enum Seeds {
 /// Most runs one sweep may plan.
 pub const MAX_RUNS: usize = 100_000;
 
+/// A sweep's name: letters, digits, `-` and `_` (it names the runs and the Slurm job).
+pub(crate) fn check_name(name: &str) -> std::result::Result<(), String> {
+    if name.is_empty()
+        || !name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+    {
+        return Err(format!("name {name:?}: use letters, digits, - and _ only"));
+    }
+    Ok(())
+}
+
+/// `path` as the job script may name it: refused when it is not UTF-8 (the script would name
+/// another path) or holds a control character (a line break ends the script's line, so the
+/// rest of the name would run as a command in every task). `what` names the value.
+pub(crate) fn script_path<'a>(what: &str, path: &'a Path) -> std::result::Result<&'a str, String> {
+    let Some(text) = path.to_str() else {
+        return Err(format!(
+            "{what} {path:?} is not valid UTF-8; the job script could not name it, use a plain folder name"
+        ));
+    };
+    if text.chars().any(char::is_control) {
+        return Err(format!(
+            "{what} {text:?} holds a control character (a line break would end a line of the job script); use a plain folder name"
+        ));
+    }
+    Ok(text)
+}
+
 /// A sweep's output folder must be a plain path: no control characters (they would end a
 /// line of the job script), and a relative path may not climb out of the current folder
-/// (`../x`); an absolute path says where it goes and is taken as given.
-pub(super) fn check_output_dir(dir: &Path) -> std::result::Result<(), String> {
+/// (`../x`); an absolute path says where it goes and is taken as given. A relative `dir` is
+/// taken from `cwd`, which must be plain too. Returns the absolute folder.
+pub(super) fn check_output_dir(dir: &Path, cwd: &Path) -> std::result::Result<PathBuf, String> {
     let text = dir.to_string_lossy();
     if text.chars().any(char::is_control) {
         return Err(format!(
             "output {text:?} holds a control character; use a plain folder name"
         ));
     }
-    if dir.is_relative()
-        && dir
-            .components()
-            .any(|c| matches!(c, std::path::Component::ParentDir))
+    if dir.is_absolute() {
+        script_path("output", dir)?;
+        return Ok(dir.to_path_buf());
+    }
+    if dir
+        .components()
+        .any(|c| matches!(c, std::path::Component::ParentDir))
     {
         return Err(format!(
             "output {text:?} leaves the current folder; give a folder inside it, or an absolute path"
         ));
     }
-    Ok(())
+    let abs = cwd.join(dir);
+    script_path("the output folder", &abs)?;
+    Ok(abs)
 }
 
 /// Whether `s` is a time limit in one of Slurm's forms: `M`, `M:S`, `H:M:S`, `D-H`,
@@ -268,5 +303,47 @@ pub fn value_number(v: &toml::Value) -> Option<f64> {
         toml::Value::Float(f) => Some(*f),
         toml::Value::Integer(i) => Some(*i as f64),
         _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn output_folders_must_be_plain_wherever_they_come_from() {
+        let cwd = Path::new("/home/u/work");
+        assert_eq!(
+            check_output_dir(Path::new("/abs/out"), cwd),
+            Ok(PathBuf::from("/abs/out"))
+        );
+        for (dir, cwd, needle) in [
+            (
+                "out\nid",
+                "/home/u",
+                "output \"out\\nid\" holds a control character",
+            ),
+            ("../x", "/home/u", "leaves the current folder"),
+            ("a/../../x", "/home/u", "leaves the current folder"),
+            // The current folder is part of the script's paths too.
+            (
+                "sweep-tiny",
+                "/tmp/x\ntouch INJECTED\n",
+                "the output folder \"/tmp/x\\ntouch INJECTED\\n/sweep-tiny\" holds a control character",
+            ),
+            ("/abs/\u{1b}[2J", "/home/u", "control character"),
+        ] {
+            let e = check_output_dir(Path::new(dir), Path::new(cwd))
+                .expect_err(&format!("{dir:?} in {cwd:?} accepted"));
+            assert!(e.contains(needle), "{dir:?} in {cwd:?}: {e:?}");
+            assert!(!e.contains('\n'), "{e:?} is more than one line");
+        }
+        use std::os::unix::ffi::OsStrExt;
+        let e = check_output_dir(
+            Path::new("out"),
+            Path::new(std::ffi::OsStr::from_bytes(b"/tmp/\xff")),
+        )
+        .unwrap_err();
+        assert!(e.contains("not valid UTF-8"), "{e}");
     }
 }
