@@ -438,3 +438,37 @@ fn sweep_in_a_folder_with_quotes_and_spaces_gets_a_quoted_job_script() {
         "{exec}"
     );
 }
+
+/// A relative `output` may not leave the current folder, also not through a symlink in it
+/// that points outside: the existing part of the path is resolved before it is compared.
+#[test]
+fn sweep_output_through_a_symlink_out_of_the_folder_is_refused() {
+    let d = scratch("sweep-symlink-out");
+    let (here, outside) = (d.join("here"), d.join("outside"));
+    std::fs::create_dir_all(&here).unwrap();
+    std::fs::create_dir_all(&outside).unwrap();
+    std::os::unix::fs::symlink("../outside", here.join("link")).unwrap();
+    let desc = tiny_sweep(&here, 0.2);
+    let body = std::fs::read_to_string(&desc).unwrap();
+    std::fs::write(&desc, format!("output = \"link/sweep\"\n{body}")).unwrap();
+    for args in [
+        &["plan", "tiny.toml"][..],
+        &["submit", "tiny.toml", "--dry-run"],
+        &["run", "tiny.toml", "--local"],
+        &["plan", "tiny.toml", "--out", "link"],
+    ] {
+        let o = sweep_in(&here, args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o));
+        let e = stderr(&o);
+        assert_eq!(e.trim_end().lines().count(), 1, "{args:?}: {e}");
+        assert!(
+            e.contains("leaves the current folder through a symlink"),
+            "{args:?}: {e}"
+        );
+    }
+    assert_eq!(std::fs::read_dir(&outside).unwrap().count(), 0);
+    // A symlink that stays inside is fine.
+    std::os::unix::fs::symlink(".", here.join("self")).unwrap();
+    let o = sweep_in(&here, &["plan", "tiny.toml", "--out", "self/sweep"]);
+    assert!(o.status.success(), "{}", text(&o));
+}

@@ -69,9 +69,11 @@ pub(crate) fn script_path<'a>(what: &str, path: &'a Path) -> std::result::Result
 }
 
 /// A sweep's output folder must be a plain path: no control characters (they would end a
-/// line of the job script), and a relative path may not climb out of the current folder
-/// (`../x`); an absolute path says where it goes and is taken as given. A relative `dir` is
-/// taken from `cwd`, which must be plain too. Returns the absolute folder.
+/// line of the job script), and a relative path may not leave the current folder, neither
+/// by climbing (`../x`) nor through a symlink in it that points elsewhere (the part of the
+/// path that exists is resolved before it is compared with the resolved `cwd`); an absolute
+/// path says where it goes and is taken as given. A relative `dir` is taken from `cwd`,
+/// which must be plain too. Returns the absolute folder (as joined, not resolved).
 pub(super) fn check_output_dir(dir: &Path, cwd: &Path) -> std::result::Result<PathBuf, String> {
     let text = dir.to_string_lossy();
     if text.chars().any(char::is_control) {
@@ -93,7 +95,42 @@ pub(super) fn check_output_dir(dir: &Path, cwd: &Path) -> std::result::Result<Pa
     }
     let abs = cwd.join(dir);
     script_path("the output folder", &abs)?;
+    let unresolved = |p: &Path, e: std::io::Error| {
+        format!(
+            "output {text:?}: cannot resolve {p:?} ({e}); give a folder inside the current one, or an absolute path"
+        )
+    };
+    let here = std::fs::canonicalize(cwd).map_err(|e| unresolved(cwd, e))?;
+    let there = resolve_existing(&abs).map_err(|(p, e)| unresolved(&p, e))?;
+    if !there.starts_with(&here) {
+        return Err(format!(
+            "output {text:?} leaves the current folder through a symlink (it resolves to {there:?}); give a folder inside it, or an absolute path"
+        ));
+    }
     Ok(abs)
+}
+
+/// `path` with its longest existing part resolved (`fs::canonicalize`: symlinks followed,
+/// `.` and `..` gone) and the rest, which does not exist yet, appended as written. An
+/// existing part that cannot be resolved (a dangling symlink, a file where a folder should
+/// be, no permission) is an error naming it.
+fn resolve_existing(path: &Path) -> std::result::Result<PathBuf, (PathBuf, std::io::Error)> {
+    // Collecting the components drops the `.`s that `ancestors` would stop at.
+    let path: PathBuf = path.components().collect();
+    let mut rest = Vec::new();
+    for p in path.ancestors() {
+        match p.symlink_metadata() {
+            Ok(_) => {
+                let mut r = std::fs::canonicalize(p).map_err(|e| (p.to_path_buf(), e))?;
+                r.extend(rest.iter().rev());
+                return Ok(r);
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => rest.extend(p.file_name()),
+            Err(e) => return Err((p.to_path_buf(), e)),
+        }
+    }
+    // Only a relative path runs out of ancestors; the caller passes an absolute one.
+    Ok(path)
 }
 
 /// Whether `s` is a time limit in one of Slurm's forms: `M`, `M:S`, `H:M:S`, `D-H`,
@@ -345,5 +382,64 @@ mod tests {
         )
         .unwrap_err();
         assert!(e.contains("not valid UTF-8"), "{e}");
+    }
+
+    #[test]
+    fn a_relative_output_may_not_leave_through_a_symlink() {
+        use std::os::unix::fs::symlink;
+        let root = std::env::temp_dir().join(format!("granrot-outdir-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let here = root.join("here");
+        std::fs::create_dir_all(here.join("inner")).unwrap();
+        std::fs::create_dir_all(root.join("elsewhere")).unwrap();
+        symlink("inner", here.join("in-link")).unwrap();
+        symlink("../elsewhere", here.join("out-link")).unwrap();
+        symlink(root.join("elsewhere"), here.join("abs-out-link")).unwrap();
+        symlink("..", here.join("inner/up")).unwrap();
+        symlink("../..", here.join("inner/upup")).unwrap();
+        symlink("../missing", here.join("dangling")).unwrap();
+        std::fs::write(here.join("file"), "").unwrap();
+        for ok in [
+            ".",
+            "new",
+            "./new/deeper",
+            "inner/x",
+            "in-link",
+            "in-link/x/y",
+            "inner/up/x",
+        ] {
+            assert_eq!(
+                check_output_dir(Path::new(ok), &here),
+                Ok(here.join(ok)),
+                "{ok:?}"
+            );
+        }
+        for (bad, needle) in [
+            ("out-link", "leaves the current folder through a symlink"),
+            (
+                "out-link/sweep",
+                "leaves the current folder through a symlink",
+            ),
+            (
+                "abs-out-link/a/b",
+                "leaves the current folder through a symlink",
+            ),
+            (
+                "inner/upup/x",
+                "leaves the current folder through a symlink",
+            ),
+            ("in-link/../../x", "leaves the current folder"),
+            ("dangling/x", "cannot resolve"),
+            ("file/x", "cannot resolve"),
+        ] {
+            let e =
+                check_output_dir(Path::new(bad), &here).expect_err(&format!("{bad:?} accepted"));
+            assert!(e.contains(needle), "{bad:?}: {e}");
+            assert!(e.contains(&format!("{bad:?}")), "{bad:?} not named: {e}");
+        }
+        // An absolute path is taken as given, symlinks and all.
+        let abs = here.join("out-link");
+        assert_eq!(check_output_dir(&abs, &here), Ok(abs.clone()));
+        let _ = std::fs::remove_dir_all(&root);
     }
 }
