@@ -15,7 +15,9 @@
 
 use crate::error::{CampaignError, Result, io};
 use crate::runner::{self, RunState};
-use crate::sweep::{Plan, check_name, duration_text, script_path, state_word, write_atomic};
+use crate::sweep::{
+    Plan, check_name, duration_text, extra_option, script_path, state_word, write_atomic,
+};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -100,7 +102,13 @@ pub fn job_script(plan: &Plan, sweep_exe: &Path, sim_exe: &Path) -> Result<Strin
         opt(format!("--partition={p}"));
     }
     for e in &plan.slurm.extra {
-        opt(e.clone());
+        // Checked above; the value is quoted so that sbatch takes the entry as one argument.
+        let (option, value) = extra_option(e).map_err(refuse)?;
+        opt(if value.is_empty() {
+            option.to_string()
+        } else {
+            format!("{option}{}", sbatch_quote(value))
+        });
     }
     s.push_str(&format!(
         "# granrot sweep {}: written by granrot-sweep submit; one task per run of {plan_json}.\n\
@@ -643,7 +651,7 @@ mod tests {
         for line in script.lines() {
             assert!(
                 line == "#!/bin/bash"
-                    || line.starts_with("#SBATCH --")
+                    || line.starts_with("#SBATCH -")
                     || line.starts_with("# ")
                     || line == "set -u"
                     || line.starts_with("export GRANROT_SIM=")
@@ -700,6 +708,36 @@ mod tests {
                 "{dir:?}"
             );
         }
+    }
+
+    #[test]
+    fn each_extra_entry_reaches_sbatch_as_one_argument() {
+        let extra = [
+            "--account=geo",
+            "--hold",
+            "--comment=two words #1 'it''s' \"q\" \\",
+            "-Ageo",
+        ];
+        let mut plan = plan_in("/tmp/a");
+        plan.slurm.extra = extra.iter().map(|e| e.to_string()).collect();
+        let script = job_script(&plan, Path::new("/bin/x"), Path::new("/bin/y")).unwrap();
+        assert_only_expected_lines(&script);
+        let directives: Vec<Vec<String>> = script
+            .lines()
+            .filter_map(|l| l.strip_prefix("#SBATCH"))
+            .map(sbatch_words)
+            .collect();
+        assert!(directives.iter().all(|w| w.len() == 1), "{directives:?}");
+        let last: Vec<&str> = directives[directives.len() - extra.len()..]
+            .iter()
+            .map(|w| w[0].as_str())
+            .collect();
+        assert_eq!(last, extra);
+        assert!(script.contains("#SBATCH --account=geo\n"), "{script}");
+        // A hand-made plan cannot slip two options past the description's check.
+        plan.slurm.extra = vec!["--a --b".into()];
+        let e = job_script(&plan, Path::new("/bin/x"), Path::new("/bin/y")).unwrap_err();
+        assert!(e.to_string().contains("\"--a --b\""), "{e}");
     }
 
     #[test]

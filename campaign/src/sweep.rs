@@ -31,7 +31,7 @@ mod description;
 
 use description::{Description, RESERVED, Seeds, axis_values, bad, check_output_dir};
 pub use description::{MAX_RUNS, SlurmOptions, value_number, value_text};
-pub(crate) use description::{check_name, script_path};
+pub(crate) use description::{check_name, extra_option, script_path};
 
 use crate::error::{CampaignError, Result, io};
 use crate::runner::RunSpec;

@@ -472,3 +472,37 @@ fn sweep_output_through_a_symlink_out_of_the_folder_is_refused() {
     let o = sweep_in(&here, &["plan", "tiny.toml", "--out", "self/sweep"]);
     assert!(o.status.success(), "{}", text(&o));
 }
+
+/// Each `[slurm] extra` entry is exactly one sbatch option: two options in one entry are
+/// refused (exit 2, one line naming the entry); a value with spaces stays one argument.
+#[test]
+fn sweep_extra_entries_are_one_option_each() {
+    let d = scratch("sweep-extra");
+    for (entry, words) in [
+        ("--a --b", "exactly one sbatch option"),
+        ("--account=geo --qos=long", "second option \"--qos=long\""),
+        ("-A geo", "exactly one sbatch option"),
+    ] {
+        let o = plan(&d, "extra.toml", &format!("[slurm]\nextra = [{entry:?}]\n"));
+        assert_eq!(o.status.code(), Some(2), "{entry:?}: {}", text(&o));
+        let e = stderr(&o);
+        assert_eq!(e.trim_end().lines().count(), 1, "{entry:?}: {e}");
+        assert!(e.contains(&format!("extra {entry:?}")), "{entry:?}: {e}");
+        assert!(e.contains(words), "{entry:?}: {e}");
+    }
+    let o = plan(
+        &d,
+        "extra.toml",
+        "[slurm]\nextra = [\"--account=geo\", \"--comment=two words\"]\n",
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let o = sweep_in(&d, &["submit", "extra.toml", "--dry-run", "--out", "sub"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let script = std::fs::read_to_string(d.join("sub/slurm/job.sh")).unwrap();
+    for line in ["#SBATCH --account=geo", "#SBATCH --comment='two words'"] {
+        assert!(
+            script.lines().any(|l| l == line),
+            "{line:?} not in\n{script}"
+        );
+    }
+}

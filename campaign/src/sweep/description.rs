@@ -204,14 +204,59 @@ impl SlurmOptions {
             ));
         }
         for e in &self.extra {
-            if !e.starts_with('-') || e.chars().any(char::is_control) {
-                return Err(format!(
-                    "[slurm] extra {e:?}: each entry is one sbatch option such as \"--account=geo\", on one line"
-                ));
-            }
+            extra_option(e)?;
         }
         Ok(())
     }
+}
+
+/// An `extra` entry split into its option and its value: `--name=value` gives (`--name=`,
+/// `value`), `--name` gives (`--name`, ``) and `-Xvalue` gives (`-X`, `value`). Each entry
+/// is exactly one sbatch option, passed to sbatch whole (the job script quotes the value),
+/// so anything else is refused naming the entry: a control character, a malformed option
+/// (`--a --b`, `account=geo`), a value not joined to its option (`-A geo`), or a value in
+/// which a second option follows (`--account=geo --qos=long`). A value may hold spaces
+/// (`--comment=two words`).
+pub(crate) fn extra_option(e: &str) -> std::result::Result<(&str, &str), String> {
+    if e.chars().any(char::is_control) {
+        return Err(format!(
+            "[slurm] extra {e:?} holds a control character; each entry is one sbatch option on one line"
+        ));
+    }
+    let one = || {
+        format!(
+            "[slurm] extra {e:?}: each entry is exactly one sbatch option, --name, --name=value or -Xvalue; \
+             give each option its own entry (extra = [\"--account=geo\", \"--qos=long\"])"
+        )
+    };
+    let split = if let Some(long) = e.strip_prefix("--") {
+        let (name, eq) = long.split_once('=').map_or((long, 0), |(n, _)| (n, 1));
+        let plain = name.starts_with(|c: char| c.is_ascii_alphanumeric())
+            && name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+        plain.then(|| e.split_at(2 + name.len() + eq))
+    } else {
+        let letter = e
+            .strip_prefix('-')
+            .is_some_and(|s| s.starts_with(|c: char| c.is_ascii_alphabetic()));
+        letter.then(|| e.split_at(2))
+    };
+    let (option, value) = split.ok_or_else(one)?;
+    if value.starts_with(char::is_whitespace) {
+        return Err(one());
+    }
+    let looks_like_option = |w: &&str| {
+        w.strip_prefix("--")
+            .map_or(w.strip_prefix('-'), Some)
+            .is_some_and(|r| r.starts_with(|c: char| c.is_ascii_alphabetic()))
+    };
+    if let Some(w) = value.split_whitespace().skip(1).find(looks_like_option) {
+        return Err(format!(
+            "[slurm] extra {e:?} holds a second option {w:?}; give each option its own entry (extra = [\"--account=geo\", \"--qos=long\"])"
+        ));
+    }
+    Ok((option, value))
 }
 
 #[derive(Clone, Debug, Default, Deserialize)]
@@ -441,5 +486,47 @@ mod tests {
         let abs = here.join("out-link");
         assert_eq!(check_output_dir(&abs, &here), Ok(abs.clone()));
         let _ = std::fs::remove_dir_all(&root);
+    }
+
+    #[test]
+    fn each_extra_entry_is_exactly_one_option() {
+        for (e, option, value) in [
+            ("--account=geo", "--account=", "geo"),
+            ("--hold", "--hold", ""),
+            (
+                "--comment=two words #1 'q'",
+                "--comment=",
+                "two words #1 'q'",
+            ),
+            ("--comment=range -5 to 5", "--comment=", "range -5 to 5"),
+            ("--exclusive=user", "--exclusive=", "user"),
+            ("--comment=", "--comment=", ""),
+            ("-Ageo", "-A", "geo"),
+            ("-H", "-H", ""),
+        ] {
+            assert_eq!(extra_option(e), Ok((option, value)), "{e:?}");
+        }
+        for (e, needle) in [
+            ("--a --b", "exactly one sbatch option"),
+            ("--account=geo --qos=long", "second option \"--qos=long\""),
+            ("--comment=x -p debug", "second option \"-p\""),
+            ("-A geo", "exactly one sbatch option"),
+            ("--account geo", "exactly one sbatch option"),
+            ("account=geo", "exactly one sbatch option"),
+            ("--=x", "exactly one sbatch option"),
+            ("-", "exactly one sbatch option"),
+            ("", "exactly one sbatch option"),
+            ("--account=x\nid", "control character"),
+            ("--account=x\tid", "control character"),
+        ] {
+            let err = extra_option(e).expect_err(&format!("{e:?} accepted"));
+            assert!(err.contains(needle), "{e:?}: {err}");
+            assert!(err.contains(&format!("{e:?}")), "{e:?} not named: {err}");
+        }
+        let opts = SlurmOptions {
+            extra: vec!["--account=geo".into(), "--a --b".into()],
+            ..SlurmOptions::default()
+        };
+        assert!(opts.check().unwrap_err().contains("\"--a --b\""));
     }
 }
