@@ -389,6 +389,13 @@ fn sweep_in_a_folder_named_with_a_newline_is_refused() {
         assert!(!d.join("sbatch-called").exists(), "{args:?} called sbatch");
     }
     assert!(!evil.join("INJECTED").exists() && !d.join("INJECTED").exists());
+    // Any other error naming such a path is one line too.
+    let missing = evil.join("missing.toml");
+    let o = sweep(&["plan", missing.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let e = stderr(&o);
+    assert_eq!(e.trim_end().lines().count(), 1, "{e}");
+    assert!(e.contains("x\\ntouch INJECTED\\n/missing.toml"), "{e}");
 }
 
 /// A folder with spaces, quotes, `#`, `%` and `$` in its name is legal: the job script

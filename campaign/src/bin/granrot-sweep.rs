@@ -135,10 +135,24 @@ fn main() -> ExitCode {
     match real_main(cli) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("granrot-sweep: error: {e:#}");
+            eprintln!("granrot-sweep: error: {}", one_line(&format!("{e:#}")));
             ExitCode::from(2)
         }
     }
+}
+
+/// `text` with its control characters escaped (`\n`, `\u{1b}`), so that an error naming a
+/// path with a line break in it still prints as one line.
+fn one_line(text: &str) -> String {
+    text.chars()
+        .map(|c| {
+            if c.is_control() {
+                c.escape_default().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
 }
 
 fn real_main(cli: Cli) -> Result<ExitCode> {
