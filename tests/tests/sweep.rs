@@ -332,3 +332,184 @@ fn sweep_descriptions_cannot_inject_job_script_lines() {
         assert!(stderr(&o).contains("too many") || stderr(&o).contains("more than"));
     }
 }
+
+/// `granrot-sweep <args>` run in `dir`.
+fn sweep_in(dir: &Path, args: &[&str]) -> Output {
+    Command::new(bin("granrot-sweep"))
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// A stand-in for sbatch in `dir` that answers a job id and leaves `sbatch-called` behind.
+fn fake_sbatch(dir: &Path) -> std::path::PathBuf {
+    use std::os::unix::fs::PermissionsExt;
+    let p = dir.join("fake-sbatch");
+    std::fs::write(
+        &p,
+        format!(
+            "#!/bin/sh\ntouch '{}'\necho 4242\n",
+            dir.join("sbatch-called").display()
+        ),
+    )
+    .unwrap();
+    std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
+    p
+}
+
+/// A sweep in a folder whose name holds line breaks (`x<newline>touch INJECTED<newline>`)
+/// would put `touch INJECTED` into the job script through its absolute paths; it is refused
+/// in one line with exit 2 before anything is written or submitted.
+#[test]
+fn sweep_in_a_folder_named_with_a_newline_is_refused() {
+    let d = scratch("sweep-newline-folder");
+    let sbatch = fake_sbatch(&d);
+    let evil = d.join("x\ntouch INJECTED\n");
+    std::fs::create_dir(&evil).unwrap();
+    tiny_sweep(&evil, 0.2);
+    let sbatch = sbatch.to_str().unwrap();
+    for args in [
+        &["submit", "tiny.toml", "--dry-run"][..],
+        &["submit", "tiny.toml", "--sbatch", sbatch],
+        &["plan", "tiny.toml"],
+    ] {
+        let o = sweep_in(&evil, args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o));
+        let e = stderr(&o);
+        assert_eq!(e.trim_end().lines().count(), 1, "{args:?}: {e}");
+        assert!(
+            e.contains("x\\ntouch INJECTED\\n/sweep-tiny\" holds a control character"),
+            "{args:?}: {e}"
+        );
+        assert!(
+            !evil.join("sweep-tiny").exists(),
+            "{args:?} wrote the sweep"
+        );
+        assert!(!d.join("sbatch-called").exists(), "{args:?} called sbatch");
+    }
+    assert!(!evil.join("INJECTED").exists() && !d.join("INJECTED").exists());
+    // Any other error naming such a path is one line too.
+    let missing = evil.join("missing.toml");
+    let o = sweep(&["plan", missing.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let e = stderr(&o);
+    assert_eq!(e.trim_end().lines().count(), 1, "{e}");
+    assert!(e.contains("x\\ntouch INJECTED\\n/missing.toml"), "{e}");
+}
+
+/// A folder with spaces, quotes, `#`, `%` and `$` in its name is legal: the job script
+/// quotes it, so that each line stays what it is and the task gets the exact paths.
+#[test]
+fn sweep_in_a_folder_with_quotes_and_spaces_gets_a_quoted_job_script() {
+    let d = scratch("sweep-awkward-folder");
+    let odd = d.join("a b'c #d %e $f");
+    std::fs::create_dir(&odd).unwrap();
+    tiny_sweep(&odd, 0.2);
+    let o = sweep_in(&odd, &["submit", "tiny.toml", "--dry-run"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let script = std::fs::read_to_string(odd.join("sweep-tiny/slurm/job.sh")).unwrap();
+    for line in script.lines() {
+        assert!(
+            line == "#!/bin/bash"
+                || line.starts_with("#SBATCH --")
+                || line.starts_with("# ")
+                || line == "set -u"
+                || line.starts_with("export GRANROT_SIM=")
+                || line.starts_with("exec "),
+            "unexpected line {line:?} in\n{script}"
+        );
+    }
+    // sbatch reads `'...'` with `\'` for a quote; `%%` is Slurm's plain `%`.
+    let folder = odd.join("sweep-tiny").display().to_string();
+    let want = format!(
+        "#SBATCH --output='{}/slurm/logs/%A_%a.out'",
+        folder.replace('%', "%%").replace('\'', "\\'")
+    );
+    assert!(
+        script.lines().any(|l| l == want),
+        "{want:?} not in\n{script}"
+    );
+    // The task's command, as bash reads it.
+    let exec = script.lines().find(|l| l.starts_with("exec ")).unwrap();
+    let o = Command::new("bash")
+        .args(["-c", &exec.replacen("exec ", "printf '%s\\n' ", 1)])
+        .env("SLURM_ARRAY_TASK_ID", "3")
+        .output()
+        .unwrap();
+    let words = String::from_utf8_lossy(&o.stdout).into_owned();
+    let words: Vec<&str> = words.lines().collect();
+    assert_eq!(
+        words[1..],
+        ["task", &format!("{folder}/plan.json"), "3"],
+        "{exec}"
+    );
+}
+
+/// A relative `output` may not leave the current folder, also not through a symlink in it
+/// that points outside: the existing part of the path is resolved before it is compared.
+#[test]
+fn sweep_output_through_a_symlink_out_of_the_folder_is_refused() {
+    let d = scratch("sweep-symlink-out");
+    let (here, outside) = (d.join("here"), d.join("outside"));
+    std::fs::create_dir_all(&here).unwrap();
+    std::fs::create_dir_all(&outside).unwrap();
+    std::os::unix::fs::symlink("../outside", here.join("link")).unwrap();
+    let desc = tiny_sweep(&here, 0.2);
+    let body = std::fs::read_to_string(&desc).unwrap();
+    std::fs::write(&desc, format!("output = \"link/sweep\"\n{body}")).unwrap();
+    for args in [
+        &["plan", "tiny.toml"][..],
+        &["submit", "tiny.toml", "--dry-run"],
+        &["run", "tiny.toml", "--local"],
+        &["plan", "tiny.toml", "--out", "link"],
+    ] {
+        let o = sweep_in(&here, args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o));
+        let e = stderr(&o);
+        assert_eq!(e.trim_end().lines().count(), 1, "{args:?}: {e}");
+        assert!(
+            e.contains("leaves the current folder through a symlink"),
+            "{args:?}: {e}"
+        );
+    }
+    assert_eq!(std::fs::read_dir(&outside).unwrap().count(), 0);
+    // A symlink that stays inside is fine.
+    std::os::unix::fs::symlink(".", here.join("self")).unwrap();
+    let o = sweep_in(&here, &["plan", "tiny.toml", "--out", "self/sweep"]);
+    assert!(o.status.success(), "{}", text(&o));
+}
+
+/// Each `[slurm] extra` entry is exactly one sbatch option: two options in one entry are
+/// refused (exit 2, one line naming the entry); a value with spaces stays one argument.
+#[test]
+fn sweep_extra_entries_are_one_option_each() {
+    let d = scratch("sweep-extra");
+    for (entry, words) in [
+        ("--a --b", "exactly one sbatch option"),
+        ("--account=geo --qos=long", "second option \"--qos=long\""),
+        ("-A geo", "exactly one sbatch option"),
+    ] {
+        let o = plan(&d, "extra.toml", &format!("[slurm]\nextra = [{entry:?}]\n"));
+        assert_eq!(o.status.code(), Some(2), "{entry:?}: {}", text(&o));
+        let e = stderr(&o);
+        assert_eq!(e.trim_end().lines().count(), 1, "{entry:?}: {e}");
+        assert!(e.contains(&format!("extra {entry:?}")), "{entry:?}: {e}");
+        assert!(e.contains(words), "{entry:?}: {e}");
+    }
+    let o = plan(
+        &d,
+        "extra.toml",
+        "[slurm]\nextra = [\"--account=geo\", \"--comment=two words\"]\n",
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let o = sweep_in(&d, &["submit", "extra.toml", "--dry-run", "--out", "sub"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let script = std::fs::read_to_string(d.join("sub/slurm/job.sh")).unwrap();
+    for line in ["#SBATCH --account=geo", "#SBATCH --comment='two words'"] {
+        assert!(
+            script.lines().any(|l| l == line),
+            "{line:?} not in\n{script}"
+        );
+    }
+}
