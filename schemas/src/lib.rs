@@ -13,6 +13,7 @@ pub mod codec;
 pub mod descriptor;
 mod error;
 pub mod info;
+pub mod limits;
 pub mod lock;
 pub mod metadata;
 pub mod pose;
