@@ -25,6 +25,9 @@ pub struct ProfileParams {
     pub fit_fraction: f64,
 }
 
+/// Most columns (x bins times axial cells) of a surface profile: 2^26, 1 GB of column tops.
+pub const MAX_COLUMNS: u64 = 1 << 26;
+
 impl Default for ProfileParams {
     fn default() -> Self {
         ProfileParams {
@@ -47,6 +50,38 @@ impl ProfileParams {
             return Err(invalid_param("fit_fraction", "must be in (0, 1]"));
         }
         Ok(())
+    }
+
+    /// The number of x bins and axial cells over `container`, once each and their product
+    /// are within [`MAX_COLUMNS`]. The counts are computed in floating point and cast only
+    /// once bounded (a cast saturates, and an unchecked product then wraps past
+    /// `usize::MAX` into a small number that passes a plain comparison).
+    pub fn grid(&self, container: &Container) -> Result<(usize, usize)> {
+        self.validate()?;
+        let side = |name: &'static str, extent: f64, what: &str, width: f64| {
+            let n = (extent / width).ceil().max(1.0);
+            schemas::limits::count(n, MAX_COLUMNS).ok_or_else(|| {
+                invalid_param(
+                    name,
+                    format!(
+                        "{} cuts the {what} of {extent} into {n:.3e} pieces, more than the {MAX_COLUMNS} columns a profile may have; use at least {:.3e}",
+                        schemas::limits::num(width),
+                        extent / MAX_COLUMNS as f64
+                    ),
+                )
+            })
+        };
+        let nx = side("bin_width", container.diameter, "diameter", self.bin_width)?;
+        let ny = side("axial_cell", container.length, "length", self.axial_cell)?;
+        match nx.checked_mul(ny) {
+            Some(n) if n <= MAX_COLUMNS => Ok((nx as usize, ny as usize)),
+            _ => Err(invalid_param(
+                "bin_width/axial_cell",
+                format!(
+                    "{nx} x {ny} columns is more than the {MAX_COLUMNS} a profile may have; widen --bin-width or --axial-cell"
+                ),
+            )),
+        }
     }
 }
 
@@ -94,12 +129,7 @@ pub struct SurfaceAccumulator {
 
 impl SurfaceAccumulator {
     pub fn new(container: Container, params: ProfileParams) -> Result<SurfaceAccumulator> {
-        params.validate()?;
-        let nx = (container.diameter / params.bin_width).ceil().max(1.0) as usize;
-        let ny = (container.length / params.axial_cell).ceil().max(1.0) as usize;
-        if nx * ny > 1 << 26 {
-            return Err(invalid_param("bin_width/axial_cell", "too many columns"));
-        }
+        let (nx, ny) = params.grid(&container)?;
         Ok(SurfaceAccumulator {
             container,
             params,

@@ -70,6 +70,48 @@ impl SpeciesFilter {
     }
 }
 
+/// Most pixels a side of a render (`--width`, `--height`).
+pub const MAX_SIDE: usize = 16_384;
+/// Most pixels of a render in all (64 Mpixel, e.g. 8,192 x 8,192): the image and its depth
+/// buffer take 7 bytes a pixel, the figure around it as many again.
+pub const MAX_PIXELS: usize = 64 << 20;
+
+impl RenderParams {
+    /// Refuses a size out of bounds before anything is read or allocated: each side in
+    /// 8..=[`MAX_SIDE`] and, when the height is given, at most [`MAX_PIXELS`] in all (a
+    /// height from the aspect ratio is checked once the camera is fitted).
+    pub fn check_size(&self) -> Result<()> {
+        if !(8..=MAX_SIDE).contains(&self.width) {
+            return Err(invalid_param(
+                "width",
+                format!("{} must be in 8..={MAX_SIDE} pixels", self.width),
+            ));
+        }
+        if let Some(h) = self.height {
+            if !(8..=MAX_SIDE).contains(&h) {
+                return Err(invalid_param(
+                    "height",
+                    format!("{h} must be in 8..={MAX_SIDE} pixels"),
+                ));
+            }
+            check_pixels(self.width, h)?;
+        }
+        Ok(())
+    }
+}
+
+fn check_pixels(width: usize, height: usize) -> Result<()> {
+    match width.checked_mul(height) {
+        Some(n) if n <= MAX_PIXELS => Ok(()),
+        _ => Err(invalid_param(
+            "width/height",
+            format!(
+                "{width} x {height} pixels is more than the {MAX_PIXELS} (64 Mpixel) a render may have; lower --width or --height"
+            ),
+        )),
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct RenderParams {
     pub width: usize,
@@ -121,14 +163,7 @@ pub struct Projected {
 
 impl Camera {
     pub fn new(container: &Container, params: &RenderParams) -> Result<Camera> {
-        if params.width < 8 || params.width > 16384 {
-            return Err(invalid_param("width", "must be in 8..=16384 pixels"));
-        }
-        if let Some(h) = params.height
-            && !(8..=16384).contains(&h)
-        {
-            return Err(invalid_param("height", "must be in 8..=16384 pixels"));
-        }
+        params.check_size()?;
         let (forward, right, eye) = match params.view {
             View::Above { tilt_deg } => {
                 if !(tilt_deg.is_finite() && tilt_deg.abs() < 80.0) {
@@ -185,8 +220,9 @@ impl Camera {
         let avail_w = params.width as f64 * (1.0 - 2.0 * margin);
         let height = params.height.unwrap_or_else(|| {
             let h = avail_w * (y1 - y0) / (x1 - x0) / (1.0 - 2.0 * margin);
-            (h.round() as usize).clamp(64, 16384)
+            (h.round() as usize).clamp(64, MAX_SIDE)
         });
+        check_pixels(params.width, height)?;
         let avail_h = height as f64 * (1.0 - 2.0 * margin);
         let f = (avail_w / (x1 - x0)).min(avail_h / (y1 - y0));
         cam.focal = f;

@@ -24,6 +24,12 @@ use crate::scene::AxialGrid;
 pub const DEFAULT_COLUMNS: usize = 800;
 /// Default number of axial rows (pixels) of a space-time plot.
 pub const DEFAULT_ROWS: usize = 256;
+/// Most time columns, and most axial rows, of a space-time plot: the figure around the
+/// cells is drawn as a bitmap of at least that many pixels a side, and 16,384 is already
+/// beyond what an image viewer shows whole.
+pub const MAX_SIDE: usize = 16_384;
+/// Most cells (columns x rows) of a space-time plot: 64 Mpixel, 768 MB of sums and counts.
+pub const MAX_CELLS: usize = 64 << 20;
 
 /// Shape and time range of a space-time plot.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -47,13 +53,35 @@ impl SpaceTimeConfig {
         }
     }
 
+    /// The number of cells, `columns x rows`, once both sides and their product are
+    /// within bounds (checked before anything is allocated; the product is computed with
+    /// checked arithmetic, as an unchecked one wraps past `usize::MAX` into a small number).
+    pub fn cells(&self) -> Result<usize> {
+        for (name, n) in [("columns", self.columns), ("rows", self.rows)] {
+            if n == 0 {
+                return Err(invalid_param(name, "must be at least 1"));
+            }
+            if n > MAX_SIDE {
+                return Err(invalid_param(
+                    name,
+                    format!("{n} is more than the {MAX_SIDE} a space-time plot may have"),
+                ));
+            }
+        }
+        match self.columns.checked_mul(self.rows) {
+            Some(n) if n <= MAX_CELLS => Ok(n),
+            _ => Err(invalid_param(
+                "columns/rows",
+                format!(
+                    "{} x {} cells is more than the {MAX_CELLS} (64 Mpixel) a space-time plot may have",
+                    self.columns, self.rows
+                ),
+            )),
+        }
+    }
+
     fn validate(&self) -> Result<()> {
-        if self.columns == 0 || self.rows == 0 {
-            return Err(invalid_param("columns/rows", "must be at least 1"));
-        }
-        if self.columns * self.rows > 64 << 20 {
-            return Err(invalid_param("columns/rows", "plot larger than 64 Mpixel"));
-        }
+        self.cells()?;
         if !(self.from_turn.is_finite() && self.to_turn.is_finite())
             || self.to_turn <= self.from_turn
         {
@@ -109,8 +137,8 @@ impl SpaceTimeAccumulator {
             grid,
             weights,
             row_values: vec![0.0; rows],
-            sums: vec![0.0; config.columns * rows],
-            counts: vec![0; config.columns * rows],
+            sums: vec![0.0; config.cells()?],
+            counts: vec![0; config.cells()?],
             pushed: 0,
             used: 0,
         })
