@@ -36,6 +36,10 @@ impl RunFiles {
     ) -> crate::error::Result<Recording> {
         for input in &self.runs {
             crate::output::check_input(input)?;
+            // Run files are memory-mapped, which a device or FIFO cannot be: say so rather
+            // than the kernel's "No such device".
+            schemas::limits::check_run_file(input)
+                .map_err(|e| usage(format!("{}: {e}", input.display())))?;
         }
         let rec = Recording::open_run(&self.runs, self.alone)?;
         let outputs: Vec<&Path> = outputs.iter().flatten().map(|p| p.as_path()).collect();
@@ -99,7 +103,7 @@ pub struct TrackerArgs {
     #[arg(value_parser = finite, allow_hyphen_values = true, long, default_value_t = 3.0, value_name = "LENGTH")]
     pub min_width: f64,
     /// Number of samples of the band count, wavelength and band states over the run.
-    #[arg(long, default_value_t = 400, value_name = "N")]
+    #[arg(long, value_parser = positive, default_value_t = 400, value_name = "N")]
     pub samples: usize,
     /// Length of the windows over which the pattern's drift speed is fitted, turns.
     #[arg(value_parser = finite, allow_hyphen_values = true, long, default_value_t = 100.0, value_name = "TURNS")]
@@ -241,6 +245,51 @@ pub fn usage(msg: impl Into<String>) -> ToolsError {
     ToolsError::Usage(msg.into())
 }
 
+/// A library's error met while checking a request, before any work, as a refusal (exit
+/// code 2): a campaign's plan, a study's options or a run configuration that does not
+/// validate. The library's own error types also describe failures met while working
+/// (exit code 1), so only the binary, which knows which phase it is in, can say which.
+pub fn refused(e: impl Display) -> ToolsError {
+    ToolsError::Usage(e.to_string())
+}
+
+/// Whether `e`, or any error in its chain of causes (`anyhow` contexts included), is a
+/// refusal before any work: [`ToolsError::Usage`], an invalid parameter, or files that are
+/// not the pieces of one run.
+pub fn is_refusal(e: &(dyn std::error::Error + 'static)) -> bool {
+    std::iter::successors(Some(e), |e| e.source()).any(|e| {
+        matches!(
+            e.downcast_ref::<ToolsError>(),
+            Some(
+                ToolsError::Usage(_)
+                    | ToolsError::InvalidParameter { .. }
+                    | ToolsError::Run(schemas::Error::Chain(_))
+            )
+        )
+    })
+}
+
+/// Parses a count that must be at least 1 (`--jobs`, `--repeat`...): 0 is refused at parse
+/// time with a one-line reason rather than meaning "nothing" or "one" silently.
+pub fn positive(s: &str) -> Result<usize, String> {
+    match s.trim().parse::<usize>() {
+        Ok(0) => Err("must be at least 1".into()),
+        Ok(n) => Ok(n),
+        Err(e) => Err(format!("`{s}` is not a whole number: {e}")),
+    }
+}
+
+/// Parses a number that must be finite and above zero (a time step, a speed, a length):
+/// 0, negative numbers, `inf` and `NaN` are refused at parse time.
+pub fn positive_finite(s: &str) -> Result<f64, String> {
+    let x = finite(s)?;
+    if x > 0.0 {
+        Ok(x)
+    } else {
+        Err(format!("`{s}` is not a positive number"))
+    }
+}
+
 /// Parses a number that must be finite: `inf`, `NaN` and the like are refused with a
 /// one-line reason (they would otherwise pick turn 0 or an empty range silently).
 pub fn finite(s: &str) -> Result<f64, String> {
@@ -268,14 +317,8 @@ where
         Err(e) => {
             let msg = format!("{e:#}").replace('\n', " ");
             eprintln!("{tool}: error: {msg}");
-            let refused = matches!(
-                e.as_ref().downcast_ref::<ToolsError>(),
-                Some(
-                    ToolsError::Usage(_)
-                        | ToolsError::InvalidParameter { .. }
-                        | ToolsError::Run(schemas::Error::Chain(_))
-                )
-            );
+            // The whole chain: a refusal wrapped in a context is still a refusal.
+            let refused = is_refusal(e.as_ref());
             if refused {
                 ExitCode::from(2)
             } else {

@@ -304,6 +304,9 @@ pub fn check_vtk_output(input: &Path, dir: &Path) -> Result<()> {
         }
         Ok(_) => crate::output::check_dir_writable(dir, dir)?,
         Err(_) => {
+            // A folder name the file system cannot hold would fail only once it is made.
+            schemas::limits::check_output_name(dir)
+                .map_err(|e| ToolsError::Usage(format!("cannot make {}: {e}", dir.display())))?;
             let parent = match dir.parent() {
                 Some(p) if !p.as_os_str().is_empty() => p,
                 _ => Path::new("."),

@@ -89,6 +89,10 @@ pub fn check_outputs(inputs: &[&Path], outputs: &[&Path]) -> Result<()> {
             // A device or FIFO is written into; nothing to check in its folder.
             continue;
         }
+        // A name the file system cannot hold (or whose temporary name it cannot) would
+        // fail only once the work is done.
+        schemas::limits::check_output_name(&target)
+            .map_err(|e| ToolsError::Usage(format!("cannot write {}: {e}", out.display())))?;
         check_dir_writable(parent_dir(&target), out)?;
     }
     Ok(())

@@ -148,7 +148,10 @@ fn profile_columns_at_the_bound() {
 
 #[test]
 fn spacetime_cells_at_the_bound() {
-    assert_eq!(config(MAX_SIDE, MAX_CELLS / MAX_SIDE).cells().unwrap(), MAX_CELLS);
+    assert_eq!(
+        config(MAX_SIDE, MAX_CELLS / MAX_SIDE).cells().unwrap(),
+        MAX_CELLS
+    );
     assert!(config(MAX_SIDE, MAX_CELLS / MAX_SIDE + 1).cells().is_err());
     assert!(config(1 << 63, 2).cells().is_err());
     assert!(config(1 << 32, 1 << 32).cells().is_err());

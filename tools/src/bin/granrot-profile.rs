@@ -110,6 +110,14 @@ fn run(args: Args) -> Result<()> {
     if args.frames == 0 {
         return Err(cli::usage("--frames must be at least 1").into());
     }
+    let params = ProfileParams {
+        bin_width: args.bin_width,
+        axial_cell: args.axial_cell,
+        fit_fraction: args.fit_fraction,
+    };
+    // Refused before the run is read (the column count, which needs the drum's size, is
+    // checked when the accumulator is made, before any frame is read).
+    params.validate()?;
     let rec = args.run.open(
         "granrot-profile",
         &[args.output.as_ref(), args.csv.as_ref()],
@@ -120,13 +128,8 @@ fn run(args: Args) -> Result<()> {
     if rec.frame_count() == 0 {
         bail!("the run has no frames (/granrot/frame)");
     }
-    let frames = rec.frames_ending_at(args.at, args.frames)?;
-    let params = ProfileParams {
-        bin_width: args.bin_width,
-        axial_cell: args.axial_cell,
-        fit_fraction: args.fit_fraction,
-    };
     let mut acc = SurfaceAccumulator::new(container, params)?;
+    let frames = rec.frames_ending_at(args.at, args.frames)?;
     let (mut t_first, mut t_last) = (f64::NAN, f64::NAN);
     for frame in &frames {
         if frame.positions.len() != particles.species.len() {

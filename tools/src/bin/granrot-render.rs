@@ -77,6 +77,13 @@ struct Args {
 }
 
 fn run(args: Args) -> Result<()> {
+    // An image size out of bounds is refused before the run is read.
+    RenderParams {
+        width: args.width,
+        height: args.height,
+        ..RenderParams::default()
+    }
+    .check_size()?;
     let rec = args.run.open("granrot-render", &[Some(&args.output)])?;
     let format = Format::of_path(&args.output)?;
     let container = rec.container()?;

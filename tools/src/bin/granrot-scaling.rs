@@ -3,7 +3,7 @@
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use clap::Parser;
 use tools::cli;
 use tools::output::write_atomic;
@@ -37,7 +37,9 @@ fn run(a: Args) -> Result<()> {
     tools::chart::check_formats(outputs.iter().copied())?;
     let mut rows: Vec<BenchRow> = Vec::new();
     for p in &a.bench {
-        let text = std::fs::read_to_string(p).with_context(|| format!("{}", p.display()))?;
+        // Bounded: an endless input (/dev/zero, a FIFO) is refused, not read into memory.
+        let text = schemas::limits::read_to_string(p, schemas::limits::MAX_DESCRIPTION_BYTES)
+            .map_err(|e| cli::usage(format!("{}: {e}", p.display())))?;
         rows.extend(scaling::parse(&text, &p.display().to_string())?);
     }
     if rows.is_empty() {

@@ -72,6 +72,21 @@ fn run(args: Args) -> Result<()> {
         )
         .into());
     }
+    // Refused before the run is opened: a plot size past its bounds, an empty time range.
+    SpaceTimeConfig {
+        columns: args.columns,
+        rows: args.rows,
+        ..SpaceTimeConfig::new(0.0, 1.0)
+    }
+    .cells()?;
+    if let (Some(from), Some(to)) = (args.from, args.to)
+        && to <= from
+    {
+        return Err(cli::usage(format!(
+            "--to {to} is not after --from {from}: give a later --to"
+        ))
+        .into());
+    }
     let rec = args.run.open(
         "granrot-spacetime",
         &[args.output.as_ref(), args.csv.as_ref()],
@@ -90,7 +105,10 @@ fn run(args: Args) -> Result<()> {
         to_turn: if to > from { to } else { from + 1.0 },
     };
     if args.to.is_some() && to <= from {
-        bail!("--to {to} is not after --from {from}");
+        return Err(cli::usage(format!(
+            "--to {to} is not after the first turn shown, {from}: give a later --to"
+        ))
+        .into());
     }
     let mut acc = SpaceTimeAccumulator::new(config, grid)?;
     rec.stream_slices(&grid, |turn, c| acc.push(turn, c))?;
