@@ -103,6 +103,23 @@ pub fn estimated_count(cfg: &RunConfig) -> f64 {
     site_bound(cfg) * std::f64::consts::FRAC_PI_4 * keep * keep
 }
 
+/// Refuses, from the parameters alone (nothing is placed or allocated), a run expected to
+/// place more than `max` particles: `granrot-sim --max-particles`, whose default
+/// ([`crate::params::DEFAULT_MAX_PARTICLES`]) `bench`, the campaigns and the studies apply
+/// too.
+pub fn check_particle_budget(cfg: &RunConfig, max: u64) -> Result<(), crate::SimError> {
+    let expected = estimated_count(cfg);
+    // Written so that a NaN estimate is refused too.
+    if !(expected.is_finite() && expected <= max as f64) {
+        return Err(crate::SimError::Config(format!(
+            "this run would place about {:.0} particles (up to {:.0} MB of memory), more than --max-particles {max}; lower the length, diameter or density, or raise --max-particles",
+            expected,
+            expected * 1.8e3 / 1e6
+        )));
+    }
+    Ok(())
+}
+
 /// Whether the lattice's nearest neighbours are closer than the smallest contact diameter
 /// of the species placed there, so that *every* neighbouring pair would start overlapping:
 /// such a density is refused from the parameters alone (the engine still checks the pairs

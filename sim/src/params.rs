@@ -165,6 +165,18 @@ pub const MAX_PARTICLES: u32 = schemas::codec::MAX_PARTICLES;
 pub const MAX_SLICES: f64 = 100_000.0;
 /// Finest frame precision accepted: below it frames record f64 rounding noise.
 pub const MIN_PRECISION: f64 = 1e-9;
+/// Most steps a run may take (`turns` x steps per turn): 1e12, 70,000 times the paper's
+/// longest run (B, 5,800 turns = 1.5e7 steps). Below it the step counter, the steps of the
+/// recording schedules and the time `step x dt` stay exact; past it a run is a typo (e.g.
+/// `--turns 1e300`, whose step count would saturate to `u64::MAX`).
+pub const MAX_STEPS: f64 = 1e12;
+/// Most simulated time a run may span, in time units: the run file's log times are
+/// nanoseconds in a `u64`, which saturate past 1.8e10 (every later message would carry the
+/// same time).
+pub const MAX_TIME: f64 = 1e10;
+/// Default of `--max-particles`: runs expected to place more particles are refused unless
+/// the bound is raised (each needs ~1.8 kB of memory at most).
+pub const DEFAULT_MAX_PARTICLES: u64 = 10_000_000;
 
 /// The larger of a pair of static-friction coefficients (Sec. II).
 pub const MU_MAX: f64 = 0.5;
@@ -324,6 +336,36 @@ impl RunConfig {
         }
         Ok(())
     }
+
+    /// [`RunConfig::validate`], and the run's length within [`MAX_STEPS`] and [`MAX_TIME`]:
+    /// what a run driven for `turns` turns (`granrot-sim`, a sweep, a tier of Table I)
+    /// must satisfy. An engine stepped by hand (`Engine::run_steps`) does not use `turns`,
+    /// so [`RunConfig::validate`] alone does not bound it (the energy audits run a drum
+    /// made still by a tiny Ω, whose "turn" is 1e12 steps and more).
+    pub fn validate_run(&self) -> Result<(), SimError> {
+        self.validate()?;
+        let bad = |why: String| Err(SimError::Config(format!("`turns` {why}")));
+        // In floating point: the product may be far past any integer (1e300 turns).
+        let steps = self.turns * self.steps_per_turn();
+        if !(steps.is_finite() && steps <= MAX_STEPS) {
+            return bad(format!(
+                "{} at dt {} is {:.3e} steps, more than the {MAX_STEPS:e} a run may take; lower `turns` (or raise `dt`)",
+                num(self.turns),
+                num(self.dt),
+                steps
+            ));
+        }
+        let time = self.turns * std::f64::consts::TAU / self.omega.abs();
+        if !(time.is_finite() && time <= MAX_TIME) {
+            return bad(format!(
+                "{} at Ω = {} spans {:.3e} time units, more than the {MAX_TIME:e} a run file's time stamps hold; lower `turns` (or raise `omega`)",
+                num(self.turns),
+                num(self.omega),
+                time
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// What is recorded and how often; intervals in cylinder turns.
@@ -458,3 +500,84 @@ macro_rules! parse_enum {
 parse_enum!(Ends, "periodic" => Ends::Periodic, "capped" => Ends::Capped);
 parse_enum!(InitialState, "mixed" => InitialState::Mixed, "segregated" => InitialState::Segregated);
 parse_enum!(Arithmetic, "f64" => Arithmetic::F64, "f32" => Arithmetic::F32);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// The small drum of the tests, `turns` long at `dt`.
+    fn run(turns: f64, dt: f64) -> RunConfig {
+        RunConfig {
+            length: 12.0,
+            diameter: 10.0,
+            turns,
+            dt,
+            ..RunConfig::default()
+        }
+    }
+
+    #[test]
+    fn a_run_of_max_steps_is_accepted_and_one_past_it_refused() {
+        let c = run(1.0, 0.005);
+        let at = MAX_STEPS / c.steps_per_turn();
+        run(at * (1.0 - 1e-12), 0.005).validate_run().unwrap();
+        let e = run(at * (1.0 + 1e-9), 0.005).validate_run().unwrap_err();
+        assert!(e.to_string().contains("`turns`"), "{e}");
+        assert!(e.to_string().contains("1e12"), "{e}");
+        // The step count that used to saturate to u64::MAX.
+        assert!(run(1e300, 0.005).validate_run().is_err());
+        assert!(run(300.0, 1e-300).validate_run().is_err());
+        // The engine's own check does not bound `turns` (a still drum's "turn").
+        run(1e300, 0.005).validate().unwrap();
+    }
+
+    #[test]
+    fn a_run_past_the_file_s_time_stamps_is_refused() {
+        let c = RunConfig {
+            omega: 1e-6,
+            dt: 0.5,
+            ..run(1.0, 0.005)
+        };
+        // 2π/1e-6 = 6.3e6 time units a turn, 1.26e7 steps: the time, not the steps, binds.
+        c.validate_run().unwrap();
+        let long = RunConfig { turns: 2000.0, ..c };
+        let e = long.validate_run().unwrap_err();
+        assert!(e.to_string().contains("time units"), "{e}");
+    }
+
+    proptest! {
+        /// Whatever turns and dt, a run is accepted exactly when its step count and time,
+        /// computed in floating point, are within the bounds; `total_steps` of an accepted
+        /// run never saturates.
+        #[test]
+        fn validate_run_bounds_the_steps(turns_exp in -3.0f64..310.0, dt_exp in -300.0f64..-1.0) {
+            let c = run(10f64.powf(turns_exp), 10f64.powf(dt_exp));
+            let steps = c.turns * c.steps_per_turn();
+            let time = c.turns * std::f64::consts::TAU / c.omega;
+            match c.validate_run() {
+                Ok(()) => {
+                    prop_assert!(steps <= MAX_STEPS && time <= MAX_TIME);
+                    prop_assert!(c.total_steps() <= MAX_STEPS as u64 + 1);
+                }
+                Err(_) => prop_assert!(
+                    !(steps <= MAX_STEPS && time <= MAX_TIME) || c.validate().is_err()
+                ),
+            }
+        }
+
+        /// The particle budget refuses from the parameters alone, for lengths up to 1e300,
+        /// and accepts just below it.
+        #[test]
+        fn the_particle_budget_is_checked_before_placing(length_exp in 0.7f64..300.0, max in 1u64..u64::MAX) {
+            let c = RunConfig { length: 10f64.powf(length_exp), ..run(1.0, 0.005) };
+            let expected = crate::init::estimated_count(&c);
+            let r = crate::init::check_particle_budget(&c, max);
+            prop_assert_eq!(r.is_ok(), expected <= max as f64);
+            if let Err(e) = r {
+                let named = format!("--max-particles {max}");
+                prop_assert!(e.to_string().contains(&named), "{}", e);
+            }
+        }
+    }
+}
