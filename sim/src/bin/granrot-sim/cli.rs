@@ -2,6 +2,7 @@
 //! `presets` and `bench` subcommands, with the help text users read (`--help`, the man page
 //! and the shell completions come from here).
 
+use clap::builder::RangedU64ValueParser;
 use clap::{Args, Parser, Subcommand};
 use sim::live;
 use sim::params::{Arithmetic, Ends, InitialState};
@@ -57,18 +58,21 @@ pub(crate) struct BenchArgs {
     /// Presets to time, comma separated (or `small`: a 10 x 12 drum for a quick check).
     #[arg(long, default_value = "A,J,T", value_delimiter = ',')]
     pub(crate) preset: Vec<String>,
-    /// Thread counts to time, comma separated.
-    #[arg(long, default_value = "1,2", value_delimiter = ',')]
+    /// Thread counts to time, comma separated (0: all cores; at most 1,024).
+    #[arg(long, default_value = "1,2", value_delimiter = ',', value_parser = threads())]
     pub(crate) threads: Vec<usize>,
     /// Steps to settle the bed before timing (drum turning) [default 4000 = 1.6 turns].
-    #[arg(long, default_value_t = 4000)]
+    #[arg(long, default_value_t = 4000, value_parser = steps(0))]
     pub(crate) settle: u64,
-    /// Timed steps per measurement.
-    #[arg(long, default_value_t = 2000)]
+    /// Timed steps per measurement (at least 1: a speed over no steps is 0/0).
+    #[arg(long, default_value_t = 2000, value_parser = steps(1))]
     pub(crate) steps: u64,
-    /// Repeat each measurement this many times and report the median.
-    #[arg(long, default_value_t = 3)]
+    /// Repeat each measurement this many times and report the median (1-1,000).
+    #[arg(long, default_value_t = 3, value_parser = count(1_000))]
     pub(crate) repeat: usize,
+    /// Refuse scenes expected to place more particles than this, as a run does.
+    #[arg(long, value_name = "N", default_value_t = sim::params::DEFAULT_MAX_PARTICLES)]
+    pub(crate) max_particles: u64,
     /// Neighbour-list skin override [length units].
     #[arg(long)]
     pub(crate) skin: Option<f64>,
@@ -107,15 +111,30 @@ pub(crate) struct BenchArgs {
     /// median speed ratio of the pairs of segments and the builds per 1,000 steps.
     #[arg(long, value_enum, value_name = "WHAT")]
     pub(crate) compare: Option<CompareArg>,
-    /// Pairs of segments of --compare.
-    #[arg(long, default_value_t = 16, value_name = "N")]
+    /// Pairs of segments of --compare (1-10,000).
+    #[arg(long, default_value_t = 16, value_name = "N", value_parser = count(10_000))]
     pub(crate) pairs: usize,
     /// Steps per segment of --compare (a second or two of work pairs up the slow drifts).
-    #[arg(long, default_value_t = 120, value_name = "STEPS")]
+    #[arg(long, default_value_t = 120, value_name = "STEPS", value_parser = steps(1))]
     pub(crate) segment: u64,
     /// Print JSON instead of a table.
     #[arg(long)]
     pub(crate) json: bool,
+}
+
+/// Step counts from `least` up to [`sim::params::MAX_STEPS`], the most a run may take.
+fn steps(least: u64) -> RangedU64ValueParser<u64> {
+    RangedU64ValueParser::<u64>::new().range(least..=sim::params::MAX_STEPS as u64)
+}
+
+/// Thread counts 0 (all cores) to [`sim::params::MAX_THREADS`].
+fn threads() -> RangedU64ValueParser<usize> {
+    RangedU64ValueParser::<usize>::new().range(0..=sim::params::MAX_THREADS as u64)
+}
+
+/// Counts 1 to `most` (repeats, pairs: each is a measurement kept in memory and time spent).
+fn count(most: u64) -> RangedU64ValueParser<usize> {
+    RangedU64ValueParser::<usize>::new().range(1..=most)
 }
 
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -227,7 +246,7 @@ pub(crate) struct RunArgs {
     #[arg(
         long,
         value_name = "N",
-        default_value_t = 10_000_000,
+        default_value_t = sim::params::DEFAULT_MAX_PARTICLES,
         help_heading = "Numerics"
     )]
     pub(crate) max_particles: u64,

@@ -40,8 +40,10 @@ fn build_config(a: &RunArgs) -> Result<RunConfig, Failure> {
         None => RunConfig::default(),
     };
     if let Some(path) = &a.config {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read {}", path.display()))
+        // Bounded: an endless input (/dev/zero, a FIFO) is refused after 16 MiB, not read
+        // until memory runs out; `--config <(...)` still works.
+        let text = schemas::limits::read_to_string(path, schemas::limits::MAX_DESCRIPTION_BYTES)
+            .with_context(|| format!("cannot read --config {}", path.display()))
             .map_err(input)?;
         cfg = RunConfig::merge_toml(&cfg, &text)
             .map_err(|e| input(anyhow::anyhow!("{}: {e}", path.display())))?;
@@ -74,13 +76,14 @@ fn apply_overrides(mut cfg: RunConfig, a: &RunArgs) -> Result<RunConfig, Failure
         precision,
         slice_width
     );
-    cfg.validate().map_err(input)?;
+    cfg.validate_run().map_err(input)?;
     Ok(cfg)
 }
 
-fn bench(b: &BenchArgs) -> Result<(), Failure> {
-    use sim::bench;
-    let mut rows = Vec::new();
+/// The scenes `bench` times, each checked (parameters, expected particle count) before the
+/// first is settled, so that a refusal comes at once and not after minutes of settling.
+fn bench_scenes(b: &BenchArgs) -> Result<Vec<RunConfig>, Failure> {
+    let mut scenes = Vec::new();
     for id in &b.preset {
         let mut cfg = if id.eq_ignore_ascii_case("small") {
             RunConfig {
@@ -110,6 +113,17 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
             cfg.name = format!("{}@D{d}", cfg.name);
         }
         cfg.validate().map_err(input)?;
+        init::check_particle_budget(&cfg, b.max_particles)
+            .map_err(|e| input(anyhow::anyhow!("bench scene {}: {e}", cfg.name)))?;
+        scenes.push(cfg);
+    }
+    Ok(scenes)
+}
+
+fn bench(b: &BenchArgs) -> Result<(), Failure> {
+    use sim::bench;
+    let mut rows = Vec::new();
+    for cfg in bench_scenes(b)? {
         if !b.json {
             eprintln!(
                 "granrot-sim bench: settling {} ({} steps, not timed)...",
@@ -393,7 +407,10 @@ fn parse_cli() -> Cli {
             .exclusive(true)
             .hide(true),
     );
-    let m = cmd.get_matches_mut();
+    let m = match cmd.try_get_matches_from_mut(std::env::args_os()) {
+        Ok(m) => m,
+        Err(e) => usage_exit(&mut cmd, e),
+    };
     if let Some(kind) = m.get_one::<String>("generate") {
         let mut out = std::io::stdout().lock();
         let shell = match kind.as_str() {
@@ -410,7 +427,26 @@ fn parse_cli() -> Cli {
         clap_complete::generate(shell, &mut cmd, "granrot-sim", &mut out);
         std::process::exit(0);
     }
-    Cli::from_arg_matches(&m).unwrap_or_else(|e| e.format(&mut cmd).exit())
+    Cli::from_arg_matches(&m).unwrap_or_else(|e| usage_exit(&mut cmd, e))
+}
+
+/// Ends the process for a command line clap refused: help and version in full (exit 0),
+/// a usage error on one line, the reason up to clap's first blank line (exit 2), as the
+/// tools do (`tools::cli::parse`).
+fn usage_exit(cmd: &mut clap::Command, e: clap::Error) -> ! {
+    if !e.use_stderr() {
+        e.exit();
+    }
+    let text = e.format(cmd).render().to_string();
+    let lines: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .take_while(|l| !l.is_empty())
+        .collect();
+    let reason = lines.join(" ");
+    let reason = reason.strip_prefix("error: ").unwrap_or(&reason);
+    eprintln!("granrot-sim: error: {reason} (see --help)");
+    std::process::exit(2);
 }
 
 fn main() -> ExitCode {
@@ -484,6 +520,15 @@ fn check_output(path: &std::path::Path, resume: Option<&std::path::Path>) -> Res
             src.display()
         )));
     }
+    // A name the file system cannot hold would fail only once the run is set up.
+    if !std::fs::metadata(path).is_ok_and(|m| !m.is_file()) {
+        schemas::limits::check_output_name(path).map_err(|e| {
+            input(anyhow::anyhow!(
+                "cannot write --output {}: {e}",
+                path.display()
+            ))
+        })?;
+    }
     match std::fs::metadata(path) {
         Ok(m) if m.is_dir() => {
             return Err(input(anyhow::anyhow!(
@@ -518,15 +563,7 @@ fn check_output(path: &std::path::Path, resume: Option<&std::path::Path>) -> Res
 
 /// Refuses, from the parameters alone, a run expected to exceed `--max-particles`.
 fn check_size(cfg: &RunConfig, max: u64) -> Result<(), Failure> {
-    let expected = init::estimated_count(cfg);
-    if expected > max as f64 {
-        return Err(input(anyhow::anyhow!(
-            "this run would place about {:.0} particles (up to {:.0} MB of memory), more than --max-particles {max}; lower the length, diameter or density, or raise --max-particles",
-            expected,
-            expected * 1.8e3 / 1e6
-        )));
-    }
-    Ok(())
+    init::check_particle_budget(cfg, max).map_err(input)
 }
 
 fn real_main(a: &RunArgs) -> Result<bool, Failure> {
@@ -547,6 +584,10 @@ fn real_main(a: &RunArgs) -> Result<bool, Failure> {
             if let Some(out) = &a.output {
                 check_output(out, Some(path))?;
             }
+            // The file is memory-mapped: a device or FIFO is refused with what it is.
+            schemas::limits::check_run_file(path)
+                .with_context(|| format!("cannot resume {}", path.display()))
+                .map_err(input)?;
             let rp = record::resume_point(path).map_err(input)?;
             let cfg = apply_overrides(rp.config.clone(), a)?;
             if !same_physics(&cfg, &rp.config) {
