@@ -36,7 +36,9 @@
 //! `s_p sqrt(1/n_ref + 1/n)`, so the band is `max(s_p, 2 s_p sqrt(1/n_ref + 1/n))` (at 5
 //! seeds each: 1.26 s_p; from 8 seeds each on: s_p): a setting changes an outcome only
 //! when the change is both larger than the seed-to-seed spread and resolved by the
-//! ensembles. A setting *stays inside* when, for every outcome defined in the reference,
+//! ensembles. The onset's band is at least [`ONSET_RESOLUTION_TURNS`] (the slices' interval:
+//! a shift finer than one snapshot is not resolved). A setting *stays inside* when, for every
+//! outcome defined in the reference,
 //! the difference of the ensemble means is within that band, none of its runs (in either
 //! scene) went unstable, both ensembles of the segregating scene have at least
 //! [`MIN_SEEDS`] runs, and the control ensemble (also at least [`MIN_SEEDS`] runs) has no
@@ -61,7 +63,8 @@ pub use member::{
     pending, run_one, runs_dir, save,
 };
 pub use verdict::{
-    Decision, Deviation, Ensemble, SceneVerdict, Verdict, band_of_chance, decide, ensembles,
+    Decision, Deviation, Ensemble, ONSET_RESOLUTION_TURNS, SceneVerdict, Verdict, band_of_chance,
+    decide, ensembles,
     mean_sd,
 };
 

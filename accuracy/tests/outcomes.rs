@@ -464,3 +464,30 @@ fn the_outcome_chart_is_an_svg_with_its_labels_and_ticks() {
         .has("bar: +- band of chance (the rule)")
         .has("reference (smallest dt, f64)");
 }
+
+/// A segregated start: every seed finds its bands at the first snapshot, so the onset has no
+/// spread; a shift finer than the slices' interval is no change, a coarser one is.
+#[test]
+fn an_onset_shift_finer_than_a_snapshot_is_no_change() {
+    let o = OutcomeOptions {
+        scenes: vec![Scene::A],
+        ..opts(&[0.005, 0.01], false)
+    };
+    let at = |s: Setting, onset: f64| -> Vec<RunRecord> {
+        (1..=5u64)
+            .map(|seed| rec(Scene::A, s, seed, Some(onset), &[2, 2, 2], Some(64.0), 0.4, 1.0))
+            .collect()
+    };
+    let judge = |shift: f64| {
+        let mut all = at(Setting::f64(0.005), 0.5);
+        all.extend(at(Setting::f64(0.01), 0.5 + shift));
+        let d = decide(&o, &ensembles(&o, &all));
+        d.verdicts
+            .iter()
+            .find(|v| v.setting == Setting::f64(0.01))
+            .unwrap()
+            .inside
+    };
+    assert_eq!(judge(-0.048), Some(true));
+    assert_eq!(judge(0.3), Some(false));
+}

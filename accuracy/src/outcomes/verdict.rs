@@ -155,6 +155,9 @@ pub struct Decision {
     pub first_change: Option<(Setting, String)>,
 }
 
+/// The finest onset shift the slices resolve, turns: their interval (0.1 turn).
+pub const ONSET_RESOLUTION_TURNS: f64 = 0.1;
+
 /// The band of chance of outcome `j` between the reference ensemble `r` and `e`: the pooled
 /// seed-to-seed standard deviation, at least twice the standard error of the difference of
 /// the two means (module documentation).
@@ -205,7 +208,11 @@ fn judge_scene(
             continue;
         }
         let d = e.mean[j] - r.mean[j];
-        let band = band_of_chance(r, e, j);
+        // An onset is seen no finer than the slices' interval: a shift below it (a segregated
+        // start's bands, found at the first snapshot by every seed, land a few steps apart
+        // at another dt) is no change, even where the seeds agree exactly.
+        let floor = if j == 0 { ONSET_RESOLUTION_TURNS } else { 0.0 };
+        let band = band_of_chance(r, e, j).max(floor);
         let inside = d.abs() <= band;
         if !inside && !control {
             notes.push(format!(
