@@ -64,8 +64,7 @@ pub use member::{
 };
 pub use verdict::{
     Decision, Deviation, Ensemble, ONSET_RESOLUTION_TURNS, SceneVerdict, Verdict, band_of_chance,
-    decide, ensembles,
-    mean_sd,
+    decide, ensembles, mean_sd,
 };
 
 use crate::error::{AccuracyError, Result};

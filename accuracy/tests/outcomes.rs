@@ -475,7 +475,18 @@ fn an_onset_shift_finer_than_a_snapshot_is_no_change() {
     };
     let at = |s: Setting, onset: f64| -> Vec<RunRecord> {
         (1..=5u64)
-            .map(|seed| rec(Scene::A, s, seed, Some(onset), &[2, 2, 2], Some(64.0), 0.4, 1.0))
+            .map(|seed| {
+                rec(
+                    Scene::A,
+                    s,
+                    seed,
+                    Some(onset),
+                    &[2, 2, 2],
+                    Some(64.0),
+                    0.4,
+                    1.0,
+                )
+            })
             .collect()
     };
     let judge = |shift: f64| {
