@@ -102,7 +102,9 @@ fn bad_requests_are_refused_in_one_line_and_write_nothing() {
         &["--jobs", "0"][..],
         &["--dt", "0"][..],
         &["--dt-check", "A"][..],
-        &["--tier", "long", "--dt-check", "T"][..],
+        // Every Table I run has a long run (and so a dt check); O is not in Table I.
+        &["--tier", "long", "--dt-check", "O"][..],
+        &["--tier", "long", "--runs", "O"][..],
     ] {
         let mut args = bad.to_vec();
         args.extend([
