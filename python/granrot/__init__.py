@@ -127,10 +127,13 @@ class Checkpoint:
 
 @dataclass(frozen=True)
 class Damage:
-    """A corrupt chunk that the reader skipped."""
+    """A corrupt record that the reader skipped: a chunk (its messages are lost), or a record
+    whose content was read from its copy (the summary, the run's parameters)."""
 
     offset: int
-    """Byte offset of the chunk in the file."""
+    """Byte offset of the record in the file."""
+    what: str
+    """Which record: "chunk", "summary", "granrot.run metadata record", ..."""
     reason: str
     lost: dict[str, int]
     """Messages it held, per topic, when the file's indexes say."""

@@ -96,12 +96,14 @@ impl Reader {
         self.run.readable_bytes()
     }
 
-    /// Corrupt chunks skipped so far, as dicts of offset, reason, lost (per topic), text.
+    /// Corrupt records skipped so far, as dicts of offset, what (which record), reason, lost
+    /// (per topic), text.
     fn damage<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let out = PyList::empty(py);
         for d in self.run.damage() {
             let item = PyDict::new(py);
             item.set_item("offset", d.offset)?;
+            item.set_item("what", &d.what)?;
             item.set_item("reason", &d.reason)?;
             item.set_item("lost", d.lost.clone())?;
             item.set_item("message", d.to_string())?;

@@ -13,7 +13,8 @@
 //! Each piece contributes the messages logged before the step the next piece starts at; the
 //! next piece records that step's scheduled messages itself (sim's run loop), so overlap
 //! (what a killed piece wrote after its last checkpoint, the final frame of a stopped one) is
-//! dropped, never counted twice. The particles message comes from the first piece only.
+//! dropped, never counted twice. A later piece's own first particles message (its start) is
+//! dropped too: the chain has the unbroken run's, at the start and beside each checkpoint.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -318,7 +319,7 @@ impl RunChain {
         self.last().is_complete()
     }
 
-    /// Corrupt chunks skipped so far, with the piece they are in.
+    /// Corrupt records skipped so far, with the piece they are in.
     pub fn damage(&self) -> Vec<(PathBuf, Damage)> {
         self.pieces
             .iter()
@@ -332,10 +333,11 @@ impl RunChain {
     }
 
     /// Decompresses and checks every chunk of every piece (see [`RunReader::verify`]).
-    pub fn verify(&self) {
+    pub fn verify(&self) -> Result<()> {
         for p in &self.pieces {
-            p.reader.verify();
+            p.reader.verify()?;
         }
+        Ok(())
     }
 
     /// First and last message time of the chain, in simulated time units.
@@ -354,9 +356,10 @@ impl RunChain {
         let mut counts = BTreeMap::new();
         for (k, p) in self.pieces.iter().enumerate() {
             for (topic, &n) in p.reader.message_counts() {
-                let n = if k > 0 && topic == topics::PARTICLES {
-                    0
-                } else if p.lo == 0 && p.hi == u64::MAX {
+                // A later piece's first particles message is its own start, not one of the
+                // unbroken run's (those come with its checkpoints).
+                let start = u64::from(k > 0 && topic == topics::PARTICLES);
+                let n = if p.lo == 0 && p.hi == u64::MAX {
                     n
                 } else {
                     let outside = |t0, t1| p.reader.raw_messages(topic, t0, t1).count() as u64;
@@ -368,7 +371,7 @@ impl RunChain {
                     };
                     n.saturating_sub(before + after)
                 };
-                *counts.entry(topic.clone()).or_default() += n;
+                *counts.entry(topic.clone()).or_default() += n.saturating_sub(start);
             }
         }
         counts
@@ -382,12 +385,22 @@ impl RunChain {
         t1_ns: u64,
     ) -> impl Iterator<Item = Result<RawMessage>> + '_ {
         let topic = topic.to_owned();
-        let only_first = topic == topics::PARTICLES;
+        // A later piece's first particles message is its start, which the unbroken run does
+        // not have; its others are the copies beside its checkpoints.
+        let particles = topic == topics::PARTICLES;
         self.pieces
             .iter()
-            .take(if only_first { 1 } else { usize::MAX })
-            .filter_map(move |p| Some((p, p.window(t0_ns, t1_ns)?)))
-            .flat_map(move |(p, (a, b))| p.reader.raw_messages(&topic, a, b))
+            .enumerate()
+            .filter_map(move |(k, p)| Some((k, p, p.window(t0_ns, t1_ns)?)))
+            .flat_map(move |(k, p, (a, b))| {
+                let start = p.reader.time_range_ns().map(|r| r.0);
+                let mut dropped = !(particles && k > 0);
+                p.reader.raw_messages(&topic, a, b).filter(move |m| {
+                    let drop = !dropped && matches!(m, Ok(m) if Some(m.log_time) == start);
+                    dropped |= drop;
+                    !drop
+                })
+            })
     }
 
     fn decoded<T: prost::Message + Default>(

@@ -21,6 +21,13 @@ pub enum Error {
     Refused { path: PathBuf, why: String },
     #[error("MCAP: {0}")]
     Mcap(#[from] mcap::McapError),
+    /// A file cut shorter while a reader had it open (another program truncated or
+    /// replaced it): reading stops with this error instead of dying of SIGBUS.
+    #[error(
+        "{}: the file shrank from {was} to {now} bytes while it was being read (another program truncated or rewrote it); read it again once that program is done",
+        path.display()
+    )]
+    Shrunk { path: PathBuf, was: u64, now: u64 },
     #[error("{path}: not an MCAP file")]
     NotMcap { path: PathBuf },
     #[error("cannot decode a {what} message: {source}")]
@@ -36,6 +43,8 @@ pub enum Error {
     /// Frame bytes that do not follow the layout in FORMAT.md.
     #[error("corrupt frame data: {0}")]
     CorruptFrame(String),
+    #[error("corrupt record: {0}")]
+    CorruptRecord(String),
     #[error("corrupt chunk: {0}")]
     CorruptChunk(String),
     #[error("run metadata: {0}")]

@@ -80,7 +80,7 @@ pub fn summarize_chain(chain: &RunChain) -> Result<FileInfo> {
         }
     }
     let mean_frame_bytes = mean_message_bytes.get(topics::FRAME).copied();
-    chain.verify();
+    chain.verify()?;
     let pieces: Vec<PieceInfo> = chain
         .pieces()
         .iter()

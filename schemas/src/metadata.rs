@@ -133,9 +133,85 @@ impl RunMetadata {
     }
 }
 
+/// What the `granrot.run.copy` metadata record holds once its CRC checks out.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParametersCopy {
+    /// The `granrot.run` map, key for key.
+    pub metadata: BTreeMap<String, String>,
+    /// The `run.toml` attachment's text.
+    pub run_toml: String,
+}
+
+/// Prefix of the copied `granrot.run` keys in the copy, which keeps them apart from its own.
+const COPY_PREFIX: &str = "granrot.run/";
+const COPY_RUN_TOML: &str = "run.toml";
+const COPY_CRC: &str = "crc32";
+
+/// CRC-32 of a string map's entries in key order, each key and value ended by a zero byte.
+fn map_crc(map: &BTreeMap<String, String>) -> u32 {
+    let mut h = crc32fast::Hasher::new();
+    for (k, v) in map {
+        h.update(k.as_bytes());
+        h.update(&[0]);
+        h.update(v.as_bytes());
+        h.update(&[0]);
+    }
+    h.finalize()
+}
+
+/// The `granrot.run.copy` record: the metadata map and run.toml under one CRC, so that a
+/// reader recovers either when its own record is damaged (MCAP metadata records carry no
+/// CRC of their own, so the copy also catches a flipped digit that still parses).
+pub fn copy_record(
+    metadata: &BTreeMap<String, String>,
+    run_toml: &str,
+) -> BTreeMap<String, String> {
+    let mut map: BTreeMap<String, String> = metadata
+        .iter()
+        .map(|(k, v)| (format!("{COPY_PREFIX}{k}"), v.clone()))
+        .collect();
+    map.insert(COPY_RUN_TOML.into(), run_toml.into());
+    let crc = map_crc(&map);
+    map.insert(COPY_CRC.into(), crc.to_string());
+    map
+}
+
+/// Reads a `granrot.run.copy` record; the reason when its CRC does not check out.
+pub fn read_copy(map: &BTreeMap<String, String>) -> std::result::Result<ParametersCopy, String> {
+    let mut rest = map.clone();
+    let crc = rest
+        .remove(COPY_CRC)
+        .ok_or("no CRC")?
+        .parse::<u32>()
+        .map_err(|_| "unreadable CRC")?;
+    if map_crc(&rest) != crc {
+        return Err("CRC mismatch".into());
+    }
+    let run_toml = rest.remove(COPY_RUN_TOML).ok_or("no run.toml")?;
+    let metadata = rest
+        .into_iter()
+        .filter_map(|(k, v)| Some((k.strip_prefix(COPY_PREFIX)?.to_owned(), v)))
+        .collect();
+    Ok(ParametersCopy { metadata, run_toml })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_copy_reads_back_and_any_changed_byte_fails_its_crc() {
+        let map = sample().to_map().unwrap();
+        let copy = copy_record(&map, "[run]\nseed = 1\n");
+        let back = read_copy(&copy).unwrap();
+        assert_eq!(back.metadata, map);
+        assert_eq!(back.run_toml, "[run]\nseed = 1\n");
+        for key in copy.keys() {
+            let mut bad = copy.clone();
+            bad.get_mut(key).unwrap().push('0');
+            assert!(read_copy(&bad).is_err(), "{key}");
+        }
+    }
 
     pub(crate) fn sample() -> RunMetadata {
         RunMetadata {

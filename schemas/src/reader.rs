@@ -1,7 +1,8 @@
 //! [`RunReader`]: streaming access to a granrot file for the analysis tools.
 //!
-//! The file is memory-mapped and only one chunk is decompressed at a time, so memory use does not
-//! grow with the file. A complete file is indexed from its summary (chunk index with time bounds
+//! The file is read with positioned reads, never mapped (a file truncated under a mapping
+//! kills its reader with SIGBUS; here it gives [`Error::Shrunk`]), and only one chunk is
+//! decompressed at a time, so memory use does not grow with the file. A complete file is indexed from its summary (chunk index with time bounds
 //! and channels, statistics, metadata and attachment indexes). A file without a valid summary, as
 //! left by a killed writer, is indexed by a linear scan that stops at the first record that is
 //! cut short; everything before it is readable and [`RunReader::is_complete`] is false.
@@ -13,20 +14,27 @@
 //! damaged chunk is reported as corruption, never as truncation. Bad bytes give errors or
 //! [`Damage`], never panics.
 //!
+//! The run's parameters are stored twice: the `granrot.run` metadata record and the
+//! `run.toml` attachment, and their copy `granrot.run.copy` (both, under a CRC). A damaged
+//! record is read from the other and listed in [`RunReader::damage`]; nothing is lost.
+//!
 //! The index is built in `index` (summary or linear scan), chunks are decompressed and
-//! checked in `chunk`; this file holds the reader and its iterators.
+//! checked in `chunk`, bytes are read in `source`; this file holds the reader and its
+//! iterators.
 
 use std::collections::{BTreeMap, BTreeSet, VecDeque};
-use std::fs::File;
 use std::path::{Path, PathBuf};
 
 use prost::Message;
 
 mod chunk;
 mod index;
+mod record;
+mod source;
 
-use chunk::{chunk_may_hold, chunk_messages};
-use index::{ChunkRef, FileIndex, index_from_summary, linear_scan, message_index_len};
+use chunk::{chunk_may_hold, chunk_messages, is_damage};
+use index::{ChunkRef, FileIndex, Summary, index_from_summary, linear_scan, message_index_len};
+use source::Source;
 
 use crate::codec;
 use crate::topics::{self, ns_to_time, time_to_ns};
@@ -51,19 +59,49 @@ pub struct RawMessage {
     pub data: Vec<u8>,
 }
 
-/// A corrupt chunk that the reader skipped.
+/// A corrupt record that the reader skipped: a chunk (its messages are lost), or another
+/// record (the summary, a copy of the run's parameters, the header) whose content was
+/// found elsewhere.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Damage {
-    /// Byte offset of the chunk record in the file.
+    /// Byte offset of the record in the file.
     pub offset: u64,
-    /// What is wrong with it.
+    /// Which record: `"chunk"`, `"summary"`, `"granrot.run metadata record"`, ...
+    pub what: String,
+    /// What is wrong with it (and, for a record other than a chunk, where its content was
+    /// read from instead).
     pub reason: String,
-    /// Messages it held, per topic, when the message indexes say (empty when unknown).
+    /// Messages it held, per topic, when the message indexes say (empty when unknown, and
+    /// for records other than chunks, which hold no messages).
     pub lost: BTreeMap<String, u64>,
+}
+
+impl Damage {
+    /// Damage of a record that holds no messages.
+    pub(crate) fn record(offset: u64, what: String, reason: String) -> Self {
+        Self {
+            offset,
+            what,
+            reason,
+            lost: BTreeMap::new(),
+        }
+    }
+
+    /// Whether it is a chunk, whose messages are lost.
+    pub fn is_chunk(&self) -> bool {
+        self.what == "chunk"
+    }
 }
 
 impl std::fmt::Display for Damage {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if !self.is_chunk() {
+            return write!(
+                f,
+                "damaged {} at byte {}: {}",
+                self.what, self.offset, self.reason
+            );
+        }
         write!(
             f,
             "corrupt chunk at byte {} ({}) skipped",
@@ -81,13 +119,13 @@ impl std::fmt::Display for Damage {
 
 /// A granrot run file opened for reading.
 pub struct RunReader {
-    mmap: memmap2::Mmap,
+    src: Source,
     path: PathBuf,
     index: FileIndex,
     metadata: RunMetadata,
     run_toml: Option<String>,
     counts: BTreeMap<String, u64>,
-    /// Corrupt chunks found so far (at opening, or later when a chunk is first read).
+    /// Corrupt records found so far (at opening, or later when a chunk is first read).
     damage: std::sync::Mutex<Vec<Damage>>,
 }
 
@@ -103,30 +141,45 @@ impl std::fmt::Debug for RunReader {
 }
 
 impl RunReader {
-    /// Opens and indexes a file; fails if it is not MCAP or lacks the `granrot.run` metadata.
+    /// Opens and indexes a file; fails if it is not MCAP or lacks the `granrot.run` metadata
+    /// (in both of its copies).
     pub fn open(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref().to_owned();
-        let io = |cause| Error::Io {
-            path: path.clone(),
-            cause,
+        let src = Source::open(&path)?;
+        let magic = mcap::MAGIC.len() as u64;
+        let head_ok = src.get(0..magic)?.is_some_and(|m| m == mcap::MAGIC);
+        let mut index = match index_from_summary(&src)? {
+            Summary::Indexed(index) => *index,
+            // Without a summary the leading magic is all that says this is MCAP.
+            _ if !head_ok => return Err(Error::NotMcap { path }),
+            Summary::Absent => linear_scan(&src)?,
+            Summary::Damaged(why) => {
+                let mut index = linear_scan(&src)?;
+                // The footer is there, so the writer finished: with its data section whole
+                // the file is complete, only its summary is damaged.
+                index.complete = index.data_end;
+                index.damage.insert(
+                    0,
+                    Damage::record(
+                        index.readable,
+                        "summary".into(),
+                        format!("{why}; the file was indexed by reading it from the start"),
+                    ),
+                );
+                index
+            }
         };
-        let file = File::open(&path).map_err(io)?;
-        // SAFETY: the map is read-only and granrot files are not modified once written; a file
-        // still being appended to is only ever grown, which leaves the mapped prefix valid.
-        let mmap = unsafe { memmap2::Mmap::map(&file) }.map_err(io)?;
-        if !mmap.starts_with(mcap::MAGIC) {
-            return Err(Error::NotMcap { path });
+        if !head_ok {
+            index.damage.insert(
+                0,
+                Damage::record(
+                    0,
+                    "leading magic".into(),
+                    "not MCAP's; the footer and summary are intact and were used".into(),
+                ),
+            );
         }
-        let index = index_from_summary(&mmap).unwrap_or_else(|| linear_scan(&mmap));
-        let metadata = index
-            .metadata
-            .as_ref()
-            .ok_or_else(|| Error::Missing(format!("the {} metadata record", topics::RUN_METADATA)))
-            .and_then(RunMetadata::from_map)?;
-        let run_toml = index
-            .run_toml
-            .as_ref()
-            .map(|bytes| String::from_utf8_lossy(bytes).into_owned());
+        let (metadata, run_toml) = parameters(&mut index)?;
         let mut counts: BTreeMap<String, u64> = index
             .topics
             .values()
@@ -139,7 +192,7 @@ impl RunReader {
         }
         let damage = std::sync::Mutex::new(index.damage.clone());
         Ok(Self {
-            mmap,
+            src,
             path,
             index,
             metadata,
@@ -149,7 +202,7 @@ impl RunReader {
         })
     }
 
-    /// Corrupt chunks skipped so far: those found when the file was opened, and those found
+    /// Corrupt records skipped so far: those found when the file was opened, and chunks found
     /// since while reading (a chunk's CRC is only checked when it is decompressed). Tools
     /// print them as warnings once their reading is done.
     pub fn damage(&self) -> Vec<Damage> {
@@ -158,18 +211,25 @@ impl RunReader {
 
     /// Decompresses and checks every chunk, so that [`Self::damage`] lists all corrupt ones
     /// (reading otherwise finds a chunk's damage only when it is first decompressed).
-    pub fn verify(&self) {
+    ///
+    /// Fails only when the file cannot be read at all (it shrank, the disk failed).
+    pub fn verify(&self) -> Result<()> {
         let none = BTreeSet::new();
         for chunk in &self.index.chunks {
-            if let Err(e) = chunk_messages(&self.mmap, chunk, &none, 0, u64::MAX) {
-                self.note_damage(chunk, &e);
+            if let Err(e) = chunk_messages(&self.src, chunk, &none, 0, u64::MAX) {
+                self.note_damage(chunk, e)?;
             }
         }
+        Ok(())
     }
 
-    /// Notes a chunk found corrupt while reading (once per chunk).
-    fn note_damage(&self, chunk: &ChunkRef, e: &Error) {
-        let offset = (chunk.body.start - 9) as u64;
+    /// Notes a chunk found corrupt while reading (once per chunk); gives back an error that
+    /// is not the chunk's damage but a failure to read the file.
+    fn note_damage(&self, chunk: &ChunkRef, e: Error) -> Result<()> {
+        if !is_damage(&e) {
+            return Err(e);
+        }
+        let offset = chunk.body.start - 9;
         if let Ok(mut d) = self.damage.lock()
             && !d.iter().any(|x| x.offset == offset)
         {
@@ -177,17 +237,19 @@ impl RunReader {
             for (channel, &at) in &chunk.message_indexes {
                 if let (Some(topic), Some(n)) = (
                     self.index.topics.get(channel),
-                    message_index_len(&self.mmap, at),
+                    message_index_len(&self.src, at).ok().flatten(),
                 ) {
                     *lost.entry(topic.clone()).or_default() += n;
                 }
             }
             d.push(Damage {
                 offset,
+                what: "chunk".into(),
                 reason: e.to_string(),
                 lost,
             });
         }
+        Ok(())
     }
 
     pub fn path(&self) -> &Path {
@@ -211,18 +273,23 @@ impl RunReader {
 
     /// Size of the file in bytes.
     pub fn file_size(&self) -> u64 {
-        self.mmap.len() as u64
+        self.src.len()
     }
 
     /// Bytes from the start of the file that could be read; less than [`Self::file_size`] for a
     /// truncated file.
     pub fn readable_bytes(&self) -> u64 {
-        self.index.readable as u64
+        self.index.readable
     }
 
     /// Number of messages per topic (every registered topic is listed, possibly with 0).
     pub fn message_counts(&self) -> &BTreeMap<String, u64> {
         &self.counts
+    }
+
+    /// First and last message log time, in nanoseconds of simulated time.
+    pub(crate) fn time_range_ns(&self) -> Option<(u64, u64)> {
+        self.index.time_range
     }
 
     /// First and last message log time, in simulated time units.
@@ -325,10 +392,10 @@ impl RunReader {
             if !chunk_may_hold(chunk, &channels, 0, u64::MAX) {
                 continue;
             }
-            let mut messages = match chunk_messages(&self.mmap, chunk, &channels, 0, u64::MAX) {
+            let mut messages = match chunk_messages(&self.src, chunk, &channels, 0, u64::MAX) {
                 Ok(m) => m,
                 Err(e) => {
-                    self.note_damage(chunk, &e);
+                    self.note_damage(chunk, e)?;
                     continue;
                 }
             };
@@ -346,10 +413,10 @@ impl RunReader {
             if !chunk_may_hold(chunk, &channels, 0, before_ns) {
                 continue;
             }
-            let messages = match chunk_messages(&self.mmap, chunk, &channels, 0, before_ns) {
+            let messages = match chunk_messages(&self.src, chunk, &channels, 0, before_ns) {
                 Ok(m) => m,
                 Err(e) => {
-                    self.note_damage(chunk, &e);
+                    self.note_damage(chunk, e)?;
                     continue;
                 }
             };
@@ -362,6 +429,80 @@ impl RunReader {
         }
         Err(Error::Missing(format!("keyframe at step {step}")))
     }
+}
+
+/// The run's metadata and run.toml from the index: each from its own record when that is
+/// intact, else from the CRC-checked copy (`granrot.run.copy`), noting the damage.
+fn parameters(index: &mut FileIndex) -> Result<(RunMetadata, Option<String>)> {
+    let copy = index.metadata_copy.as_ref().map(crate::metadata::read_copy);
+    let at = |index: &FileIndex, name: &str| index.offsets.get(name).copied().unwrap_or(0);
+    if let Some(Err(why)) = &copy {
+        index.damage.push(Damage::record(
+            at(index, topics::RUN_METADATA_COPY),
+            format!("{} metadata record", topics::RUN_METADATA_COPY),
+            format!("{why}; the original records were used"),
+        ));
+    }
+    let copy = copy.and_then(|c| c.ok());
+    let primary = index.metadata.as_ref().map(RunMetadata::from_map);
+    let metadata = match (primary, &copy) {
+        // The copy carries a CRC; the original does not, so a flipped digit that still
+        // parses is caught by comparing with the copy.
+        (Some(Ok(m)), Some(c)) if index.metadata.as_ref() == Some(&c.metadata) => m,
+        (Some(Ok(m)), None) => m,
+        (primary, Some(c)) => {
+            let why = match primary {
+                None => "missing or does not decode".to_string(),
+                Some(Ok(_)) => "differs from its CRC-checked copy".to_string(),
+                Some(Err(e)) => e.to_string(),
+            };
+            index.damage.push(Damage::record(
+                at(index, topics::RUN_METADATA),
+                format!("{} metadata record", topics::RUN_METADATA),
+                format!("{why}; read from its copy in {}", topics::RUN_METADATA_COPY),
+            ));
+            RunMetadata::from_map(&c.metadata)?
+        }
+        (Some(Err(e)), None) => return Err(e),
+        (None, None) => {
+            return Err(Error::Missing(format!(
+                "the {} metadata record",
+                topics::RUN_METADATA
+            )));
+        }
+    };
+    let run_toml = match (&index.run_toml, copy) {
+        (Some(bytes), _) => Some(String::from_utf8_lossy(bytes).into_owned()),
+        (None, Some(c)) => {
+            // Damage of the attachment itself is already listed when it was found; an
+            // attachment missing from an intact file is listed here.
+            if !index
+                .damage
+                .iter()
+                .any(|d| d.what.contains(topics::RUN_TOML))
+            {
+                index.damage.push(Damage::record(
+                    at(index, topics::RUN_TOML),
+                    format!("{} attachment", topics::RUN_TOML),
+                    "missing".into(),
+                ));
+            }
+            if let Some(d) = index
+                .damage
+                .iter_mut()
+                .find(|d| d.what.contains(topics::RUN_TOML))
+            {
+                d.reason = format!(
+                    "{}; read from its copy in {}",
+                    d.reason,
+                    topics::RUN_METADATA_COPY
+                );
+            }
+            Some(c.run_toml)
+        }
+        (None, None) => None,
+    };
+    Ok((metadata, run_toml))
 }
 
 /// Decodes a checkpoint message as returned by [`RunReader::last_checkpoint_raw`].
@@ -403,10 +544,16 @@ impl Iterator for RawMessages<'_> {
             if !chunk_may_hold(chunk, &self.channels, self.t0, self.t1) {
                 continue;
             }
-            match chunk_messages(&self.reader.mmap, chunk, &self.channels, self.t0, self.t1) {
+            match chunk_messages(&self.reader.src, chunk, &self.channels, self.t0, self.t1) {
                 Ok(messages) => self.pending = messages.into(),
-                // A corrupt chunk is skipped (and listed in `damage`); the rest is read.
-                Err(e) => self.reader.note_damage(chunk, &e),
+                // A corrupt chunk is skipped (and listed in `damage`); the rest is read. A
+                // file that cannot be read any more ends the stream with its error.
+                Err(e) => {
+                    if let Err(e) = self.reader.note_damage(chunk, e) {
+                        self.done = true;
+                        return Some(Err(e));
+                    }
+                }
             }
         }
     }

@@ -17,6 +17,9 @@ pub const POINT_CLOUD: &str = "/particles";
 
 /// Name of the MCAP metadata record holding [`crate::RunMetadata`].
 pub const RUN_METADATA: &str = "granrot.run";
+/// Name of the metadata record holding a CRC-checked copy of [`RUN_METADATA`] and of the
+/// [`RUN_TOML`] attachment (see [`crate::metadata::copy_record`]).
+pub const RUN_METADATA_COPY: &str = "granrot.run.copy";
 /// Name of the attachment holding the run configuration as TOML text.
 pub const RUN_TOML: &str = "run.toml";
 /// Media type of the [`RUN_TOML`] attachment.

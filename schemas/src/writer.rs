@@ -124,6 +124,9 @@ pub struct RunWriter {
     keyframe: Option<Keyframe>,
     /// A regular file (synced at the end); a device need not support fsync.
     regular: bool,
+    /// The encoded particles message, written again beside every checkpoint: a resume and
+    /// the tools then survive the loss of the first chunk, which holds the first copy.
+    particles: Option<Vec<u8>>,
 }
 
 fn bad_input(msg: String) -> Error {
@@ -269,6 +272,13 @@ impl RunWriter {
             data: Cow::Borrowed(run_toml.as_bytes()),
         })
         .map_err(with_path)?;
+        // The second place the run's parameters are read from when a byte of the first is
+        // damaged (the reader falls back to it).
+        mcap.write_metadata(&mcap::records::Metadata {
+            name: topics::RUN_METADATA_COPY.into(),
+            metadata: crate::metadata::copy_record(metadata_map, run_toml),
+        })
+        .map_err(with_path)?;
         mcap.flush().map_err(with_path)?;
 
         Ok(Self {
@@ -289,6 +299,7 @@ impl RunWriter {
             periodic_y: periodic_y(metadata),
             keyframe: None,
             regular: true,
+            particles: None,
         })
     }
 
@@ -322,7 +333,8 @@ impl RunWriter {
         Ok(())
     }
 
-    /// Species and diameters of every particle, normally once at the start.
+    /// Species and diameters of every particle, at the start (and again, by the writer, with
+    /// every checkpoint).
     pub fn write_particles(&mut self, time: f64, particles: &pb::Particles) -> Result<()> {
         if particles.species.len() != particles.diameters.len() {
             return Err(bad_input(format!(
@@ -331,11 +343,10 @@ impl RunWriter {
                 particles.diameters.len()
             )));
         }
-        self.write_raw(
-            self.channels.particles,
-            time,
-            &Message::encode_to_vec(particles),
-        )
+        let encoded = Message::encode_to_vec(particles);
+        self.write_raw(self.channels.particles, time, &encoded)?;
+        self.particles = Some(encoded);
+        Ok(())
     }
 
     /// Encodes positions (xyz interleaved, particle-id order) with the frame codec and writes
@@ -420,8 +431,14 @@ impl RunWriter {
     }
 
     /// Full state for restarts; log time is `checkpoint.time`. Flushes the chunk afterwards so a
-    /// written checkpoint survives a kill.
+    /// written checkpoint survives a kill. The particles message (if written) goes with it
+    /// again, in the same chunk, so every checkpoint is resumable on its own.
     pub fn write_checkpoint(&mut self, checkpoint: &pb::Checkpoint) -> Result<()> {
+        if let Some(particles) = self.particles.take() {
+            let written = self.write_raw(self.channels.particles, checkpoint.time, &particles);
+            self.particles = Some(particles);
+            written?;
+        }
         self.write_raw(
             self.channels.checkpoint,
             checkpoint.time,

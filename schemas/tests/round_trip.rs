@@ -45,7 +45,8 @@ fn check_run(reader: &RunReader, frames: &[u64]) {
     assert_eq!(reader.particles().unwrap(), Some(particles()));
 
     let counts = reader.message_counts();
-    assert_eq!(counts[topics::PARTICLES], 1);
+    // Once at the start and again beside each checkpoint.
+    assert_eq!(counts[topics::PARTICLES], 1 + counts[topics::CHECKPOINT]);
     assert_eq!(counts[topics::FRAME], frames.len() as u64);
     assert_eq!(counts[topics::SLICES], 41);
     assert_eq!(counts[topics::DIAGNOSTICS], 41);

@@ -146,3 +146,33 @@ fn corrupted_bytes_never_panic() {
     std::fs::write(&bad_path, b"").unwrap();
     assert!(RunReader::open(&bad_path).is_err());
 }
+
+#[test]
+fn a_file_cut_short_under_an_open_reader_is_an_error_not_a_crash() {
+    // A mapped file truncated under its reader killed it with SIGBUS (a new granrot-sim -o
+    // over a file being exported); the reader now reads with pread and says what happened.
+    let dir = scratch("shrunk");
+    let path = dir.join("run.mcap");
+    write_unfinished(&path, 12, 4).finish().unwrap();
+    let reader = RunReader::open(&path).unwrap();
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open(&path)
+        .unwrap()
+        .set_len(100)
+        .unwrap();
+    let err = reader
+        .frames()
+        .find_map(Result::err)
+        .expect("frames of a file cut to 100 bytes");
+    let text = err.to_string();
+    assert!(
+        text.contains("shrank") && text.contains("run.mcap"),
+        "{text}"
+    );
+    assert!(
+        reader
+            .diagnostics()
+            .any(|d| matches!(d, Err(schemas::Error::Shrunk { .. })))
+    );
+}

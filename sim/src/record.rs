@@ -298,14 +298,19 @@ pub fn resume_point(path: &Path) -> Result<ResumePoint, SimError> {
         .ok_or_else(|| bad("no run.toml attachment; not a granrot-sim file?".into()))?;
     let config =
         RunConfig::merge_toml(&RunConfig::default(), toml).map_err(|e| bad(e.to_string()))?;
+    // The checkpoint first: a run killed before its first one has nothing to resume, which
+    // is what the user needs to hear (not which message is missing).
+    let raw = r
+        .last_checkpoint_raw()
+        .map_err(|e| bad(e.to_string()))?
+        .ok_or_else(|| {
+            bad("holds no checkpoint (the run stopped before its first one was written), so there is nothing to resume; start the run again without --resume".into())
+        })?;
+    // Written again beside every checkpoint, so a lost first chunk does not lose it.
     let p = r
         .particles()
         .map_err(|e| bad(e.to_string()))?
         .ok_or_else(|| bad("no particles message".into()))?;
-    let raw = r
-        .last_checkpoint_raw()
-        .map_err(|e| bad(e.to_string()))?
-        .ok_or_else(|| bad("no checkpoint to resume from".into()))?;
     let ck = schemas::reader::decode_checkpoint(&raw).map_err(|e| bad(e.to_string()))?;
     let link = ResumeLink::new(path, ck.step, &raw.data);
     let n = p.species.len();

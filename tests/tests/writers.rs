@@ -280,3 +280,43 @@ fn a_full_disk_at_the_start_names_the_path_and_the_reason() {
     );
     assert_eq!(e.lines().filter(|l| l.contains("error")).count(), 1, "{e}");
 }
+
+/// A run killed (SIGKILL) before its first checkpoint has nothing to resume, and `--resume`
+/// says so, rather than naming a missing message.
+#[test]
+fn a_run_killed_before_its_first_checkpoint_says_there_is_nothing_to_resume() {
+    let d = scratch("killed-early");
+    let f = d.join("early.mcap");
+    let mut args: Vec<&str> = SMALL_DRUM.to_vec();
+    args.extend([
+        "--turns",
+        "40",
+        "--checkpoint-every",
+        "20",
+        "-o",
+        f.to_str().unwrap(),
+    ]);
+    let mut sim = Command::new(bin(SIM)).args(&args).spawn().unwrap();
+    let t0 = Instant::now();
+    while std::fs::metadata(&f).map(|m| m.len()).unwrap_or(0) == 0 {
+        assert!(t0.elapsed() < Duration::from_secs(30), "never started");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    sim.kill().unwrap();
+    sim.wait().unwrap();
+    let o = run(
+        SIM,
+        &[
+            "--resume",
+            f.to_str().unwrap(),
+            "-o",
+            d.join("next.mcap").to_str().unwrap(),
+        ],
+    );
+    let err = stderr(&o);
+    assert!(!o.status.success());
+    assert!(err.contains("nothing to resume"), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(!d.join("next.mcap").exists());
+}

@@ -8,6 +8,8 @@ use mcap::records::{self, Record, op};
 
 use super::RawMessage;
 use super::index::ChunkRef;
+use super::record;
+use super::source::Source;
 use crate::{Error, Result};
 
 pub(super) fn chunk_may_hold(chunk: &ChunkRef, channels: &BTreeSet<u16>, t0: u64, t1: u64) -> bool {
@@ -20,17 +22,18 @@ pub(super) fn chunk_may_hold(chunk: &ChunkRef, channels: &BTreeSet<u16>, t0: u64
 }
 
 /// Decompresses one chunk and returns its messages on `channels` within `[t0, t1]`.
+///
+/// An I/O error (the file shrank, the disk failed) is returned as such; anything else wrong
+/// with the chunk is its damage (see [`is_damage`]).
 pub(super) fn chunk_messages(
-    file: &[u8],
+    src: &Source,
     chunk: &ChunkRef,
     channels: &BTreeSet<u16>,
     t0: u64,
     t1: u64,
 ) -> Result<Vec<RawMessage>> {
-    let body = file
-        .get(chunk.body.clone())
-        .ok_or_else(|| Error::Missing("chunk past the end of the file".into()))?;
-    let Record::Chunk { header, data } = mcap::parse_record(op::CHUNK, body)? else {
+    let body = src.bytes(chunk.body.clone())?;
+    let Record::Chunk { header, data } = record::parse(op::CHUNK, &body)? else {
         return Err(Error::Mcap(mcap::McapError::BadIndex));
     };
     let mut out = Vec::new();
@@ -47,6 +50,12 @@ pub(super) fn chunk_messages(
         Ok(())
     })?;
     Ok(out)
+}
+
+/// Whether an error reading a chunk is damage of that chunk (skipped, listed, the rest read)
+/// rather than a failure to read the file at all.
+pub(super) fn is_damage(e: &Error) -> bool {
+    !matches!(e, Error::Io { .. } | Error::Shrunk { .. })
 }
 
 /// Largest uncompressed chunk accepted, so a corrupt header cannot demand absurd buffers.
@@ -100,7 +109,7 @@ pub(super) fn for_each_chunk_record(
             .ok()
             .and_then(|len| rest.get(9..9usize.checked_add(len)?))
             .ok_or_else(|| bad("record cut short"))?;
-        f(mcap::parse_record(head[0], body)?)?;
+        f(record::parse(head[0], body)?)?;
         rest = &rest[9 + body.len()..];
     }
     Ok(())
