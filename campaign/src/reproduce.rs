@@ -19,10 +19,13 @@
 
 pub mod dtcheck;
 pub mod long;
+pub mod overview;
 mod report;
 pub mod seeds;
 
-pub use report::{ReportContext, ReportRow, block_body, cost_table, keep_blocks, report, splice};
+pub use report::{
+    ReportContext, ReportRow, block_body, cost_table, keep_blocks, report, splice, splice_top,
+};
 use report::{gammas, hours_minutes, turns_text};
 
 use std::fmt::Write as _;

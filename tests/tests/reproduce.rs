@@ -105,6 +105,9 @@ fn bad_requests_are_refused_in_one_line_and_write_nothing() {
         // Every Table I run has a long run (and so a dt check); O is not in Table I.
         &["--tier", "long", "--dt-check", "O"][..],
         &["--tier", "long", "--runs", "O"][..],
+        &["--turns", "NaN"][..],
+        &["--turns", "1e300", "--plan"][..],
+        &["--seeds", "1-999,1000-1999", "--plan"][..],
     ] {
         let mut args = bad.to_vec();
         args.extend([
@@ -114,7 +117,8 @@ fn bad_requests_are_refused_in_one_line_and_write_nothing() {
             report.to_str().unwrap(),
         ]);
         let o = run("granrot-reproduce", &args);
-        assert!(!o.status.success(), "{bad:?} was accepted");
+        // Refused before any work: exit 2, as for every tool.
+        assert_eq!(o.status.code(), Some(2), "{bad:?}: {}", stderr(&o));
         let err = stderr(&o);
         assert_eq!(err.trim().lines().count(), 1, "{bad:?}: {err}");
         assert!(!report.exists(), "{bad:?} wrote a report");
@@ -221,7 +225,22 @@ fn the_long_section_reads_a_run_in_two_pieces_and_survives_its_files() {
     v.push("--report-only".into());
     go(v.clone());
     let text = std::fs::read_to_string(&report).unwrap();
-    assert!(text.starts_with("# Quick tier\n\nearlier text\n"), "{text}");
+    // The table of all 24 opens the report, after its title; the rest is left as it was.
+    assert!(
+        text.starts_with(
+            "# Quick tier\n\n<!-- granrot-reproduce: all of Table I -->\n## All of Table I\n"
+        ),
+        "{text}"
+    );
+    assert!(text.contains("\nearlier text\n"), "{text}");
+    assert!(
+        text.contains("| A | b 1.3, D 16 | first 0.4 turns (of 4300) | 0.005 | 1 |"),
+        "{text}"
+    );
+    assert!(
+        text.contains("| W | b 1.3, D 16, segregated start | not run here ("),
+        "{text}"
+    );
     assert!(text.contains("## Tier long: A, W"), "{text}");
     assert!(
         text.contains("| A | in progress: 0.4 of 0.6 turns | 4664 | 1 |"),

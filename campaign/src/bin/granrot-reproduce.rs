@@ -4,10 +4,10 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use campaign::reproduce::dtcheck;
 use campaign::reproduce::long::{self, LongContext, LongEntry, Source};
 use campaign::reproduce::seeds::{self, SeedEntry, SeedSummary};
 use campaign::reproduce::{self, Picture, PlannedRun, ReportContext, ReportRow, Tier};
+use campaign::reproduce::{dtcheck, overview};
 use campaign::runner::{self, RunState};
 use clap::{Parser, ValueEnum};
 use tools::chart::Figures;
@@ -121,7 +121,23 @@ enum TierArg {
     Full,
 }
 
-fn run(a: Args) -> Result<()> {
+/// What a request asks for, checked before any work.
+struct Request {
+    tier: Tier,
+    speed: f64,
+    seed_study: Option<Vec<u64>>,
+    data: PathBuf,
+    runs: Vec<PlannedRun>,
+    /// Each dt check: the long run it compares with, and the check's own run.
+    dt_check: Vec<(PlannedRun, PlannedRun)>,
+}
+
+/// Longest run a request may ask for: 25x Table I's longest (Y, 38,000 turns), so that a
+/// typo such as 1e300 is refused rather than planned for ever.
+const MAX_TURNS: f64 = 1e6;
+
+/// Checks the request and plans its runs; every error here is a refusal before any work.
+fn request(a: &Args) -> Result<Request> {
     if a.jobs == 0 {
         bail!("--jobs must be at least 1");
     }
@@ -161,6 +177,11 @@ fn run(a: Args) -> Result<()> {
         }
         None => runs = reproduce::plan(tier, a.turns, a.seed, a.runs.as_deref(), &data)?,
     }
+    if let Some(t) = a.turns
+        && t > MAX_TURNS
+    {
+        bail!("--turns {t:e} is longer than any run this tool plans (at most {MAX_TURNS:e})");
+    }
     if let Some(dt) = a.dt {
         reproduce::set_dt(&mut runs, dt)?;
     }
@@ -192,6 +213,26 @@ fn run(a: Args) -> Result<()> {
         check.spec.name = format!("{}-dt-check", check.preset.id);
         dt_check.push((long_run, check));
     }
+    Ok(Request {
+        tier,
+        speed,
+        seed_study,
+        data,
+        runs,
+        dt_check,
+    })
+}
+
+fn run(a: Args) -> Result<()> {
+    // Anything wrong with the request is refused (exit 2) before a file is touched.
+    let Request {
+        tier,
+        speed,
+        seed_study,
+        data,
+        runs,
+        dt_check,
+    } = request(&a).map_err(|e| cli::refused(format!("{e:#}")))?;
     if a.plan {
         // The checks are runs too: first, as they are run first.
         let all: Vec<PlannedRun> = dt_check
@@ -292,6 +333,9 @@ fn run(a: Args) -> Result<()> {
         let text = reproduce::keep_blocks(&old, &reproduce::report(&ctx, &rows));
         (text, (analysed, rows.len()))
     };
+    // Every report opens with the table of all 24 runs, from the long tier's summaries.
+    let overview = overview::table(&overview::rows(&a.images.join("long"))?, speed);
+    let text = reproduce::splice_top(&text, overview::BLOCK, &overview);
     if let Some(dir) = a.report.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("cannot create the report folder {}", dir.display()))?;

@@ -279,6 +279,18 @@ pub fn block_body<'a>(text: &'a str, name: &str) -> Option<&'a str> {
     )
 }
 
+/// `text` with block `name` set to `body`: in place when the block is there, else right
+/// after the report's title line, so that it opens the report.
+pub fn splice_top(text: &str, name: &str, body: &str) -> String {
+    if block_span(text, name).is_some() || !text.starts_with("# ") {
+        return splice(text, name, body);
+    }
+    let title_end = text.find('\n').map_or(text.len(), |i| i + 1);
+    let (title, rest) = text.split_at(title_end);
+    let block = splice("", name, body);
+    format!("{title}\n{block}\n{}", rest.trim_start_matches('\n'))
+}
+
 /// `new` (a tier's report) with the blocks of the other parts ([`long::BLOCK`],
 /// [`seeds::BLOCK`]) that `old` (the report it replaces) had, so that rewriting the quick
 /// tier keeps the long tier's and the seed study's sections.
@@ -288,6 +300,9 @@ pub fn keep_blocks(old: &str, new: &str) -> String {
         if let Some(body) = block_body(old, name) {
             out = splice(&out, name, body);
         }
+    }
+    if let Some(body) = block_body(old, super::overview::BLOCK) {
+        out = splice_top(&out, super::overview::BLOCK, body);
     }
     out
 }

@@ -45,6 +45,10 @@ pub fn parse_seeds(text: &str) -> Result<Vec<u64>> {
                 out.push(k);
             }
         }
+        // In total too: many ranges of under 1000 each must not add up to millions.
+        if out.len() > 1000 {
+            return Err(bad("more than 1000 seeds"));
+        }
     }
     Ok(out)
 }
