@@ -325,6 +325,22 @@ fn cases() -> Vec<Case> {
         ),
         // 8. Non-finite numbers are refused, and -inf is a value, not a flag.
         c(
+            "outcome budget NaN",
+            "granrot-accuracy",
+            "outcomes --plan --budget NaN -o {dir}/o",
+            2,
+            &["not a finite number"],
+            &[],
+        ),
+        c(
+            "reproduce turns 1e300",
+            "granrot-reproduce",
+            "--plan --turns 1e300",
+            2,
+            &["longer than any run"],
+            &[],
+        ),
+        c(
             "render turn inf",
             "granrot-render",
             "{run} --turn inf -o {dir}/a.png",

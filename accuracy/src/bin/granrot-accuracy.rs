@@ -127,7 +127,7 @@ struct OutcomeArgs {
     #[arg(long, value_delimiter = ',')]
     settings: Option<Vec<String>>,
     /// Start no new run after this many minutes of wall time (the one running finishes)
-    #[arg(long, value_name = "MINUTES")]
+    #[arg(long, value_name = "MINUTES", value_parser = tools::cli::positive_finite)]
     budget: Option<f64>,
     /// Also record each run's MCAP file into this folder (for granrot-bands & co.)
     #[arg(long, value_name = "DIR")]
