@@ -17,6 +17,7 @@
 //! coarsen. The tier quick runs the 128 × 16 drums, which the paper ran for 500-11,100
 //! turns, for [`QUICK_TURNS`] turns each unless told otherwise.
 
+pub mod cluster;
 pub mod dtcheck;
 pub mod long;
 pub mod overview;

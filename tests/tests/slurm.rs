@@ -278,3 +278,103 @@ fn a_task_stopped_as_at_its_time_limit_is_resumed_by_the_next_submit_bit_identic
         }
     }
 }
+
+/// `granrot-reproduce --slurm`: a tiny tier (C and F, 3 turns) goes to Slurm as a job array,
+/// a task stopped as at its time limit is resumed by the next submit, and `--report-only`
+/// writes the report from the files the tasks left (a stopped run as its two pieces).
+#[test]
+fn a_tiny_tier_of_table_one_goes_through_slurm_and_resumes_after_a_time_limit() {
+    if !need_slurm() {
+        return;
+    }
+    let d = scratch("slurm-reproduce");
+    let data = d.join("data");
+    let ds = data.to_str().unwrap();
+    let tier = ["--runs", "C,F", "--turns", "3", "-o", ds];
+    let reproduce = |extra: &[&str]| {
+        let mut args: Vec<&str> = tier.to_vec();
+        args.extend(extra);
+        run("granrot-reproduce", &args)
+    };
+    let status = || text(&reproduce(&["--status"]));
+    let o = reproduce(&["--slurm", "--threads", "1"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let out = text(&o);
+    assert!(
+        out.contains("2 tasks") && out.contains("granrot-reproduce --status"),
+        "{out}"
+    );
+    let job = out
+        .split("submitted job ")
+        .nth(1)
+        .and_then(|r| r.split(':').next())
+        .unwrap_or_else(|| panic!("no job id in: {out}"))
+        .to_string();
+    let started = Instant::now();
+    while !["C", "F"].iter().any(|id| {
+        std::fs::read_to_string(data.join(format!("logs/{id}.log")))
+            .is_ok_and(|l| l.contains("turn "))
+    }) {
+        assert!(
+            started.elapsed() < Duration::from_secs(120),
+            "no task started: {}",
+            status()
+        );
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    let _ = Command::new("scancel")
+        .args(["--signal=TERM", "--full", &job])
+        .output()
+        .expect("scancel");
+    let settled = |want: &dyn Fn(&str) -> bool| {
+        let t0 = Instant::now();
+        loop {
+            let s = status();
+            if want(&s) {
+                return s;
+            }
+            assert!(t0.elapsed() < Duration::from_secs(300), "{s}");
+            std::thread::sleep(Duration::from_millis(500));
+        }
+    };
+    let after = settled(&|s| s.contains("0 queued") && !s.contains("running"));
+    let stopped: Vec<&str> = ["C", "F"]
+        .into_iter()
+        .filter(|id| {
+            after
+                .lines()
+                .any(|l| l.split_whitespace().nth(1) == Some(id) && l.contains("resumable"))
+        })
+        .collect();
+    assert!(!stopped.is_empty(), "no run was left resumable: {after}");
+    // The next submit sends exactly the stopped runs, which continue from their checkpoints.
+    let o = reproduce(&["--slurm", "--threads", "1"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains(&format!("{} task", stopped.len())),
+        "{}",
+        text(&o)
+    );
+    settled(&|s| s.lines().filter(|l| l.contains(" complete ")).count() == 2);
+    for id in &stopped {
+        assert!(data.join(format!("runs/{id}.seg1.mcap")).exists(), "{id}");
+    }
+    let report = d.join("R.md");
+    let rs = report.to_str().unwrap();
+    let images = d.join("img");
+    let o = reproduce(&[
+        "--report-only",
+        "-q",
+        "--report",
+        rs,
+        "--images",
+        images.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let md = std::fs::read_to_string(&report).unwrap();
+    for id in ["C", "F"] {
+        assert!(md.contains(&format!("| {id} | γ_bw")), "{md}");
+    }
+    assert!(md.contains("2 of 2 runs complete"), "{md}");
+}

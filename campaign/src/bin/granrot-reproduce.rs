@@ -4,11 +4,14 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
+use campaign::reproduce::cluster;
 use campaign::reproduce::long::{self, LongContext, LongEntry, Source};
 use campaign::reproduce::seeds::{self, SeedEntry, SeedSummary};
 use campaign::reproduce::{self, Picture, PlannedRun, ReportContext, ReportRow, Tier};
 use campaign::reproduce::{dtcheck, overview};
 use campaign::runner::{self, RunState};
+use campaign::slurm;
+use campaign::sweep::{Plan, SlurmOptions};
 use clap::{Parser, ValueEnum};
 use tools::chart::Figures;
 use tools::cli;
@@ -112,6 +115,31 @@ struct Args {
     /// No progress output.
     #[arg(short, long)]
     quiet: bool,
+    /// Submit the runs that are neither complete nor queued to Slurm as one job array (one
+    /// task per run, each resumed from its checkpoint by the next submit after a time limit),
+    /// instead of running them here; the run files go to <data>/runs/. Then `--status`, and
+    /// the report with `--report-only` once they are done. Not with --seeds or --dt-check.
+    #[arg(long, conflicts_with_all = ["report_only", "plan", "seeds", "dt_check"])]
+    slurm: bool,
+    /// The state of every run submitted from <data> (from its files, squeue and sacct).
+    #[arg(long, conflicts_with_all = ["slurm", "report_only", "plan"])]
+    status: bool,
+    /// Slurm partition of the tasks.
+    #[arg(long, requires = "slurm")]
+    partition: Option<String>,
+    /// Time limit of each task (Slurm's forms, e.g. 02:00:00) [default: three times the
+    /// slowest run's estimate, at least 10 min]; a run cut by it resumes on the next submit.
+    #[arg(long, requires = "slurm")]
+    time: Option<String>,
+    /// Memory of each task (e.g. 2G).
+    #[arg(long, requires = "slurm")]
+    mem: Option<String>,
+    /// The sbatch program to call.
+    #[arg(long, default_value = "sbatch", requires = "slurm")]
+    sbatch: String,
+    /// With --slurm: write the plan and the job script and print what would be submitted.
+    #[arg(long, requires = "slurm")]
+    dry_run: bool,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -163,6 +191,12 @@ fn request(a: &Args) -> Result<Request> {
             _ => "repro",
         })
     });
+    // A tier sent to Slurm keeps its runs in <data>/runs/, beside its plan.
+    let run_dir = if a.slurm || a.status || cluster::is_submitted(&data) {
+        cluster::runs_dir(&data)
+    } else {
+        data.clone()
+    };
     // Seed K's runs in their own folder, named <ID>-s<K> in logs and the plan.
     let mut runs = Vec::new();
     match &seed_study {
@@ -175,7 +209,7 @@ fn request(a: &Args) -> Result<Request> {
                 }
             }
         }
-        None => runs = reproduce::plan(tier, a.turns, a.seed, a.runs.as_deref(), &data)?,
+        None => runs = reproduce::plan(tier, a.turns, a.seed, a.runs.as_deref(), &run_dir)?,
     }
     if let Some(t) = a.turns
         && t > MAX_TURNS
@@ -233,6 +267,33 @@ fn run(a: Args) -> Result<()> {
         runs,
         dt_check,
     } = request(&a).map_err(|e| cli::refused(format!("{e:#}")))?;
+    if a.status {
+        let plan = Plan::read(&data.join("plan.json"))
+            .map_err(|e| anyhow::anyhow!("{e} (nothing was submitted from {})", data.display()))?;
+        cli::print(&slurm::status(&plan).table())?;
+        return Ok(());
+    }
+    if a.slurm {
+        let threads = a.threads.max(1);
+        let options = SlurmOptions {
+            partition: a.partition.clone(),
+            time: a.time.clone(),
+            mem: a.mem.clone(),
+            ..SlurmOptions::default()
+        };
+        let name = format!("reproduce-{}", format!("{:?}", a.tier).to_lowercase());
+        let plan = cluster::plan(&name, &data, &runs, threads, speed, options)?;
+        let me = std::env::current_exe().context("locating granrot-reproduce itself")?;
+        let sweep = me.with_file_name(format!("granrot-sweep{}", std::env::consts::EXE_SUFFIX));
+        let sim = runner::sim_binary()?;
+        let sub = slurm::submit(&plan, &sweep, &sim, &a.sbatch, a.dry_run)?;
+        // The sweep's words, but the follow-up command is this tool's.
+        let follow = format!("granrot-reproduce --status -o {}", data.display());
+        let text = slurm::describe_submission(&plan, &sub, a.dry_run)
+            .replace("granrot-sweep status", &follow);
+        cli::print(&format!("{text}\n"))?;
+        return Ok(());
+    }
     if a.plan {
         // The checks are runs too: first, as they are run first.
         let all: Vec<PlannedRun> = dt_check
