@@ -44,6 +44,15 @@ fn slurm_unavailable() -> Option<String> {
     None
 }
 
+/// The job id in a submit's "submitted job <id>: ..." line.
+fn job_id(out: &str) -> String {
+    out.split("submitted job ")
+        .nth(1)
+        .and_then(|r| r.split(':').next())
+        .unwrap_or_else(|| panic!("no job id in: {out}"))
+        .to_string()
+}
+
 fn required() -> Option<&'static str> {
     ["CI", "GRANROT_REQUIRE_SLURM"]
         .into_iter()
@@ -215,12 +224,7 @@ fn a_task_stopped_as_at_its_time_limit_is_resumed_by_the_next_submit_bit_identic
     let o = sweep(&["submit", sp, "--out", so]);
     assert!(o.status.success(), "{}", text(&o));
     let out = text(&o);
-    let job = out
-        .split("submitted job ")
-        .nth(1)
-        .and_then(|r| r.split(':').next())
-        .unwrap_or_else(|| panic!("no job id in: {out}"))
-        .to_string();
+    let job = job_id(&out);
     // Wait until a run has simulated a while (its log reports progress), then stop the job.
     let started = Instant::now();
     while !(0..4).any(|i| {
@@ -304,12 +308,7 @@ fn a_tiny_tier_of_table_one_goes_through_slurm_and_resumes_after_a_time_limit() 
         out.contains("2 tasks") && out.contains("granrot-reproduce --status"),
         "{out}"
     );
-    let job = out
-        .split("submitted job ")
-        .nth(1)
-        .and_then(|r| r.split(':').next())
-        .unwrap_or_else(|| panic!("no job id in: {out}"))
-        .to_string();
+    let job = job_id(&out);
     let started = Instant::now();
     while !["C", "F"].iter().any(|id| {
         std::fs::read_to_string(data.join(format!("logs/{id}.log")))
