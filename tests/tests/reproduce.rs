@@ -234,7 +234,9 @@ fn the_long_section_reads_a_run_in_two_pieces_and_survives_its_files() {
     );
     assert!(text.contains("\nearlier text\n"), "{text}");
     assert!(
-        text.contains("| A | b 1.3, D 16 | first 0.4 turns (of 4300) | 0.005 | 1 |"),
+        text.contains(
+            "| A | b 1.3, D 16 | first 0.4 turns (of 4300) | 0.005 (A not judged yet) | 1 |"
+        ),
         "{text}"
     );
     assert!(

@@ -395,7 +395,9 @@ fn run(a: Args) -> Result<()> {
         (text, (analysed, rows.len()))
     };
     // Every report opens with the table of all 24 runs, from the long tier's summaries.
-    let overview = overview::table(&overview::rows(&a.images.join("long"))?, speed);
+    // Beside the report, as docs/accuracy-outcomes is beside docs/REPRODUCTION.md.
+    let ensembles = report_dir.join("accuracy-outcomes");
+    let overview = overview::table(&overview::rows(&a.images.join("long"))?, speed, &ensembles);
     let text = reproduce::splice_top(&text, overview::BLOCK, &overview);
     if let Some(dir) = a.report.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)

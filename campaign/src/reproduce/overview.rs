@@ -60,8 +60,80 @@ pub fn kind(p: &Preset) -> String {
     parts.join(", ")
 }
 
-/// The markdown of the table (without the block markers); `speed` prices the runs not run.
-pub fn table(rows: &[Row], speed: f64) -> String {
+/// The outcome ensembles (docs/ACCURACY.md, "The step per kind of scene") whose verdicts
+/// bear on run `p`'s dt: one per way its scene differs from A's; A's own when none does.
+pub fn ensembles(p: &Preset) -> Vec<&'static str> {
+    let c = &p.config;
+    let mut out = Vec::new();
+    if (c.big - 1.0).abs() < 1e-9 {
+        out.push("L");
+    }
+    if c.ends == Ends::Capped {
+        out.push("R");
+    }
+    if c.init == InitialState::Segregated {
+        out.push("V");
+    }
+    if (c.density - 0.4).abs() < 1e-9 {
+        out.push("P");
+    }
+    if (c.density - 0.5).abs() < 1e-9 {
+        out.push("Q");
+    }
+    if (c.diameter - 16.0).abs() > 1e-9 {
+        out.push("J");
+    }
+    if (c.omega - 0.1).abs() < 1e-9 {
+        out.push("U");
+    }
+    if out.is_empty() {
+        out.push("A");
+    }
+    out
+}
+
+/// The cheapest acceptable dt an ensemble's `table.md` states, if the ensemble is complete.
+fn accepted_dt(dir: &Path, ensemble: &str) -> Option<f64> {
+    let file = if ensemble == "A" {
+        dir.join("table.md")
+    } else {
+        dir.join("kinds").join(ensemble).join("table.md")
+    };
+    let text = std::fs::read_to_string(file).ok()?;
+    // "Outcome ensembles: ..., 20 of 20 planned runs recorded."
+    let head = text.lines().next()?.split_once(" planned runs recorded")?.0;
+    let (recorded, planned) = head.rsplit_once(", ")?.1.split_once(" of ")?;
+    if recorded != planned {
+        return None;
+    }
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("**Cheapest acceptable setting**: dt "))?;
+    line.split_whitespace().nth(4)?.parse().ok()
+}
+
+/// "0.01 (R accepts ≤ 0.01)": the dt a run used beside what the ensembles of its kind accept
+/// (the strictest of them), or that one of them has not been judged yet.
+fn dt_text(p: &Preset, dt: f64, ensemble_dir: &Path) -> String {
+    let mut strictest: Option<(&str, f64)> = None;
+    for e in ensembles(p) {
+        let Some(limit) = accepted_dt(ensemble_dir, e) else {
+            return format!("{dt} ({e} not judged yet)");
+        };
+        if strictest.is_none_or(|(_, l)| limit < l) {
+            strictest = Some((e, limit));
+        }
+    }
+    match strictest {
+        Some((e, limit)) if dt <= limit + 1e-12 => format!("{dt} ({e} accepts ≤ {limit})"),
+        Some((e, limit)) => format!("{dt} (beyond the {limit} that {e} accepts)"),
+        None => dt.to_string(),
+    }
+}
+
+/// The markdown of the table (without the block markers); `speed` prices the runs not run,
+/// and `ensemble_dir` (docs/accuracy-outcomes) holds the ensembles that judge each dt.
+pub fn table(rows: &[Row], speed: f64, ensemble_dir: &Path) -> String {
     let mut s = String::from("## All of Table I\n\n");
     let complete = rows
         .iter()
@@ -72,8 +144,10 @@ pub fn table(rows: &[Row], speed: f64) -> String {
         "{complete} of {} runs complete at the paper's length. Written by `granrot-reproduce` \
          from the long tier's summaries (below, and in docs/repro/long/); a run shown for its \
          first turns was run with `--tier long --runs <ID> --turns N`. Not-run runs are priced \
-         at the paper's dt 0.005 and {speed:.2e} particle-steps/s per core; docs/ACCURACY.md \
-         gives the larger dt each kind of scene allows.\n",
+         at the paper's dt 0.005 and {speed:.2e} particle-steps/s per core. Beside each dt, the \
+         largest step the outcome ensembles of its kind of scene accept (docs/ACCURACY.md, \
+         \"The step per kind of scene\"; the strictest where a scene differs from A's in more \
+         than one way).\n",
         rows.len()
     );
     s += "| run | scene | state | dt | seed | bands: paper | bands: granrot (initial -> final) | merges | verdict |\n\
@@ -109,7 +183,7 @@ pub fn table(rows: &[Row], speed: f64) -> String {
                     "| {} | {} | {state} | {} | {} | {} | {} | {merges} | {verdict} |",
                     p.id,
                     kind(p),
-                    l.dt,
+                    dt_text(p, l.dt, ensemble_dir),
                     l.seed,
                     p.paper_bands,
                     if paper_counts(&l.bands).is_some() || l.final_count > 0 {
@@ -144,7 +218,8 @@ mod tests {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/repro/long");
         let rows = rows(&dir).unwrap();
         assert_eq!(rows.len(), 24);
-        let text = table(&rows, 5.3e6);
+        let ens = dir.join("../../accuracy-outcomes");
+        let text = table(&rows, 5.3e6, &ens);
         let lines: Vec<&str> = text.lines().filter(|l| l.starts_with("| ")).collect();
         // Header and 24 runs.
         assert_eq!(lines.len(), 25, "{text}");
@@ -153,9 +228,11 @@ mod tests {
             c.contains("complete, 500 turns") && c.contains("| 10 -> 8 |"),
             "{c}"
         );
+        // C is A's kind, whose ensemble accepts up to 0.0125.
+        assert!(c.contains("| 0.01 (A accepts ≤ 0.0125) |"), "{c}");
         // A run with no summary is priced, never left blank.
         let empty = super::rows(Path::new("/nonexistent")).unwrap();
-        let t = table(&empty, 5.3e6);
+        let t = table(&empty, 5.3e6, Path::new("/nonexistent"));
         assert_eq!(t.matches("not run here").count(), 24, "{t}");
         assert!(t.starts_with("## All of Table I\n\n0 of 24 runs complete"));
     }
@@ -171,5 +248,9 @@ mod tests {
             "{}",
             k("K")
         );
+        let e = |id: &str| ensembles(&presets::find(id).unwrap());
+        assert_eq!(e("A"), ["A"]);
+        assert_eq!(e("X"), ["R", "V"]);
+        assert_eq!(e("K"), ["J", "U"]);
     }
 }
