@@ -116,7 +116,8 @@ struct Args {
     #[arg(short, long)]
     quiet: bool,
     /// Submit the runs that are neither complete nor queued to Slurm as one job array (one
-    /// task per run, each resumed from its checkpoint by the next submit after a time limit),
+    /// task per run with --threads threads (at least 1), each resumed from its checkpoint by
+    /// the next submit after a time limit),
     /// instead of running them here; the run files go to <data>/runs/. Then `--status`, and
     /// the report with `--report-only` once they are done. Not with --seeds or --dt-check.
     #[arg(long, conflicts_with_all = ["report_only", "plan", "seeds", "dt_check"])]
@@ -274,15 +275,15 @@ fn run(a: Args) -> Result<()> {
         return Ok(());
     }
     if a.slurm {
-        let threads = a.threads.max(1);
         let options = SlurmOptions {
             partition: a.partition.clone(),
             time: a.time.clone(),
             mem: a.mem.clone(),
             ..SlurmOptions::default()
         };
-        let name = format!("reproduce-{}", format!("{:?}", a.tier).to_lowercase());
-        let plan = cluster::plan(&name, &data, &runs, threads, speed, options)?;
+        let name = format!("reproduce-{:?}", a.tier).to_lowercase();
+        // --threads per task; 0 (the local default: the machine's cores) means 1 on a node.
+        let plan = cluster::plan(&name, &data, &runs, a.threads, speed, options)?;
         let me = std::env::current_exe().context("locating granrot-reproduce itself")?;
         let sweep = me.with_file_name(format!("granrot-sweep{}", std::env::consts::EXE_SUFFIX));
         let sim = runner::sim_binary()?;

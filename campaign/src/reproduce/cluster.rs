@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use super::PlannedRun;
-use crate::error::{CampaignError, Result, io};
+use crate::error::{Result, io};
 use crate::sweep::{Plan, Point, SlurmOptions};
 
 /// Where a data folder that holds a submitted plan keeps its run files.
@@ -21,7 +21,8 @@ pub fn is_submitted(data: &Path) -> bool {
     data.join("plan.json").is_file()
 }
 
-/// The sweep plan of `runs` (planned into [`runs_dir`]`(data)`), named `name`.
+/// The sweep plan of `runs` (planned into [`runs_dir`]`(data)`), named `name`; `threads`
+/// per task, at least 1.
 pub fn plan(
     name: &str,
     data: &Path,
@@ -52,7 +53,9 @@ pub fn plan(
             }
         })
         .collect::<Vec<_>>();
-    let plan = Plan {
+    // The runs were planned into runs_dir(data), which is where the plan puts each point's
+    // file (<dir>/runs/<name>.mcap): the report reads them there.
+    Ok(Plan {
         name: name.to_string(),
         dir,
         axes: Vec::new(),
@@ -60,18 +63,5 @@ pub fn plan(
         speed,
         slurm,
         points,
-    };
-    // The report reads each run where the plan puts it.
-    for (r, p) in runs.iter().zip(&plan.points) {
-        let want = plan.output_path(p);
-        if r.spec.output.file_name() != want.file_name() {
-            return Err(CampaignError::Invalid(format!(
-                "run {} is planned into {}, the cluster's plan into {}",
-                r.spec.name,
-                r.spec.output.display(),
-                want.display()
-            )));
-        }
-    }
-    Ok(plan)
+    })
 }
