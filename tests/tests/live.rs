@@ -200,11 +200,15 @@ fn a_viewer_from_the_start_gets_every_message_the_file_has() {
     let mut served = LIVE_TOPICS.to_vec();
     served.sort();
     assert_eq!(v["advertised"], serde_json::json!(served));
-    // Everything the file has but the checkpoints, message for message.
+    // Everything the file has but the checkpoints, message for message; the file repeats
+    // the particles message beside each checkpoint (for recovery), a viewer needs it once.
     let counts = r.message_counts();
+    assert!(counts[topics::PARTICLES] > 1, "{counts:?}");
     for (topic, &c) in counts {
-        if topic != topics::CHECKPOINT {
-            assert_eq!(count(&v, topic), c, "{topic}: {v:#}");
+        match topic.as_str() {
+            topics::CHECKPOINT => {}
+            topics::PARTICLES => assert_eq!(count(&v, topic), 1, "{topic}: {v:#}"),
+            _ => assert_eq!(count(&v, topic), c, "{topic}: {v:#}"),
         }
     }
     // Clouds on their own schedule, every 0.1 turn from turn 0 and the final state: the
@@ -259,8 +263,17 @@ fn a_late_viewer_gets_the_run_particles_and_drum_at_once() {
     let f = out(&d, "run.mcap");
     let port = free_port();
     let addr = format!("127.0.0.1:{port}");
-    // Long enough that the viewer arrives mid-run; /scene is written at the start only.
-    let mut args = drum(&["--turns", "8", "--live", &addr, "-o"]);
+    // Long enough that the viewer arrives mid-run even when Node starts slowly (a cold
+    // start on a loaded machine took over 2 s); /scene is written at the start only.
+    let mut args = drum(&[
+        "--turns",
+        "24",
+        "--scene-every",
+        "100",
+        "--live",
+        &addr,
+        "-o",
+    ]);
     args.push(f.display().to_string());
     let sim = spawn_sim(&args);
     std::thread::sleep(Duration::from_millis(1500));
