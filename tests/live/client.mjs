@@ -6,7 +6,7 @@
 // bench/live/bench.sh run it.
 //
 //   node client.mjs --url ws://127.0.0.1:8765 [--topics a,b] [--leave-after N]
-//                   [--slow MS] [--stall S] [--timeout S]
+//                   [--slow MS] [--stall S] [--timeout S] [--connect-when FILE]
 //
 // --leave-after N  drop the connection (no close handshake) after N /particles clouds
 // --slow MS        block this many milliseconds in the handler of every message (a viewer
@@ -14,12 +14,15 @@
 // --stall S        read nothing for S seconds once subscribed (a viewer that stops reading:
 //                  the server must cut its backlog, not wait), then read on
 // --timeout S      give up (exit 2) when the run has not ended after S seconds
+// --connect-when FILE  connect only once FILE exists (a late viewer whose arrival the test
+//                  times, not Node's start-up)
 // Exit status: 0 all checks passed, 1 a check failed, 2 no connection or timed out.
 
 import wsProtocol from "@foxglove/ws-protocol";
 import protobuf from "protobufjs";
 import descriptor from "protobufjs/ext/descriptor/index.js";
 import WebSocket from "ws";
+import { existsSync } from "node:fs";
 
 const { FoxgloveClient } = wsProtocol;
 
@@ -34,6 +37,7 @@ const leaveAfter = Number(opt("leave-after", "0"));
 const slowMs = Number(opt("slow", "0"));
 const stallS = Number(opt("stall", "0"));
 const timeoutS = Number(opt("timeout", "60"));
+const connectWhen = opt("connect-when");
 if (!url) {
   console.error("client.mjs: --url ws://HOST:PORT is required");
   process.exit(2);
@@ -243,4 +247,11 @@ function connect() {
 }
 
 setTimeout(() => finish(2, "timeout"), timeoutS * 1000).unref();
-connect();
+function whenReady() {
+  if (connectWhen && !existsSync(connectWhen)) {
+    setTimeout(whenReady, 20);
+  } else {
+    connect();
+  }
+}
+whenReady();

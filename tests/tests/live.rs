@@ -275,9 +275,13 @@ fn a_late_viewer_gets_the_run_particles_and_drum_at_once() {
         "-o",
     ]);
     args.push(f.display().to_string());
+    // Node starts first and connects when told: its start-up (seconds on a loaded machine)
+    // does not decide whether it arrives before the run has ended.
+    let go = out(&d, "go");
+    let client = spawn_client(port, &["--connect-when", &go.display().to_string()]);
     let sim = spawn_sim(&args);
     std::thread::sleep(Duration::from_millis(1500));
-    let client = spawn_client(port, &[]);
+    std::fs::write(&go, b"").unwrap();
     let sim = finish(sim, Duration::from_secs(120), "granrot-sim --live");
     assert!(sim.status.success(), "{}", err(&sim));
     let v = summary(&finish(client, Duration::from_secs(30), "the client"));
