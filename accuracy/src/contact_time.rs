@@ -1,12 +1,12 @@
 //! The contact time t_c of the WCA repulsion (Eq. (1)) with normal damping (Eq. (2)): a
 //! head-on collision of two grains of diameter `d` (mass d³ each, reduced mass d³/2),
-//! integrated with a step far below any the engine uses, through [`sim::contact::contact`].
+//! integrated with a step far below any the engine uses, through [`model::contact::contact`].
 //!
 //! The WCA force is soft, so t_c falls with the impact speed (the grains get closer, where
 //! the force is stiffer); the timestep is judged against t_c at the fastest typical impacts.
 
-use sim::contact::{self, CUTOFF_FACTOR, Coefficients};
-use sim::vec::Vec3;
+use model::Vec3;
+use model::contact::{self, CUTOFF_FACTOR, Coefficients};
 
 /// One collision: time in range, restitution, closest approach in units of `d`.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]

@@ -4,7 +4,10 @@ use thiserror::Error;
 
 #[derive(Debug, Error)]
 pub enum AccuracyError {
-    /// The engine refused a setting or failed outside the runs meant to probe failure.
+    /// The model refused a setting or failed outside the runs meant to probe failure.
+    #[error(transparent)]
+    Model(#[from] model::ModelError),
+    /// Recording a run failed.
     #[error(transparent)]
     Sim(#[from] sim::SimError),
     #[error(transparent)]

@@ -10,19 +10,19 @@
 //! - the largest relative overlap over every step (what the stability guard checks) and the
 //!   mean overlap of contacts over the samples;
 //! - the growth per turn of the variance across axial slices (width 1) of the small-particle
-//!   fraction ([`sim::slices`]), the first sign of axial segregation;
+//!   fraction ([`model::slices`]), the first sign of axial segregation;
 //! - the power balance of [`crate::power`] and the measured `dE/dt`.
 
 use crate::error::Result;
 use crate::fit;
 use crate::power::{self, Snapshot};
+use model::Engine;
+use model::ModelError;
+use model::Real;
+use model::RunConfig;
+use model::Settled;
+use model::slices;
 use serde::{Deserialize, Serialize};
-use sim::SimError;
-use sim::bench::Settled;
-use sim::engine::Engine;
-use sim::params::RunConfig;
-use sim::real::Real;
-use sim::slices;
 use tools::profile::{ProfileParams, SurfaceAccumulator};
 use tools::scene::{Container, FrameView, Species};
 
@@ -191,13 +191,13 @@ pub fn tool_species(species: &[u8]) -> Vec<Species> {
 }
 
 /// Run `cfg` (its δt, skin and arithmetic `R`) from the settled state and measure.
-/// A run the stability guard stops returns the guard's [`SimError::Unstable`].
+/// A run the stability guard stops returns the guard's [`ModelError::Unstable`].
 pub fn measure<R: Real>(
     s: &Settled,
     cfg: &RunConfig,
     sampling: Sampling,
     progress: &mut dyn FnMut(u64),
-) -> std::result::Result<Result<Measured>, SimError> {
+) -> std::result::Result<Result<Measured>, ModelError> {
     let mut ck = s.checkpoint.clone();
     ck.arithmetic = R::NAME;
     // Count steps (and so time, `step × δt`, in the guard's messages) from the settled state:

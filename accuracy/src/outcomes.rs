@@ -3,7 +3,7 @@
 //! The 5-turn study of [`crate::study`] measures bed observables; this one asks what a user
 //! of the model asks: *does a cheaper setting give the same segregation?* Each run starts
 //! from the model's own initial state (the FCC lattice at ρ with random velocities, Sec. II
-//! of Rapaport 2002, `sim::init`) with its own seed, turns for a fixed number of turns, and
+//! of Rapaport 2002, `model::initial_state`) with its own seed, turns for a fixed number of turns, and
 //! its slice concentrations (DESIGN §4: small volume over particle volume per axial slice,
 //! the same numbers a recorded file's `/granrot/slices` holds) go through the project's band
 //! tracker ([`tools::tracking::BandTracker`] with `granrot-bands`' default parameters, as
@@ -69,14 +69,15 @@ pub use verdict::{
 
 use crate::error::{AccuracyError, Result};
 use crate::study::{Progress, process_cpu_seconds};
+use model::ModelError;
+use model::Real;
+use model::slices::SliceVolumes;
+use model::{Arithmetic, RunConfig};
+use model::{Checkpoint, Diagnostics, Engine};
 use serde::{Deserialize, Serialize};
 use sim::SimError;
-use sim::engine::{Checkpoint, Diagnostics, Engine};
-use sim::params::{Arithmetic, RunConfig};
-use sim::real::Real;
 use sim::record::Recorder;
 use sim::run::Observer;
-use sim::slices::SliceVolumes;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
@@ -109,22 +110,22 @@ impl Scene {
     pub fn parse(s: &str) -> Result<Scene> {
         let t = s.trim().to_ascii_uppercase();
         match t.as_bytes() {
-            [c] if sim::presets::find(&t).is_some() => Ok(Scene(*c)),
+            [c] if model::presets::find(&t).is_some() => Ok(Scene(*c)),
             _ => Err(AccuracyError::Invalid(format!(
                 "unknown scene {t:?}: a run of Table I (A-Y; A segregates, F is the control)"
             ))),
         }
     }
 
-    fn preset(self) -> sim::presets::Preset {
-        sim::presets::find(self.id()).expect("a Scene is always a Table I id")
+    fn preset(self) -> model::presets::Preset {
+        model::presets::find(self.id()).expect("a Scene is always a Table I id")
     }
 
     /// Whether the scene is a control that must stay unsegregated: a mixed start whose
     /// Table I outcome is "-" (F, G, H).
     pub fn is_control(self) -> bool {
         let p = self.preset();
-        p.paper_bands.trim() == "-" && p.config.init == sim::params::InitialState::Mixed
+        p.paper_bands.trim() == "-" && p.config.init == model::InitialState::Mixed
     }
 
     /// What the scene is, for tables: `preset R (capped, D = 16, ρ = 0.3, b = 1.3, Ω = 0.5,
@@ -135,16 +136,16 @@ impl Scene {
             "preset {}: {}, D = {}, ρ = {}, b = {}, Ω = {}, {} start; γ_s^bb/ss/bw/sw = {}/{}/{}/{}",
             self.id(),
             match c.ends {
-                sim::params::Ends::Periodic => "periodic",
-                sim::params::Ends::Capped => "capped",
+                model::Ends::Periodic => "periodic",
+                model::Ends::Capped => "capped",
             },
             c.diameter,
             c.density,
             c.big,
             c.omega,
             match c.init {
-                sim::params::InitialState::Mixed => "mixed",
-                sim::params::InitialState::Segregated => "segregated",
+                model::InitialState::Mixed => "mixed",
+                model::InitialState::Segregated => "segregated",
             },
             c.gamma_bb,
             c.gamma_ss,
@@ -164,7 +165,7 @@ impl Scene {
             seed,
             threads: 1,
             name: format!("{}, L = {length}, seed {seed}", self.id()),
-            record: sim::params::Recording {
+            record: model::Schedule {
                 frame_every: turns.max(0.1),
                 scene_every: 0.0,
                 ..p.record.clone()

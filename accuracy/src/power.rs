@@ -1,7 +1,7 @@
 //! The energy balance of the model in steady rotation: the power the turning wall puts into
 //! the grains and the power the contacts dissipate, evaluated with the one force law
-//! [`sim::contact::contact`] on the contacts of the reference loop
-//! ([`sim::reference::Model::for_each_contact`]) of a snapshot (positions, full-step
+//! [`model::contact::contact`] on the contacts of the reference loop
+//! ([`model::reference::Model::for_each_contact`]) of a snapshot (positions, full-step
 //! velocities and spins).
 //!
 //! With `E = K_t + K_r + U` (U: gravity plus the WCA potential of Eq. (1)), every contact's
@@ -13,11 +13,11 @@
 //! continuous time; the time average of `dE/dt` is 0 in steady rotation, and what is left
 //! of `P_wall + P_diss` measures the integrator's error and the sampling noise.
 
-use sim::init::BIG;
-use sim::neighbor::{Bounds, NeighborList};
-use sim::params::RunConfig;
-use sim::reference::{Grains, Model, Partner};
-use sim::vec::Vec3;
+use model::BIG;
+use model::RunConfig;
+use model::Vec3;
+use model::reference::{Grains, Model, Partner};
+use model::{Bounds, NeighborList};
 
 /// Power input by the wall and power of the dissipative forces (negative), in energy per
 /// time unit, at one instant.
@@ -81,7 +81,7 @@ pub fn power(cfg: &RunConfig, s: &Snapshot) -> Power {
     Model::<f64>::new(cfg).for_each_contact(s, &nbl, |c| {
         let cf = c.force();
         // With no relative motion only the repulsion f_v remains.
-        let fv = sim::contact::contact(c.r, c.r2, c.d, Vec3::zero(), Vec3::zero(), c.coef).force;
+        let fv = model::contact::contact(c.r, c.r2, c.d, Vec3::zero(), Vec3::zero(), c.coef).force;
         let (vi, wi, di) = (s.velocity(c.i), s.spin(c.i), s.diameters[c.i]);
         match c.partner {
             Partner::Particle(j) => {
@@ -104,7 +104,7 @@ pub fn power(cfg: &RunConfig, s: &Snapshot) -> Power {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use sim::engine::Engine;
+    use model::Engine;
 
     fn snapshot_power(e: &Engine<f64>) -> Power {
         let (x, v, w) = (

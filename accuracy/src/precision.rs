@@ -1,7 +1,7 @@
 //! The frame `precision` knob: frames are stored quantised ([`schemas::codec`]), so what the
 //! analyses compute from them differs from what the exact positions give. For each
 //! precision, the study encodes and decodes exact frames with the recorder's codec and
-//! compares the axial slice concentrations ([`sim::slices`], width 1), the band counts
+//! compares the axial slice concentrations ([`model::slices`], width 1), the band counts
 //! ([`tools::bands`], default parameters) and the surface slope ([`tools::profile`])
 //! computed from the decoded positions with those from the exact ones. The cost is the
 //! size of a keyframe in bytes per particle (the writer stores deltas between keyframes,
@@ -9,9 +9,9 @@
 
 use crate::error::Result;
 use crate::observe::tool_species;
+use model::RunConfig;
+use model::slices;
 use serde::{Deserialize, Serialize};
-use sim::params::RunConfig;
-use sim::slices;
 use std::time::Instant;
 use tools::bands::{BandParams, detect_bands};
 use tools::profile::{ProfileParams, SurfaceAccumulator};
@@ -183,7 +183,7 @@ mod tests {
             length: 12.0,
             ..RunConfig::default()
         };
-        let s = sim::init::initial_state(&mixed);
+        let s = model::initial_state(&mixed);
         // Off the lattice (whose sites can fall on the quantisation grid).
         let jittered: Vec<[f64; 3]> = s
             .positions
@@ -211,12 +211,12 @@ mod tests {
         // A segregated start has bands, and 1e-4 keeps their count.
         // (A wider drum: in D = 10 the filling rule places no big grain in a segregated start.)
         let seg = RunConfig {
-            init: sim::params::InitialState::Segregated,
+            init: model::InitialState::Segregated,
             diameter: 16.0,
             length: 24.0,
             ..mixed
         };
-        let s = sim::init::initial_state(&seg);
+        let s = model::initial_state(&seg);
         let frames = vec![s.positions.clone()];
         assert!(band_count(&seg, &s.species, &s.diameters, &frames[0]).unwrap() >= 2);
         let rows = study(&seg, &s.species, &s.diameters, &frames, &[1e-4]).unwrap();

@@ -24,12 +24,12 @@ use crate::error::{AccuracyError, Result};
 use crate::fit::{self, PowerLaw};
 use crate::observe::{self, Measured, Observables, Sampling};
 use crate::precision::{self, PrecisionRow};
+use model::Engine;
+use model::ModelError;
+use model::Settled;
+use model::audit;
+use model::{Arithmetic, InitialState, RunConfig};
 use serde::{Deserialize, Serialize};
-use sim::SimError;
-use sim::audit;
-use sim::bench::Settled;
-use sim::engine::Engine;
-use sim::params::{Arithmetic, InitialState, RunConfig};
 use std::time::Instant;
 
 /// Which knob a setting turns.
@@ -153,7 +153,7 @@ impl StudyOptions {
     /// Preset A (D = 16, ρ = 0.3, b = 1.3, Ω = 0.5, periodic, mixed, its γ_s) with the
     /// axis shortened to `length`, one thread.
     pub fn scene(length: f64) -> RunConfig {
-        let a = sim::presets::find("A")
+        let a = model::presets::find("A")
             .expect("preset A is in Table I")
             .config;
         RunConfig {

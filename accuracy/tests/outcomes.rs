@@ -4,7 +4,7 @@
 use accuracy::outcomes::{
     self, Decision, OutcomeOptions, Outcomes, RunId, RunRecord, Scene, Setting, decide, ensembles,
 };
-use sim::params::Arithmetic;
+use model::Arithmetic;
 use std::path::PathBuf;
 
 fn scratch(name: &str) -> PathBuf {

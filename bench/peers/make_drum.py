@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Initial state of a granrot preset (A, J, T, ...) as LAMMPS/LIGGGHTS data files.
 
-Sites follow granrot's FCC filling rule (sim/src/init.rs): unit cell a = (4/rho)^(1/3),
+Sites follow granrot's FCC filling rule (model/src/init.rs): unit cell a = (4/rho)^(1/3),
 n_y = largest whole number strictly below L/a, n_x = n_z = floor(D/a), the lattice
 stretched to fill the D x D x L box centred on the axis, sites kept if closer than
 D/2 - 1 to the axis. A capped drum (--capped, end walls at y = +-L/2) is a "closed"

@@ -19,8 +19,8 @@
 use crate::error::{CampaignError, Result};
 use crate::runner::{self, RunState};
 use crate::sweep::{Plan, Point, describe, value_text, write_atomic};
+use model::RunConfig;
 use serde::Serialize;
-use sim::RunConfig;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use tools::chart::plotters::prelude::*;
@@ -73,9 +73,9 @@ fn physics_key(c: &RunConfig) -> RunConfig {
 }
 
 /// The Table I run with the physics of `cfg`, if any.
-pub fn table1_match(cfg: &RunConfig) -> Option<sim::presets::Preset> {
+pub fn table1_match(cfg: &RunConfig) -> Option<model::presets::Preset> {
     let key = physics_key(cfg);
-    sim::presets::all()
+    model::presets::all()
         .into_iter()
         .find(|p| physics_key(&p.config) == key)
 }
@@ -514,7 +514,7 @@ mod tests {
 
     #[test]
     fn table_one_runs_match_themselves_on_any_length_seed_and_turns() {
-        let a = sim::presets::find("A").unwrap().config;
+        let a = model::presets::find("A").unwrap().config;
         let short = RunConfig {
             length: 32.0,
             turns: 50.0,

@@ -32,8 +32,8 @@ use report::{gammas, hours_minutes, turns_text};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use model::presets::{self, Preset};
 use serde::Serialize;
-use sim::presets::{self, Preset};
 use tools::chart::Figures;
 use tools::recording::Recording;
 use tools::scene::AxialGrid;
@@ -159,7 +159,7 @@ pub fn plan(
             });
             let mut cfg = preset.config.clone();
             cfg.seed = seed;
-            let particles = sim::init::particle_count(&cfg) as u64;
+            let particles = model::particle_count(&cfg) as u64;
             let spec = RunSpec {
                 name: preset.id.clone(),
                 output: dir.join(format!("{}.mcap", preset.id)),
@@ -424,7 +424,7 @@ pub fn analysis_of(
         first_turn: report.first_turn,
         last_turn: report.last_turn,
         seed,
-        dt: sim::params::RunConfig::default().dt,
+        dt: model::RunConfig::default().dt,
         wall_seconds,
         segregated: summary.final_count > 0,
         summary,
@@ -458,7 +458,7 @@ pub enum Verdict {
 }
 
 fn segregated_start(p: &Preset) -> bool {
-    p.config.init == sim::params::InitialState::Segregated
+    p.config.init == model::InitialState::Segregated
 }
 
 impl Verdict {

@@ -2,10 +2,10 @@
 //! ranges, seeds per point, turns and recording settings, expanded into one resolved
 //! `granrot-sim` config per run with its estimated cost.
 //!
-//! The varied keys are `granrot-sim` config keys (`sim::params::RunConfig`: the friction
+//! The varied keys are `granrot-sim` config keys (`model::RunConfig`: the friction
 //! coefficients γ_s of Eq. (3), b, ρ, Ω, L, D, ...); each run's config is checked by
 //! `RunConfig::validate` before anything is written, so a sweep that cannot run is refused
-//! whole. Cost: particle-steps = N × steps (N from the filling rule, `sim::init`), core-hours
+//! whole. Cost: particle-steps = N × steps (N from the filling rule, `model::initial_state`), core-hours
 //! = particle-steps / [`DEFAULT_SPEED`] / 3600 unless the description or the command line
 //! gives a measured speed.
 //!
@@ -35,8 +35,8 @@ pub(crate) use description::{check_name, extra_option, script_path};
 
 use crate::error::{CampaignError, Result, io};
 use crate::runner::RunSpec;
+use model::RunConfig;
 use serde::{Deserialize, Serialize};
-use sim::RunConfig;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -147,7 +147,7 @@ impl Plan {
         // The base: preset, then config file, then [set] and [record].
         let mut base =
             match &d.preset {
-                Some(id) => sim::presets::find(id)
+                Some(id) => model::presets::find(id)
                     .ok_or_else(|| {
                         bad(
                             path,
@@ -233,7 +233,7 @@ impl Plan {
                     grid_point: g,
                     seed,
                     values: values.clone(),
-                    particles: sim::init::particle_count(&config),
+                    particles: model::particle_count(&config),
                     steps: config.total_steps(),
                     turns: config.turns,
                     config,

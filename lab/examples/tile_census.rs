@@ -8,13 +8,13 @@
 //! (preset, settling steps; O(N²) pair counts, meant for A)
 #![allow(clippy::needless_range_loop)] // geometry on [f64; 3] by axis index reads plainer
 
-use sim::{bench, presets};
+use model::presets;
 
 fn main() {
     let a: Vec<String> = std::env::args().skip(1).collect();
     let arg = |k: usize, d: &str| a.get(k).cloned().unwrap_or_else(|| d.to_string());
     let cfg = presets::find(&arg(0, "A")).expect("preset").config;
-    let s = bench::settle::<f64>(&cfg, arg(1, "3000").parse().unwrap()).expect("settle");
+    let s = model::settle::<f64>(&cfg, arg(1, "3000").parse().unwrap()).expect("settle");
     let pos = &s.checkpoint.positions;
     let d = &s.diameters;
     let n = pos.len();

@@ -3,14 +3,14 @@
 //! settled drum. The whole-scene harness with peers is `granrot-sim bench` (sim/src/bench.rs).
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use sim::bench::{LaneContact, LawOverLanes};
-use sim::contact::{Coefficients, contact, pair_spin};
-use sim::dispatch::Kernels;
-use sim::engine::Engine;
-use sim::params::RunConfig;
-use sim::real::Real;
-use sim::rng::Rng;
-use sim::vec::Vec3;
+use model::Engine;
+use model::Kernels;
+use model::Real;
+use model::Rng;
+use model::RunConfig;
+use model::Vec3;
+use model::contact::{Coefficients, contact, pair_spin};
+use model::lanes_bench::{LaneContact, LawOverLanes};
 use std::hint::black_box;
 
 fn kernel(c: &mut Criterion) {

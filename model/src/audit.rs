@@ -6,7 +6,7 @@
 //! the motion; leapfrog keeps its error bounded and of order δt².
 
 use crate::engine::Engine;
-use crate::error::SimError;
+use crate::error::ModelError;
 use crate::params::RunConfig;
 use crate::real::Real;
 
@@ -42,7 +42,7 @@ pub fn energy_trace<R: Real>(
     e: &mut Engine<R>,
     steps: u64,
     sample: u64,
-) -> Result<EnergyTrace, SimError> {
+) -> Result<EnergyTrace, ModelError> {
     let sample = sample.max(1);
     let e0 = e.diagnostics().total_energy();
     let mut samples = vec![e0];

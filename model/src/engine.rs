@@ -25,14 +25,13 @@ mod store;
 mod wall_pass;
 
 pub use diagnostics::Diagnostics;
-pub use slabs::{PAIR_BLOCK, WAVEFRONT_FROM};
 pub use store::Checkpoint;
 
 use crate::chunks::{self, Team};
 use crate::contact::Coefficients;
 use crate::container::Container;
 use crate::dispatch::Kernels;
-use crate::error::SimError;
+use crate::error::ModelError;
 use crate::init;
 use crate::neighbor::{Bounds, CHUNK, NeighborList};
 use crate::params::RunConfig;
@@ -104,11 +103,11 @@ pub struct Tuning {
 
 impl<R: Real> Engine<R> {
     /// A new run from the configuration's initial state.
-    pub fn new(cfg: &RunConfig) -> Result<Self, SimError> {
+    pub fn new(cfg: &RunConfig) -> Result<Self, ModelError> {
         cfg.validate()?;
         let s = init::initial_state(cfg);
         if s.positions.is_empty() {
-            return Err(SimError::Config(format!(
+            return Err(ModelError::Config(format!(
                 "no lattice site fits: density {} in a {}x{} cylinder places no particle; raise `density` or the size",
                 cfg.density, cfg.diameter, cfg.length
             )));
@@ -128,7 +127,7 @@ impl<R: Real> Engine<R> {
         // (Walls are left out: the filling rule keeps sites 1 from the wall, inside the
         // contact diameter (d + 1)/2 of a big grain, as the paper's rule implies.)
         if e.last.pair_min_ratio2.f64() < 1.0 {
-            return Err(SimError::Config(format!(
+            return Err(ModelError::Config(format!(
                 "density {} cannot be placed: initial lattice neighbours overlap by {:.0}% of their contact diameter; lower `density` or `big`",
                 cfg.density,
                 100.0 * (1.0 - e.last.pair_min_ratio2.f64().sqrt())
@@ -143,7 +142,7 @@ impl<R: Real> Engine<R> {
         species: &[u8],
         diameters: &[f64],
         ck: &Checkpoint,
-    ) -> Result<Self, SimError> {
+    ) -> Result<Self, ModelError> {
         cfg.validate()?;
         let n = species.len();
         let lens = [
@@ -155,12 +154,12 @@ impl<R: Real> Engine<R> {
             ck.angular_accelerations.len(),
         ];
         if lens.iter().any(|&l| l != n) {
-            return Err(SimError::Resume(format!(
+            return Err(ModelError::Resume(format!(
                 "checkpoint arrays {lens:?} do not match {n} particles"
             )));
         }
         if ck.arithmetic != R::NAME {
-            return Err(SimError::Resume(format!(
+            return Err(ModelError::Resume(format!(
                 "checkpoint was written in {} arithmetic, this run uses {}; pass --arithmetic {}",
                 ck.arithmetic,
                 R::NAME,
@@ -200,7 +199,7 @@ impl<R: Real> Engine<R> {
         positions: &[[f64; 3]],
         velocities: &[[f64; 3]],
         spins: &[[f64; 3]],
-    ) -> Result<Self, SimError> {
+    ) -> Result<Self, ModelError> {
         cfg.validate()?;
         let n = species.len();
         if [
@@ -212,7 +211,9 @@ impl<R: Real> Engine<R> {
         .iter()
         .any(|&l| l != n)
         {
-            return Err(SimError::Config("particle arrays differ in length".into()));
+            return Err(ModelError::Config(
+                "particle arrays differ in length".into(),
+            ));
         }
         let mut e = Self::assemble(
             cfg, species, diameters, positions, velocities, spins, cfg.seed,
@@ -230,7 +231,7 @@ impl<R: Real> Engine<R> {
         velocities: &[[f64; 3]],
         spins: &[[f64; 3]],
         rng_state: u64,
-    ) -> Result<Self, SimError> {
+    ) -> Result<Self, ModelError> {
         let threads = match cfg.threads {
             0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
             t => t,
@@ -444,13 +445,13 @@ impl<R: Real> Engine<R> {
 
     /// Advance one timestep. With several threads, each call starts and stops the engine's
     /// team of threads; [`Engine::run_steps`] keeps it for all its steps.
-    pub fn step(&mut self) -> Result<(), SimError> {
+    pub fn step(&mut self) -> Result<(), ModelError> {
         self.run_steps(1)
     }
 
     /// Advance `n` timesteps, stopping at the first failure. The team of `threads` threads
     /// (`chunks::Team`) stays awake between passes until it returns.
-    pub fn run_steps(&mut self, n: u64) -> Result<(), SimError> {
+    pub fn run_steps(&mut self, n: u64) -> Result<(), ModelError> {
         Team::scope(self.threads(), || {
             for _ in 0..n {
                 self.step_inner()?;
@@ -467,7 +468,7 @@ impl<R: Real> Engine<R> {
         &mut self,
         n: u64,
         stop: &std::sync::atomic::AtomicBool,
-    ) -> Result<u64, SimError> {
+    ) -> Result<u64, ModelError> {
         use std::sync::atomic::Ordering;
         Team::scope(self.threads(), || {
             for k in 0..n {

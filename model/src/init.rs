@@ -107,11 +107,11 @@ pub fn estimated_count(cfg: &RunConfig) -> f64 {
 /// place more than `max` particles: `granrot-sim --max-particles`, whose default
 /// ([`crate::params::DEFAULT_MAX_PARTICLES`]) `bench`, the campaigns and the studies apply
 /// too.
-pub fn check_particle_budget(cfg: &RunConfig, max: u64) -> Result<(), crate::SimError> {
+pub fn check_particle_budget(cfg: &RunConfig, max: u64) -> Result<(), crate::ModelError> {
     let expected = estimated_count(cfg);
     // Written so that a NaN estimate is refused too.
     if !(expected.is_finite() && expected <= max as f64) {
-        return Err(crate::SimError::Config(format!(
+        return Err(crate::ModelError::Config(format!(
             "this run would place about {:.0} particles (up to {:.0} MB of memory), more than --max-particles {max}; lower the length, diameter or density, or raise --max-particles",
             expected,
             expected * 1.8e3 / 1e6

@@ -14,7 +14,6 @@ use crate::chunks;
 use crate::contact::CUTOFF_FACTOR;
 use crate::dispatch::{Kernels, vector_kernel};
 /// At its old path for the crates that use it.
-pub use crate::periodic::min_image;
 use crate::periodic::min_image_select;
 use crate::real::Real;
 use crate::vec::Vec3;
@@ -437,6 +436,7 @@ impl NeighborList {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::periodic::min_image;
     use crate::rng::Rng;
 
     fn brute(pos: &[Vec3<f64>], diam: &[f64], b: Bounds, skin: f64) -> Vec<Vec<u32>> {

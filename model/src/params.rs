@@ -6,7 +6,7 @@
 //! (γ_s^bs = min, μ pairs in the ratio of their γ_s with the larger 0.5) are derived in
 //! [`RunConfig::friction`].
 
-use crate::error::SimError;
+use crate::error::ModelError;
 use serde::{Deserialize, Serialize};
 
 /// How the cylinder ends are treated.
@@ -99,7 +99,7 @@ pub struct RunConfig {
     /// ~4e4, a velocity change of ~180 per step for a small grain at dt = 0.005).
     pub max_overlap: f64,
     /// What the run records, and how often.
-    pub record: Recording,
+    pub record: Schedule,
 }
 
 impl Default for RunConfig {
@@ -129,7 +129,7 @@ impl Default for RunConfig {
             threads: 0,
             arithmetic: Arithmetic::F64,
             max_overlap: 0.4,
-            record: Recording::default(),
+            record: Schedule::default(),
         }
     }
 }
@@ -159,8 +159,9 @@ pub fn num(x: f64) -> String {
 
 /// Most worker threads a run accepts (more only costs memory and start-up time).
 pub const MAX_THREADS: usize = 1024;
-/// Most particles a run may hold: the frame codec's limit (`schemas::codec::MAX_PARTICLES`).
-pub const MAX_PARTICLES: u32 = schemas::codec::MAX_PARTICLES;
+/// Most particles a run may hold: 2^24, the run file's frame codec limit (granrot-sim checks
+/// at compile time that the two agree).
+pub const MAX_PARTICLES: u32 = 1 << 24;
 /// Most axial slices a run records (`length / slice_width`).
 pub const MAX_SLICES: f64 = 100_000.0;
 /// Finest frame precision accepted: below it frames record f64 rounding noise.
@@ -232,8 +233,8 @@ impl RunConfig {
 
     /// Refuse parameters that cannot describe a run, with a message naming the key and
     /// what to do.
-    pub fn validate(&self) -> Result<(), SimError> {
-        let bad = |key: &str, why: &str| Err(SimError::Config(format!("`{key}` {why}")));
+    pub fn validate(&self) -> Result<(), ModelError> {
+        let bad = |key: &str, why: &str| Err(ModelError::Config(format!("`{key}` {why}")));
         let pos = [
             ("length", self.length),
             ("diameter", self.diameter),
@@ -314,7 +315,7 @@ impl RunConfig {
                 n if n.is_finite() => format!("about {n:.3e}"),
                 _ => "more than 1e308".to_string(),
             };
-            return Err(SimError::Config(format!(
+            return Err(ModelError::Config(format!(
                 "length {}, diameter {} and density {} would place {about} particles, more than a run file holds ({MAX_PARTICLES}); lower them",
                 num(self.length),
                 num(self.diameter),
@@ -342,9 +343,9 @@ impl RunConfig {
     /// must satisfy. An engine stepped by hand (`Engine::run_steps`) does not use `turns`,
     /// so [`RunConfig::validate`] alone does not bound it (the energy audits run a drum
     /// made still by a tiny Ω, whose "turn" is 1e12 steps and more).
-    pub fn validate_run(&self) -> Result<(), SimError> {
+    pub fn validate_run(&self) -> Result<(), ModelError> {
         self.validate()?;
-        let bad = |why: String| Err(SimError::Config(format!("`turns` {why}")));
+        let bad = |why: String| Err(ModelError::Config(format!("`turns` {why}")));
         // In floating point: the product may be far past any integer (1e300 turns).
         let steps = self.turns * self.steps_per_turn();
         if !(steps.is_finite() && steps <= MAX_STEPS) {
@@ -371,7 +372,7 @@ impl RunConfig {
 /// What is recorded and how often; intervals in cylinder turns.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct Recording {
+pub struct Schedule {
     /// Particle frames, every this many turns.
     pub frame_every: f64,
     /// Axial slice concentrations, every this many turns.
@@ -392,7 +393,7 @@ pub struct Recording {
     pub slice_width: f64,
 }
 
-impl Default for Recording {
+impl Default for Schedule {
     fn default() -> Self {
         Self {
             frame_every: 1.0,
@@ -407,8 +408,8 @@ impl Default for Recording {
     }
 }
 
-impl Recording {
-    pub fn validate(&self, cfg: &RunConfig) -> Result<(), SimError> {
+impl Schedule {
+    pub fn validate(&self, cfg: &RunConfig) -> Result<(), ModelError> {
         for (k, x) in [
             ("frame_every", self.frame_every),
             ("slice_every", self.slice_every),
@@ -418,7 +419,7 @@ impl Recording {
             ("slice_width", self.slice_width),
         ] {
             if !(x.is_finite() && x > 0.0) {
-                return Err(SimError::Config(format!(
+                return Err(ModelError::Config(format!(
                     "`{k}` must be a positive number, got {x}"
                 )));
             }
@@ -428,19 +429,19 @@ impl Recording {
             ("point_cloud_every", self.point_cloud_every),
         ] {
             if !(x.is_finite() && x >= 0.0) {
-                return Err(SimError::Config(format!(
+                return Err(ModelError::Config(format!(
                     "`{k}` must be zero or positive, got {x}"
                 )));
             }
         }
         if self.slice_width > cfg.length {
-            return Err(SimError::Config(format!(
+            return Err(ModelError::Config(format!(
                 "`slice_width` {} exceeds the cylinder length {}",
                 self.slice_width, cfg.length
             )));
         }
         if cfg.length / self.slice_width > MAX_SLICES {
-            return Err(SimError::Config(format!(
+            return Err(ModelError::Config(format!(
                 "`slice_width` {} cuts the cylinder into {:.3e} slices, more than {MAX_SLICES}; use a width of at least {}",
                 num(self.slice_width),
                 cfg.length / self.slice_width,
@@ -448,14 +449,14 @@ impl Recording {
             )));
         }
         if self.precision < MIN_PRECISION {
-            return Err(SimError::Config(format!(
+            return Err(ModelError::Config(format!(
                 "`precision` {} is finer than {} length units; frames would record rounding noise",
                 num(self.precision),
                 num(MIN_PRECISION)
             )));
         }
         if self.precision > 0.1 {
-            return Err(SimError::Config(format!(
+            return Err(ModelError::Config(format!(
                 "`precision` {} is coarser than 0.1 length units; frames would be useless",
                 self.precision
             )));
@@ -466,11 +467,11 @@ impl Recording {
 
 impl RunConfig {
     /// `base` with the keys of a TOML document laid over it; unknown keys are refused.
-    pub fn merge_toml(base: &RunConfig, text: &str) -> Result<RunConfig, SimError> {
-        let mut doc = toml::Table::try_from(base).map_err(|e| SimError::Config(e.to_string()))?;
+    pub fn merge_toml(base: &RunConfig, text: &str) -> Result<RunConfig, ModelError> {
+        let mut doc = toml::Table::try_from(base).map_err(|e| ModelError::Config(e.to_string()))?;
         let over: toml::Table = text
             .parse()
-            .map_err(|e: toml::de::Error| SimError::Config(e.message().to_string()))?;
+            .map_err(|e: toml::de::Error| ModelError::Config(e.message().to_string()))?;
         for (k, v) in over {
             match (doc.get_mut(&k), v) {
                 (Some(toml::Value::Table(t)), toml::Value::Table(o)) => t.extend(o),
@@ -480,7 +481,7 @@ impl RunConfig {
             }
         }
         doc.try_into()
-            .map_err(|e: toml::de::Error| SimError::Config(e.message().trim().to_string()))
+            .map_err(|e: toml::de::Error| ModelError::Config(e.message().trim().to_string()))
     }
 }
 

@@ -1,6 +1,6 @@
 //! The 24 runs of the paper's Table I (A-Y) as presets.
 //!
-//! The table is embedded as data (`sim/data/table1.csv`, a copy of
+//! The table is embedded as data (`model/data/table1.csv`, a copy of
 //! `shared/reference/table1.csv`, checked against the paper) so that the presets and the
 //! paper cannot drift apart.
 
@@ -73,26 +73,6 @@ fn parse_row(line: &str) -> Result<Preset, String> {
         paper_bands: f[14].to_string(),
         config,
     })
-}
-
-/// Every preset with the particle count our filling rule gives, for `granrot-sim presets
-/// --json`.
-pub fn json() -> serde_json::Value {
-    let v: Vec<_> = all()
-        .into_iter()
-        .map(|p| {
-            let n = crate::init::particle_count(&p.config);
-            serde_json::json!({
-                "id": p.id, "length": p.config.length, "diameter": p.config.diameter,
-                "density": p.config.density, "big": p.config.big, "omega": p.config.omega,
-                "ends": p.config.ends, "init": p.config.init,
-                "gamma_bb": p.config.gamma_bb, "gamma_ss": p.config.gamma_ss,
-                "gamma_bw": p.config.gamma_bw, "gamma_sw": p.config.gamma_sw,
-                "turns": p.config.turns, "paper_n": p.paper_n, "n": n, "paper_bands": p.paper_bands,
-            })
-        })
-        .collect();
-    serde_json::Value::Array(v)
 }
 
 /// The table `granrot-sim presets` prints: Table I with our particle count beside the

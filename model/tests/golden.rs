@@ -1,5 +1,5 @@
 //! Golden trajectories: tiny scenes run for a few hundred steps, their final checkpoint and
-//! diagnostics hashed and compared with the values committed in `sim/tests/golden.txt`.
+//! diagnostics hashed and compared with the values committed in `model/tests/golden.txt`.
 //!
 //! The parity tests elsewhere compare one path of the engine with another (thread counts,
 //! skins, triggers, resumes); a change that alters every path alike passes all of them.
@@ -8,7 +8,7 @@
 //! change:
 //!
 //! ```text
-//! GRANROT_BLESS=1 cargo nextest run --release -p granrot-sim golden
+//! GRANROT_BLESS=1 cargo nextest run --release -p granrot-model golden
 //! ```
 //!
 //! The hash is FNV-1a 64 (offset basis 0xcbf29ce484222325, prime 0x100000001b3) over the
@@ -17,10 +17,10 @@
 //! the random state, the list builds and the arithmetic's name; and, separately, over the
 //! six diagnostics (five f64 and the contact count).
 
-use sim::dispatch::Kernels;
-use sim::engine::{Checkpoint, Diagnostics, Engine};
-use sim::params::{Ends, RunConfig};
-use sim::real::Real;
+use model::Kernels;
+use model::Real;
+use model::{Checkpoint, Diagnostics, Engine};
+use model::{Ends, RunConfig};
 use std::path::PathBuf;
 
 /// FNV-1a, 64 bits.
@@ -162,8 +162,8 @@ fn golden_trajectories_keep_their_bits() {
         .collect();
     if std::env::var_os("GRANROT_BLESS").is_some_and(|v| v != "0") {
         let mut text = String::from(
-            "# scene  checkpoint-fnv1a64  diagnostics-fnv1a64  particles (sim/tests/golden.rs)\n\
-             # regenerate: GRANROT_BLESS=1 cargo nextest run --release -p granrot-sim golden\n",
+            "# scene  checkpoint-fnv1a64  diagnostics-fnv1a64  particles (model/tests/golden.rs)\n\
+             # regenerate: GRANROT_BLESS=1 cargo nextest run --release -p granrot-model golden\n",
         );
         for (name, c, d, n) in &got {
             text += &format!("{name} {c:016x} {d:016x} {n}\n");
@@ -171,7 +171,7 @@ fn golden_trajectories_keep_their_bits() {
         std::fs::write(golden_path(), text).unwrap();
         return;
     }
-    let text = std::fs::read_to_string(golden_path()).expect("sim/tests/golden.txt");
+    let text = std::fs::read_to_string(golden_path()).expect("model/tests/golden.txt");
     let want: Vec<Vec<&str>> = text
         .lines()
         .filter(|l| !l.starts_with('#') && !l.trim().is_empty())

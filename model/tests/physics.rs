@@ -1,12 +1,12 @@
 //! Physics tests of the engine as a whole: conservation laws where they hold, the signs and
 //! sizes of torques and wall drag, the free surface, and reproducibility.
 
-use sim::audit::{conservative, energy_trace};
-use sim::engine::Engine;
-use sim::init::{BIG, SMALL};
-use sim::params::{Ends, RunConfig};
-use sim::rng::Rng;
-use sim::{Checkpoint, SimError};
+use model::Engine;
+use model::Rng;
+use model::audit::{conservative, energy_trace};
+use model::{BIG, SMALL};
+use model::{Checkpoint, ModelError};
+use model::{Ends, RunConfig};
 
 /// A small drum of `d` x `l` filled by the standard rule.
 fn drum(d: f64, l: f64, ends: Ends) -> RunConfig {
@@ -425,7 +425,7 @@ fn a_run_continued_from_a_checkpoint_is_bit_identical() {
     // A checkpoint of the other arithmetic is refused.
     assert!(matches!(
         Engine::<f64>::from_checkpoint(&cfg, a32.species(), a32.diameters(), &a32.checkpoint()),
-        Err(SimError::Resume(_))
+        Err(ModelError::Resume(_))
     ));
 }
 
@@ -453,7 +453,7 @@ fn the_guard_stops_a_run_whose_timestep_is_far_too_large() {
     let mut e = Engine::<f64>::new(&cfg).unwrap();
     let err = e.run_steps(5000).unwrap_err();
     match err {
-        SimError::Unstable {
+        ModelError::Unstable {
             step, ref advice, ..
         } => {
             assert!(step > 0 && step < 5000);
@@ -499,7 +499,7 @@ fn invalid_parameters_are_refused_before_running() {
         },
     ] {
         assert!(
-            matches!(Engine::<f64>::new(&bad), Err(SimError::Config(_))),
+            matches!(Engine::<f64>::new(&bad), Err(ModelError::Config(_))),
             "{bad:?} accepted"
         );
     }
@@ -510,7 +510,7 @@ fn invalid_parameters_are_refused_before_running() {
     };
     let e = Engine::<f64>::new(&dense);
     assert!(
-        matches!(e, Err(SimError::Config(ref m)) if m.contains("density")),
+        matches!(e, Err(ModelError::Config(ref m)) if m.contains("density")),
         "{:?}",
         e.err()
     );
@@ -521,6 +521,6 @@ fn invalid_parameters_are_refused_before_running() {
     };
     assert!(matches!(
         Engine::<f64>::new(&sparse),
-        Err(SimError::Config(_))
+        Err(ModelError::Config(_))
     ));
 }

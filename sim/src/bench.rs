@@ -1,37 +1,11 @@
-//! The benchmark harness behind `granrot-sim bench` and the criterion benches: settle a
-//! preset's bed (not timed), then time production steps from the same settled state on
-//! each thread count.
+//! The benchmark harness behind `granrot-sim bench`: settle a preset's bed (not timed,
+//! `model::settle`), then time production steps from the same settled state on each thread
+//! count.
 
-use crate::contact::{self, Coefficients};
-use crate::dispatch::{Kernels, vector_kernel};
-use crate::engine::lanes::{BATCH, LawLanes};
-use crate::engine::{Checkpoint, Engine, Tuning};
 use crate::error::SimError;
-use crate::params::RunConfig;
-use crate::real::Real;
-use crate::vec::Vec3;
+use model::{Checkpoint, Engine, Real, Rng, Settled, Tuning};
 use serde::Serialize;
 use std::time::Instant;
-
-/// A settled bed to time from.
-pub struct Settled {
-    pub config: RunConfig,
-    pub species: Vec<u8>,
-    pub diameters: Vec<f64>,
-    pub checkpoint: Checkpoint,
-    pub settle_seconds: f64,
-}
-
-impl Settled {
-    /// An engine on `threads` threads resumed from the settled state.
-    pub fn engine<R: Real>(&self, threads: usize) -> Result<Engine<R>, SimError> {
-        let cfg = RunConfig {
-            threads,
-            ..self.config.clone()
-        };
-        Engine::from_checkpoint(&cfg, &self.species, &self.diameters, &self.checkpoint)
-    }
-}
 
 /// One timing of one scene on one thread count.
 #[derive(Clone, Debug, Serialize)]
@@ -60,20 +34,6 @@ pub struct BenchResult {
     pub peak_rss_bytes_per_particle: f64,
 }
 
-/// Run `steps` steps of `cfg` from its initial state with the drum turning.
-pub fn settle<R: Real>(cfg: &RunConfig, steps: u64) -> Result<Settled, SimError> {
-    let t = Instant::now();
-    let mut e = Engine::<R>::new(cfg)?;
-    e.run_steps(steps)?;
-    Ok(Settled {
-        config: cfg.clone(),
-        species: e.species().to_vec(),
-        diameters: e.diameters().to_vec(),
-        checkpoint: e.checkpoint(),
-        settle_seconds: t.elapsed().as_secs_f64(),
-    })
-}
-
 /// Peak resident set size of this process (Linux `VmHWM`), if known.
 pub fn peak_rss_bytes() -> Option<u64> {
     let s = std::fs::read_to_string("/proc/self/status").ok()?;
@@ -87,7 +47,7 @@ pub fn peak_rss_bytes() -> Option<u64> {
 /// the initial lattice's do.
 pub fn shuffled(s: &Settled, seed: u64) -> Settled {
     let mut perm: Vec<usize> = (0..s.species.len()).collect();
-    crate::rng::Rng::new(seed).shuffle(&mut perm);
+    Rng::new(seed).shuffle(&mut perm);
     let p = |v: &[[f64; 3]]| perm.iter().map(|&k| v[k]).collect::<Vec<_>>();
     let c = &s.checkpoint;
     Settled {
@@ -296,99 +256,6 @@ pub fn compare<R: Real>(
         builds_per_1000_steps: (per_k(builds[0]), per_k(builds[1])),
         ratios: paired.ratios,
     })
-}
-
-/// One pair contact's inputs, for timing the force law alone.
-#[derive(Clone, Copy, Debug)]
-pub struct LaneContact<R> {
-    /// `r_i − r_j`.
-    pub r: Vec3<R>,
-    pub di: R,
-    pub dj: R,
-    /// `v_i − v_j`.
-    pub v: Vec3<R>,
-    pub wi: Vec3<R>,
-    pub wj: Vec3<R>,
-    pub coef: Coefficients<R>,
-}
-
-/// Contacts loaded into the pair pass's lanes, to time the engine's lane kernel
-/// (`LawLanes::eval` with the pair spin, as the pair pass calls it) without the list scan
-/// and the sums (the criterion bench).
-pub struct LawOverLanes<R> {
-    batches: Vec<PairLanes<R>>,
-    kernels: Kernels,
-}
-
-/// A batch of pair contacts: the law's inputs and the two spins and diameters of each lane,
-/// structure of arrays as in the pair pass.
-#[derive(Clone, Copy)]
-struct PairLanes<R> {
-    law: LawLanes<R>,
-    di: [R; BATCH],
-    dj: [R; BATCH],
-    wi: [[R; BATCH]; 3],
-    wj: [[R; BATCH]; 3],
-}
-
-impl<R: Real> LawOverLanes<R> {
-    /// `contacts` in batches of the engine's lane count (the last one padded with idle lanes),
-    /// evaluated by the `kernels` copy of the code.
-    pub fn new(contacts: &[LaneContact<R>], kernels: Kernels) -> Self {
-        let batches = contacts
-            .chunks(BATCH)
-            .map(|cs| {
-                let mut b = PairLanes {
-                    law: LawLanes::new(),
-                    di: [R::one(); BATCH],
-                    dj: [R::one(); BATCH],
-                    wi: [[R::zero(); BATCH]; 3],
-                    wj: [[R::zero(); BATCH]; 3],
-                };
-                for (k, c) in cs.iter().enumerate() {
-                    let d = R::of(0.5) * (c.di + c.dj);
-                    b.law
-                        .set(k, [c.r.x, c.r.y, c.r.z], c.r.norm2(), d, c.v, c.coef);
-                    (b.di[k], b.dj[k]) = (c.di, c.dj);
-                    (b.wi[0][k], b.wi[1][k], b.wi[2][k]) = (c.wi.x, c.wi.y, c.wi.z);
-                    (b.wj[0][k], b.wj[1][k], b.wj[2][k]) = (c.wj.x, c.wj.y, c.wj.z);
-                }
-                b
-            })
-            .collect();
-        LawOverLanes { batches, kernels }
-    }
-
-    /// Lanes evaluated per call of [`LawOverLanes::eval`].
-    pub fn lanes(&self) -> usize {
-        self.batches.len() * BATCH
-    }
-
-    vector_kernel! {
-    /// The law on every lane, summed (so that no lane's work can be dropped).
-    pub fn eval / eval_avx2 => eval_body(&self) -> R;
-    }
-
-    #[inline(always)]
-    fn eval_body(&self) -> R {
-        let mut acc = [[R::zero(); BATCH]; 7];
-        let lane = |a: &[[R; BATCH]; 3], k: usize| Vec3::new(a[0][k], a[1][k], a[2][k]);
-        for b in &self.batches {
-            // A copy on the stack, as the pair pass's lanes are (it lets the compiler keep
-            // the lanes in vector registers).
-            let b = *b;
-            let (out, ratio) = b
-                .law
-                .eval(|k| contact::pair_spin(b.di[k], lane(&b.wi, k), b.dj[k], lane(&b.wj, k)));
-            for k in 0..BATCH {
-                for (a, o) in acc.iter_mut().zip(&out) {
-                    a[k] += o[k];
-                }
-                acc[6][k] += ratio[k];
-            }
-        }
-        acc.iter().flatten().fold(R::zero(), |a, &b| a + b)
-    }
 }
 
 /// The table `granrot-sim bench` prints: one row per timing, the first column as wide as

@@ -1,20 +1,14 @@
-//! The simulation library's one error type.
+//! The application's one error type: the model's errors, and what recording and the live
+//! view add.
 
+use model::ModelError;
 use thiserror::Error;
 
 #[derive(Debug, Error)]
 pub enum SimError {
-    /// Parameters that cannot describe a run; nothing has run.
-    #[error("invalid parameters: {0}")]
-    Config(String),
-    /// The integration has gone wrong at `step`; `advice` says what to change.
-    #[error("unstable at step {step} (t = {time:.3}): {what}; {advice}")]
-    Unstable {
-        step: u64,
-        time: f64,
-        what: String,
-        advice: String,
-    },
+    /// Refused or stopped by the model (parameters, the stability guard, a checkpoint).
+    #[error(transparent)]
+    Model(#[from] ModelError),
     /// Writing the run's file failed.
     #[error("recording failed: {0}")]
     Output(String),
@@ -22,7 +16,4 @@ pub enum SimError {
     /// or not this machine's.
     #[error("--live: {0}")]
     Live(String),
-    /// A checkpoint that does not fit the run it is meant to continue.
-    #[error("cannot resume: {0}")]
-    Resume(String),
 }

@@ -36,13 +36,13 @@ mod tests;
 pub use feed::Feed;
 use feed::{Encoder, Item, publish};
 
-use crate::engine::Engine;
 use crate::error::SimError;
-use crate::real::Real;
 use crate::record;
 use foxglove::messages as fg;
 use foxglove::websocket::{ChannelView, Client, ServerListener};
 use foxglove::{Context, Encode, PartialMetadata, RawChannel, Schema, WebSocketServer};
+use model::Engine;
+use model::Real;
 use prost::Message;
 use schemas::{RunMetadata, descriptor, pb, topics};
 use std::net::SocketAddr;
@@ -349,7 +349,7 @@ impl LiveServer {
     /// [`LiveServer::start`] for a run of `cfg` whose engine is `e` (set up, not yet run).
     pub fn for_run<R: Real>(
         options: &LiveOptions,
-        cfg: &crate::RunConfig,
+        cfg: &model::RunConfig,
         e: &Engine<R>,
     ) -> Result<LiveServer, SimError> {
         if !(options.every.is_finite() && options.every > 0.0) {

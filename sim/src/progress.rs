@@ -3,9 +3,9 @@
 //! [`Observer`] that only reads [`Observer::progress`], so the run loop drives it like the
 //! file and the live view.
 
-use crate::real::Real;
 use crate::run::Observer;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use model::Real;
 use std::io::IsTerminal;
 
 /// Progress on stderr: a bar on a terminal, a plain line every ~10 s otherwise.

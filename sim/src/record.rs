@@ -2,12 +2,12 @@
 //! frames, slice concentrations, diagnostics, Foxglove scenes and point clouds and
 //! checkpoints on the run loop's schedule; and reading a file back to resume it.
 
-use crate::engine::{Checkpoint, Diagnostics, Engine};
 use crate::error::SimError;
-use crate::params::RunConfig;
-use crate::real::Real;
 use crate::run::Observer;
-use crate::slices::SliceVolumes;
+use model::Real;
+use model::RunConfig;
+use model::slices::SliceVolumes;
+use model::{Checkpoint, Diagnostics, Engine};
 use schemas::reader::RunReader;
 use schemas::writer::{RunWriter, WriterOptions};
 use schemas::{ResumeLink, RunMetadata, pb};
@@ -48,7 +48,7 @@ pub fn metadata(cfg: &RunConfig, n: usize) -> RunMetadata {
         seed: cfg.seed,
         steps_per_turn: cfg.steps_per_turn(),
         slice_width: cfg.length
-            / crate::slices::slice_count(cfg.length, cfg.record.slice_width) as f64,
+            / model::slices::slice_count(cfg.length, cfg.record.slice_width) as f64,
         frame_precision: cfg.record.precision,
         granrot_version: schemas::VERSION.into(),
         extra,
@@ -273,7 +273,7 @@ pub struct ResumePoint {
 
 fn triples(v: &[f64], what: &str, n: usize) -> Result<Vec<[f64; 3]>, SimError> {
     if v.len() != 3 * n {
-        return Err(SimError::Resume(format!(
+        return Err(resume_error(format!(
             "checkpoint {what} hold {} values, expected {}",
             v.len(),
             3 * n
@@ -284,7 +284,7 @@ fn triples(v: &[f64], what: &str, n: usize) -> Result<Vec<[f64; 3]>, SimError> {
 
 /// Read the last checkpoint of a granrot file (complete or cut short).
 pub fn resume_point(path: &Path) -> Result<ResumePoint, SimError> {
-    let bad = |m: String| SimError::Resume(format!("{}: {m}", path.display()));
+    let bad = |m: String| resume_error(format!("{}: {m}", path.display()));
     // The reader's errors already name the file.
     if schemas::writer::being_written(path) {
         return Err(bad(
@@ -292,7 +292,7 @@ pub fn resume_point(path: &Path) -> Result<ResumePoint, SimError> {
                 .into(),
         ));
     }
-    let r = RunReader::open(path).map_err(|e| SimError::Resume(e.to_string()))?;
+    let r = RunReader::open(path).map_err(|e| resume_error(e.to_string()))?;
     let toml = r
         .run_toml()
         .ok_or_else(|| bad("no run.toml attachment; not a granrot-sim file?".into()))?;
@@ -346,4 +346,10 @@ pub fn resume_point(path: &Path) -> Result<ResumePoint, SimError> {
         checkpoint,
         link,
     })
+}
+
+/// A run file that cannot continue the run: the model's refusal to resume, so that the
+/// binary reports it as bad input like any other checkpoint that does not fit.
+fn resume_error(m: String) -> SimError {
+    SimError::Model(model::ModelError::Resume(m))
 }

@@ -1,16 +1,16 @@
 //! The run loop: advances an [`Engine`] for a configured number of turns and hands
 //! snapshots to an [`Observer`] (the MCAP recorder, a test, a benchmark) on the schedule
-//! given by [`Recording`].
+//! given by [`Schedule`].
 //!
 //! The schedule is counted in steps from the start of the run (step 0), so a resumed run
 //! emits exactly the snapshots the uninterrupted one would have, from the step it resumes
 //! at on.
 
-use crate::engine::{Checkpoint, Diagnostics, Engine};
 use crate::error::SimError;
-use crate::params::Recording;
-use crate::real::Real;
-use crate::slices::{self, SliceVolumes};
+use model::Real;
+use model::Schedule;
+use model::slices::{self, SliceVolumes};
+use model::{Checkpoint, Diagnostics, Engine};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
@@ -204,7 +204,7 @@ fn diagnostics<R: Real>(
 /// boundary (SIGINT), still writing a final checkpoint.
 pub fn run<R: Real>(
     e: &mut Engine<R>,
-    rec: &Recording,
+    rec: &Schedule,
     end_step: u64,
     obs: &mut dyn Observer<R>,
     stop: &AtomicBool,
@@ -321,7 +321,7 @@ pub fn run<R: Real>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::params::RunConfig;
+    use model::RunConfig;
     use std::sync::Arc;
 
     /// A stop flag set while a batch of steps runs ends the run within a step, not at the

@@ -218,7 +218,7 @@ fn outcomes(a: &OutcomeArgs) -> anyhow::Result<()> {
             let n = opts
                 .scenes
                 .first()
-                .map(|s| sim::engine::Engine::<f64>::new(&s.config(opts.length, 0.1, 1)))
+                .map(|s| model::Engine::<f64>::new(&s.config(opts.length, 0.1, 1)))
                 .transpose()?
                 .map_or(0, |e| e.len());
             let mut text = format!(

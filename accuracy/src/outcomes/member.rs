@@ -291,7 +291,7 @@ fn run_typed<R: Real>(
             let grid = AxialGrid::new(y_min, w, k, cfg.periodic())?;
             (None, Some(analyse(grid, &obs.snapshots, opts)?))
         }
-        Err(err @ SimError::Unstable { .. }) => (Some(err.to_string()), None),
+        Err(err @ SimError::Model(ModelError::Unstable { .. })) => (Some(err.to_string()), None),
         Err(err) => return Err(err.into()),
     };
     Ok(RunRecord {

@@ -28,7 +28,7 @@ fn measure_setting(
     };
     match r {
         Ok(m) => Ok(Ok(m?)),
-        Err(e @ SimError::Unstable { .. }) => Ok(Err(e.to_string())),
+        Err(e @ ModelError::Unstable { .. }) => Ok(Err(e.to_string())),
         Err(e) => Err(e.into()),
     }
 }
@@ -58,10 +58,10 @@ pub fn process_cpu_seconds() -> Option<f64> {
 fn time_setting(opts: &StudyOptions, settled: &Settled, s: &Setting) -> Result<(f64, f64)> {
     let cfg = opts.config(s);
     let mut ck = settled.checkpoint.clone();
-    fn go<R: sim::real::Real>(
+    fn go<R: model::Real>(
         cfg: &RunConfig,
         st: &Settled,
-        ck: &mut sim::Checkpoint,
+        ck: &mut model::Checkpoint,
         steps: u64,
     ) -> Result<(f64, f64)> {
         ck.arithmetic = R::NAME;
@@ -78,7 +78,7 @@ fn time_setting(opts: &StudyOptions, settled: &Settled, s: &Setting) -> Result<(
                     _ => f64::NAN,
                 },
             )),
-            Err(SimError::Unstable { .. }) => Ok((f64::NAN, f64::NAN)),
+            Err(ModelError::Unstable { .. }) => Ok((f64::NAN, f64::NAN)),
             Err(err) => Err(err.into()),
         }
     }
@@ -123,7 +123,7 @@ fn stability_row(
     for _ in 0..steps {
         match e.run_steps(1) {
             Ok(()) => ov = ov.max(e.last_max_overlap()),
-            Err(err @ SimError::Unstable { .. }) => {
+            Err(err @ ModelError::Unstable { .. }) => {
                 failure = Some(err.to_string());
                 break;
             }
@@ -151,7 +151,7 @@ fn stability_row(
             net = t.net / k0;
             rise = t.largest_rise / k0;
         }
-        Err(err @ SimError::Unstable { .. }) => ufail = Some(err.to_string()),
+        Err(err @ ModelError::Unstable { .. }) => ufail = Some(err.to_string()),
         Err(err) => return Err(err.into()),
     }
     progress.advance(usteps);
@@ -196,7 +196,7 @@ fn audit_row(
             drift_per_grain_per_turn: t.net / n / opts.audit_turns,
             failure: None,
         },
-        Err(err @ SimError::Unstable { .. }) => AuditRow {
+        Err(err @ ModelError::Unstable { .. }) => AuditRow {
             dt,
             worst_per_grain: f64::NAN,
             drift_per_grain_per_turn: f64::NAN,
@@ -224,7 +224,7 @@ pub fn run(opts: &StudyOptions, progress: &mut dyn Progress) -> Result<Report> {
         ..opts.scene.clone()
     };
     let settle_steps = (opts.settle_turns * settle_cfg.steps_per_turn()).round() as u64;
-    let settled = sim::bench::settle::<f64>(&settle_cfg, settle_steps)?;
+    let settled = model::settle::<f64>(&settle_cfg, settle_steps)?;
     progress.advance(settle_steps);
     let particles = settled.species.len();
 
@@ -419,7 +419,7 @@ pub fn run(opts: &StudyOptions, progress: &mut dyn Progress) -> Result<Report> {
     progress.stage("frame precision");
     let mut frames = default_run.map(|m| m.frames.clone()).unwrap_or_default();
     // A segregated start of the same scene: a profile that has bands to count.
-    let seg = sim::init::initial_state(&RunConfig {
+    let seg = model::initial_state(&RunConfig {
         init: InitialState::Segregated,
         ..opts.scene.clone()
     });

@@ -95,7 +95,7 @@ pub struct LongSummary {
 
 /// The paper's time step.
 fn paper_dt() -> f64 {
-    sim::params::RunConfig::default().dt
+    model::RunConfig::default().dt
 }
 
 /// The events of a run (`<ID>-merges.json`).

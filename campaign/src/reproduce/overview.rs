@@ -7,8 +7,8 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use sim::params::{Ends, InitialState};
-use sim::presets::{self, Preset};
+use model::presets::{self, Preset};
+use model::{Ends, InitialState};
 
 use super::long::{self, LongSummary, MergesFile};
 use super::{Tier, paper_counts, plan, turns_text};

@@ -133,7 +133,7 @@ pub fn report(ctx: &ReportContext, rows: &[ReportRow]) -> String {
     }
     s += "## Free choices\n\n\
           The model and every Table I parameter are the paper's. The choices the paper leaves \
-          open are ours: the FCC lattice filling rule (`sim/src/init.rs`; exact N for the \
+          open are ours: the FCC lattice filling rule (`model/src/init.rs`; exact N for the \
           mixed runs, 3,340 for the segregated ones), initial velocities of speed 0.5 in \
           random directions, diameters uniform in [d − 0.2, d], the seed (given per run below), \
           and the band tracker's settings (`granrot-bands` defaults for the run's length).\n\n";

@@ -14,7 +14,7 @@
 
 use super::Engine;
 use crate::chunks;
-use crate::error::SimError;
+use crate::error::ModelError;
 use crate::neighbor::CHUNK;
 use crate::periodic::{min_image, wrap};
 use crate::real::Real;
@@ -65,7 +65,7 @@ pub(super) fn accelerations<R: Real>(
 impl<R: Real> Engine<R> {
     /// One step: opening half kick and drift, the list if it must be rebuilt, the forces
     /// with the closing half kick, the guard.
-    pub(super) fn step_inner(&mut self) -> Result<(), SimError> {
+    pub(super) fn step_inner(&mut self) -> Result<(), ModelError> {
         let dt = R::of(self.cfg.dt);
         let hdt = R::of(0.5 * self.cfg.dt);
         let container = self.container;
@@ -123,7 +123,7 @@ impl<R: Real> Engine<R> {
     }
 
     /// The guard's overlap test on the last force evaluation.
-    fn guard_overlap(&self) -> Result<(), SimError> {
+    fn guard_overlap(&self) -> Result<(), ModelError> {
         let bound = R::of(1.0 - self.cfg.max_overlap);
         if self.last.min_ratio2 < bound * bound || self.last.min_ratio2.is_nan() {
             let i = self.last.min_ratio_particle;
@@ -136,8 +136,8 @@ impl<R: Real> Engine<R> {
         Ok(())
     }
 
-    fn unstable(&self, what: String) -> SimError {
-        SimError::Unstable {
+    fn unstable(&self, what: String) -> ModelError {
+        ModelError::Unstable {
             step: self.step,
             time: self.time(),
             what,
@@ -149,7 +149,7 @@ impl<R: Real> Engine<R> {
     }
 
     /// The error for particle (id) `i`.
-    fn escaped(&self, i: usize) -> SimError {
+    fn escaped(&self, i: usize) -> ModelError {
         let place = self.store.at[i] as usize;
         let p = self.store.pos[place].to_f64();
         let what = if !self.store.pos[place].is_finite() || !self.store.omega[place].is_finite() {

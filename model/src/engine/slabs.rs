@@ -21,7 +21,7 @@ const SLAB_MARGIN: f64 = 1.05;
 const SORT_CHUNK: usize = 1024;
 const SORT_TASKS: usize = 32;
 
-/// Particles per block of slabs of the pair pass's wavefront (`sim/src/wavefront.rs`): a
+/// Particles per block of slabs of the pair pass's wavefront (`model/src/wavefront.rs`): a
 /// block's state (~200 bytes per particle read by the pair pass) should about fill a core's L2
 /// cache, so that the three rounds over a block read it from L2 rather than from memory.
 pub const PAIR_BLOCK: usize = 8192;

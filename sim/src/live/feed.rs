@@ -3,12 +3,12 @@
 //! the thread that encodes it and hands it to the server.
 
 use super::{Counts, Shared, Topic, at};
-use crate::engine::{Diagnostics, Engine};
 use crate::error::SimError;
-use crate::real::Real;
 use crate::record;
 use crate::run::Observer;
-use crate::slices::SliceVolumes;
+use model::Real;
+use model::slices::SliceVolumes;
+use model::{Diagnostics, Engine};
 use prost::Message;
 use schemas::{RunMetadata, pb};
 use std::sync::Arc;

@@ -5,12 +5,12 @@
 use super::*;
 use crate::run::Observer;
 
-fn small() -> (crate::RunConfig, Engine<f64>) {
-    let cfg = crate::RunConfig {
+fn small() -> (model::RunConfig, Engine<f64>) {
+    let cfg = model::RunConfig {
         length: 6.0,
         diameter: 8.0,
         threads: 1,
-        ..crate::RunConfig::default()
+        ..model::RunConfig::default()
     };
     let e = Engine::<f64>::new(&cfg).unwrap();
     (cfg, e)

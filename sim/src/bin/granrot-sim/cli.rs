@@ -4,8 +4,8 @@
 
 use clap::builder::RangedU64ValueParser;
 use clap::{Args, Parser, Subcommand};
+use model::{Arithmetic, Ends, InitialState};
 use sim::live;
-use sim::params::{Arithmetic, Ends, InitialState};
 use std::path::PathBuf;
 
 /// Simulate a binary granular mixture tumbling in a horizontal rotating cylinder, with the
@@ -71,7 +71,7 @@ pub(crate) struct BenchArgs {
     #[arg(long, default_value_t = 3, value_parser = count(1_000))]
     pub(crate) repeat: usize,
     /// Refuse scenes expected to place more particles than this, as a run does.
-    #[arg(long, value_name = "N", default_value_t = sim::params::DEFAULT_MAX_PARTICLES)]
+    #[arg(long, value_name = "N", default_value_t = model::limits::DEFAULT_MAX_PARTICLES)]
     pub(crate) max_particles: u64,
     /// Neighbour-list skin override [length units].
     #[arg(long)]
@@ -92,7 +92,7 @@ pub(crate) struct BenchArgs {
     #[arg(long)]
     pub(crate) shuffle: bool,
     /// Re-sort the particle arrays by cell every K neighbour-list builds; 0 never does.
-    #[arg(long, value_name = "K", default_value_t = sim::engine::REARRANGE_EVERY)]
+    #[arg(long, value_name = "K", default_value_t = model::limits::REARRANGE_EVERY)]
     pub(crate) rearrange_every: u64,
     /// Run the pair pass as a wavefront of blocks of about P particles (0: three sweeps over
     /// the drum). Default: blocks of 8,192 from 131,072 particles on, sweeps below. Results
@@ -122,14 +122,14 @@ pub(crate) struct BenchArgs {
     pub(crate) json: bool,
 }
 
-/// Step counts from `least` up to [`sim::params::MAX_STEPS`], the most a run may take.
+/// Step counts from `least` up to [`model::limits::MAX_STEPS`], the most a run may take.
 fn steps(least: u64) -> RangedU64ValueParser<u64> {
-    RangedU64ValueParser::<u64>::new().range(least..=sim::params::MAX_STEPS as u64)
+    RangedU64ValueParser::<u64>::new().range(least..=model::limits::MAX_STEPS as u64)
 }
 
-/// Thread counts 0 (all cores) to [`sim::params::MAX_THREADS`].
+/// Thread counts 0 (all cores) to [`model::limits::MAX_THREADS`].
 fn threads() -> RangedU64ValueParser<usize> {
-    RangedU64ValueParser::<usize>::new().range(0..=sim::params::MAX_THREADS as u64)
+    RangedU64ValueParser::<usize>::new().range(0..=model::limits::MAX_THREADS as u64)
 }
 
 /// Counts 1 to `most` (repeats, pairs: each is a measurement kept in memory and time spent).
@@ -246,7 +246,7 @@ pub(crate) struct RunArgs {
     #[arg(
         long,
         value_name = "N",
-        default_value_t = sim::params::DEFAULT_MAX_PARTICLES,
+        default_value_t = model::limits::DEFAULT_MAX_PARTICLES,
         help_heading = "Numerics"
     )]
     pub(crate) max_particles: u64,

@@ -4,14 +4,16 @@ mod cli;
 
 use anyhow::{Context, Result};
 use cli::{BenchArgs, Cli, Command, CompareArg, RunArgs, Trigger};
-use sim::engine::Engine;
+use model::Engine;
+use model::ModelError;
+use model::Real;
+use model::presets;
+use model::{Arithmetic, RunConfig};
+use sim::SimError;
 use sim::live::{self, LiveServer};
-use sim::params::{Arithmetic, RunConfig};
 use sim::progress::{Progress, hms};
-use sim::real::Real;
 use sim::record::{self, Recorder, ResumePoint};
 use sim::run::{self, Fanout, Observer};
-use sim::{SimError, init, presets};
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -113,7 +115,7 @@ fn bench_scenes(b: &BenchArgs) -> Result<Vec<RunConfig>, Failure> {
             cfg.name = format!("{}@D{d}", cfg.name);
         }
         cfg.validate().map_err(input)?;
-        init::check_particle_budget(&cfg, b.max_particles)
+        model::check_particle_budget(&cfg, b.max_particles)
             .map_err(|e| input(anyhow::anyhow!("bench scene {}: {e}", cfg.name)))?;
         scenes.push(cfg);
     }
@@ -131,8 +133,8 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
             );
         }
         let settled = match b.arithmetic {
-            Arithmetic::F64 => bench::settle::<f64>(&cfg, b.settle),
-            Arithmetic::F32 => bench::settle::<f32>(&cfg, b.settle),
+            Arithmetic::F64 => model::settle::<f64>(&cfg, b.settle),
+            Arithmetic::F32 => model::settle::<f32>(&cfg, b.settle),
         }
         .map_err(|e| Failure::Run(e.into()))?;
         let settled = if b.shuffle {
@@ -170,7 +172,7 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
             }
             continue;
         }
-        let tuning = sim::engine::Tuning {
+        let tuning = model::Tuning {
             rearrange_every: b.rearrange_every,
             pair_block: b.pair_block,
             local_trigger: matches!(b.trigger, Trigger::Local),
@@ -212,7 +214,7 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
 
 fn presets_table(json: bool) -> Result<()> {
     if json {
-        println!("{}", serde_json::to_string_pretty(&presets::json())?);
+        println!("{}", serde_json::to_string_pretty(&presets_json())?);
     } else {
         print!("{}", presets::table());
     }
@@ -227,14 +229,14 @@ fn run_typed<R: Real>(
 ) -> Result<bool, Failure> {
     let stop = signals.stop.as_ref();
     let classify = |e: SimError| match e {
-        SimError::Config(_) | SimError::Resume(_) => input(e),
+        SimError::Model(ModelError::Config(_) | ModelError::Resume(_)) => input(e),
         other => Failure::Run(other.into()),
     };
     let mut engine = match resume {
         Some(rp) => Engine::<R>::from_checkpoint(cfg, &rp.species, &rp.diameters, &rp.checkpoint),
         None => Engine::<R>::new(cfg),
     }
-    .map_err(classify)?;
+    .map_err(|e| classify(e.into()))?;
     let total = cfg.total_steps();
     let n = engine.len();
     if engine.step_count() >= total {
@@ -570,7 +572,7 @@ fn check_output(path: &std::path::Path, resume: Option<&std::path::Path>) -> Res
 
 /// Refuses, from the parameters alone, a run expected to exceed `--max-particles`.
 fn check_size(cfg: &RunConfig, max: u64) -> Result<(), Failure> {
-    init::check_particle_budget(cfg, max).map_err(input)
+    model::check_particle_budget(cfg, max).map_err(input)
 }
 
 fn real_main(a: &RunArgs) -> Result<bool, Failure> {
@@ -619,4 +621,24 @@ fn real_main(a: &RunArgs) -> Result<bool, Failure> {
         Arithmetic::F64 => run_typed::<f64>(a, &cfg, &signals, resume.as_ref()),
         Arithmetic::F32 => run_typed::<f32>(a, &cfg, &signals, resume.as_ref()),
     }
+}
+
+/// Every preset with the particle count our filling rule gives, for `granrot-sim presets
+/// --json`.
+fn presets_json() -> serde_json::Value {
+    let v: Vec<_> = presets::all()
+        .into_iter()
+        .map(|p| {
+            let n = model::particle_count(&p.config);
+            serde_json::json!({
+                "id": p.id, "length": p.config.length, "diameter": p.config.diameter,
+                "density": p.config.density, "big": p.config.big, "omega": p.config.omega,
+                "ends": p.config.ends, "init": p.config.init,
+                "gamma_bb": p.config.gamma_bb, "gamma_ss": p.config.gamma_ss,
+                "gamma_bw": p.config.gamma_bw, "gamma_sw": p.config.gamma_sw,
+                "turns": p.config.turns, "paper_n": p.paper_n, "n": n, "paper_bands": p.paper_bands,
+            })
+        })
+        .collect();
+    serde_json::Value::Array(v)
 }
