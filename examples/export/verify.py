@@ -6,7 +6,7 @@ MDAnalysis (`MDAnalysis.Universe`) for the LAMMPS dump and the XYZ, VTK
 Rust code by ../read_run.py's port of the frame codec.
 
 For every exported frame (matched to the run's frame by step) it checks the particle count,
-ids, species, radii, and that every coordinate equals the run's decoded coordinate within a
+ids, species (type names), radii, masses, and that every coordinate equals the run's decoded coordinate within a
 tenth of the run's frame precision; it also checks that the export holds exactly the
 frames that --from/--until/--every select, the container (cell, periodic flags), times,
 masses (m = d^3: ASE's centre of mass is the run's), that no reader takes the grains for
@@ -244,8 +244,11 @@ class Checker:
             steps.append(step)
             self.coords(what, step, ids, p.positions[...])
             self.radii(what, ids, p["Radius"][...])
-            types = np.asarray(p.particle_types[...])
-            check(np.array_equal(types, self.ref.species[ids] + 1), f"{what}: types differ (1 small, 2 big)")
+            names = {t.id: t.name for t in p.particle_types.types}
+            labels = [names[t] for t in p.particle_types[...]]
+            want = [XYZ_LABEL[s] for s in self.ref.species[ids]]
+            check(labels == want, f"{what}: particle type names differ from the run's species")
+            self.masses(what, ids, p["Mass"][...])
             self.ovito_cell(what, data)
             # No ITEM: TIME block (MDAnalysis cannot read one): time is Timestep x dt.
             t = self.by_step[step]
@@ -291,16 +294,22 @@ class Checker:
 
         import MDAnalysis as mda
 
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # "Guessed all Masses to 1.0": grains have none
-            u = mda.Universe(path, format="LAMMPSDUMP", dt=self.ref.dt)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            u = mda.Universe(path, format="LAMMPSDUMP", dt=self.ref.dt,
+                             additional_columns=["radius"])
+        # Nothing guessed: masses and types come from the file ("Guessed all Masses to 1.0"
+        # when a dump has no mass column).
+        said = sorted({str(w.message) for w in caught})
+        check(not said, f"MDAnalysis dump: warnings {said}")
         n = u.trajectory.n_frames
         check(n == len(self.frames), f"MDAnalysis finds {n} frames, expected {len(self.frames)}")
         check(len(u.atoms) == len(self.ids), f"MDAnalysis: {len(u.atoms)} atoms, expected {len(self.ids)}")
         # MDAnalysis sorts atoms by id; LAMMPS ids start at 1.
         ids = self.same_ids("MDAnalysis dump", u.atoms.ids - 1)
-        types = np.asarray(u.atoms.types, dtype=np.int64)
-        check(np.array_equal(types, self.ref.species[ids] + 1), "MDAnalysis dump: types differ (1 small, 2 big)")
+        want = [XYZ_LABEL[s] for s in self.ref.species[ids]]
+        check(list(u.atoms.types) == want, "MDAnalysis dump: types differ from the run's species")
+        self.masses("MDAnalysis dump", ids, u.atoms.masses)
         lo = np.array([-self.ref.diameter / 2, -self.ref.length / 2, -self.ref.diameter / 2])
         want_box = [self.ref.diameter, self.ref.length, self.ref.diameter, 90, 90, 90]
         steps = []
@@ -311,6 +320,7 @@ class Checker:
             check(np.allclose(ts.dimensions, want_box), f"{what}: box {ts.dimensions}, expected {want_box}")
             # MDAnalysis moves the box's lower corner to the origin, and keeps float32.
             self.coords(what, step, ids, u.atoms.positions.astype(np.float64) + lo)
+            self.radii(what, ids, ts.data["radius"])
             t = self.by_step[step][1]
             check(abs(ts.time - t) <= 1e-9 * max(1, t), f"{what}: time {ts.time}, expected {t}")
         self.steps("MDAnalysis dump", steps)
@@ -323,8 +333,9 @@ class Checker:
         check(n == len(self.frames), f"MDAnalysis finds {n} frames, expected {len(self.frames)}")
         want = [XYZ_LABEL[s] for s in self.ref.species[self.ids]]
         check(list(u.atoms.names) == want, "MDAnalysis xyz: atom names differ from the run's species")
-        # MDAnalysis's XYZ reader takes only names and positions (no box, no ids: the
-        # comment line is skipped), in file order = ascending run id.
+        # MDAnalysis's XYZ reader takes only names and positions (no box, masses or ids: the
+        # comment line is skipped), in file order = ascending run id; the LAMMPS dump gives
+        # MDAnalysis the rest.
         for k, ts in enumerate(u.trajectory):
             self.coords(f"MDAnalysis xyz frame {k}", self.frames[k][0], self.ids,
                         u.atoms.positions.astype(np.float64))
@@ -352,7 +363,7 @@ class Checker:
             check(poly.GetNumberOfVerts() == len(self.ids), f"{what}: {poly.GetNumberOfVerts()} vertex cells")
             pd = poly.GetPointData()
             arrays = {pd.GetArrayName(i) for i in range(pd.GetNumberOfArrays())}
-            for name in ("id", "species", "radius", "diameter"):
+            for name in ("id", "species", "radius", "diameter", "mass"):
                 check(name in arrays, f"{what}: no point array {name!r} (has {sorted(arrays)})")
             ids = self.same_ids(what, vtk_to_numpy(pd.GetArray("id")))
             step = int(vtk_to_numpy(poly.GetFieldData().GetArray("step"))[0])
@@ -360,6 +371,7 @@ class Checker:
             self.coords(what, step, ids, vtk_to_numpy(poly.GetPoints().GetData()))
             self.radii(what, ids, vtk_to_numpy(pd.GetArray("radius")))
             self.radii(what + " (diameter/2)", ids, vtk_to_numpy(pd.GetArray("diameter")) / 2)
+            self.masses(what, ids, vtk_to_numpy(pd.GetArray("mass")))
             species = vtk_to_numpy(pd.GetArray("species"))
             check(np.array_equal(species, self.ref.species[ids]), f"{what}: species differ")
             t = self.by_step[step]
@@ -382,6 +394,7 @@ class Checker:
             "ids": (n,),
             "species": (n,),
             "diameters": (n,),
+            "masses": (n,),
             "times": (nf,),
             "turns": (nf,),
             "steps": (nf,),
@@ -401,6 +414,8 @@ class Checker:
             self.coords(f"npz frame {k}", fr[0], ids, pos[k])
         check(np.array_equal(z["species"], self.ref.species[ids]), "npz: species differ")
         check(np.array_equal(z["diameters"], self.ref.diameters[ids]), "npz: diameters differ")
+        d = self.ref.diameters[ids]
+        check(np.array_equal(z["masses"], d * d * d), "npz: masses differ from d^3")
         check(np.allclose(z["turns"], [fr[2] for fr in self.frames], rtol=1e-12, atol=0), "npz: turns")
         check(np.allclose(z["times"], [fr[1] for fr in self.frames], rtol=1e-9, atol=1e-12), "npz: times")
         check(float(z["frame_precision"]) == self.ref.precision, "npz: frame_precision")

@@ -1,6 +1,7 @@
 //! Export of a recorded run to the formats other particle tools read: extended XYZ (OVITO,
 //! ASE), LAMMPS text dumps (OVITO, LAMMPS/LIGGGHTS users' scripts), VTK PolyData with a
-//! ParaView collection, and numpy `.npz`.
+//! ParaView collection, and numpy `.npz`. Each keeps the grains' types (named), radii and
+//! masses, and the container's box.
 //!
 //! Frames are streamed: one decoded frame is held at a time, and every output is written
 //! through a temporary file (or files) that replace the target only when the export
@@ -28,7 +29,8 @@ use crate::scene::{Container, Species};
 pub enum Format {
     /// Extended XYZ: one file, all chosen frames.
     Xyz,
-    /// LAMMPS text dump (`ITEM: ATOMS id type radius x y z`): one file, all chosen frames.
+    /// LAMMPS text dump (`ITEM: ATOMS id type mass radius x y z`, types labelled `small` and
+    /// `big`): one file, all chosen frames.
     LammpsDump,
     /// VTK XML PolyData: a directory with one `.vtp` per frame and `run.pvd` listing them.
     Vtk,
@@ -83,6 +85,12 @@ impl Selection {
         self.from_turn.is_none_or(|a| turn >= a - EPS)
             && self.until_turn.is_none_or(|b| turn <= b + EPS)
     }
+}
+
+/// A grain's mass, the model's m = d^3 (one density for both species, in units of the small
+/// diameter: see DESIGN.md).
+pub(crate) fn mass(diameter: f64) -> f64 {
+    diameter * diameter * diameter
 }
 
 /// What an export wrote.
@@ -176,7 +184,8 @@ pub(crate) trait FrameSink {
 }
 
 pub(crate) struct Finished {
-    pub files: Vec<PathBuf>,
+    /// Every file written, with its size.
+    pub files: Vec<(PathBuf, u64)>,
     pub slice_snapshots: u64,
 }
 
@@ -265,19 +274,14 @@ pub fn export(
         )));
     }
     let finished = sink.finish(&ctx, rec)?;
-    let mut bytes = 0;
-    for f in &finished.files {
-        bytes += std::fs::metadata(f)
-            .map_err(|source| io_err(f, source))?
-            .len();
-    }
+    let bytes = finished.files.iter().map(|(_, n)| n).sum();
     Ok(ExportSummary {
         format,
         frames: written,
         particles: ctx.subset.len(),
         slice_snapshots: finished.slice_snapshots,
         turns,
-        files: finished.files,
+        files: finished.files.into_iter().map(|(p, _)| p).collect(),
         bytes,
     })
 }

@@ -5,8 +5,10 @@
 //!   failed or interrupted tool leaves the old file (or no file) behind, never half of one;
 //!   the temporary file is removed on every failure path.
 //! - A symbolic link is written *through*: its final target is replaced, the link kept.
-//! - Anything else at the target (a device such as `/dev/null`, a FIFO) is written into
-//!   directly, as `cp` or a shell redirection would.
+//! - Anything else at the target (a device such as `/dev/null`, a FIFO, `/dev/stdout`) is
+//!   written into in place, never renamed over or removed: directly where it can seek, else
+//!   (a pipe, a terminal) only once the output is complete, from a temporary copy, so that a
+//!   failed tool sends nothing.
 //! - [`check_outputs`] refuses, before any work, an output that is one of the inputs by any
 //!   path (the same file through `./`, a symlink or a hard link) and an output whose folder
 //!   is missing or not writable.
@@ -79,6 +81,11 @@ pub fn check_outputs(inputs: &[&Path], outputs: &[&Path]) -> Result<()> {
                     input.display()
                 )));
             }
+        }
+        // A device or FIFO, also through links that only the kernel resolves (/dev/stdout
+        // -> /proc/self/fd/1 -> "pipe:[..]"): written into, nothing to check in its folder.
+        if std::fs::metadata(out).is_ok_and(|m| !m.is_file() && !m.is_dir()) {
+            continue;
         }
         let target = resolve_links(out)?;
         refuse_replacing(&target, out)?;
@@ -195,8 +202,12 @@ pub fn refuse_replacing(target: &Path, shown: &Path) -> Result<()> {
 enum Mode {
     /// A temporary file beside `target`, renamed over it on commit.
     Replace { tmp: PathBuf },
-    /// `target` is a device or FIFO: written into directly.
+    /// `target` is a device or FIFO that can seek: written into directly.
     Direct,
+    /// `target` is a pipe, socket or terminal (it cannot seek, and what is written cannot
+    /// be taken back): the output is written to an unlinked temporary file and copied into
+    /// `device` only on commit, so a failed tool sends nothing.
+    Spool { device: File },
 }
 
 /// A file written in a stream and put in place only on [`AtomicFile::commit`] (see the
@@ -213,15 +224,28 @@ pub struct AtomicFile {
 
 impl AtomicFile {
     pub fn create(path: &Path) -> Result<AtomicFile> {
-        let target = resolve_links(path)?;
-        let existing = std::fs::metadata(&target).ok();
+        // Devices and FIFOs are opened by the path given, so that links only the kernel
+        // resolves (/dev/stdout -> /proc/self/fd/1 -> "pipe:[..]") reach them.
+        let (target, existing) = match std::fs::metadata(path) {
+            Ok(m) if !m.is_file() && !m.is_dir() => (path.to_path_buf(), Some(m)),
+            _ => {
+                let target = resolve_links(path)?;
+                let existing = std::fs::metadata(&target).ok();
+                (target, existing)
+            }
+        };
         let (mode, file) = match &existing {
             Some(m) if !m.is_file() && !m.is_dir() => {
-                let f = std::fs::OpenOptions::new()
+                let mut f = std::fs::OpenOptions::new()
                     .write(true)
                     .open(&target)
                     .map_err(|e| io_err(path, e))?;
-                (Mode::Direct, f)
+                if f.stream_position().is_ok() {
+                    (Mode::Direct, f)
+                } else {
+                    let spool = spool_file().map_err(|e| io_err(path, e))?;
+                    (Mode::Spool { device: f }, spool)
+                }
             }
             Some(m) if m.is_dir() => {
                 return Err(ToolsError::Usage(format!(
@@ -294,9 +318,17 @@ impl AtomicFile {
     }
 
     /// Flushes, syncs and puts the file in place; returns the path as given.
-    pub fn commit(mut self) -> Result<PathBuf> {
-        let w = self.file.take().expect("open until commit");
+    pub fn commit(self) -> Result<PathBuf> {
+        self.commit_len().map(|(p, _)| p)
+    }
+
+    /// [`AtomicFile::commit`], also returning the bytes written (for a seekable device,
+    /// its position at the end).
+    pub fn commit_len(mut self) -> Result<(PathBuf, u64)> {
+        let mut w = self.file.take().expect("open until commit");
+        let mut len = 0;
         let result = (|| {
+            len = w.stream_position()?;
             let f = w.into_inner().map_err(|e| e.into_error())?;
             match &self.mode {
                 Mode::Replace { tmp } => {
@@ -312,13 +344,22 @@ impl AtomicFile {
                 }
                 // Devices need not support fsync; the data was handed over by the flush.
                 Mode::Direct => Ok(()),
+                Mode::Spool { device } => {
+                    let mut f = f;
+                    f.rewind()?;
+                    match std::io::copy(&mut f, &mut &*device) {
+                        // The reader took what it wanted (`| head`), as for printed text.
+                        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+                        other => other.map(|_| ()),
+                    }
+                }
             }
         })();
         if let (Err(_), Mode::Replace { tmp }) = (&result, &self.mode) {
             let _ = std::fs::remove_file(tmp);
         }
         result.map_err(|e| io_err(&self.shown, e))?;
-        Ok(self.shown.clone())
+        Ok((self.shown.clone(), len))
     }
 }
 
@@ -330,6 +371,31 @@ impl Drop for AtomicFile {
             let _ = std::fs::remove_file(tmp);
         }
     }
+}
+
+/// An unlinked temporary file (nothing to clean up, whatever happens to the process).
+fn spool_file() -> std::io::Result<File> {
+    let dir = std::env::temp_dir();
+    for k in 0..100u32 {
+        let p = dir.join(format!(".granrot-spool-{}-{k}", std::process::id()));
+        match std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create_new(true)
+            .open(&p)
+        {
+            Ok(f) => {
+                std::fs::remove_file(&p)?;
+                return Ok(f);
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(e),
+        }
+    }
+    Err(std::io::Error::other(format!(
+        "no free temporary file name in {}",
+        dir.display()
+    )))
 }
 
 /// Writes `bytes` to `path` as [`AtomicFile`] does: replaced atomically, written through

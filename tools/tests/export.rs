@@ -320,3 +320,72 @@ fn bad_requests_fail_with_one_line() {
     // Nothing was left behind by the refused exports.
     assert!(!dir().join("x.xyz").exists());
 }
+
+/// granrot-export with its standard output as the test's pipe (never the system's
+/// /dev/stdout): what it writes there, its standard error and its exit status.
+fn export_to_pipe(run: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_granrot-export"))
+        .arg(run)
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn standard_output_takes_every_single_file_format() {
+    let run = periodic_run();
+    let d = dir().join("stdout");
+    std::fs::create_dir_all(&d).unwrap();
+    for (format, name) in [
+        ("xyz", "run.xyz"),
+        ("lammps-dump", "run.dump"),
+        ("npz", "run.npz"),
+    ] {
+        let file = d.join(name);
+        export(run, &["--to", format, "-o", s(&file)]);
+        let want = std::fs::read(&file).unwrap();
+        let outputs: &[&str] = if format == "npz" {
+            &["/dev/stdout", "-"]
+        } else {
+            &["-", "/dev/stdout"]
+        };
+        for out in outputs {
+            let got = export_to_pipe(run, &["--to", format, "-o", out, "--json"]);
+            let err = String::from_utf8_lossy(&got.stderr);
+            assert!(got.status.success(), "{format} -o {out}: {err}");
+            assert!(
+                got.stdout == want,
+                "{format} -o {out}: {} bytes on stdout, the file has {}",
+                got.stdout.len(),
+                want.len()
+            );
+            // The summary went to standard error, with the size that went through the pipe.
+            let v: serde_json::Value = serde_json::from_str(&err).unwrap();
+            assert_eq!(v["summary"]["bytes"], want.len() as u64, "{err}");
+        }
+    }
+    // What came through the pipe loads in the readers like the file.
+    let piped = d.join("piped.dump");
+    let out = export_to_pipe(run, &["--to", "lammps-dump", "-o", "-"]);
+    std::fs::write(&piped, &out.stdout).unwrap();
+    verify(run, &["--dump", s(&piped)]);
+    // A failed export sends nothing; vtk (a folder) is refused; no file named "-" appears.
+    let out = export_to_pipe(
+        run,
+        &[
+            "--to", "npz", "-o", "-", "--from", "0.25", "--until", "0.26",
+        ],
+    );
+    assert!(!out.status.success());
+    assert!(out.stdout.is_empty(), "{} bytes sent", out.stdout.len());
+    let out = Command::new(env!("CARGO_BIN_EXE_granrot-export"))
+        .arg(run)
+        .args(["--to", "vtk", "-o", "-"])
+        .current_dir(&d)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(!d.join("-").exists());
+}

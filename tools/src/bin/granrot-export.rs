@@ -1,6 +1,6 @@
 //! granrot-export: a run's frames in the formats of OVITO, ParaView, LAMMPS and numpy.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Result;
@@ -17,13 +17,14 @@ use tools::render::SpeciesFilter;
 /// "small" or "big", radius, masses = d^3, id; the container as Lattice/Origin, periodic
 /// along the axis for periodic runs; Time, Turn and Step in each comment line).
 /// "lammps-dump" is a LAMMPS text dump for OVITO, MDAnalysis and LAMMPS (ITEM: ATOMS id
-/// type radius x y z; type 1 small, 2 big, id = run id + 1; box bounds with pp along y for
-/// periodic runs, ff for walls; time = step x dt, e.g. MDAnalysis's dt=). "vtk" writes a
-/// directory -o DIR with one PolyData file per frame (point arrays id, species, diameter,
-/// radius) and DIR/run.pvd with the frames' times, for ParaView. "npz" writes compressed
-/// numpy arrays: positions (frames x N x 3), ids, species, diameters, times, turns, steps,
-/// the slice history slice_small_fraction (snapshots x slices) with slice_turns and
-/// slice_centres, and the checkpoints' positions, velocities and angular velocities.
+/// type mass radius x y z; type is a LAMMPS type label, "small" or "big", mass = d^3, id =
+/// run id + 1; box bounds with pp along y for periodic runs, ff for walls; time = step x dt,
+/// e.g. MDAnalysis's dt=). "vtk" writes a directory -o DIR with one PolyData file per frame
+/// (point arrays id, species, diameter, radius, mass) and DIR/run.pvd with the frames'
+/// times, for ParaView. "npz" writes compressed numpy arrays: positions (frames x N x 3),
+/// ids, species, diameters, masses, times, turns, steps, the slice history
+/// slice_small_fraction (snapshots x slices) with slice_turns and slice_centres, and the
+/// checkpoints' positions, velocities and angular velocities.
 /// Frames carry positions only; velocities exist only in the checkpoints (every 100 turns
 /// by default and at the end).
 ///
@@ -39,8 +40,9 @@ struct Args {
     /// Output format.
     #[arg(long = "to", value_enum, value_name = "FORMAT")]
     format: Format,
-    /// Output file (directory for vtk).
-    #[arg(short, long, value_name = "OUT")]
+    /// Output file (directory for vtk); `-` (or /dev/stdout) is standard output, for every
+    /// format but vtk, and then the summary goes to standard error.
+    #[arg(short, long, value_name = "OUT", allow_hyphen_values = true)]
     output: PathBuf,
     /// First turn exported (default: the first frame).
     #[arg(value_parser = cli::finite, allow_hyphen_values = true, long = "from", value_name = "TURN")]
@@ -59,7 +61,37 @@ struct Args {
     json: bool,
 }
 
-fn run(args: Args) -> Result<()> {
+/// Whether `path` is this process's standard output (`-`, /dev/stdout, or the file or pipe
+/// it is by another name).
+fn is_stdout(path: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    if path == Path::new("-") {
+        return true;
+    }
+    let (Ok(out), Ok(p)) = (std::fs::metadata("/dev/stdout"), std::fs::metadata(path)) else {
+        return false;
+    };
+    (out.dev(), out.ino()) == (p.dev(), p.ino())
+}
+
+fn run(mut args: Args) -> Result<()> {
+    let to_stdout = is_stdout(&args.output);
+    if args.output == Path::new("-") {
+        if args.format == Format::Vtk {
+            return Err(cli::usage(
+                "vtk writes a folder of files, not standard output: give -o DIR",
+            )
+            .into());
+        }
+        args.output = PathBuf::from("/dev/stdout");
+    }
+    // SAFETY: isatty has no preconditions.
+    if to_stdout && args.format == Format::Npz && unsafe { libc::isatty(1) } == 1 {
+        return Err(cli::usage(
+            "npz is binary and standard output is a terminal: redirect it (> run.npz, | ...) or give -o FILE",
+        )
+        .into());
+    }
     let rec = if args.format == Format::Vtk {
         // A folder of frame files: the folder's own folder must take it, and no input may be
         // the folder or one of the files it will hold.
@@ -109,7 +141,12 @@ fn run(args: Args) -> Result<()> {
             seconds
         )
     };
-    cli::print(&text)?;
+    if to_stdout {
+        // Standard output holds the export.
+        eprint!("{text}");
+    } else {
+        cli::print(&text)?;
+    }
     rec.warn_damage("granrot-export");
     Ok(())
 }

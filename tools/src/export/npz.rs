@@ -11,7 +11,7 @@
 //! refused with a hint to choose fewer frames.
 //!
 //! Arrays: `positions` (frames x N x 3, float64), `ids` (int64, run ids of the N particles),
-//! `species` (uint8: 0 small, 1 big), `diameters`, `times`, `turns`, `steps` (uint64),
+//! `species` (uint8: 0 small, 1 big), `diameters`, `masses` (m = d^3), `times`, `turns`, `steps` (uint64),
 //! `slice_small_fraction` (snapshots x slices), `slice_turns`, `slice_centres`,
 //! `checkpoint_steps`, `checkpoint_turns`, `checkpoint_positions`, `checkpoint_velocities`,
 //! `checkpoint_angular_velocities` (checkpoints x N x 3: the only velocities a run keeps),
@@ -278,7 +278,7 @@ impl NpzWriter {
     }
 
     /// Writes the central directory and puts the archive in place.
-    pub fn finish(mut self) -> Result<std::path::PathBuf> {
+    pub fn finish(mut self) -> Result<(std::path::PathBuf, u64)> {
         assert!(self.open.is_none(), "the last array was not ended");
         let start = self.out.position()?;
         let mut cd = Vec::new();
@@ -310,7 +310,7 @@ impl NpzWriter {
         cd.extend_from_slice(&0u16.to_le_bytes()); // comment length
         self.out.write_all(&cd)?;
         u32_of(self.out.position()?)?;
-        self.out.commit()
+        self.out.commit_len()
     }
 }
 
@@ -400,6 +400,13 @@ impl FrameSink for Npz {
             8,
             &[n],
             &f64_bytes(ctx.subset.diameters.iter().copied()),
+        )?;
+        w.array(
+            "masses",
+            "<f8",
+            8,
+            &[n],
+            &f64_bytes(ctx.subset.diameters.iter().map(|&d| super::mass(d))),
         )?;
         // The slice history over the same turn range (every snapshot: --every thins frames).
         let mut slice_turns = Vec::new();

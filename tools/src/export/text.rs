@@ -75,7 +75,7 @@ impl FrameSink for Xyz {
                     p[1],
                     p[2],
                     d / 2.0,
-                    d * d * d,
+                    super::mass(d),
                 )?;
             }
             Ok(())
@@ -85,16 +85,20 @@ impl FrameSink for Xyz {
 
     fn finish(self: Box<Self>, _ctx: &Context, _rec: &Recording) -> Result<Finished> {
         Ok(Finished {
-            files: vec![self.out.commit()?],
+            files: vec![self.out.commit_len()?],
             slice_snapshots: 0,
         })
     }
 }
 
-/// A LAMMPS text dump, as `dump custom ... id type radius x y z` writes it: per frame
-/// `ITEM: TIMESTEP` (the simulation step), the count, `ITEM: BOX BOUNDS` with boundary
-/// flags (`pp` along the axis of periodic runs, `ff` for walls), and the atoms. Types: 1
-/// small, 2 big; ids are the run's plus one.
+/// A LAMMPS text dump, as `dump custom ... id type mass radius x y z` with `dump_modify
+/// types labels` writes it: per frame `ITEM: TIMESTEP` (the simulation step), the count,
+/// `ITEM: BOX BOUNDS` with boundary flags (`pp` along the axis of periodic runs, `ff` for
+/// walls), and the atoms. Types are LAMMPS type labels, the words `small` and `big` (as in
+/// the XYZ), so that the readers name them: OVITO makes named particle types, MDAnalysis
+/// (2.10 and later) takes them as atom types and the `mass` column as the masses (m = d^3);
+/// the radius is OVITO's `Radius` and MDAnalysis's `additional_columns=["radius"]`. Ids are
+/// the run's plus one.
 ///
 /// No `ITEM: TIME` block (`dump_modify time yes`): MDAnalysis reads a dump as frames of
 /// exactly N + 9 lines starting with `ITEM: TIMESTEP`, and the block made it read the
@@ -112,13 +116,6 @@ impl LammpsDump {
     }
 }
 
-pub(crate) fn lammps_type(s: Species) -> u8 {
-    match s {
-        Species::Small => 1,
-        Species::Big => 2,
-    }
-}
-
 impl FrameSink for LammpsDump {
     fn frame(&mut self, ctx: &Context, f: &FrameRef) -> Result<()> {
         let (lo, len) = ctx.bounds();
@@ -133,15 +130,17 @@ impl FrameSink for LammpsDump {
             for a in 0..3 {
                 writeln!(w, "{} {}", lo[a], lo[a] + len[a])?;
             }
-            writeln!(w, "ITEM: ATOMS id type radius x y z")?;
+            writeln!(w, "ITEM: ATOMS id type mass radius x y z")?;
             for (k, &id) in ctx.subset.ids.iter().enumerate() {
                 let p = f.positions[id];
+                let d = ctx.subset.diameters[k];
                 writeln!(
                     w,
-                    "{} {} {:.RADIUS_DECIMALS$} {:.dec$} {:.dec$} {:.dec$}",
+                    "{} {} {:.MASS_DECIMALS$} {:.RADIUS_DECIMALS$} {:.dec$} {:.dec$} {:.dec$}",
                     id + 1,
-                    lammps_type(ctx.subset.species[k]),
-                    ctx.subset.diameters[k] / 2.0,
+                    xyz_label(ctx.subset.species[k]),
+                    super::mass(d),
+                    d / 2.0,
                     p[0],
                     p[1],
                     p[2],
@@ -154,7 +153,7 @@ impl FrameSink for LammpsDump {
 
     fn finish(self: Box<Self>, _ctx: &Context, _rec: &Recording) -> Result<Finished> {
         Ok(Finished {
-            files: vec![self.out.commit()?],
+            files: vec![self.out.commit_len()?],
             slice_snapshots: 0,
         })
     }

@@ -2,8 +2,8 @@
 //! `run.pvd` collection that gives each its simulated time, so ParaView plays the run.
 //!
 //! Each `.vtp` holds the particles as points with one vertex cell each (so they show without
-//! a filter), point arrays `id`, `species` (0 small, 1 big), `diameter` and `radius` (for
-//! Glyph scaling), and field data `TimeValue`, `turn` and `step`. Arrays are stored raw in
+//! a filter), point arrays `id`, `species` (0 small, 1 big), `diameter`, `radius` (for
+//! Glyph scaling) and `mass` (m = d^3), and field data `TimeValue`, `turn` and `step`. Arrays are stored raw in
 //! the appended-data section (little-endian, 64-bit size headers): compact, exact, and fast
 //! to read.
 
@@ -20,7 +20,7 @@ pub(crate) struct Vtk {
     dir: PathBuf,
     /// (time, file name) of every frame written.
     frames: Vec<(f64, String)>,
-    files: Vec<PathBuf>,
+    files: Vec<(PathBuf, u64)>,
     /// Whether the output folder was made by this export (removed again if it fails).
     made_dir: bool,
     /// Set once the collection file is written; until then a drop removes what was written.
@@ -51,7 +51,7 @@ impl Drop for Vtk {
         if self.done {
             return;
         }
-        for f in &self.files {
+        for (f, _) in &self.files {
             let _ = std::fs::remove_file(f);
         }
         if self.made_dir {
@@ -88,13 +88,14 @@ fn polydata(ctx: &Context, f: &FrameRef) -> Vec<u8> {
     let s = &ctx.subset;
     let n = s.len();
     let mut app = Appended {
-        data: Vec::with_capacity(n * 57 + 64),
+        data: Vec::with_capacity(n * 65 + 80),
     };
     let le8 = |v: f64| v.to_le_bytes();
     let o_id = app.push(s.ids.iter().flat_map(|&i| (i as i64).to_le_bytes()), 8 * n);
     let o_species = app.push(s.species.iter().map(|&x| species_code(x)), n);
     let o_diameter = app.push(s.diameters.iter().flat_map(|&d| le8(d)), 8 * n);
     let o_radius = app.push(s.diameters.iter().flat_map(|&d| le8(d / 2.0)), 8 * n);
+    let o_mass = app.push(s.diameters.iter().flat_map(|&d| le8(super::mass(d))), 8 * n);
     let o_points = app.push(
         s.ids.iter().flat_map(|&i| f.positions[i]).flat_map(le8),
         24 * n,
@@ -136,6 +137,7 @@ fn polydata(ctx: &Context, f: &FrameRef) -> Vec<u8> {
     arr(&mut x, "UInt8", "species", 1, o_species);
     arr(&mut x, "Float64", "diameter", 1, o_diameter);
     arr(&mut x, "Float64", "radius", 1, o_radius);
+    arr(&mut x, "Float64", "mass", 1, o_mass);
     x.push_str("      </PointData>\n      <Points>\n");
     arr(&mut x, "Float64", "Points", 3, o_points);
     x.push_str("      </Points>\n      <Verts>\n");
@@ -153,9 +155,10 @@ impl FrameSink for Vtk {
     fn frame(&mut self, ctx: &Context, f: &FrameRef) -> Result<()> {
         let name = format!("frame_{:06}.vtp", self.frames.len());
         let path = self.dir.join(&name);
-        write_atomic(&path, &polydata(ctx, f))?;
+        let bytes = polydata(ctx, f);
+        write_atomic(&path, &bytes)?;
         self.frames.push((f.time, name));
-        self.files.push(path);
+        self.files.push((path, bytes.len() as u64));
         Ok(())
     }
 
@@ -174,7 +177,7 @@ impl FrameSink for Vtk {
         write_atomic(&pvd, x.as_bytes())?;
         self.done = true;
         let mut files = std::mem::take(&mut self.files);
-        files.insert(0, pvd);
+        files.insert(0, (pvd, x.len() as u64));
         Ok(Finished {
             files,
             slice_snapshots: 0,
