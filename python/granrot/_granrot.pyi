@@ -46,4 +46,16 @@ class Reader:
         """(F, N, 3) for frames start, start + every, ... below stop (non-negative)."""
     def slices(self) -> dict[str, Any]: ...
     def diagnostics(self) -> dict[str, npt.NDArray[Any]]: ...
-    def checkpoints(self) -> list[dict[str, Any]]: ...
+    def checkpoints(self) -> list[dict[str, Any]]:
+        """In step order, the checkpoints a resumed run's pieces resumed from included."""
+    def bands_json(
+        self,
+        window: float,
+        persistence: float,
+        smoothing: float,
+        threshold: float,
+        min_width: float,
+        samples: int,
+        drift_window: float,
+    ) -> str:
+        """granrot-bands' tracker over the slice history: its --json summary and report."""

@@ -251,6 +251,33 @@ impl Reader {
         Ok(d)
     }
 
+    /// The band tracker of granrot-bands over the slice history: `granrot-bands --json`'s
+    /// summary and report, as JSON text.
+    #[pyo3(signature = (window, persistence, smoothing, threshold, min_width, samples, drift_window))]
+    #[allow(clippy::too_many_arguments)]
+    fn bands_json(
+        &self,
+        py: Python<'_>,
+        window: f64,
+        persistence: f64,
+        smoothing: f64,
+        threshold: f64,
+        min_width: f64,
+        samples: usize,
+        drift_window: f64,
+    ) -> PyResult<String> {
+        let args = tools::cli::TrackerArgs {
+            window,
+            persistence,
+            smoothing,
+            threshold,
+            min_width,
+            samples,
+            drift_window,
+        };
+        py.detach(|| self.run.bands_json(&args)).map_err(to_py)
+    }
+
     /// Checkpoints: dicts of step, time, turn, the (N, 3) state arrays, rng_state,
     /// rebuilds and arithmetic.
     fn checkpoints<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {

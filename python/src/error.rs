@@ -7,6 +7,9 @@ pub enum Error {
     /// From the `schemas` reader: I/O, not MCAP, missing metadata, undecodable messages.
     #[error(transparent)]
     Schemas(#[from] schemas::Error),
+    /// From the analysis tools (band tracking).
+    #[error(transparent)]
+    Tools(#[from] tools::error::ToolsError),
     /// A frame index outside `0..len`.
     #[error("frame {index} out of range (the run has {len} frames)")]
     Index { index: usize, len: usize },

@@ -14,6 +14,7 @@ use std::sync::OnceLock;
 
 use prost::Message;
 use schemas::reader::Damage;
+use schemas::time_to_ns;
 use schemas::topics::{self, ns_to_time};
 use schemas::{RunChain, RunMetadata, pb};
 
@@ -394,12 +395,60 @@ impl Run {
         Ok(t)
     }
 
-    /// Every diagnostics message, one column per field.
+    /// The log times (ns) each piece contributes, `lo..=hi`, and for all but the last piece
+    /// the time `hi + 1` the next piece takes over at (the step of the checkpoint it resumed
+    /// from, for linked pieces).
+    fn windows(&self) -> Vec<Option<(u64, u64, Option<u64>)>> {
+        let pieces = self.reader.pieces();
+        let last = pieces.len().saturating_sub(1);
+        pieces
+            .iter()
+            .enumerate()
+            .map(|(k, p)| {
+                let (a, b) = p.span()?;
+                let lo = time_to_ns(a);
+                if k == last {
+                    return Some((lo, u64::MAX, None));
+                }
+                // A next piece starting at log time 0 leaves this one nothing.
+                let next = time_to_ns(b);
+                Some((lo, next.checked_sub(1)?, Some(next)))
+            })
+            .collect()
+    }
+
+    /// Every diagnostics message, one column per field. The wall clock continues across
+    /// the pieces of a resumed run: a piece's `wall_seconds` (counted from its own start)
+    /// is offset by the wall time the pieces before it took up to the step it resumed at.
     pub fn diagnostics(&self) -> Result<DiagnosticsTable> {
-        let rows = self
-            .reader
-            .diagnostics()
-            .collect::<Result<Vec<pb::Diagnostics>, _>>()?;
+        let decode = |raw: schemas::reader::RawMessage| {
+            pb::Diagnostics::decode(raw.data.as_slice()).map_err(|source| {
+                Error::Schemas(schemas::Error::Decode {
+                    what: "Diagnostics",
+                    source,
+                })
+            })
+        };
+        let mut rows: Vec<pb::Diagnostics> = Vec::new();
+        let mut offset = 0.0;
+        for (p, w) in self.reader.pieces().iter().zip(self.windows()) {
+            let Some((lo, hi, next)) = w else { continue };
+            let mut at_boundary = None;
+            for raw in p
+                .reader()
+                .raw_messages(topics::DIAGNOSTICS, lo, next.unwrap_or(hi))
+            {
+                let raw = raw?;
+                let log_time = raw.log_time;
+                let mut d = decode(raw)?;
+                at_boundary = Some(d.wall_seconds);
+                if log_time <= hi {
+                    d.wall_seconds += offset;
+                    rows.push(d);
+                }
+            }
+            offset += at_boundary.unwrap_or(0.0);
+        }
         let f = |g: fn(&pb::Diagnostics) -> f64| Column::F64(rows.iter().map(g).collect());
         let u = |g: fn(&pb::Diagnostics) -> u64| Column::U64(rows.iter().map(g).collect());
         Ok(vec![
@@ -421,9 +470,48 @@ impl Run {
         ])
     }
 
-    /// Every checkpoint (full f64 state), in file order.
+    /// Every checkpoint (full f64 state), in step order, the ones resumed from included: a
+    /// piece that ends where the next resumed keeps that checkpoint (the chain's reader
+    /// leaves it out with the rest of the step's messages, which the next piece records
+    /// again; it does not record its starting checkpoint).
     pub fn checkpoints(&self) -> Result<Vec<pb::Checkpoint>> {
-        Ok(self.reader.checkpoints().collect::<Result<Vec<_>, _>>()?)
+        let mut out: Vec<pb::Checkpoint> = Vec::new();
+        for (p, w) in self.reader.pieces().iter().zip(self.windows()) {
+            let Some((lo, hi, next)) = w else { continue };
+            for raw in p
+                .reader()
+                .raw_messages(topics::CHECKPOINT, lo, next.unwrap_or(hi))
+            {
+                let c = pb::Checkpoint::decode(raw?.data.as_slice()).map_err(|source| {
+                    schemas::Error::Decode {
+                        what: "Checkpoint",
+                        source,
+                    }
+                })?;
+                if out.last().is_none_or(|l| c.step > l.step) {
+                    out.push(c);
+                }
+            }
+        }
+        Ok(out)
+    }
+
+    /// The band tracker of `granrot-bands` over the run's slice history, with its options;
+    /// the report as `granrot-bands --json` prints it (summary and report).
+    pub fn bands_json(&self, args: &tools::cli::TrackerArgs) -> Result<String> {
+        use tools::tracking::BandTracker;
+        let rec = tools::recording::Recording::open_run(&self.pieces(), true)?;
+        let grid = rec.slice_grid()?.ok_or_else(|| {
+            Error::Invalid("the run has no slice snapshots (/granrot/slices)".into())
+        })?;
+        let (start, end) = rec
+            .turn_span()
+            .ok_or_else(|| Error::Invalid("the run has no messages".into()))?;
+        let mut tracker = BandTracker::new(args.params(end - start), grid)?;
+        rec.stream_slices(&grid, |turn, c| tracker.push(turn, c))?;
+        let report = tracker.finish()?;
+        let v = serde_json::json!({ "summary": report.summary(), "report": report });
+        serde_json::to_string(&v).map_err(|e| Error::Invalid(format!("bands: {e}")))
     }
 }
 

@@ -182,10 +182,11 @@ def test_corrupt_chunks_are_skipped_and_reported(small_run: Path, tmp_path: Path
     data[mid : mid + 64] = bytes(64)
     bad = tmp_path / "bad.mcap"
     bad.write_bytes(bytes(data))
-    run = granrot.open(bad)
-    n = len(run.frames)
+    with pytest.warns(granrot.DamageWarning, match="corrupt chunk"):
+        run = granrot.open(bad)
+        n = len(run.frames)
+        xyz = run.frames.positions()
     assert 0 < n <= len(granrot.open(small_run).frames)
-    xyz = run.frames.positions()
     assert xyz.shape[0] == n
     assert run.damage and "corrupt chunk" in str(run.damage[0])
 
