@@ -77,9 +77,11 @@ def band_count(run_or_bands: Run | Bands, ax: Any = None, **step: Any) -> Any:
     (line,) = ax.step(bands.turns, bands.count, **opts)
     ax.set_xlabel("turns")
     ax.set_ylabel("bands")
-    top = int(bands.count.max()) if len(bands.count) else 1
-    ax.set_ylim(-0.5, top + 0.5)
-    ax.yaxis.get_major_locator().set_params(integer=True)
+    from matplotlib.ticker import MaxNLocator
+
+    top = int(bands.count.max()) if len(bands.count) else 0
+    ax.set_ylim(-0.3, max(top, 1) + 0.5)
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True))
     return line
 
 
