@@ -481,6 +481,44 @@ mod tests {
     }
 
     #[test]
+    fn a_pipe_gets_the_output_only_once_it_is_complete() {
+        use std::os::unix::fs::FileTypeExt;
+        let dir = scratch("fifo");
+        let fifo = dir.join("fifo");
+        let c = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+        // SAFETY: a valid NUL-terminated path in a scratch folder.
+        assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+        let read_all = |p: &Path| {
+            let p = p.to_path_buf();
+            std::thread::spawn(move || std::fs::read(&p).unwrap())
+        };
+        // Abandoned (a failed tool): the reader sees the end at once, and nothing before it.
+        let reader = read_all(&fifo);
+        {
+            let mut f = AtomicFile::create(&fifo).unwrap();
+            f.write_all(b"half of an output").unwrap();
+        }
+        assert_eq!(reader.join().unwrap(), b"");
+        // Committed: every byte, patches included (a pipe cannot seek; the spool can).
+        let reader = read_all(&fifo);
+        let mut f = AtomicFile::create(&fifo).unwrap();
+        f.write_all(b"abcdef").unwrap();
+        f.patch(1, b"XY").unwrap();
+        f.write_all(b"g").unwrap();
+        assert_eq!(f.commit_len().unwrap().1, 7);
+        assert_eq!(reader.join().unwrap(), b"aXYdefg");
+        // The FIFO is still there, and nothing else was left in its folder.
+        assert!(
+            std::fs::symlink_metadata(&fifo)
+                .unwrap()
+                .file_type()
+                .is_fifo()
+        );
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
     fn run_files_and_files_being_recorded_are_never_replaced() {
         let dir = scratch("runfile");
         // A run file: the MCAP magic at its start is enough to refuse it.
