@@ -334,6 +334,8 @@ def _indices(n: int, key: Any) -> list[int] | None:
     if isinstance(key, (str, bytes)) or not isinstance(key, (Sequence, np.ndarray)):
         return None
     a = np.asarray(key)
+    if a.ndim == 0:
+        return None  # a 0-d array: one index (operator.index takes it)
     if a.dtype == bool:
         if a.shape != (n,):
             raise IndexError(f"a boolean mask of {a.shape} for {n} frames")
@@ -637,6 +639,10 @@ class Run:
     def __len__(self) -> int:
         """The number of frames, ``len(run.frames)``."""
         return len(self.frames)
+
+    def __bool__(self) -> bool:
+        """A run is true even without frames (``len(run) == 0``, e.g. cut short early)."""
+        return True
 
     @overload
     def __getitem__(self, i: int) -> Frame: ...

@@ -88,7 +88,7 @@ def test_len_and_index_arrays(small_run: Path) -> None:
     mask[::7] = True
     assert [f.index for f in run.frames[mask]] == list(range(0, n, 7))
     assert run[[]] == []
-    assert run[4].step == run.frames.steps[4]
+    assert run[4].step == run.frames.steps[4] == run[np.array(4)].step
     assert [f.index for f in run][:3] == [0, 1, 2]
     with pytest.raises(IndexError):
         run.frames[[0, n]]

@@ -109,7 +109,7 @@ def test_a_truncated_copy_reads_as_far_as_it_goes(small_run: Path, tmp_path: Pat
     cut = tmp_path / "early.mcap"
     cut.write_bytes(data[: int(len(data) * 0.15)])
     run = granrot.open(cut)
-    assert len(run.frames) == 0 and list(run.frames) == []
+    assert len(run.frames) == 0 == len(run) and list(run.frames) == [] and run
     assert run.frames.positions().shape == (0, 160, 3)
 
 
