@@ -14,14 +14,16 @@
 //!
 //! What a task computes never depends on which thread computes it, and results come back in
 //! task order, so trajectories stay bit-identical for any number of threads.
-//!
-//! [`CHUNK`]: crate::neighbor::CHUNK
 
 use std::cell::Cell;
 use std::hint::spin_loop;
 use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+
+/// Particles per task of a pass (`run`); fixed, so that the work split never depends on the
+/// thread count.
+pub const CHUNK: usize = 256;
 
 /// `work(index, task)` for every task, shared among the threads of the current [`Team`] (in
 /// this thread alone outside one); the outputs in task order.

@@ -1,5 +1,7 @@
 //! The simulation engine: the particles of a run and the step pipeline of the paper's
-//! leapfrog (Sec. II), `kick-drift → (rebuild neighbours) → forces → kick`, in named parts:
+//! leapfrog (Sec. II), read top to bottom in `Engine::advance`: kick and drift → neighbour
+//! check and rebuild → pair pass → wall and gravity pass with the closing kick → guard. The
+//! parts:
 //!
 //! - `store`: the particle arrays (structure of arrays, in cell order) and the id/place map;
 //! - `integrator`: both half kicks, the drift, Newton's law with gravity, the guard;
@@ -27,17 +29,19 @@ mod wall_pass;
 pub use diagnostics::Diagnostics;
 pub use store::Checkpoint;
 
+use crate::chunks::CHUNK;
 use crate::chunks::{self, Team};
 use crate::contact::Coefficients;
 use crate::container::Container;
 use crate::dispatch::Kernels;
 use crate::error::ModelError;
 use crate::init;
-use crate::neighbor::{Bounds, CHUNK, NeighborList};
+use crate::neighbor::{Bounds, NeighborList};
 use crate::params::RunConfig;
 use crate::real::Real;
 use crate::reference::Model;
 use crate::trigger::Trigger;
+use integrator::Integration;
 use pair_pass::{LoadPtr, PairForce, PairPass};
 use slabs::Slabs;
 use store::Store;
@@ -47,6 +51,33 @@ use wall_pass::{WallChunk, WallPass};
 /// compared with the list's life, so sorting at every build (a copy of every array) costs
 /// more than the locality it restores.
 pub const REARRANGE_EVERY: u64 = 8;
+
+/// The drum as every pass of a step sees it, made once: the curved wall and end caps
+/// ([`Container`]), and along a periodic axis its length `L` and `L/2` for the minimum image
+/// and the wrap.
+#[derive(Clone, Copy, Debug)]
+struct Drum<R> {
+    container: Container<R>,
+    periodic: bool,
+    length: R,
+    half: R,
+}
+
+impl<R: Real> Drum<R> {
+    fn new(container: Container<R>, cfg: &RunConfig) -> Self {
+        Drum {
+            container,
+            periodic: cfg.periodic(),
+            length: R::of(cfg.length),
+            half: R::of(0.5 * cfg.length),
+        }
+    }
+
+    /// `L` and `L/2` along a periodic axis; `None` between caps.
+    fn period(&self) -> Option<(R, R)> {
+        self.periodic.then_some((self.length, self.half))
+    }
+}
 
 /// Counts of the last step's work, for the guard and the benchmarks.
 #[derive(Clone, Copy, Debug, Default)]
@@ -69,7 +100,10 @@ pub struct Engine<R: Real> {
     /// read (and zeroed) by the wall pass.
     load: Vec<PairForce<R>>,
     slabs: Slabs,
-    container: Container<R>,
+    /// The drum every pass sees: its wall and caps, and the periodic image along the axis.
+    drum: Drum<R>,
+    /// dt, δt/2, the skin and the guard's bound, made once.
+    integration: Integration<R>,
     bounds: Bounds,
     coef_pp: [[Coefficients<R>; 2]; 2],
     coef_w: [Coefficients<R>; 2],
@@ -122,7 +156,7 @@ impl<R: Real> Engine<R> {
             &zeros,
             s.rng_state,
         )?;
-        e.compute_forces(None);
+        e.compute_forces();
         // Lattice neighbours closer than their contact diameter: the density cannot be placed.
         // (Walls are left out: the filling rule keeps sites 1 from the wall, inside the
         // contact diameter (d + 1)/2 of a big grain, as the paper's rule implies.)
@@ -218,7 +252,7 @@ impl<R: Real> Engine<R> {
         let mut e = Self::assemble(
             cfg, species, diameters, positions, velocities, spins, cfg.seed,
         )?;
-        e.compute_forces(None);
+        e.compute_forces();
         Ok(e)
     }
 
@@ -248,7 +282,8 @@ impl<R: Real> Engine<R> {
             trigger: None,
             load: vec![PairForce::default(); n],
             slabs,
-            container: model.container,
+            drum: Drum::new(model.container, cfg),
+            integration: Integration::new(cfg),
             bounds: Bounds {
                 diameter: cfg.diameter,
                 length: cfg.length,
@@ -454,7 +489,7 @@ impl<R: Real> Engine<R> {
     pub fn run_steps(&mut self, n: u64) -> Result<(), ModelError> {
         Team::scope(self.threads(), || {
             for _ in 0..n {
-                self.step_inner()?;
+                self.advance()?;
             }
             Ok(())
         })
@@ -475,18 +510,44 @@ impl<R: Real> Engine<R> {
                 if stop.load(Ordering::Relaxed) {
                     return Ok(k);
                 }
-                self.step_inner()?;
+                self.advance()?;
             }
             Ok(n)
         })
     }
 
-    /// Evaluate every force at the current positions and (half-step) velocities: each
-    /// touching pair once, added straight into both particles' sums, slab by slab in three
-    /// rounds ([`Slabs`], [`crate::wavefront`]; [`pair_pass`]); then each particle adds its
-    /// walls and gravity ([`wall_pass`]). With `kick = Some(δt/2)` the wall pass also applies
-    /// the step's closing half kick (one pass over the particles fewer).
-    fn compute_forces(&mut self, kick: Option<R>) {
+    /// One step of the paper's leapfrog (Sec. II), stage by stage. Each stage is one pass
+    /// over the particles (or their pairs) on the engine's team, over fixed chunks of
+    /// [`CHUNK`] particles.
+    fn advance(&mut self) -> Result<(), ModelError> {
+        // 1. Opening half kick and drift (`integrator`); a particle that left the drum or
+        //    turned non-finite stops the run here.
+        let moved2 = self.kick_and_drift()?;
+        // 2. Neighbour check and rebuild (`neighbor`, `trigger`).
+        if self.list_is_stale(moved2) {
+            self.rebuild();
+        }
+        // 3. Pair pass: every touching pair once, Eqs. (1)-(3) (`pair_pass`, `contact`).
+        let pairs = self.pair_pass();
+        // 4. Wall and gravity pass with the closing half kick (`wall_pass`, `container`).
+        let walls = self.wall_pass(Some(self.integration.half_dt));
+        self.last = StepStats::of(pairs, walls);
+        // 5. Guard: an overlap beyond `max_overlap` stops the run.
+        self.guard_overlap()
+    }
+
+    /// Every force at the current positions and (half-step) velocities, without a kick: the
+    /// state a run starts from, and what the diagnostics and tests read.
+    fn compute_forces(&mut self) {
+        let pairs = self.pair_pass();
+        let walls = self.wall_pass(None);
+        self.last = StepStats::of(pairs, walls);
+    }
+
+    /// Each touching pair once, added straight into both particles' sums, slab by slab in
+    /// three rounds ([`Slabs`], [`crate::wavefront`]; [`pair_pass`]). Gives the smallest
+    /// contact ratio and its particle.
+    fn pair_pass(&mut self) -> (R, usize) {
         let st = &mut self.store;
         self.slabs.sort(&st.pos, &st.at);
         let pairs = PairPass {
@@ -498,24 +559,33 @@ impl<R: Real> Engine<R> {
             species: &st.place_species,
             nbl: &self.nbl,
             coef_pp: self.coef_pp,
-            periodic: self.bounds.periodic,
-            period: R::of(self.cfg.length),
-            half: R::of(0.5 * self.cfg.length),
+            periodic: self.drum.periodic,
+            period: self.drum.length,
+            half: self.drum.half,
             load: LoadPtr(self.load.as_mut_ptr()),
             kernels: self.kernels,
         };
         let slabs = &self.slabs;
-        let mut pair_best = (R::infinity(), usize::MAX);
+        let mut best = (R::infinity(), usize::MAX);
         for group in &slabs.groups {
             // SAFETY: the slabs of a group are at least three apart, so no particle is written
             // by two of its tasks, and groups run in an order that keeps every particle's sum
             // in round order (see `wavefront`); `load` has a slot per place.
-            pair_best = chunks::run(group.clone(), |_, s| unsafe {
+            best = chunks::run(group.clone(), |_, s| unsafe {
                 pairs.rows(slabs.places(s as usize))
             })
             .into_iter()
-            .fold(pair_best, lowest);
+            .fold(best, lowest);
         }
+        best
+    }
+
+    /// Each particle adds its walls and gravity to the pair pass's sums and gets its
+    /// accelerations ([`wall_pass`]); with `kick = Some(δt/2)` it also takes the step's
+    /// closing half kick (one pass over the particles fewer). Gives the smallest contact
+    /// ratio with a wall and its particle.
+    fn wall_pass(&mut self, kick: Option<R>) -> (R, usize) {
+        let st = &mut self.store;
         let walls = WallPass {
             id: &st.id,
             pos: &st.pos,
@@ -523,7 +593,7 @@ impl<R: Real> Engine<R> {
             species: &st.place_species,
             inv_mass: &st.inv_mass,
             inv_kmd: &st.inv_kmd,
-            container: self.container,
+            container: self.drum.container,
             coef_w: self.coef_w,
             g: integrator::gravity(self.cfg.gravity),
             kick,
@@ -536,7 +606,7 @@ impl<R: Real> Engine<R> {
             .zip(st.vel.chunks_mut(CHUNK).zip(st.omega.chunks_mut(CHUNK)))
             .zip(self.load.chunks_mut(CHUNK))
             .collect();
-        let wall_best = chunks::run(tasks, |c, (((acc, alpha), (vel, omega)), load)| {
+        chunks::run(tasks, |c, (((acc, alpha), (vel, omega)), load)| {
             let chunk = WallChunk {
                 acc,
                 alpha,
@@ -547,13 +617,19 @@ impl<R: Real> Engine<R> {
             walls.particles(c * CHUNK, chunk)
         })
         .into_iter()
-        .fold((R::infinity(), usize::MAX), lowest);
-        let (min_ratio2, min_ratio_particle) = lowest(pair_best, wall_best);
-        self.last = StepStats {
+        .fold((R::infinity(), usize::MAX), lowest)
+    }
+}
+
+impl<R: Real> StepStats<R> {
+    /// The step's statistics from the pair pass's and the wall pass's smallest ratios.
+    fn of(pairs: (R, usize), walls: (R, usize)) -> Self {
+        let (min_ratio2, min_ratio_particle) = lowest(pairs, walls);
+        StepStats {
             min_ratio2,
             min_ratio_particle,
-            pair_min_ratio2: pair_best.0,
-        };
+            pair_min_ratio2: pairs.0,
+        }
     }
 }
 

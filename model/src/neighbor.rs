@@ -18,8 +18,7 @@ use crate::periodic::min_image_select;
 use crate::real::Real;
 use crate::vec::Vec3;
 
-/// Particles per task of a pass (`chunks::run`); fixed so that the work split never depends on threads.
-pub const CHUNK: usize = 256;
+pub(crate) use crate::chunks::CHUNK;
 
 /// The geometry the cell grid spans.
 #[derive(Clone, Copy, Debug)]

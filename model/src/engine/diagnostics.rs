@@ -5,9 +5,9 @@
 
 use super::Engine;
 use super::store::Widened;
+use crate::chunks::CHUNK;
 use crate::chunks::{self, Team};
 use crate::contact;
-use crate::neighbor::CHUNK;
 use crate::real::Real;
 use crate::reference::Model;
 

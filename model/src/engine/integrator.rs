@@ -1,7 +1,7 @@
 //! The leapfrog of the paper (Sec. II), in one place: per step of δt,
 //!
 //! 1. the opening half kick `v += δt/2 a`, `ω += δt/2 α` and the drift `r += δt v`
-//!    ([`half_kick`], [`drift`]; one pass over the particles, [`Engine::step_inner`]);
+//!    ([`half_kick`], [`drift`]; one pass over the particles, `Engine::kick_and_drift`);
 //! 2. the forces at the new positions with the half-step `v` and `ω` (damping and friction
 //!    see them), turned into `a = F/m − g ẑ` and `α = −(Σ r̂ × f_s)/(κ m d)` with `m = d³`
 //!    ([`accelerations`], gravity [`gravity`]);
@@ -14,8 +14,9 @@
 
 use super::Engine;
 use crate::chunks;
+use crate::chunks::CHUNK;
 use crate::error::ModelError;
-use crate::neighbor::CHUNK;
+use crate::params::RunConfig;
 use crate::periodic::{min_image, wrap};
 use crate::real::Real;
 use crate::vec::Vec3;
@@ -62,18 +63,38 @@ pub(super) fn accelerations<R: Real>(
     (f * inv_mass + g, t * (-inv_kmd))
 }
 
+/// The step's constants in the engine's arithmetic, made once from the configuration: the
+/// same values every step (`R::of` of the same f64 each time gave the same bits).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Integration<R> {
+    pub dt: R,
+    /// `δt/2`, the size of each half kick.
+    pub half_dt: R,
+    /// The neighbour list's skin: a list stays valid while no particle moved half of it.
+    pub skin: R,
+    /// `1 − max_overlap`: the smallest `r/d_ij` the guard lets through.
+    pub overlap_bound: R,
+}
+
+impl<R: Real> Integration<R> {
+    pub fn new(cfg: &RunConfig) -> Self {
+        Integration {
+            dt: R::of(cfg.dt),
+            half_dt: R::of(0.5 * cfg.dt),
+            skin: R::of(cfg.skin),
+            overlap_bound: R::of(1.0 - cfg.max_overlap),
+        }
+    }
+}
+
 impl<R: Real> Engine<R> {
-    /// One step: opening half kick and drift, the list if it must be rebuilt, the forces
-    /// with the closing half kick, the guard.
-    pub(super) fn step_inner(&mut self) -> Result<(), ModelError> {
-        let dt = R::of(self.cfg.dt);
-        let hdt = R::of(0.5 * self.cfg.dt);
-        let container = self.container;
-        let periodic = self.bounds.periodic;
-        let (length, half) = (R::of(self.cfg.length), R::of(0.5 * self.cfg.length));
-        let period = periodic.then_some((length, half));
-        // Kick and drift, tracking the largest move since the last list build and the first
-        // particle (by id) that left the container or became non-finite.
+    /// Stage 1 of a step: the opening half kick and the drift, one pass over the particles.
+    /// Gives the largest squared move of any particle since the last list build; stops at
+    /// the first particle (by id) that left the container or became non-finite.
+    pub(super) fn kick_and_drift(&mut self) -> Result<R, ModelError> {
+        let Integration { dt, half_dt, .. } = self.integration;
+        let drum = self.drum;
+        let period = drum.period();
         let s = &mut self.store;
         let id = &s.id;
         let tasks: Vec<_> = s
@@ -88,14 +109,14 @@ impl<R: Real> Engine<R> {
             let mut m = R::zero();
             let mut bad = usize::MAX;
             for k in 0..p.len() {
-                half_kick(&mut v[k], &mut w[k], a[k], al[k], hdt);
+                half_kick(&mut v[k], &mut w[k], a[k], al[k], half_dt);
                 let q = drift(p[k], v[k], dt, period);
                 p[k] = q;
-                if !(q.is_finite() && container.contains(q) && w[k].is_finite()) {
+                if !(q.is_finite() && drum.container.contains(q) && w[k].is_finite()) {
                     bad = bad.min(id[c * CHUNK + k] as usize);
                 }
                 let mut d = q - rp[k];
-                if periodic {
+                if let Some((length, half)) = period {
                     d.y = min_image(d.y, length, half);
                 }
                 m = m.max(d.norm2());
@@ -108,23 +129,23 @@ impl<R: Real> Engine<R> {
         if bad != usize::MAX {
             return Err(self.escaped(bad));
         }
-        let skin = R::of(self.cfg.skin);
-        // NaN displacements also force a rebuild.
-        if (max_d2 * R::of(4.0) >= skin * skin || max_d2.is_nan())
+        Ok(max_d2)
+    }
+
+    /// Stage 2's test: the list must be rebuilt when some particle moved half the skin since
+    /// its build (NaN moves too) and the local trigger, if on, finds a pair it may miss.
+    pub(super) fn list_is_stale(&mut self, max_d2: R) -> bool {
+        let skin = self.integration.skin;
+        (max_d2 * R::of(4.0) >= skin * skin || max_d2.is_nan())
             && self
                 .trigger
                 .as_mut()
                 .is_none_or(|t| t.missed(&self.store.pos, &self.store.ref_pos, max_d2, skin))
-        {
-            self.rebuild();
-        }
-        self.compute_forces(Some(hdt));
-        self.guard_overlap()
     }
 
     /// The guard's overlap test on the last force evaluation.
-    fn guard_overlap(&self) -> Result<(), ModelError> {
-        let bound = R::of(1.0 - self.cfg.max_overlap);
+    pub(super) fn guard_overlap(&self) -> Result<(), ModelError> {
+        let bound = self.integration.overlap_bound;
         if self.last.min_ratio2 < bound * bound || self.last.min_ratio2.is_nan() {
             let i = self.last.min_ratio_particle;
             let ov = 100.0 * (1.0 - self.last.min_ratio2.f64().sqrt());

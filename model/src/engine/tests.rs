@@ -89,7 +89,7 @@ fn kernels_match_the_reference<R: Real>(ends: Ends, block: Option<usize>, kernel
         e.set_pair_block(b);
     }
     e.run_steps(300).unwrap();
-    e.compute_forces(None);
+    e.compute_forces();
     assert!(e.slabs.count > 6 && e.slabs.groups.len() >= 3);
     let n = e.len();
     let rows: Vec<u32> = e

@@ -8,10 +8,10 @@
 use super::integrator;
 use super::lanes::{BATCH, LawLanes};
 use super::pair_pass::PairForce;
+use crate::chunks::CHUNK;
 use crate::contact::{self, Coefficients};
 use crate::container::Container;
 use crate::dispatch::{Kernels, vector_kernel};
-use crate::neighbor::CHUNK;
 use crate::real::Real;
 use crate::vec::Vec3;
 
