@@ -54,27 +54,7 @@ pub enum RunState {
     Missing,
 }
 
-/// The temporary file a run writes into: `<stem>.part.mcap` beside `output`.
-pub fn partial_path(output: &Path) -> PathBuf {
-    with_suffix(output, "part")
-}
-
-/// The k-th (1-based) stopped piece of a run that was continued: `<stem>.seg<k>.mcap`.
-pub fn segment_path(output: &Path, k: usize) -> PathBuf {
-    with_suffix(output, &format!("seg{k}"))
-}
-
-fn with_suffix(output: &Path, suffix: &str) -> PathBuf {
-    let stem = output
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let ext = output
-        .extension()
-        .map(|e| e.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "mcap".into());
-    output.with_file_name(format!("{stem}.{suffix}.{ext}"))
-}
+pub use schemas::chain::{partial_path, segment_path};
 
 /// The existing stopped pieces `<stem>.seg1.mcap`, `<stem>.seg2.mcap`, ... in order.
 fn existing_segments(output: &Path) -> Vec<PathBuf> {

@@ -467,6 +467,29 @@ fn identity(p: &Path) -> PathBuf {
     std::fs::canonicalize(p).unwrap_or_else(|_| p.to_owned())
 }
 
+/// The temporary file a campaign run writes into: `<stem>.part.mcap` beside `output`.
+pub fn partial_path(output: &Path) -> PathBuf {
+    with_suffix(output, "part")
+}
+
+/// The k-th (1-based) stopped piece of a campaign run that was continued:
+/// `<stem>.seg<k>.mcap` beside `output`.
+pub fn segment_path(output: &Path, k: usize) -> PathBuf {
+    with_suffix(output, &format!("seg{k}"))
+}
+
+fn with_suffix(output: &Path, suffix: &str) -> PathBuf {
+    let stem = output
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let ext = output
+        .extension()
+        .map(|e| e.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "mcap".into());
+    output.with_file_name(format!("{stem}.{suffix}.{ext}"))
+}
+
 /// The campaign runner's earlier pieces of `path` (`<stem>.seg1.mcap` ... for `<stem>.mcap`
 /// or `<stem>.part.mcap`; `<stem>.seg1..k-1` for `<stem>.seg<k>.mcap`), oldest first.
 fn campaign_segments(path: &Path) -> Vec<PathBuf> {
@@ -484,8 +507,9 @@ fn campaign_segments(path: &Path) -> Vec<PathBuf> {
         },
         None => (stem, usize::MAX),
     };
+    let output = path.with_file_name(format!("{stem}.{ext}"));
     (1..below)
-        .map(|k| path.with_file_name(format!("{stem}.seg{k}.{ext}")))
+        .map(|k| segment_path(&output, k))
         .take_while(|p| p.is_file())
         .collect()
 }
