@@ -1,4 +1,5 @@
-//! The random-number generator of the initial state: SplitMix64 (Steele, Lea & Flood 2014).
+//! The random-number generator of the initial state (and of every synthetic test history in
+//! `tools`): SplitMix64 (Steele, Lea & Flood 2014).
 //!
 //! Written out here rather than taken from a crate so that a seed means the same initial
 //! state in every version of granrot; its one-word state goes into checkpoints.
@@ -32,6 +33,11 @@ impl Rng {
     /// Uniform in [0, 1) with 53 random bits.
     pub fn uniform(&mut self) -> f64 {
         (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+
+    /// Uniform in [-1, 1).
+    pub fn symmetric(&mut self) -> f64 {
+        2.0 * self.uniform() - 1.0
     }
 
     /// Uniform in [0, n).

@@ -10,12 +10,13 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
+use model::Rng;
 use tools::merges::{EventParams, detect_events};
 use tools::profile::{ProfileParams, SurfaceAccumulator};
 use tools::render::{RenderParams, View, render};
 use tools::scene::{AxialGrid, Container, FrameView, Species};
 use tools::spacetime::{SpaceTimeAccumulator, SpaceTimeConfig};
-use tools::synthetic::{SplitMix, SyntheticHistory};
+use tools::synthetic::SyntheticHistory;
 use tools::tracking::{BandTracker, TrackerParams};
 
 struct Counting;
@@ -73,7 +74,7 @@ fn history(snapshots: usize, slices: usize) -> SyntheticHistory {
 fn bed(n: usize) -> (Container, Vec<[f64; 3]>, Vec<f64>, Vec<Species>) {
     // Run T's cylinder (L = 320, D = 32) about half full with a tilted surface.
     let c = Container::new(320.0, 32.0, false).expect("valid container");
-    let mut rng = SplitMix(5);
+    let mut rng = Rng::new(5);
     let (mut p, mut d, mut s) = (Vec::new(), Vec::new(), Vec::new());
     while p.len() < n {
         let x = (2.0 * rng.uniform() - 1.0) * 15.0;

@@ -486,7 +486,7 @@ mod tests {
         // slice, small volume fraction 0.31 with standard deviation 0.08.
         let n = 128;
         let g = AxialGrid::new(-64.0, 1.0, n, true).unwrap();
-        let mut rng = crate::synthetic::SplitMix(42);
+        let mut rng = model::Rng::new(42);
         for _ in 0..500 {
             let c: Vec<f64> = (0..n)
                 .map(|_| 0.31 + 0.08 * 3f64.sqrt() * rng.symmetric())

@@ -279,7 +279,7 @@ impl SurfaceProfile {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::synthetic::SplitMix;
+    use model::Rng;
 
     /// A bed of random particles below the plane z = z0 + tan(angle) x inside the circle;
     /// `owner(y)` says which species fills the top two diameters at axial position y,
@@ -290,7 +290,7 @@ mod tests {
         owner: impl Fn(f64) -> Species,
         seed: u64,
     ) -> (Vec<[f64; 3]>, Vec<f64>, Vec<Species>) {
-        let mut rng = SplitMix(seed);
+        let mut rng = Rng::new(seed);
         let r = c.radius();
         let (mut pos, mut dia, mut sp) = (Vec::new(), Vec::new(), Vec::new());
         let n = (3.0 * c.diameter * c.diameter * c.length) as usize;

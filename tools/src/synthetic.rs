@@ -3,6 +3,7 @@
 //! length can be streamed.
 
 use crate::scene::{AxialGrid, Species};
+use model::Rng;
 
 /// A band painted over the background for part of the run.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -112,8 +113,8 @@ impl SyntheticHistory {
         let shift = self.drift_speed * turn;
         // Scrambled per snapshot: consecutive plain seeds would give the same noise shifted
         // by one slice.
-        let mut rng = SplitMix(
-            SplitMix(self.seed ^ (k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)).next_u64(),
+        let mut rng = Rng::new(
+            Rng::new(self.seed ^ (k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)).next_u64(),
         );
         for (i, v) in out.iter_mut().enumerate().take(self.grid.n_slices) {
             let mut y = self.grid.centre(i) - shift;
@@ -142,31 +143,6 @@ impl SyntheticHistory {
             let t = self.fill(k, &mut buf);
             f(t, &buf);
         }
-    }
-}
-
-/// A tiny deterministic generator (SplitMix64), so that synthetic data need no
-/// dependency and are the same everywhere.
-#[derive(Clone, Debug)]
-pub struct SplitMix(pub u64);
-
-impl SplitMix {
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [0, 1).
-    pub fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    /// Uniform in [-1, 1).
-    pub fn symmetric(&mut self) -> f64 {
-        2.0 * self.uniform() - 1.0
     }
 }
 

@@ -7,9 +7,10 @@ use std::collections::BTreeMap;
 use std::f64::consts::TAU;
 use std::path::Path;
 
+use model::Rng;
 use schemas::{RunMetadata, RunWriter, WriterOptions, pb};
 use tools::scene::Species;
-use tools::synthetic::{SplitMix, SyntheticHistory};
+use tools::synthetic::SyntheticHistory;
 
 pub const OMEGA: f64 = 0.5;
 
@@ -78,7 +79,7 @@ pub fn write_run(path: &Path, turns: f64, vanish_turn: f64, frame_every: f64) {
         })
         .unwrap();
         if turn + 1e-9 >= next_frame {
-            let mut rng = SplitMix(k as u64);
+            let mut rng = Rng::new(k as u64);
             let xyz: Vec<f64> = base
                 .iter()
                 .flat_map(|p| {
@@ -107,7 +108,7 @@ fn bed(length: f64, diameter: f64) -> (Vec<Species>, Vec<f64>, Vec<[f64; 3]>) {
             .iter()
             .any(|&a| y >= a && y < a + 16.0)
     };
-    let mut rng = SplitMix(99);
+    let mut rng = Rng::new(99);
     let (mut sp, mut dia, mut pos) = (Vec::new(), Vec::new(), Vec::new());
     let a = 1.35;
     let nx = (diameter / a) as i64;
