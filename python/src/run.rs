@@ -499,17 +499,8 @@ impl Run {
     /// The band tracker of `granrot-bands` over the run's slice history, with its options;
     /// the report as `granrot-bands --json` prints it (summary and report).
     pub fn bands_json(&self, args: &tools::cli::TrackerArgs) -> Result<String> {
-        use tools::tracking::BandTracker;
         let rec = tools::recording::Recording::open_run(&self.pieces(), true)?;
-        let grid = rec.slice_grid()?.ok_or_else(|| {
-            Error::Invalid("the run has no slice snapshots (/granrot/slices)".into())
-        })?;
-        let (start, end) = rec
-            .turn_span()
-            .ok_or_else(|| Error::Invalid("the run has no messages".into()))?;
-        let mut tracker = BandTracker::new(args.params(end - start), grid)?;
-        rec.stream_slices(&grid, |turn, c| tracker.push(turn, c))?;
-        let report = tracker.finish()?;
+        let report = tools::tracking::track(&rec, |span| args.params(span))?;
         let v = serde_json::json!({ "summary": report.summary(), "report": report });
         serde_json::to_string(&v).map_err(|e| Error::Invalid(format!("bands: {e}")))
     }

@@ -39,6 +39,7 @@ pub use report::{
 
 use crate::bands::{Band, BandParams, detect_bands};
 use crate::error::{Result, ToolsError, invalid_param};
+use crate::recording::Recording;
 use crate::scene::AxialGrid;
 use crate::wavelength::SpectrumAccumulator;
 
@@ -545,6 +546,33 @@ impl UnionFind {
             self.0[rb] = ra;
         }
     }
+}
+
+/// The band tracker over a run's whole slice history (every piece, in file order), with
+/// the parameters `params` gives for the history's span in turns (as `granrot-bands` sizes
+/// its defaults); `also` sees every snapshot too (a space-time picture drawn alongside).
+pub fn track_with(
+    rec: &Recording,
+    params: impl FnOnce(f64) -> TrackerParams,
+    mut also: impl FnMut(f64, &[f64]) -> Result<()>,
+) -> Result<TrackingReport> {
+    let grid = rec.slice_grid()?.ok_or_else(|| {
+        ToolsError::InvalidInput("the run has no slice snapshots (/granrot/slices)".into())
+    })?;
+    let (start, end) = rec
+        .turn_span()
+        .ok_or_else(|| ToolsError::InvalidInput("the run has no messages".into()))?;
+    let mut tracker = BandTracker::new(params(end - start), grid)?;
+    rec.stream_slices(&grid, |turn, c| {
+        also(turn, c)?;
+        tracker.push(turn, c)
+    })?;
+    tracker.finish()
+}
+
+/// [`track_with`] and nothing alongside: what `granrot-bands` reports.
+pub fn track(rec: &Recording, params: impl FnOnce(f64) -> TrackerParams) -> Result<TrackingReport> {
+    track_with(rec, params, |_, _| Ok(()))
 }
 
 #[cfg(test)]

@@ -2,12 +2,12 @@
 
 use std::fmt::Write as _;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Parser;
 use serde_json::json;
 use tools::cli::{self, TrackerArgs};
 use tools::recording::Recording;
-use tools::tracking::{BandTracker, TrackingReport};
+use tools::tracking::{self, TrackingReport};
 
 /// Bands of a run: detection, tracking, Table I summary, wavelength.
 ///
@@ -47,13 +47,7 @@ struct Args {
 
 fn run(args: Args) -> Result<()> {
     let rec = args.run.open("granrot-bands", &[])?;
-    let grid = rec
-        .slice_grid()?
-        .context("the run has no slice snapshots (/granrot/slices)")?;
-    let (start, end) = rec.turn_span().context("the run has no messages")?;
-    let mut tracker = BandTracker::new(args.tracker.params(end - start), grid)?;
-    rec.stream_slices(&grid, |turn, c| tracker.push(turn, c))?;
-    let report = tracker.finish()?;
+    let report = tracking::track(&rec, |span| args.tracker.params(span))?;
     let text = if args.json {
         let v = json!({
             "run": args.run.named(),

@@ -14,7 +14,7 @@ use tools::merges::{Event, EventKind, EventParams, detect_events};
 use tools::output::{csv_num, write_atomic};
 use tools::raster::Rgb;
 use tools::spacetime::{Mark, Marks, SpaceTimeAccumulator, SpaceTimeConfig, SpaceTimeStyle};
-use tools::tracking::BandTracker;
+use tools::tracking;
 
 /// Events in the band pattern of a run.
 ///
@@ -122,7 +122,6 @@ fn run(args: Args) -> Result<()> {
         .slice_grid()?
         .context("the run has no slice snapshots (/granrot/slices)")?;
     let (start, end) = rec.turn_span().context("the run has no messages")?;
-    let mut tracker = BandTracker::new(args.tracker.params(end - start), grid)?;
     let mut plot = match args.overlay {
         Some(_) => Some(SpaceTimeAccumulator::new(
             SpaceTimeConfig::new(start, if end > start { end } else { start + 1.0 }),
@@ -130,13 +129,14 @@ fn run(args: Args) -> Result<()> {
         )?),
         None => None,
     };
-    rec.stream_slices(&grid, |turn, c| {
-        if let Some(p) = plot.as_mut() {
-            p.push(turn, c)?;
-        }
-        tracker.push(turn, c)
-    })?;
-    let report = tracker.finish()?;
+    let report = tracking::track_with(
+        &rec,
+        |span| args.tracker.params(span),
+        |turn, c| match plot.as_mut() {
+            Some(p) => p.push(turn, c),
+            None => Ok(()),
+        },
+    )?;
     let params = EventParams {
         min_speed: args.min_speed,
     };
