@@ -2,7 +2,7 @@
 //! (clusters of M particles, every pair of a listed cluster pair evaluated in lanes, as in
 //! GROMACS' CPU kernels) would do per touching pair, for clusters of 4 and 8 cut from columns
 //! of several widths, with lists at the contact range and at the contact range plus the skin.
-//! docs/PERFORMANCE.md (item 11 of "What stands in the way of 10x") has the numbers.
+//! docs/decisions/0010-cluster-pair-tiles-rejected.md has the numbers and the verdict.
 //!
 //! cargo run --release -p granrot-lab --example tile_census -- A 3000
 //! (preset, settling steps; O(N²) pair counts, meant for A)

@@ -289,7 +289,7 @@ fn plan(dir: &Path, file: &str, text: &str) -> std::process::Output {
         .unwrap()
 }
 
-/// Sweep descriptions (audit item 6): values of #SBATCH lines are validated, so no newline reaches the
+/// Sweep descriptions: values of #SBATCH lines are validated, so no newline reaches the
 /// job script; an output folder above the current one is refused.
 #[test]
 fn sweep_descriptions_cannot_inject_job_script_lines() {
