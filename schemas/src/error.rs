@@ -43,10 +43,15 @@ pub enum Error {
     /// Frame bytes that do not follow the layout in FORMAT.md.
     #[error("corrupt frame data: {0}")]
     CorruptFrame(String),
-    #[error("corrupt record: {0}")]
-    CorruptRecord(String),
-    #[error("corrupt chunk: {0}")]
-    CorruptChunk(String),
+    /// A record whose length-prefixed fields run past its own end (checked before mcap
+    /// parses it, so that a flipped length is never trusted for an allocation).
+    #[error(
+        "corrupt record: a field of a record (opcode {opcode:#04x}, {len} bytes) runs past its end"
+    )]
+    CorruptRecord { opcode: u8, len: u64 },
+    /// A chunk at byte `offset` of the file (its record's start) that does not decode.
+    #[error("corrupt chunk at byte {offset}: {fault}")]
+    CorruptChunk { offset: u64, fault: ChunkFault },
     #[error("run metadata: {0}")]
     Metadata(String),
     #[error("{0} is missing from the file")]
@@ -56,6 +61,53 @@ pub enum Error {
     /// Files given as the pieces of one run that do not chain (the message names them).
     #[error("{0}")]
     Chain(String),
+}
+
+/// What is wrong with a chunk ([`Error::CorruptChunk`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum ChunkFault {
+    /// The header's compressed size is not the bytes the record holds, or its uncompressed
+    /// size is past the reader's limit.
+    Sizes {
+        compressed: u64,
+        present: u64,
+        uncompressed: u64,
+    },
+    /// zstd refused the bytes.
+    Zstd(String),
+    /// The bytes decompress to `found` bytes where the header says `expected`.
+    Length { expected: u64, found: u64 },
+    /// The decompressed bytes' CRC-32 is `found` where the header says `expected`.
+    Crc { expected: u32, found: u32 },
+    /// A record inside the chunk, at byte `at` of the decompressed bytes, runs past the end.
+    RecordCut { at: u64 },
+}
+
+impl std::fmt::Display for ChunkFault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ChunkFault::Sizes {
+                compressed,
+                present,
+                uncompressed,
+            } => write!(
+                f,
+                "implausible chunk sizes (compressed {compressed} in {present} bytes, uncompressed {uncompressed})"
+            ),
+            ChunkFault::Zstd(e) => write!(f, "zstd: {e}"),
+            ChunkFault::Length { expected, found } => write!(
+                f,
+                "chunk decompresses to {found} bytes, its header says {expected}"
+            ),
+            ChunkFault::Crc { expected, found } => write!(
+                f,
+                "chunk CRC mismatch (header {expected:#010x}, bytes {found:#010x})"
+            ),
+            ChunkFault::RecordCut { at } => {
+                write!(f, "a record at byte {at} of the chunk is cut short")
+            }
+        }
+    }
 }
 
 /// `Result` with this crate's [`Error`].

@@ -25,7 +25,7 @@ pub use chain::{ResumeLink, RunChain};
 
 /// The version every binary reports: the package version and the commit it was built from.
 pub const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), " (", env!("GRANROT_COMMIT"), ")");
-pub use error::{Error, Result};
+pub use error::{ChunkFault, Error, Result};
 pub use metadata::RunMetadata;
 pub use reader::{Frame, RunReader};
 pub use topics::time_to_ns;

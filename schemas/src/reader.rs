@@ -32,7 +32,7 @@ mod index;
 mod record;
 mod source;
 
-use chunk::{chunk_may_hold, chunk_messages, is_damage};
+use chunk::{chunk_may_hold, chunk_messages, chunk_reason, is_damage};
 use index::{ChunkRef, FileIndex, Summary, index_from_summary, linear_scan, message_index_len};
 use source::Source;
 
@@ -245,7 +245,7 @@ impl RunReader {
             d.push(Damage {
                 offset,
                 what: "chunk".into(),
-                reason: e.to_string(),
+                reason: chunk_reason(&e),
                 lost,
             });
         }

@@ -12,7 +12,7 @@ use std::ops::Range;
 use mcap::records::{self, Record, op};
 
 use super::Damage;
-use super::chunk::for_each_chunk_record;
+use super::chunk::{chunk_reason, for_each_chunk_record};
 use super::record;
 use super::source::Source;
 use crate::topics;
@@ -307,7 +307,7 @@ pub(super) fn linear_scan(src: &Source) -> Result<FileIndex> {
                     index.damage.push(Damage {
                         offset: pos,
                         what: "chunk".into(),
-                        reason: e.to_string(),
+                        reason: chunk_reason(&e),
                         lost: BTreeMap::new(),
                     });
                     counting = Some(index.damage.len() - 1);
@@ -430,7 +430,7 @@ pub(super) fn scan_chunk(body: &[u8], range: Range<u64>, index: &mut FileIndex) 
     let mut records = Vec::new();
     let mut counts: BTreeMap<u16, u64> = BTreeMap::new();
     let mut times: Option<(u64, u64)> = None;
-    for_each_chunk_record(&header, &data, |record| {
+    for_each_chunk_record(range.start.saturating_sub(9), &header, &data, |record| {
         match record {
             Record::Message { header, .. } => {
                 *counts.entry(header.channel_id).or_default() += 1;

@@ -12,9 +12,10 @@ use crate::{Error, Result};
 /// Parses a record body whose fields fit inside it.
 pub(super) fn parse(opcode: u8, body: &[u8]) -> Result<Record<'_>> {
     if !fields_fit(opcode, body) {
-        return Err(Error::CorruptRecord(format!(
-            "a field of a record (opcode {opcode:#04x}) runs past its end"
-        )));
+        return Err(Error::CorruptRecord {
+            opcode,
+            len: body.len() as u64,
+        });
     }
     Ok(mcap::parse_record(opcode, body)?)
 }
