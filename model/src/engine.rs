@@ -44,6 +44,7 @@ use crate::trigger::Trigger;
 use integrator::Integration;
 use pair_pass::{LoadPtr, PairForce, PairPass};
 use slabs::Slabs;
+use std::sync::{Arc, OnceLock};
 use store::Store;
 use wall_pass::{WallChunk, WallPass};
 
@@ -119,6 +120,9 @@ pub struct Engine<R: Real> {
     kernels: Kernels,
     /// Threads of the team every pass runs on.
     threads: usize,
+    /// This step's positions in id order, gathered at most once per step however many
+    /// observers (frame, scene, point cloud, live view) ask; emptied by every step.
+    gathered: OnceLock<Arc<[f64]>>,
 }
 
 /// Engine settings that change the work of a step but never its results: each is one
@@ -303,6 +307,7 @@ impl<R: Real> Engine<R> {
             },
             kernels: Kernels::from_env(),
             threads,
+            gathered: OnceLock::new(),
         }
         .with_list())
     }
@@ -453,12 +458,17 @@ impl<R: Real> Engine<R> {
     pub fn positions_f64(&self) -> Vec<[f64; 3]> {
         self.store.by_id(&self.store.pos)
     }
-    /// Positions as one flat xyz-interleaved slice, for the frame codec.
-    pub fn positions_xyz(&self) -> Vec<f64> {
-        let s = &self.store;
-        s.at.iter()
-            .flat_map(|&i| s.pos[i as usize].to_f64())
-            .collect()
+    /// Positions as one flat xyz-interleaved slice in id order, for the frame codec and the
+    /// views: gathered once per step and shared by every caller of that step.
+    pub fn positions_xyz(&self) -> Arc<[f64]> {
+        self.gathered
+            .get_or_init(|| {
+                let s = &self.store;
+                s.at.iter()
+                    .flat_map(|&i| s.pos[i as usize].to_f64())
+                    .collect()
+            })
+            .clone()
     }
     pub fn accelerations_f64(&self) -> Vec<[f64; 3]> {
         self.store.by_id(&self.store.acc)
@@ -520,6 +530,7 @@ impl<R: Real> Engine<R> {
     /// over the particles (or their pairs) on the engine's team, over fixed chunks of
     /// [`CHUNK`] particles.
     fn advance(&mut self) -> Result<(), ModelError> {
+        self.gathered = OnceLock::new();
         // 1. Opening half kick and drift (`integrator`); a particle that left the drum or
         //    turned non-finite stops the run here.
         let moved2 = self.kick_and_drift()?;

@@ -169,9 +169,9 @@ impl Outcome {
 /// The slice volumes of the engine's current state.
 pub fn slice_snapshot<R: Real>(e: &Engine<R>, width: f64) -> SliceVolumes {
     let cfg = e.config();
-    let ys = e.positions_f64();
+    let xyz = e.positions_xyz();
     slices::slice_volumes(
-        ys.iter().map(|p| p[1]),
+        xyz.chunks_exact(3).map(|p| p[1]),
         e.species(),
         e.diameters(),
         cfg.length,

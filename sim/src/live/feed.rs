@@ -20,17 +20,17 @@ pub(super) enum Item {
         step: u64,
         time: f64,
         turn: f64,
-        xyz: Vec<f64>,
+        xyz: Arc<[f64]>,
     },
     Slices(pb::SliceConcentrations),
     Diagnostics(pb::Diagnostics),
     Scene {
         time: f64,
-        xyz: Vec<f64>,
+        xyz: Arc<[f64]>,
     },
     Cloud {
         time: f64,
-        xyz: Vec<f64>,
+        xyz: Arc<[f64]>,
     },
 }
 
