@@ -192,7 +192,7 @@ fn main() {
             ..RenderParams::default()
         };
         let img = measure(name, || render(&c, &frame, &params).expect("render").0);
-        let png = measure("  PNG encoding", || img.to_png().expect("png"));
+        let png = measure("  PNG encoding", || img.to_png(None).expect("png"));
         println!(
             "  -> {} x {} px, PNG {} bytes",
             img.width(),

@@ -59,25 +59,73 @@ impl RunFiles {
     }
 }
 
+/// How a tool's charts are printed: size on the page, base font size, PNG resolution. One
+/// option group for every tool that draws; without any of the three a chart keeps its
+/// screen layout (96 layout pixels per inch, tick labels 9.1 pt, no pHYs in the PNG).
+#[derive(Clone, Debug, Default, clap::Args)]
+pub struct PrintArgs {
+    /// Size of each chart on the page: `column` (3.4 in = 86 mm wide), `page` (7 in = 178 mm
+    /// wide), both as tall as the chart's shape makes them (at least 0.62 of the width, at
+    /// most 9 in), or WIDTHxHEIGHT
+    /// in inches or millimetres (`3.4x2.5in`, `85x60mm`). The chart is laid out anew for the
+    /// size, its texts at --font-size. [default: the screen layout]
+    #[arg(long, value_name = "SIZE", value_parser = parse_size, help_heading = "Figures")]
+    pub size: Option<crate::chart::Size>,
+    /// Base font size in points: tick labels, legends and notes; axis titles are 13% larger,
+    /// chart titles 27% (4-72). [default: 8 with --size, else the screen layout's 9.1]
+    #[arg(long, value_name = "PT", value_parser = finite, help_heading = "Figures")]
+    pub font_size: Option<f64>,
+    /// Resolution of PNG charts in pixels per inch, also written into the PNG's pHYs chunk
+    /// (36-2400). SVG is vector (a heat map or render in it is embedded at this
+    /// resolution). [default: 300 with --size or --font-size, else 96]
+    #[arg(long, value_name = "DPI", value_parser = finite, help_heading = "Figures")]
+    pub dpi: Option<f64>,
+}
+
+fn parse_size(s: &str) -> Result<crate::chart::Size, String> {
+    s.parse()
+}
+
+impl PrintArgs {
+    pub fn print(&self) -> crate::chart::Print {
+        crate::chart::Print {
+            size: self.size,
+            font_pt: self.font_size,
+            dpi: self.dpi,
+        }
+    }
+
+    /// Checks the options and makes them the process's ([`crate::chart::set_print`]), so
+    /// that every chart the tool draws is printed so.
+    pub fn install(&self) -> crate::error::Result<()> {
+        crate::chart::set_print(self.print())
+    }
+}
+
 /// The formats of the figures a command names itself (the accuracy study's charts, the
-/// reproduction report's pictures, the sweep's phase diagrams).
+/// reproduction report's pictures, the sweep's phase diagrams), and how they are printed.
 #[derive(Clone, Debug, clap::Args)]
 pub struct FigureArgs {
-    /// Formats of the figures this command names itself, comma-separated: png, svg or
-    /// png,svg. Each figure is written once per format; a markdown report links the first.
+    /// Formats of the figures this command names itself, comma-separated: png, svg, pdf or
+    /// several (png,svg). Each figure is written once per format; a markdown report links
+    /// the first.
     #[arg(
         long,
         value_enum,
         value_delimiter = ',',
         default_value = "png",
-        value_name = "FORMATS"
+        value_name = "FORMATS",
+        help_heading = "Figures"
     )]
     pub figures: Vec<crate::chart::Format>,
+    #[command(flatten)]
+    pub print: PrintArgs,
 }
 
 impl FigureArgs {
+    /// The formats, printed as the options say (refused if out of range when written).
     pub fn figures(&self) -> crate::chart::Figures {
-        crate::chart::Figures::new(&self.figures)
+        crate::chart::Figures::new(&self.figures).printed(self.print.print())
     }
 }
 

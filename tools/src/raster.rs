@@ -28,6 +28,22 @@ impl Raster {
         }
     }
 
+    /// An image of `data` (RGB, row-major, top row first), which must hold `width` x
+    /// `height` pixels.
+    pub fn from_rgb(width: usize, height: usize, data: Vec<u8>) -> Result<Raster> {
+        if width.checked_mul(height).and_then(|n| n.checked_mul(3)) != Some(data.len()) {
+            return Err(crate::ToolsError::InvalidInput(format!(
+                "{} bytes are not a {width} x {height} RGB image",
+                data.len()
+            )));
+        }
+        Ok(Raster {
+            width,
+            height,
+            data,
+        })
+    }
+
     pub fn width(&self) -> usize {
         self.width
     }
@@ -63,17 +79,30 @@ impl Raster {
         self.data[i..i + 3].copy_from_slice(&c);
     }
 
-    /// The image as PNG bytes (8-bit RGB).
-    pub fn to_png(&self) -> Result<Vec<u8>> {
-        crate::chart::encode_png(self.width as u32, self.height as u32, &self.data)
+    /// The image as PNG bytes (8-bit RGB), with `dpi` in its pHYs chunk when given.
+    pub fn to_png(&self, dpi: Option<f64>) -> Result<Vec<u8>> {
+        crate::chart::encode_png(self.width as u32, self.height as u32, &self.data, dpi)
     }
 
-    /// Draws the image, pixel for pixel, with its top-left corner at `pos` of `area`.
+    /// Draws the image, one pixel per layout pixel, with its top-left corner at `pos` of
+    /// `area`.
     pub fn blit(&self, area: &crate::chart::Canvas, pos: (i32, i32)) -> Result<()> {
-        let size = (self.width as u32, self.height as u32);
-        if let Some(e) = plotters::element::BitMapElement::with_ref(pos, size, &self.data) {
-            area.draw(&e)?;
-        }
+        self.blit_over(area, pos, (self.width as u32, self.height as u32))
+    }
+
+    /// Draws the image stretched over `footprint` layout pixels from `pos` of `area` (each
+    /// pixel a block: cells stay cells).
+    pub fn blit_over(
+        &self,
+        area: &crate::chart::Canvas,
+        pos: (i32, i32),
+        footprint: (u32, u32),
+    ) -> Result<()> {
+        area.draw(&crate::chart::RasterElement {
+            pos,
+            footprint,
+            img: self,
+        })?;
         Ok(())
     }
 }
@@ -85,7 +114,7 @@ mod tests {
     #[test]
     fn png_has_signature_and_size() {
         let r = Raster::new(7, 5, [10, 20, 30]);
-        let png = r.to_png().unwrap();
+        let png = r.to_png(None).unwrap();
         assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
         // IHDR width and height, big-endian, right after the chunk header.
         assert_eq!(u32::from_be_bytes(png[16..20].try_into().unwrap()), 7);

@@ -447,15 +447,38 @@ fn bar_length(max: f64) -> f64 {
         .unwrap_or(mag)
 }
 
+/// The render parameters and the layout of a figure printed as `print` says: the image
+/// is rendered at the PNG's resolution of the page (in the screen layout: as asked).
+pub fn printed(
+    container: &Container,
+    params: &RenderParams,
+    print: &chart::Print,
+) -> Result<(RenderParams, chart::Layout)> {
+    let cam = Camera::new(container, params)?;
+    let layout = print.layout((cam.width as u32, cam.height as u32))?;
+    let mut p = *params;
+    p.width = layout.pixels.0 as usize;
+    p.height = Some(layout.pixels.1 as usize);
+    Ok((p, layout))
+}
+
 /// The rendered image in `format` with a label (run and turn) at the top left and a scale
 /// bar in small-grain diameters at the bottom left. In the oblique view the bar holds at
-/// the depth of the cylinder's axis (nearer things are larger). The image's pixels are
-/// kept; the two are drawn over it on pale boxes.
-pub fn figure(img: &Raster, cam: &Camera, label: &str, format: Format) -> Result<Vec<u8>> {
-    let (w, h) = (img.width() as u32, img.height() as u32);
-    let per_unit = cam.project(DVec3::ZERO).pixels_per_unit;
-    chart::draw(format, (w, h), |root| {
-        img.blit(root, (0, 0))?;
+/// the depth of the cylinder's axis (nearer things are larger). The image (rendered at the
+/// PNG's resolution of `layout`, [`printed`]) covers the canvas; the two are drawn over it
+/// on pale boxes.
+pub fn figure(
+    img: &Raster,
+    cam: &Camera,
+    label: &str,
+    format: Format,
+    layout: &chart::Layout,
+) -> Result<Vec<u8>> {
+    let (w, h) = layout.canvas;
+    // The camera's pixels are the image's; the label and bar are laid out on the canvas.
+    let per_unit = cam.project(DVec3::ZERO).pixels_per_unit * w as f64 / img.width().max(1) as f64;
+    chart::draw_layout(format, layout, |root| {
+        img.blit_over(root, (0, 0), (w, h))?;
         let size = chart::LABEL_SIZE;
         let box_style = chart::color([255, 255, 255]).mix(0.8).filled();
         let ink = chart::INK;

@@ -356,7 +356,7 @@ impl SpaceTimeMatrix {
         let img = self.image(style.colormap);
         chart::draw(format, size, |root| {
             if !style.axes {
-                return img.blit(root, (0, 0));
+                return img.blit_over(root, (0, 0), root.dim_in_pixel());
             }
             self.draw_axes(root, style, marks, &img)
         })
@@ -375,13 +375,18 @@ impl SpaceTimeMatrix {
             legend_row(&row, &marks.legend)?;
             area = rest;
         }
-        let (left, right) = area.split_horizontally(PLOT_LEFT + self.columns as u32 + PLOT_RIGHT);
+        // The plot takes what the canvas leaves (the cells, pixel for pixel, in the screen
+        // layout; stretched over it in a printed one).
+        let (aw, ah) = area.dim_in_pixel();
+        let cols = aw.saturating_sub(PLOT_LEFT + PLOT_RIGHT + BAR_AREA).max(1);
+        let rows = ah.saturating_sub(chart::PLOT_TOP + PLOT_BOTTOM).max(1);
+        let (left, right) = area.split_horizontally(PLOT_LEFT + cols + PLOT_RIGHT);
         let x = Axis::linear("time (turns)");
         // A label longer than the plot is tall would be cut at the figure's edges.
         let y = Axis::linear(fitting(
             root,
             &["axial y (small diameters)", "y (small diam.)", "y"],
-            self.rows as u32,
+            rows,
         )?);
         let (y0, y1) = (self.y_min, self.y_min + self.length);
         let chart = chart::axes(
@@ -419,7 +424,7 @@ impl SpaceTimeMatrix {
                 }
             }
         }
-        colour_bar(&right, style.colormap, self.rows as u32)
+        colour_bar(&right, style.colormap, rows)
     }
 }
 

@@ -37,6 +37,8 @@ struct Args {
     #[command(flatten)]
     run: cli::RunFiles,
     #[command(flatten)]
+    print: cli::PrintArgs,
+    #[command(flatten)]
     tracker: TrackerArgs,
     /// Least drift speed reported, small-particle diameters per turn.
     #[arg(value_parser = cli::finite, allow_hyphen_values = true, long, default_value_t = 0.01, value_name = "SPEED")]
@@ -116,6 +118,7 @@ fn ids(v: &[u32]) -> String {
 }
 
 fn run(args: Args) -> Result<()> {
+    args.print.install()?;
     let rec = args.run.open("granrot-merges", &[args.overlay.as_ref()])?;
     let format = args.overlay.as_deref().map(Format::of_path).transpose()?;
     let grid = rec

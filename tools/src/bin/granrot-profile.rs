@@ -31,6 +31,8 @@ use tools::scene::FrameView;
 struct Args {
     #[command(flatten)]
     run: cli::RunFiles,
+    #[command(flatten)]
+    print: cli::PrintArgs,
     /// Write the chart to this file: .svg or .png.
     #[arg(short, long, value_name = "FILE")]
     output: Option<PathBuf>,
@@ -107,6 +109,7 @@ fn chart(p: &SurfaceProfile, title: &str, radius: f64, format: Format) -> Result
 }
 
 fn run(args: Args) -> Result<()> {
+    args.print.install()?;
     if args.frames == 0 {
         return Err(cli::usage("--frames must be at least 1").into());
     }

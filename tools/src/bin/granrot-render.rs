@@ -9,7 +9,7 @@ use serde_json::json;
 use tools::chart::{self, Format};
 use tools::cli;
 use tools::output::write_atomic;
-use tools::render::{RenderParams, SpeciesFilter, View, figure, render, surface_tilt};
+use tools::render::{RenderParams, SpeciesFilter, View, figure, printed, render, surface_tilt};
 use tools::scene::FrameView;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -39,6 +39,8 @@ enum ViewArg {
 struct Args {
     #[command(flatten)]
     run: cli::RunFiles,
+    #[command(flatten)]
+    print: cli::PrintArgs,
     /// Output file: .png, or .svg (the image embedded, label and scale bar as text).
     #[arg(short, long, value_name = "FILE")]
     output: PathBuf,
@@ -77,6 +79,7 @@ struct Args {
 }
 
 fn run(args: Args) -> Result<()> {
+    args.print.install()?;
     // An image size out of bounds is refused before the run is read.
     RenderParams {
         width: args.width,
@@ -124,6 +127,8 @@ fn run(args: Args) -> Result<()> {
         species: args.species,
         cage: !args.no_cage,
     };
+    // A printed figure is rendered at the PNG's resolution of its page.
+    let (params, layout) = printed(&container, &params, &args.print.print())?;
     let started = Instant::now();
     let (img, cam) = render(&container, &view_frame, &params)?;
     let render_ms = started.elapsed().as_secs_f64() * 1e3;
@@ -138,11 +143,11 @@ fn run(args: Args) -> Result<()> {
         chart::turns(frame.turn)
     );
     let png = match (args.bare, format) {
-        (true, Format::Png) => img.to_png()?,
-        _ if args.bare => chart::draw(format, (img.width() as u32, img.height() as u32), |a| {
-            img.blit(a, (0, 0))
-        })?,
-        _ => figure(&img, &cam, &label, format)?,
+        (true, Format::Png) => img.to_png(layout.dpi)?,
+        _ if args.bare => {
+            chart::draw_layout(format, &layout, |a| img.blit_over(a, (0, 0), layout.canvas))?
+        }
+        _ => figure(&img, &cam, &label, format, &layout)?,
     };
     write_atomic(&args.output, &png)?;
     let drawn = particles

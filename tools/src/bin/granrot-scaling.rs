@@ -28,9 +28,12 @@ struct Args {
     /// Title of the chart.
     #[arg(long, default_value = "wall time per step against N")]
     title: String,
+    #[command(flatten)]
+    print: cli::PrintArgs,
 }
 
 fn run(a: Args) -> Result<()> {
+    a.print.install()?;
     let inputs: Vec<&std::path::Path> = a.bench.iter().map(|p| p.as_path()).collect();
     let outputs: Vec<&std::path::Path> = a.output.iter().map(|p| p.as_path()).collect();
     tools::output::check_outputs(&inputs, &outputs)?;

@@ -32,6 +32,8 @@ use tools::spacetime::{
 struct Args {
     #[command(flatten)]
     run: cli::RunFiles,
+    #[command(flatten)]
+    print: cli::PrintArgs,
     /// Write the plot to this file: .svg or .png.
     #[arg(short, long, value_name = "FILE")]
     output: Option<PathBuf>,
@@ -66,6 +68,7 @@ struct Args {
 }
 
 fn run(args: Args) -> Result<()> {
+    args.print.install()?;
     if args.output.is_none() && args.csv.is_none() {
         return Err(cli::usage(
             "nothing to write: give -o FILE.svg (or .png) and/or --csv FILE.csv",

@@ -6,8 +6,9 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters_backend::{BackendColor, BackendCoord, BackendTextStyle, DrawingErrorKind};
 
-use super::{Format, PAPER, color, register_fonts};
+use super::{Format, Layout, PAPER, color, register_fonts};
 use crate::error::{Result, ToolsError};
+use plotters::style::FontDesc;
 
 /// Colour used by the SVG backend for the placeholder of a blitted bitmap.
 const PLACEHOLDER: BackendColor = BackendColor {
@@ -17,6 +18,7 @@ const PLACEHOLDER: BackendColor = BackendColor {
 
 struct Image {
     pos: BackendCoord,
+    /// The footprint on the canvas, layout pixels.
     size: (u32, u32),
     png: Vec<u8>,
 }
@@ -26,11 +28,18 @@ enum Inner<'a> {
         svg: SVGBackend<'a>,
         images: &'a mut Vec<Image>,
     },
-    Png(BitMapBackend<'a>),
+    Png {
+        bmp: BitMapBackend<'a>,
+        /// The canvas, layout pixels.
+        canvas: (u32, u32),
+        /// PNG pixels per layout pixel.
+        scale: f64,
+    },
 }
 
 /// The drawing backend of a chart: plotters' SVG or bitmap backend, one type for both so
-/// that every chart is drawn by one non-generic function.
+/// that every chart is drawn by one non-generic function. Charts draw in layout pixels;
+/// the bitmap backend draws them `scale` times larger (a printed chart's resolution).
 pub struct Backend<'a>(Inner<'a>);
 
 /// What a chart is drawn on.
@@ -47,11 +56,128 @@ fn lift<E: std::error::Error + Send + Sync>(
     }
 }
 
+/// A style with its stroke width scaled (at least one pixel).
+struct Scaled<'s, S>(&'s S, f64);
+
+impl<S: plotters_backend::BackendStyle> plotters_backend::BackendStyle for Scaled<'_, S> {
+    fn color(&self) -> BackendColor {
+        self.0.color()
+    }
+    fn stroke_width(&self) -> u32 {
+        ((self.0.stroke_width() as f64 * self.1).round() as u32).max(1)
+    }
+}
+
+/// A layout coordinate in PNG pixels.
+fn sc(p: BackendCoord, s: f64) -> BackendCoord {
+    (
+        (p.0 as f64 * s).round() as i32,
+        (p.1 as f64 * s).round() as i32,
+    )
+}
+
+/// `src` (RGB, `from` pixels) resampled to `to` pixels, nearest neighbour (cells stay cells).
+fn resample(src: &[u8], from: (u32, u32), to: (u32, u32)) -> Vec<u8> {
+    let (fw, fh) = (from.0 as usize, from.1 as usize);
+    let (tw, th) = (to.0 as usize, to.1 as usize);
+    let mut out = Vec::with_capacity(tw * th * 3);
+    for y in 0..th {
+        let sy = (y * fh / th.max(1)).min(fh.saturating_sub(1));
+        for x in 0..tw {
+            let sx = (x * fw / tw.max(1)).min(fw.saturating_sub(1));
+            let i = (sy * fw + sx) * 3;
+            out.extend_from_slice(&src[i..i + 3]);
+        }
+    }
+    out
+}
+
+impl Backend<'_> {
+    /// Draws `img` over `footprint` layout pixels at `pos`: in the PNG resampled to the
+    /// pixels the footprint covers, in the SVG embedded as it is and stretched (so that a
+    /// heat map's cells or a render's pixels are kept at any print size).
+    pub fn blit_raster(
+        &mut self,
+        pos: BackendCoord,
+        footprint: (u32, u32),
+        img: &crate::raster::Raster,
+    ) -> Result<(), DrawingErrorKind<std::io::Error>> {
+        let size = (img.width() as u32, img.height() as u32);
+        if size.0 == 0 || size.1 == 0 || footprint.0 == 0 || footprint.1 == 0 {
+            return Ok(());
+        }
+        match &mut self.0 {
+            Inner::Png { bmp, scale, .. } => {
+                let at = sc(pos, *scale);
+                let end = sc(
+                    (pos.0 + footprint.0 as i32, pos.1 + footprint.1 as i32),
+                    *scale,
+                );
+                let to = ((end.0 - at.0).max(1) as u32, (end.1 - at.1).max(1) as u32);
+                if to == size {
+                    bmp.blit_bitmap(at, size, img.data()).map_err(lift)
+                } else {
+                    bmp.blit_bitmap(at, to, &resample(img.data(), size, to))
+                        .map_err(lift)
+                }
+            }
+            Inner::Svg { svg, images } => {
+                let png = encode_png(size.0, size.1, img.data(), None)
+                    .map_err(|e| DrawingErrorKind::DrawingError(std::io::Error::other(e)))?;
+                images.push(Image {
+                    pos,
+                    size: footprint,
+                    png,
+                });
+                // A rectangle in a colour no chart uses marks the place in the drawing
+                // order; `embed_images` replaces it by the image.
+                let far = (pos.0 + footprint.0 as i32, pos.1 + footprint.1 as i32);
+                svg.draw_rect(pos, far, &PLACEHOLDER, true).map_err(lift)
+            }
+        }
+    }
+}
+
+/// A [`Raster`](crate::raster::Raster) over a footprint of the canvas ([`Backend::blit_raster`]).
+pub struct RasterElement<'r> {
+    pub pos: BackendCoord,
+    pub footprint: (u32, u32),
+    pub img: &'r crate::raster::Raster,
+}
+
+impl<'r> plotters::element::PointCollection<'r, BackendCoord> for &'r RasterElement<'r> {
+    type Point = &'r BackendCoord;
+    type IntoIter = std::iter::Once<&'r BackendCoord>;
+    fn point_iter(self) -> Self::IntoIter {
+        std::iter::once(&self.pos)
+    }
+}
+
+impl<'a> plotters::element::Drawable<Backend<'a>> for RasterElement<'_> {
+    fn draw<I: Iterator<Item = BackendCoord>>(
+        &self,
+        mut points: I,
+        backend: &mut Backend<'a>,
+        _: (u32, u32),
+    ) -> Result<(), DrawingErrorKind<std::io::Error>> {
+        match points.next() {
+            Some(pos) => backend.blit_raster(pos, self.footprint, self.img),
+            None => Ok(()),
+        }
+    }
+}
+
 macro_rules! both {
-    ($self:ident, $b:ident => $e:expr) => {
+    ($self:ident, $b:ident, $s:ident => $e:expr) => {
         match &mut $self.0 {
-            Inner::Svg { svg: $b, .. } => $e.map_err(lift),
-            Inner::Png($b) => $e.map_err(lift),
+            Inner::Svg { svg: $b, .. } => {
+                let $s = 1.0;
+                $e.map_err(lift)
+            }
+            Inner::Png { bmp: $b, scale, .. } => {
+                let $s = *scale;
+                $e.map_err(lift)
+            }
         }
     };
 }
@@ -62,21 +188,28 @@ impl DrawingBackend for Backend<'_> {
     fn get_size(&self) -> (u32, u32) {
         match &self.0 {
             Inner::Svg { svg, .. } => svg.get_size(),
-            Inner::Png(b) => b.get_size(),
+            Inner::Png { canvas, .. } => *canvas,
         }
     }
     fn ensure_prepared(&mut self) -> Result<(), DrawingErrorKind<std::io::Error>> {
-        both!(self, b => b.ensure_prepared())
+        both!(self, b, _s => b.ensure_prepared())
     }
     fn present(&mut self) -> Result<(), DrawingErrorKind<std::io::Error>> {
-        both!(self, b => b.present())
+        both!(self, b, _s => b.present())
     }
     fn draw_pixel(
         &mut self,
         p: BackendCoord,
         c: BackendColor,
     ) -> Result<(), DrawingErrorKind<std::io::Error>> {
-        both!(self, b => b.draw_pixel(p, c))
+        match &mut self.0 {
+            Inner::Svg { svg, .. } => svg.draw_pixel(p, c).map_err(lift),
+            Inner::Png { bmp, scale, .. } if *scale == 1.0 => bmp.draw_pixel(p, c).map_err(lift),
+            Inner::Png { bmp, scale, .. } => {
+                let (a, z) = (sc(p, *scale), sc((p.0 + 1, p.1 + 1), *scale));
+                bmp.draw_rect(a, z, &c, true).map_err(lift)
+            }
+        }
     }
     fn draw_line<S: plotters_backend::BackendStyle>(
         &mut self,
@@ -84,7 +217,7 @@ impl DrawingBackend for Backend<'_> {
         to: BackendCoord,
         style: &S,
     ) -> Result<(), DrawingErrorKind<std::io::Error>> {
-        both!(self, b => b.draw_line(from, to, style))
+        both!(self, b, s => b.draw_line(sc(from, s), sc(to, s), &Scaled(style, s)))
     }
     fn draw_rect<S: plotters_backend::BackendStyle>(
         &mut self,
@@ -93,14 +226,14 @@ impl DrawingBackend for Backend<'_> {
         style: &S,
         fill: bool,
     ) -> Result<(), DrawingErrorKind<std::io::Error>> {
-        both!(self, b => b.draw_rect(a, z, style, fill))
+        both!(self, b, s => b.draw_rect(sc(a, s), sc(z, s), &Scaled(style, s), fill))
     }
     fn draw_path<S: plotters_backend::BackendStyle, I: IntoIterator<Item = BackendCoord>>(
         &mut self,
         path: I,
         style: &S,
     ) -> Result<(), DrawingErrorKind<std::io::Error>> {
-        both!(self, b => b.draw_path(path, style))
+        both!(self, b, s => b.draw_path(path.into_iter().map(|p| sc(p, s)), &Scaled(style, s)))
     }
     fn draw_circle<S: plotters_backend::BackendStyle>(
         &mut self,
@@ -109,14 +242,19 @@ impl DrawingBackend for Backend<'_> {
         style: &S,
         fill: bool,
     ) -> Result<(), DrawingErrorKind<std::io::Error>> {
-        both!(self, b => b.draw_circle(c, r, style, fill))
+        both!(self, b, s => b.draw_circle(
+            sc(c, s),
+            (r as f64 * s).round() as u32,
+            &Scaled(style, s),
+            fill
+        ))
     }
     fn fill_polygon<S: plotters_backend::BackendStyle, I: IntoIterator<Item = BackendCoord>>(
         &mut self,
         vert: I,
         style: &S,
     ) -> Result<(), DrawingErrorKind<std::io::Error>> {
-        both!(self, b => b.fill_polygon(vert, style))
+        both!(self, b, s => b.fill_polygon(vert.into_iter().map(|p| sc(p, s)), &Scaled(style, s)))
     }
     fn draw_text<S: BackendTextStyle>(
         &mut self,
@@ -124,7 +262,20 @@ impl DrawingBackend for Backend<'_> {
         style: &S,
         pos: BackendCoord,
     ) -> Result<(), DrawingErrorKind<std::io::Error>> {
-        both!(self, b => b.draw_text(text, style, pos))
+        match &mut self.0 {
+            Inner::Svg { svg, .. } => svg.draw_text(text, style, pos).map_err(lift),
+            Inner::Png { bmp, scale, .. } => {
+                let s = *scale;
+                let font = FontDesc::new(style.family(), style.size() * s, style.style())
+                    .transform(style.transform());
+                let scaled = TextStyle {
+                    font,
+                    color: style.color(),
+                    pos: style.anchor(),
+                };
+                bmp.draw_text(text, &scaled, sc(pos, s)).map_err(lift)
+            }
+        }
     }
     fn estimate_text_size<S: BackendTextStyle>(
         &self,
@@ -133,7 +284,7 @@ impl DrawingBackend for Backend<'_> {
     ) -> Result<(u32, u32), DrawingErrorKind<std::io::Error>> {
         match &self.0 {
             Inner::Svg { svg, .. } => svg.estimate_text_size(text, style).map_err(lift),
-            Inner::Png(b) => b.estimate_text_size(text, style).map_err(lift),
+            Inner::Png { bmp, .. } => bmp.estimate_text_size(text, style).map_err(lift),
         }
     }
     fn blit_bitmap(
@@ -142,18 +293,9 @@ impl DrawingBackend for Backend<'_> {
         size: (u32, u32),
         src: &[u8],
     ) -> Result<(), DrawingErrorKind<std::io::Error>> {
-        match &mut self.0 {
-            Inner::Png(b) => b.blit_bitmap(pos, size, src).map_err(lift),
-            Inner::Svg { svg, images } => {
-                let png = encode_png(size.0, size.1, src)
-                    .map_err(|e| DrawingErrorKind::DrawingError(std::io::Error::other(e)))?;
-                images.push(Image { pos, size, png });
-                // A rectangle in a colour no chart uses marks the place in the drawing
-                // order; `embed_images` replaces it by the image.
-                let far = (pos.0 + size.0 as i32, pos.1 + size.1 as i32);
-                svg.draw_rect(pos, far, &PLACEHOLDER, true).map_err(lift)
-            }
-        }
+        let img = crate::raster::Raster::from_rgb(size.0 as usize, size.1 as usize, src.to_vec())
+            .map_err(|e| DrawingErrorKind::DrawingError(std::io::Error::other(e)))?;
+        self.blit_raster(pos, size, &img)
     }
 }
 
@@ -163,14 +305,22 @@ impl From<DrawingAreaErrorKind<std::io::Error>> for ToolsError {
     }
 }
 
-/// Encodes 8-bit RGB pixels, top row first, as PNG.
-pub fn encode_png(width: u32, height: u32, rgb: &[u8]) -> Result<Vec<u8>> {
+/// Encodes 8-bit RGB pixels, top row first, as PNG; `dpi` goes into its pHYs chunk.
+pub fn encode_png(width: u32, height: u32, rgb: &[u8], dpi: Option<f64>) -> Result<Vec<u8>> {
     let mut out = Vec::new();
     {
         let mut enc = png::Encoder::new(&mut out, width, height);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
         enc.set_compression(png::Compression::High);
+        if let Some(dpi) = dpi {
+            let ppm = (dpi / 0.0254).round() as u32;
+            enc.set_pixel_dims(Some(png::PixelDimensions {
+                xppu: ppm,
+                yppu: ppm,
+                unit: png::Unit::Meter,
+            }));
+        }
         let mut writer = enc.write_header()?;
         writer.write_image_data(rgb)?;
         writer.finish()?;
@@ -222,10 +372,36 @@ fn embed_images(svg: String, images: &[Image]) -> String {
     out
 }
 
-/// A chart of `size` pixels in `format`: a white canvas handed to `paint`, then encoded.
+/// The page size of a printed SVG: plotters' `width`/`height` in pixels become points.
+fn set_page(svg: String, layout: &Layout) -> String {
+    if layout.is_screen() {
+        return svg;
+    }
+    let (w, h) = layout.canvas;
+    let from = format!("width=\"{w}\" height=\"{h}\"");
+    let to = format!(
+        "width=\"{:.3}pt\" height=\"{:.3}pt\"",
+        layout.page_pt.0, layout.page_pt.1
+    );
+    svg.replacen(&from, &to, 1)
+}
+
+/// A chart in `format` whose screen layout is `size` layout pixels, printed as the
+/// current [`Print`](super::Print) says ([`super::current_print`]): a white canvas of
+/// [`Print::layout`](super::Print::layout)'s size handed to `paint`, then encoded.
 pub fn draw(
     format: Format,
     size: (u32, u32),
+    paint: impl FnOnce(&Canvas) -> Result<()>,
+) -> Result<Vec<u8>> {
+    let layout = super::current_print().layout(size)?;
+    draw_layout(format, &layout, paint)
+}
+
+/// [`draw`] on a given layout.
+pub fn draw_layout(
+    format: Format,
+    layout: &Layout,
     paint: impl FnOnce(&Canvas) -> Result<()>,
 ) -> Result<Vec<u8>> {
     register_fonts();
@@ -235,7 +411,7 @@ pub fn draw(
             let mut images = Vec::new();
             {
                 let backend = Backend(Inner::Svg {
-                    svg: SVGBackend::with_string(&mut text, size),
+                    svg: SVGBackend::with_string(&mut text, layout.canvas),
                     images: &mut images,
                 });
                 let root = backend.into_drawing_area();
@@ -243,17 +419,22 @@ pub fn draw(
                 paint(&root)?;
                 root.present()?;
             }
-            Ok(embed_images(text, &images).into_bytes())
+            Ok(set_page(embed_images(text, &images), layout).into_bytes())
         }
         Format::Png => {
-            let mut buf = vec![255u8; size.0 as usize * size.1 as usize * 3];
+            let (w, h) = layout.pixels;
+            let mut buf = vec![255u8; w as usize * h as usize * 3];
             {
-                let root = Backend(Inner::Png(BitMapBackend::with_buffer(&mut buf, size)))
-                    .into_drawing_area();
+                let root = Backend(Inner::Png {
+                    bmp: BitMapBackend::with_buffer(&mut buf, (w, h)),
+                    canvas: layout.canvas,
+                    scale: layout.scale,
+                })
+                .into_drawing_area();
                 paint(&root)?;
                 root.present()?;
             }
-            encode_png(size.0, size.1, &buf)
+            encode_png(w, h, &buf, layout.dpi)
         }
     }
 }

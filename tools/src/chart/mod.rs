@@ -19,6 +19,7 @@
 
 mod backend;
 mod plot;
+mod print;
 mod ticks;
 
 use std::path::{Path, PathBuf};
@@ -30,10 +31,14 @@ pub use plotters;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-pub use backend::{Backend, Canvas, draw, encode_png};
+pub use backend::{Backend, Canvas, RasterElement, draw, draw_layout, encode_png};
 pub use plot::{
     Axis, Band, Bar, Legend, Marker, Note, PLOT_BOTTOM, PLOT_LEFT, PLOT_RIGHT, PLOT_TOP, Plot,
     Scale, Series, TITLE_MARGIN, axes, draw_marker, draw_plot, legend_box,
+};
+pub use print::{
+    COLUMN_IN, DEFAULT_DPI, DEFAULT_FONT_PT, Layout, PAGE_IN, Print, Size, current_print,
+    set_print, tick_em, with_print,
 };
 pub use ticks::{Coords, Ticked, log_ticks, nice_ticks, power_label, tick_label};
 
@@ -84,12 +89,12 @@ impl Format {
 
 /// The formats of the figures a tool names itself (`--figures`): each figure is written once
 /// per format as `<stem>.<ext>`, and reports link the first format's file.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Figures(Vec<Format>);
+#[derive(Clone, Debug, PartialEq)]
+pub struct Figures(Vec<Format>, Print);
 
 impl Default for Figures {
     fn default() -> Figures {
-        Figures(vec![Format::Png])
+        Figures(vec![Format::Png], Print::default())
     }
 }
 
@@ -105,7 +110,17 @@ impl Figures {
         if v.is_empty() {
             return Figures::default();
         }
-        Figures(v)
+        Figures(v, Print::default())
+    }
+
+    /// The same formats, every figure printed as `print` says.
+    pub fn printed(mut self, print: Print) -> Figures {
+        self.1 = print;
+        self
+    }
+
+    pub fn print(&self) -> Print {
+        self.1
     }
 
     pub fn formats(&self) -> &[Format] {
@@ -138,10 +153,12 @@ impl Figures {
                 cause,
             })?;
         }
+        self.1.check()?;
         let mut out = Vec::new();
         for &f in &self.0 {
             let p = Figures::path(stem, f);
-            crate::output::write_atomic(&p, &paint(f)?)?;
+            let bytes = with_print(self.1, || paint(f))?;
+            crate::output::write_atomic(&p, &bytes)?;
             out.push(p);
         }
         Ok(out)

@@ -341,7 +341,8 @@ pub const TITLE_MARGIN: u32 = 5;
 /// Builds the axes of a chart over `x` and `y` (coordinates: values or their log10) on
 /// `area`, with ticks, titles, a grid when asked and a frame just outside the plotting area,
 /// and returns the chart to draw into. `underlay` is drawn first at the plotting area's
-/// top-left corner, pixel for pixel (a heat map exactly the plotting area's size).
+/// top-left corner, stretched over the plotting area (pixel for pixel when it is the
+/// plotting area's size).
 pub fn axes<'a, 'b>(
     area: &'a Canvas<'b>,
     x: (&Axis, (f64, f64)),
@@ -376,7 +377,8 @@ pub fn axes<'a, 'b>(
     let (xs, ys) = chart.plotting_area().get_pixel_range();
     let screen = chart.plotting_area().use_screen_coord();
     if let Some(img) = underlay {
-        img.blit(&screen, (xs.start, ys.start))?;
+        let footprint = ((xs.end - xs.start) as u32, (ys.end - ys.start) as u32);
+        img.blit_over(&screen, (xs.start, ys.start), footprint)?;
     }
     let xf = |v: &f64| label_of(x.0, *v, &xt.0);
     let yf = |v: &f64| label_of(y.0, *v, &yt.0);
