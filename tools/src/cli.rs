@@ -76,7 +76,7 @@ pub struct PrintArgs {
     #[arg(long, value_name = "PT", value_parser = finite, help_heading = "Figures")]
     pub font_size: Option<f64>,
     /// Resolution of PNG charts in pixels per inch, also written into the PNG's pHYs chunk
-    /// (36-2400). SVG is vector (a heat map or render in it is embedded at this
+    /// (36-2400). SVG and PDF are vector (a heat map or render in them is embedded at this
     /// resolution). [default: 300 with --size or --font-size, else 96]
     #[arg(long, value_name = "DPI", value_parser = finite, help_heading = "Figures")]
     pub dpi: Option<f64>,

@@ -118,15 +118,25 @@ fn by_threads(rows: &[BenchRow], fits: &[Fit], y: impl Fn(&BenchRow) -> f64) -> 
 /// Pixels of each of the two panels.
 const PANEL: (u32, u32) = (600, 440);
 
-/// Two charts side by side in `format`: time per step against N with the fitted lines
-/// through the origin, and ns per particle-step against N. Both y axes start at zero, so
-/// one scene (one point) still gives a readable chart.
+/// The largest worst relative residual at which a fit through the origin is drawn: past it
+/// the cost is not linear in N and a line would misstate the data.
+pub const FIT_DRAWN_BELOW: f64 = 0.1;
+
+/// Two charts side by side in `format`: time per step against N, and ns per particle-step
+/// against N. The line t = c N through the origin is drawn (dashed, in the legend as such)
+/// only for the thread counts whose worst residual is under [`FIT_DRAWN_BELOW`]; the others'
+/// points are joined, so that a cost growing faster than N shows as it is. Both y axes start
+/// at zero, so one scene (one point) still gives a readable chart.
 pub fn chart(rows: &[BenchRow], title: &str, format: Format) -> crate::Result<Vec<u8>> {
     let f = fits(rows);
     let nmax = rows.iter().map(|r| r.particles).max().unwrap_or(1) as f64 / 1000.0;
     let x = Axis::linear("particles N (thousands)").range(0.0, nmax * 1.1);
     let mut left = by_threads(rows, &f, BenchRow::ms_per_step);
     for (k, fit) in f.iter().enumerate() {
+        if fit.rows < 2 || fit.worst_relative_residual >= FIT_DRAWN_BELOW {
+            left[k] = left[k].clone().joined(1);
+            continue;
+        }
         left.push(
             Series::line(
                 format!("fit t = {:.0} ns x N", fit.slope * 1e6),
@@ -153,7 +163,10 @@ pub fn chart(rows: &[BenchRow], title: &str, format: Format) -> crate::Result<Ve
             title: "cost per particle-step".into(),
             x,
             y: Axis::linear("ns per particle-step").from_zero(),
-            series: by_threads(rows, &f, |r| r.ns_per_particle_step),
+            series: by_threads(rows, &f, |r| r.ns_per_particle_step)
+                .into_iter()
+                .map(|s| s.joined(1))
+                .collect(),
             legend: Legend::LowerRight,
             ..Plot::default()
         },

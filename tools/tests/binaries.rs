@@ -1,6 +1,8 @@
 //! The binaries run on small synthetic run files written through the real file format.
 
 mod common;
+#[path = "common/pdf.rs"]
+mod pdf;
 #[path = "common/svg.rs"]
 mod svg;
 
@@ -39,6 +41,7 @@ fn tool(name: &str, args: &[&str]) -> Output {
         "merges" => env!("CARGO_BIN_EXE_granrot-merges"),
         "profile" => env!("CARGO_BIN_EXE_granrot-profile"),
         "render" => env!("CARGO_BIN_EXE_granrot-render"),
+        "scaling" => env!("CARGO_BIN_EXE_granrot-scaling"),
         _ => unreachable!(),
     };
     Command::new(exe).args(args).output().unwrap()
@@ -428,7 +431,82 @@ fn every_chart_kind_is_an_svg_with_its_labels_and_ticks() {
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
-        err.contains(".svg or .png") && err.lines().count() == 1,
+        err.contains(".svg, .png or .pdf") && err.lines().count() == 1,
         "{err}"
     );
+}
+
+/// Every chart kind of the tools at `--size column`, as SVG and as PDF, read back with real
+/// parsers: the page is a column (3.4 in) wide, every text on it is at least 7 pt, the SVG's
+/// visible text is outlined (nothing depends on the reader's fonts) and the PDF embeds its
+/// fonts; the PNG is 300 dpi, stated in its pHYs chunk.
+#[test]
+fn every_chart_kind_prints_at_column_size_with_texts_of_at_least_7_pt() {
+    let bench = dir().join("print-bench.json");
+    std::fs::write(
+        &bench,
+        r#"[{"scene":"A","particles":4664,"threads":1,"ns_per_particle_step":124},
+            {"scene":"T","particles":62244,"threads":1,"ns_per_particle_step":229},
+            {"scene":"A","particles":4664,"threads":2,"ns_per_particle_step":82}]"#,
+    )
+    .unwrap();
+    let kinds: [(&str, &str, &[&str]); 5] = [
+        ("spacetime", "-o", &[]),
+        ("merges", "--overlay", &[]),
+        ("profile", "-o", &[]),
+        ("render", "-o", &["--turn", "100"]),
+        ("scaling", "-o", &[]),
+    ];
+    let column_pt = 3.4 * 72.0;
+    for (kind, flag, extra) in kinds {
+        for ext in ["svg", "pdf", "png"] {
+            let out = dir().join(format!("print-{kind}.{ext}"));
+            let input = if kind == "scaling" {
+                s(&bench)
+            } else {
+                s(run_file())
+            };
+            let mut args = vec![input, flag, s(&out), "--size", "column"];
+            args.extend_from_slice(extra);
+            ok(&tool(kind, &args));
+            let bytes = std::fs::read(&out).unwrap();
+            let (page, sizes) = match ext {
+                "svg" => {
+                    let v = svg::parse(&bytes);
+                    assert_eq!(v.visible_texts, 0, "{kind}: SVG text needing a font");
+                    assert!(v.paths > v.texts.len(), "{kind}: outlines");
+                    (v.page_pt, v.sizes_pt)
+                }
+                "pdf" => {
+                    let p = pdf::parse(&bytes);
+                    assert!(p.fonts > 0 && p.embedded_fonts == p.fonts, "{kind}: fonts");
+                    (p.page_pt, p.sizes_pt)
+                }
+                _ => {
+                    let d = png::Decoder::new(std::io::Cursor::new(bytes));
+                    let r = d.read_info().unwrap();
+                    let info = r.info();
+                    let dims = info.pixel_dims.expect("pHYs");
+                    assert_eq!((dims.xppu, dims.yppu), (11811, 11811), "{kind}: 300 dpi");
+                    assert!(
+                        (info.width as f64 - 1020.0).abs() <= 2.0,
+                        "{kind}: {}",
+                        info.width
+                    );
+                    continue;
+                }
+            };
+            assert!(
+                (page.0 as f64 - column_pt).abs() < 1.0 && page.1 > 100.0,
+                "{kind}.{ext}: page {page:?} pt"
+            );
+            assert!(sizes.len() >= 2, "{kind}.{ext}: texts {sizes:?}");
+            let least = sizes.iter().copied().fold(f32::INFINITY, f32::min);
+            assert!(least >= 7.0 - 1e-3, "{kind}.{ext}: a text of {least} pt");
+            eprintln!(
+                "{kind}.{ext}: page {page:?} pt, {} texts, least {least:.2} pt",
+                sizes.len()
+            );
+        }
+    }
 }

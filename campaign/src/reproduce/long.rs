@@ -235,8 +235,9 @@ pub fn count_chart(s: &LongSummary, format: Format) -> Result<Vec<u8>> {
             turns_text(s.planned_turns)
         )
     };
-    // The paper's final count as a dashed reference line, drawn first so that granrot's
-    // count stays visible where the two coincide.
+    // The paper's final count as a dashed reference line, drawn over granrot's count
+    // (thinner, in its gaps granrot's line shows) so that both stay visible where they
+    // coincide.
     let (label, paper) = match super::paper_counts(&s.paper_bands) {
         Some((_, last)) => (format!("paper's final count ({last})"), last as f64),
         None => ("paper: no bands".to_string(), 0.0),
@@ -246,10 +247,10 @@ pub fn count_chart(s: &LongSummary, format: Format) -> Result<Vec<u8>> {
         x: Axis::linear("time (turns)").range(s.first_turn, s.planned_turns.max(s.last_turn)),
         y: Axis::linear("bands").from_zero(),
         series: vec![
+            Series::line("granrot", [30, 90, 200], 4).with(points),
             Series::line(label, [220, 60, 40], 2)
                 .dashed()
                 .with(vec![(s.first_turn, paper), (s.planned_turns, paper)]),
-            Series::line("granrot", [30, 90, 200], 3).with(points),
         ],
         legend: Legend::LowerRight,
         headroom: 0.15,

@@ -29,7 +29,7 @@ use tools::tracking;
 /// of the bands' own axial travel, at --min-speed or more in one direction, with the mean
 /// speed and displacement). Turns are those of the first window showing a change;
 /// positions in small-particle diameters; speeds in diameters per turn, positive towards
-/// +y. --overlay writes the space-time plot (.svg or .png, with axes, colour bar and
+/// +y. --overlay writes the space-time plot (.svg, .png or .pdf, with axes, colour bar and
 /// title) with the events marked and a legend of the markers.
 #[derive(Debug, Parser)]
 #[command(name = "granrot-merges", version = schemas::VERSION)]
@@ -43,7 +43,7 @@ struct Args {
     /// Least drift speed reported, small-particle diameters per turn.
     #[arg(value_parser = cli::finite, allow_hyphen_values = true, long, default_value_t = 0.01, value_name = "SPEED")]
     min_speed: f64,
-    /// Also write the space-time plot with the events marked to this file (.svg or .png).
+    /// Also write the space-time plot with the events marked to this file (.svg, .png or .pdf).
     #[arg(long, value_name = "FILE")]
     overlay: Option<PathBuf>,
     /// Colour map of the overlay plot.

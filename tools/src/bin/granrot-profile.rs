@@ -23,7 +23,7 @@ use tools::scene::FrameView;
 /// the run (default 10), or those ending at the frame nearest --at. Each curve's slope is a
 /// least-squares line over the central --fit-fraction of the bed's x extent (away from the
 /// wall), given as an angle in degrees, positive when the surface rises towards +x (the
-/// rising wall). The chart (-o, .svg or .png by its extension) shows both curves (marker
+/// rising wall). The chart (-o, .svg, .png or .pdf by its extension) shows both curves (marker
 /// size = particle size) and the fitted lines with their angles; --csv writes the curves
 /// (x, small, big, all, columns behind each).
 #[derive(Debug, Parser)]
@@ -33,7 +33,7 @@ struct Args {
     run: cli::RunFiles,
     #[command(flatten)]
     print: cli::PrintArgs,
-    /// Write the chart to this file: .svg or .png.
+    /// Write the chart to this file: .svg, .png or .pdf.
     #[arg(short, long, value_name = "FILE")]
     output: Option<PathBuf>,
     /// Write the curves to this CSV file.

@@ -31,7 +31,7 @@ enum ViewArg {
 /// "below" looks straight up; "oblique" is a perspective from the low side of the surface,
 /// raised by --elevation and turned towards +y by --azimuth (degrees). --species shows one
 /// species only, as the paper's views of the interior. Image --width pixels wide; the
-/// height follows the view's aspect ratio unless --height is given. The picture (.svg or
+/// height follows the view's aspect ratio unless --height is given. The picture (.svg, .pdf or
 /// .png by the output's extension) carries the run and turn at the top left and a scale bar
 /// in small-grain diameters (at the axis' depth in the oblique view); --bare leaves both out.
 #[derive(Debug, Parser)]
@@ -41,7 +41,7 @@ struct Args {
     run: cli::RunFiles,
     #[command(flatten)]
     print: cli::PrintArgs,
-    /// Output file: .png, or .svg (the image embedded, label and scale bar as text).
+    /// Output file: .png, .svg or .pdf (the image embedded, label and scale bar as vector).
     #[arg(short, long, value_name = "FILE")]
     output: PathBuf,
     /// Turn of the frame drawn (the nearest frame is used; default: the last one).

@@ -22,7 +22,7 @@ struct Args {
     /// Files holding `granrot-sim bench --json` output (JSON arrays of timing rows).
     #[arg(required = true)]
     bench: Vec<PathBuf>,
-    /// Write the chart to this file: .svg or .png.
+    /// Write the chart to this file: .svg, .png or .pdf.
     #[arg(short, long, value_name = "FILE")]
     output: Option<PathBuf>,
     /// Title of the chart.

@@ -23,7 +23,7 @@ use tools::spacetime::{
 /// slices by their overlap with a row, then averaged with the other snapshots falling in
 /// the same column; columns no snapshot falls in repeat the previous column. Shading: dark =
 /// pure small, light = pure big, grey = mixed; cells without particles are red. Snapshots are
-/// streamed, so memory does not grow with the run. The picture (-o, .svg or .png by its
+/// streamed, so memory does not grow with the run. The picture (-o, .svg, .png or .pdf by its
 /// extension) has axes in turns and small-grain diameters, a colour bar of the small-grain
 /// fraction 0-1 and a title naming the run and turn span; the cells are drawn one pixel each
 /// (--no-axes: the cells alone, COLUMNS x ROWS pixels).
@@ -34,7 +34,7 @@ struct Args {
     run: cli::RunFiles,
     #[command(flatten)]
     print: cli::PrintArgs,
-    /// Write the plot to this file: .svg or .png.
+    /// Write the plot to this file: .svg, .png or .pdf.
     #[arg(short, long, value_name = "FILE")]
     output: Option<PathBuf>,
     /// Write the plot's matrix to this CSV file (one line per axial row, lowest y first, one

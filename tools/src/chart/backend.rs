@@ -6,9 +6,8 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters_backend::{BackendColor, BackendCoord, BackendTextStyle, DrawingErrorKind};
 
-use super::{Format, Layout, PAPER, color, register_fonts};
+use super::{Format, Layout, PAPER, color, register_fonts, text};
 use crate::error::{Result, ToolsError};
-use plotters::style::FontDesc;
 
 /// Colour used by the SVG backend for the placeholder of a blitted bitmap.
 const PLACEHOLDER: BackendColor = BackendColor {
@@ -16,17 +15,12 @@ const PLACEHOLDER: BackendColor = BackendColor {
     rgb: (1, 2, 3),
 };
 
-struct Image {
-    pos: BackendCoord,
-    /// The footprint on the canvas, layout pixels.
-    size: (u32, u32),
-    png: Vec<u8>,
-}
-
 enum Inner<'a> {
     Svg {
         svg: SVGBackend<'a>,
-        images: &'a mut Vec<Image>,
+        /// SVG elements (images, texts) that replace the placeholders, in drawing order.
+        inserts: &'a mut Vec<String>,
+        mode: text::Mode,
     },
     Png {
         bmp: BitMapBackend<'a>,
@@ -92,6 +86,19 @@ fn resample(src: &[u8], from: (u32, u32), to: (u32, u32)) -> Vec<u8> {
     out
 }
 
+/// A rectangle in a colour no chart uses marks the place of an insert in the drawing
+/// order; [`embed`] replaces it.
+fn placeholder(
+    svg: &mut SVGBackend,
+    pos: BackendCoord,
+) -> Result<(), DrawingErrorKind<std::io::Error>> {
+    svg.draw_rect(pos, pos, &PLACEHOLDER, true).map_err(lift)
+}
+
+fn drawing_error(e: impl std::fmt::Display) -> DrawingErrorKind<std::io::Error> {
+    DrawingErrorKind::DrawingError(std::io::Error::other(e.to_string()))
+}
+
 impl Backend<'_> {
     /// Draws `img` over `footprint` layout pixels at `pos`: in the PNG resampled to the
     /// pixels the footprint covers, in the SVG embedded as it is and stretched (so that a
@@ -121,18 +128,18 @@ impl Backend<'_> {
                         .map_err(lift)
                 }
             }
-            Inner::Svg { svg, images } => {
+            Inner::Svg { svg, inserts, .. } => {
                 let png = encode_png(size.0, size.1, img.data(), None)
                     .map_err(|e| DrawingErrorKind::DrawingError(std::io::Error::other(e)))?;
-                images.push(Image {
-                    pos,
-                    size: footprint,
-                    png,
-                });
-                // A rectangle in a colour no chart uses marks the place in the drawing
-                // order; `embed_images` replaces it by the image.
-                let far = (pos.0 + footprint.0 as i32, pos.1 + footprint.1 as i32);
-                svg.draw_rect(pos, far, &PLACEHOLDER, true).map_err(lift)
+                inserts.push(format!(
+                    "<image x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" preserveAspectRatio=\"none\" image-rendering=\"optimizeSpeed\" style=\"image-rendering:pixelated\" href=\"data:image/png;base64,{}\"/>",
+                    pos.0,
+                    pos.1,
+                    footprint.0,
+                    footprint.1,
+                    base64(&png)
+                ));
+                placeholder(svg, pos)
             }
         }
     }
@@ -262,18 +269,55 @@ impl DrawingBackend for Backend<'_> {
         style: &S,
         pos: BackendCoord,
     ) -> Result<(), DrawingErrorKind<std::io::Error>> {
+        let color = style.color();
+        if color.alpha == 0.0 || text.is_empty() {
+            return Ok(());
+        }
+        let bold = matches!(style.style(), FontStyle::Bold);
+        let deg = text::degrees(&style.transform());
         match &mut self.0 {
-            Inner::Svg { svg, .. } => svg.draw_text(text, style, pos).map_err(lift),
+            Inner::Svg { svg, inserts, mode } => {
+                let (r, g, b) = color.rgb;
+                inserts.push(
+                    text::svg(
+                        text,
+                        style.size(),
+                        bold,
+                        style.anchor(),
+                        pos,
+                        deg,
+                        &format!("#{r:02X}{g:02X}{b:02X}"),
+                        color.alpha,
+                        *mode,
+                    )
+                    .map_err(drawing_error)?,
+                );
+                placeholder(svg, pos)
+            }
             Inner::Png { bmp, scale, .. } => {
                 let s = *scale;
-                let font = FontDesc::new(style.family(), style.size() * s, style.style())
-                    .transform(style.transform());
-                let scaled = TextStyle {
-                    font,
-                    color: style.color(),
-                    pos: style.anchor(),
-                };
-                bmp.draw_text(text, &scaled, sc(pos, s)).map_err(lift)
+                let run = text::shape(text, text::em_of(style.size()) * s, bold)
+                    .map_err(drawing_error)?;
+                let at = (pos.0 as f64 * s, pos.1 as f64 * s);
+                let (w, h) = bmp.get_size();
+                let mut failed = None;
+                text::raster(&run, style.anchor(), at, deg, |x, y, c| {
+                    if x < 0 || y < 0 || x >= w as i32 || y >= h as i32 || failed.is_some() {
+                        return;
+                    }
+                    let px = BackendColor {
+                        alpha: color.alpha * c as f64,
+                        rgb: color.rgb,
+                    };
+                    if let Err(e) = bmp.draw_pixel((x, y), px) {
+                        failed = Some(e);
+                    }
+                })
+                .map_err(drawing_error)?;
+                match failed {
+                    Some(e) => Err(lift(e)),
+                    None => Ok(()),
+                }
             }
         }
     }
@@ -282,10 +326,10 @@ impl DrawingBackend for Backend<'_> {
         text: &str,
         style: &S,
     ) -> Result<(u32, u32), DrawingErrorKind<std::io::Error>> {
-        match &self.0 {
-            Inner::Svg { svg, .. } => svg.estimate_text_size(text, style).map_err(lift),
-            Inner::Png { bmp, .. } => bmp.estimate_text_size(text, style).map_err(lift),
-        }
+        let em = text::em_of(style.size());
+        let run = text::shape(text, em, matches!(style.style(), FontStyle::Bold))
+            .map_err(drawing_error)?;
+        Ok((run.width.ceil() as u32, em.round() as u32))
     }
     fn blit_bitmap(
         &mut self,
@@ -346,26 +390,17 @@ fn base64(bytes: &[u8]) -> String {
     s
 }
 
-/// Replaces each placeholder rectangle, in drawing order, by its image.
-fn embed_images(svg: String, images: &[Image]) -> String {
+/// Replaces each placeholder rectangle, in drawing order, by its insert.
+fn embed(svg: String, inserts: &[String]) -> String {
     let marker = "fill=\"#010203\"";
-    let mut out = String::with_capacity(
-        svg.len() + images.iter().map(|i| i.png.len() * 4 / 3).sum::<usize>(),
-    );
+    let mut out = String::with_capacity(svg.len() + inserts.iter().map(String::len).sum::<usize>());
     let mut rest = svg.as_str();
-    for img in images {
+    for insert in inserts {
         let Some(at) = rest.find(marker) else { break };
         let start = rest[..at].rfind('<').unwrap_or(at);
         let end = rest[at..].find("/>").map_or(rest.len(), |e| at + e + 2);
         out.push_str(&rest[..start]);
-        out.push_str(&format!(
-            "<image x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" preserveAspectRatio=\"none\" style=\"image-rendering:pixelated\" href=\"data:image/png;base64,{}\"/>",
-            img.pos.0,
-            img.pos.1,
-            img.size.0,
-            img.size.1,
-            base64(&img.png)
-        ));
+        out.push_str(insert);
         rest = &rest[end..];
     }
     out.push_str(rest);
@@ -398,6 +433,50 @@ pub fn draw(
     draw_layout(format, &layout, paint)
 }
 
+/// The chart as SVG, its texts as `mode` says.
+fn svg_of(
+    layout: &Layout,
+    mode: text::Mode,
+    paint: impl FnOnce(&Canvas) -> Result<()>,
+) -> Result<String> {
+    let mut svg = String::new();
+    let mut inserts = Vec::new();
+    {
+        let backend = Backend(Inner::Svg {
+            svg: SVGBackend::with_string(&mut svg, layout.canvas),
+            inserts: &mut inserts,
+            mode,
+        });
+        let root = backend.into_drawing_area();
+        root.fill(&color(PAPER))?;
+        paint(&root)?;
+        root.present()?;
+    }
+    Ok(set_page(embed(svg, &inserts), layout))
+}
+
+/// The PDF of a chart's SVG (texts as text): one page of the SVG's size, the fonts
+/// embedded (the used glyphs of DejaVu Sans, the only fonts the converter is given).
+fn pdf_of(svg: &str) -> Result<Vec<u8>> {
+    use svg2pdf::usvg;
+    let mut opt = usvg::Options::default();
+    {
+        let db = opt.fontdb_mut();
+        db.load_font_data(dejavu::sans::regular().to_vec());
+        db.load_font_data(dejavu::sans::bold().to_vec());
+        db.set_sans_serif_family(text::FAMILY);
+    }
+    let tree = usvg::Tree::from_str(svg, &opt)
+        .map_err(|e| ToolsError::Chart(format!("the chart's SVG does not parse: {e}")))?;
+    svg2pdf::to_pdf(
+        &tree,
+        svg2pdf::ConversionOptions::default(),
+        // usvg measures in CSS pixels, 96 per inch.
+        svg2pdf::PageOptions { dpi: 96.0 },
+    )
+    .map_err(|e| ToolsError::Chart(format!("PDF conversion failed: {e}")))
+}
+
 /// [`draw`] on a given layout.
 pub fn draw_layout(
     format: Format,
@@ -406,21 +485,8 @@ pub fn draw_layout(
 ) -> Result<Vec<u8>> {
     register_fonts();
     match format {
-        Format::Svg => {
-            let mut text = String::new();
-            let mut images = Vec::new();
-            {
-                let backend = Backend(Inner::Svg {
-                    svg: SVGBackend::with_string(&mut text, layout.canvas),
-                    images: &mut images,
-                });
-                let root = backend.into_drawing_area();
-                root.fill(&color(PAPER))?;
-                paint(&root)?;
-                root.present()?;
-            }
-            Ok(set_page(embed_images(text, &images), layout).into_bytes())
-        }
+        Format::Svg => Ok(svg_of(layout, text::Mode::Outline, paint)?.into_bytes()),
+        Format::Pdf => pdf_of(&svg_of(layout, text::Mode::Text, paint)?),
         Format::Png => {
             let (w, h) = layout.pixels;
             let mut buf = vec![255u8; w as usize * h as usize * 3];

@@ -20,10 +20,10 @@
 mod backend;
 mod plot;
 mod print;
+pub mod text;
 mod ticks;
 
 use std::path::{Path, PathBuf};
-use std::sync::Once;
 
 /// plotters, for charts drawn outside this crate (one version for the whole workspace).
 pub use plotters;
@@ -59,6 +59,7 @@ pub const TITLE_SIZE: f64 = 19.0;
 pub enum Format {
     Svg,
     Png,
+    Pdf,
 }
 
 impl Format {
@@ -72,8 +73,9 @@ impl Format {
         match ext.as_deref() {
             Some("svg") => Ok(Format::Svg),
             Some("png") | None => Ok(Format::Png),
+            Some("pdf") => Ok(Format::Pdf),
             Some(other) => Err(ToolsError::Usage(format!(
-                "{}: unknown extension .{other}; charts are written as .svg or .png",
+                "{}: unknown extension .{other}; charts are written as .svg, .png or .pdf",
                 path.display()
             ))),
         }
@@ -83,6 +85,7 @@ impl Format {
         match self {
             Format::Svg => "svg",
             Format::Png => "png",
+            Format::Pdf => "pdf",
         }
     }
 }
@@ -179,11 +182,11 @@ pub fn font_data() -> &'static [u8] {
     dejavu::sans::regular()
 }
 
+/// Registers the embedded font under [`FONT`] with plotters, which looks fonts up when it
+/// builds text styles (the text itself is shaped and drawn by [`text`]).
 pub(crate) fn register_fonts() {
-    static FONTS: Once = Once::new();
+    static FONTS: std::sync::Once = std::sync::Once::new();
     FONTS.call_once(|| {
-        // Both are valid TrueType files shipped by the crate; a failure would only leave
-        // the PNGs without text, which the tests catch.
         let _ = plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular());
         let _ = plotters::style::register_font(FONT, FontStyle::Bold, dejavu::sans::bold());
     });
@@ -217,11 +220,20 @@ pub fn title_height() -> u32 {
 pub fn title<'a>(area: &Canvas<'a>, title: &str) -> Result<Canvas<'a>> {
     let h = title_height();
     let (w, _) = area.dim_in_pixel();
+    // A title wider than the chart (a narrow printed one) is set smaller, down to the
+    // tick labels' size.
+    let width =
+        |size: f64| text::shape(title, text::em_of(size), true).map_or(0.0, |r| r.width) + 8.0;
+    let size = if width(TITLE_SIZE) <= w as f64 {
+        TITLE_SIZE
+    } else {
+        (TITLE_SIZE * w as f64 / width(TITLE_SIZE)).max(TICK_SIZE)
+    };
     area.draw(&Text::new(
         title.to_string(),
         (w as i32 / 2, h as i32 / 2),
         TextStyle {
-            font: (FONT, TITLE_SIZE, FontStyle::Bold).into_font(),
+            font: (FONT, size, FontStyle::Bold).into_font(),
             color: color(INK).to_backend_color(),
             pos: Pos::new(HPos::Center, VPos::Center),
         },
@@ -274,9 +286,10 @@ mod tests {
             Format::of_path(Path::new("/dev/stdout")).unwrap(),
             Format::Png
         );
-        for bad in ["a.jpg", "a.pdf"] {
+        assert_eq!(Format::of_path(Path::new("a.PDF")).unwrap(), Format::Pdf);
+        for bad in ["a.jpg", "a.eps"] {
             let e = Format::of_path(Path::new(bad)).unwrap_err().to_string();
-            assert!(e.contains(".svg or .png"), "{e}");
+            assert!(e.contains(".svg, .png or .pdf"), "{e}");
         }
     }
 }

@@ -327,6 +327,10 @@ pub fn draw_marker(area: &Canvas, p: (i32, i32), shape: Marker, r: u32, c: Rgb) 
     Ok(())
 }
 
+/// Dash and gap of a dashed series, pixels (in its lines and in the legend).
+const DASH: i32 = 12;
+const GAP: i32 = 7;
+
 /// Margins (pixels) around the plotting area of a [`Plot`]: left label area, bottom label
 /// area, top and right.
 pub const PLOT_LEFT: u32 = 78;
@@ -380,6 +384,21 @@ pub fn axes<'a, 'b>(
         let footprint = ((xs.end - xs.start) as u32, (ys.end - ys.start) as u32);
         img.blit_over(&screen, (xs.start, ys.start), footprint)?;
     }
+    // An axis title longer than its axis (a narrow printed chart) is set smaller, down to
+    // the tick labels' size.
+    let fit = |label: &str, length: i32| {
+        let width = super::text::shape(label, super::text::em_of(LABEL_SIZE), false)
+            .map_or(0.0, |r| r.width)
+            + 6.0;
+        let length = length.max(1) as f64;
+        if width <= length {
+            LABEL_SIZE
+        } else {
+            (LABEL_SIZE * length / width).max(TICK_SIZE)
+        }
+    };
+    let x_title = fit(&x.0.label, xs.end - xs.start);
+    let y_title = fit(&y.0.label, ys.end - ys.start + PLOT_TOP as i32);
     let xf = |v: &f64| label_of(x.0, *v, &xt.0);
     let yf = |v: &f64| label_of(y.0, *v, &yt.0);
     let mut mesh = chart.configure_mesh();
@@ -390,7 +409,7 @@ pub fn axes<'a, 'b>(
         .x_label_formatter(&xf)
         .y_label_formatter(&yf)
         .label_style(text(TICK_SIZE, INK))
-        .axis_desc_style(text(LABEL_SIZE, INK))
+        .axis_desc_style(text(x_title.min(y_title), INK))
         .axis_style(color(INK).stroke_width(1))
         .bold_line_style(color([225, 225, 225]).stroke_width(1))
         .light_line_style(color([242, 242, 242]).stroke_width(1))
@@ -467,7 +486,12 @@ pub fn draw_plot(area: &Canvas, plot: &Plot) -> Result<()> {
             let style = color(s.color).stroke_width(s.line);
             for run in pts.split(|p| !ok(p)).filter(|r| r.len() >= 2) {
                 if s.dashed {
-                    chart.draw_series(DashedLineSeries::new(run.to_vec(), 12, 7, style))?;
+                    chart.draw_series(DashedLineSeries::new(
+                        run.to_vec(),
+                        DASH as u32,
+                        GAP as u32,
+                        style,
+                    ))?;
                 } else {
                     chart.draw_series(LineSeries::new(run.to_vec(), style))?;
                 }
@@ -483,13 +507,34 @@ pub fn draw_plot(area: &Canvas, plot: &Plot) -> Result<()> {
             }
         }
     }
+    // Notes in order, each at its offset or, where that would overlap a note already
+    // placed, mirrored below and then to the left of its point; one that fits nowhere is
+    // left out rather than drawn over another.
+    let mut placed: Vec<(i32, i32, i32, i32)> = Vec::new();
     for n in &plot.notes {
         let p = pt(n.at);
-        if ok(&p) {
-            let at = plotting.map_coordinate(&p);
+        if !ok(&p) {
+            continue;
+        }
+        let at = plotting.map_coordinate(&p);
+        let (w, h) = screen.estimate_text_size(&n.text, &text(n.size, n.color))?;
+        let (w, h) = (w as i32, h as i32);
+        let (dx, dy) = n.offset;
+        let candidates = [(dx, dy), (dx, -dy - h), (-dx - w, dy), (-dx - w, -dy - h)];
+        let overlaps = |b: &(i32, i32, i32, i32)| {
+            placed
+                .iter()
+                .any(|o| b.0 < o.2 && o.0 < b.2 && b.1 < o.3 && o.1 < b.3)
+        };
+        let spot = candidates
+            .iter()
+            .map(|&(ox, oy)| (at.0 + ox, at.1 + oy, at.0 + ox + w, at.1 + oy + h))
+            .find(|b| !overlaps(b));
+        if let Some(b) = spot {
+            placed.push(b);
             screen.draw(&Text::new(
                 n.text.clone(),
-                (at.0 + n.offset.0, at.1 + n.offset.1),
+                (b.0, b.1),
                 text(n.size, n.color),
             ))?;
         }
@@ -545,10 +590,16 @@ fn legend(
         let cy = by + 5 + row * k as i32 + row / 2;
         let gx = bx + 8;
         if s.line > 0 {
-            screen.draw(&PathElement::new(
-                vec![(gx, cy), (gx + glyph, cy)],
-                color(s.color).stroke_width(s.line),
-            ))?;
+            // The line as plotted: solid, or the series' dashes (DASH on, GAP off).
+            let style = color(s.color).stroke_width(s.line);
+            let pieces: &[(i32, i32)] = if s.dashed {
+                &[(0, DASH), (DASH + GAP, glyph)]
+            } else {
+                &[(0, glyph)]
+            };
+            for &(a, b) in pieces {
+                screen.draw(&PathElement::new(vec![(gx + a, cy), (gx + b, cy)], style))?;
+            }
         }
         if let Some((shape, r)) = s.marker {
             draw_marker(screen, (gx + glyph / 2, cy), shape, r, s.color)?;

@@ -1,11 +1,20 @@
 //! Reads a chart's SVG with a real SVG parser (usvg), the text laid out with the charts'
-//! embedded font: the texts it holds and the number of embedded images. Shared by the chart
+//! embedded font: the texts it holds, their sizes on the page, the page size and the number
+//! of embedded images. Shared by the chart
 //! tests of the tools, the accuracy study and the campaign (included by path).
 
 /// What a parsed SVG holds.
 pub struct Svg {
     pub texts: Vec<String>,
     pub images: usize,
+    /// The page, points (usvg's size in CSS pixels, 96 per inch).
+    pub page_pt: (f32, f32),
+    /// Each text span's size on the page, points (its font size under every transform).
+    pub sizes_pt: Vec<f32>,
+    /// Text spans drawn in visible ink (which would need the reader's fonts).
+    pub visible_texts: usize,
+    /// Paths (lines, marks, and the outlines of outlined texts).
+    pub paths: usize,
 }
 
 impl Svg {
@@ -45,6 +54,10 @@ pub fn parse(bytes: &[u8]) -> Svg {
     let mut svg = Svg {
         texts: Vec::new(),
         images: 0,
+        page_pt: (tree.size().width() * 0.75, tree.size().height() * 0.75),
+        sizes_pt: Vec::new(),
+        visible_texts: 0,
+        paths: 0,
     };
     walk(tree.root(), &mut svg);
     svg
@@ -54,11 +67,21 @@ fn walk(g: &usvg::Group, out: &mut Svg) {
     for n in g.children() {
         match n {
             usvg::Node::Group(g) => walk(g, out),
-            usvg::Node::Text(t) => out
-                .texts
-                .push(t.chunks().iter().map(|c| c.text()).collect::<String>()),
+            usvg::Node::Text(t) => {
+                out.texts
+                    .push(t.chunks().iter().map(|c| c.text()).collect::<String>());
+                let m = t.abs_transform();
+                // The transform's scale (rotations keep it); CSS pixels to points.
+                let scale = (m.sx * m.sy - m.kx * m.ky).abs().sqrt() * 0.75;
+                for span in t.chunks().iter().flat_map(|c| c.spans()) {
+                    out.sizes_pt.push(span.font_size().get() * scale);
+                    if span.fill().is_some_and(|f| f.opacity().get() > 0.0) {
+                        out.visible_texts += 1;
+                    }
+                }
+            }
             usvg::Node::Image(_) => out.images += 1,
-            usvg::Node::Path(_) => {}
+            usvg::Node::Path(_) => out.paths += 1,
         }
     }
 }
