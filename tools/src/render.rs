@@ -447,26 +447,33 @@ fn bar_length(max: f64) -> f64 {
         .unwrap_or(mag)
 }
 
-/// The render parameters and the layout of a figure printed as `print` says: the image
-/// is rendered at the PNG's resolution of the page (in the screen layout: as asked).
+/// Height of the caption strip under a figure's image (label and scale bar), layout pixels.
+pub const CAPTION: u32 = (chart::LABEL_SIZE * 2.0) as u32;
+
+/// The render parameters and the layout of a figure printed as `print` says, with the
+/// caption strip under the image when `caption`: the image is rendered at the PNG's
+/// resolution of the page (in the screen layout: as asked, the strip added below).
 pub fn printed(
     container: &Container,
     params: &RenderParams,
     print: &chart::Print,
+    caption: bool,
 ) -> Result<(RenderParams, chart::Layout)> {
     let cam = Camera::new(container, params)?;
-    let layout = print.layout((cam.width as u32, cam.height as u32))?;
+    let strip = if caption { CAPTION } else { 0 };
+    let layout = print.layout((cam.width as u32, cam.height as u32 + strip))?;
+    let image_h = layout.canvas.1.saturating_sub(strip).max(1);
     let mut p = *params;
     p.width = layout.pixels.0 as usize;
-    p.height = Some(layout.pixels.1 as usize);
+    p.height = Some(((image_h as f64 * layout.scale).round() as usize).max(1));
     Ok((p, layout))
 }
 
-/// The rendered image in `format` with a label (run and turn) at the top left and a scale
-/// bar in small-grain diameters at the bottom left. In the oblique view the bar holds at
-/// the depth of the cylinder's axis (nearer things are larger). The image (rendered at the
-/// PNG's resolution of `layout`, [`printed`]) covers the canvas; the two are drawn over it
-/// on pale boxes.
+/// The rendered image in `format` over a caption strip ([`CAPTION`]) holding the label (run
+/// and turn) at the left and a scale bar in small-grain diameters at the right, so that
+/// neither covers a grain. In the oblique view the bar holds at the depth of the cylinder's
+/// axis (nearer things are larger). The image is rendered at the PNG's resolution of
+/// `layout` ([`printed`]).
 pub fn figure(
     img: &Raster,
     cam: &Camera,
@@ -475,21 +482,18 @@ pub fn figure(
     layout: &chart::Layout,
 ) -> Result<Vec<u8>> {
     let (w, h) = layout.canvas;
+    let strip = CAPTION.min(h.saturating_sub(1));
+    let image_h = h - strip;
     // The camera's pixels are the image's; the label and bar are laid out on the canvas.
     let per_unit = cam.project(DVec3::ZERO).pixels_per_unit * w as f64 / img.width().max(1) as f64;
     chart::draw_layout(format, layout, |root| {
-        img.blit_over(root, (0, 0), (w, h))?;
+        img.blit_over(root, (0, 0), (w, image_h))?;
         let size = chart::LABEL_SIZE;
-        let box_style = chart::color([255, 255, 255]).mix(0.8).filled();
         let ink = chart::INK;
-        let tw = root.estimate_text_size(label, &chart::text(size, ink))?.0 as i32;
-        root.draw(&Rectangle::new(
-            [(6, 6), (18 + tw, 14 + size as i32)],
-            box_style,
-        ))?;
+        let cy = image_h as i32 + strip as i32 / 2;
         root.draw(&Text::new(
             label.to_string(),
-            (12, 10 + size as i32 / 2),
+            (10, cy),
             chart::text_at(size, ink, HPos::Left, VPos::Center),
         ))?;
         if per_unit.is_finite() && per_unit > 0.0 {
@@ -500,21 +504,16 @@ pub fn figure(
                 units,
                 if units == 1.0 { "" } else { "s" }
             );
-            let lw = root.estimate_text_size(&text, &chart::text(size, ink))?.0 as i32;
-            let (x0, y0) = (14, h as i32 - 14);
-            let top = y0 - 12 - size as i32;
+            let x1 = w as i32 - 10;
+            let x0 = x1 - len;
             root.draw(&Rectangle::new(
-                [(6, top - 6), (22 + len.max(lw), h as i32 - 6)],
-                box_style,
-            ))?;
-            root.draw(&Rectangle::new(
-                [(x0, y0 - 5), (x0 + len, y0)],
+                [(x0, cy - 3), (x1, cy + 3)],
                 chart::color(ink).filled(),
             ))?;
             root.draw(&Text::new(
                 text,
-                (x0, top + size as i32 / 2),
-                chart::text_at(size, ink, HPos::Left, VPos::Center),
+                (x0 - 8, cy),
+                chart::text_at(size, ink, HPos::Right, VPos::Center),
             ))?;
         }
         Ok(())

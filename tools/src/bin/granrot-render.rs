@@ -32,8 +32,9 @@ enum ViewArg {
 /// raised by --elevation and turned towards +y by --azimuth (degrees). --species shows one
 /// species only, as the paper's views of the interior. Image --width pixels wide; the
 /// height follows the view's aspect ratio unless --height is given. The picture (.svg, .pdf or
-/// .png by the output's extension) carries the run and turn at the top left and a scale bar
-/// in small-grain diameters (at the axis' depth in the oblique view); --bare leaves both out.
+/// .png by the output's extension) carries, in a strip under the image, the run and turn at
+/// the left and a scale bar in small-grain diameters at the right (at the axis' depth in the
+/// oblique view); --bare leaves the strip out.
 #[derive(Debug, Parser)]
 #[command(name = "granrot-render", version = schemas::VERSION)]
 struct Args {
@@ -128,7 +129,7 @@ fn run(args: Args) -> Result<()> {
         cage: !args.no_cage,
     };
     // A printed figure is rendered at the PNG's resolution of its page.
-    let (params, layout) = printed(&container, &params, &args.print.print())?;
+    let (params, layout) = printed(&container, &params, &args.print.print(), !args.bare)?;
     let started = Instant::now();
     let (img, cam) = render(&container, &view_frame, &params)?;
     let render_ms = started.elapsed().as_secs_f64() * 1e3;
