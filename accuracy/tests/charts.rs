@@ -1,6 +1,8 @@
 //! The study's charts, drawn from the quick study (about a second) as SVG, parse with a
 //! real SVG parser and hold their titles, axis labels with units and tick labels as text.
 
+#[path = "../../tools/tests/common/pdf.rs"]
+mod pdf;
 #[path = "../../tools/tests/common/svg.rs"]
 mod svg;
 
@@ -33,4 +35,32 @@ fn every_study_chart_is_an_svg_with_its_labels_and_ticks() {
         .has("dt (time units)")
         .has("max |dE| per grain (reduced units)")
         .mentions("exponent");
+}
+
+/// Every study chart at `--size column` as SVG and PDF: a column-wide page, no text under
+/// 7 pt, fonts outlined (SVG) or embedded (PDF).
+#[test]
+fn every_study_chart_prints_at_column_size_with_texts_of_at_least_7_pt() {
+    use tools::chart::{Print, Size, with_print};
+    let rep = study::run(&StudyOptions::quick(), &mut Silent).unwrap();
+    let column = Print {
+        size: Some(Size::Column),
+        ..Print::default()
+    };
+    let width = (tools::chart::COLUMN_IN * 72.0) as f32;
+    type Chart = fn(&study::Report, Format) -> accuracy::error::Result<Vec<u8>>;
+    let kinds: [(&str, Chart); 5] = [
+        ("error_vs_cost", charts::error_vs_cost),
+        ("skin", charts::skin),
+        ("precision", charts::precision),
+        ("stability", charts::stability),
+        ("energy", charts::energy),
+    ];
+    for (name, draw) in kinds {
+        with_print(column, || {
+            let least = svg::parse(&draw(&rep, Format::Svg).unwrap()).printed(width, 7.0);
+            let least_pdf = pdf::parse(&draw(&rep, Format::Pdf).unwrap()).printed(width, 7.0);
+            eprintln!("{name}: least text {least:.2} pt (SVG), {least_pdf:.2} pt (PDF)");
+        });
+    }
 }

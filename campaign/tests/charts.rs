@@ -2,6 +2,8 @@
 //! labels and tick labels as text: the long tier's band-count chart from the committed
 //! summary of run A, and the sweep's phase diagram over the 16-run example.
 
+#[path = "../../tools/tests/common/pdf.rs"]
+mod pdf;
 #[path = "../../tools/tests/common/svg.rs"]
 mod svg;
 
@@ -86,4 +88,23 @@ fn the_phase_diagram_is_an_svg_with_its_labels_and_cells() {
         .has("bands at the end")
         .mentions("gamma_bb = 2")
         .mentions("band formation over gamma_bw and gamma_sw");
+}
+
+/// The band-count chart at `--size column` as SVG and PDF: a column-wide page, no text under
+/// 7 pt, fonts outlined (SVG) or embedded (PDF).
+#[test]
+fn the_band_count_chart_prints_at_column_size_with_texts_of_at_least_7_pt() {
+    use tools::chart::{Print, Size, with_print};
+    let (s, _) = long::load(Path::new("../docs/repro/long"), "A")
+        .unwrap()
+        .expect("docs/repro/long/A-bands.json");
+    let column = Print {
+        size: Some(Size::Column),
+        ..Print::default()
+    };
+    let width = (tools::chart::COLUMN_IN * 72.0) as f32;
+    with_print(column, || {
+        svg::parse(&long::count_chart(&s, Format::Svg).unwrap()).printed(width, 7.0);
+        pdf::parse(&long::count_chart(&s, Format::Pdf).unwrap()).printed(width, 7.0);
+    });
 }

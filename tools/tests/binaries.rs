@@ -457,7 +457,7 @@ fn every_chart_kind_prints_at_column_size_with_texts_of_at_least_7_pt() {
         ("render", "-o", &["--turn", "100"]),
         ("scaling", "-o", &[]),
     ];
-    let column_pt = 3.4 * 72.0;
+    let column_pt = (3.4 * 72.0) as f32;
     for (kind, flag, extra) in kinds {
         for ext in ["svg", "pdf", "png"] {
             let out = dir().join(format!("print-{kind}.{ext}"));
@@ -470,18 +470,9 @@ fn every_chart_kind_prints_at_column_size_with_texts_of_at_least_7_pt() {
             args.extend_from_slice(extra);
             ok(&tool(kind, &args));
             let bytes = std::fs::read(&out).unwrap();
-            let (page, sizes) = match ext {
-                "svg" => {
-                    let v = svg::parse(&bytes);
-                    assert_eq!(v.visible_texts, 0, "{kind}: SVG text needing a font");
-                    assert!(v.paths > v.texts.len(), "{kind}: outlines");
-                    (v.page_pt, v.sizes_pt)
-                }
-                "pdf" => {
-                    let p = pdf::parse(&bytes);
-                    assert!(p.fonts > 0 && p.embedded_fonts == p.fonts, "{kind}: fonts");
-                    (p.page_pt, p.sizes_pt)
-                }
+            let least = match ext {
+                "svg" => svg::parse(&bytes).printed(column_pt, 7.0),
+                "pdf" => pdf::parse(&bytes).printed(column_pt, 7.0),
                 _ => {
                     let d = png::Decoder::new(std::io::Cursor::new(bytes));
                     let r = d.read_info().unwrap();
@@ -496,17 +487,7 @@ fn every_chart_kind_prints_at_column_size_with_texts_of_at_least_7_pt() {
                     continue;
                 }
             };
-            assert!(
-                (page.0 as f64 - column_pt).abs() < 1.0 && page.1 > 100.0,
-                "{kind}.{ext}: page {page:?} pt"
-            );
-            assert!(sizes.len() >= 2, "{kind}.{ext}: texts {sizes:?}");
-            let least = sizes.iter().copied().fold(f32::INFINITY, f32::min);
-            assert!(least >= 7.0 - 1e-3, "{kind}.{ext}: a text of {least} pt");
-            eprintln!(
-                "{kind}.{ext}: page {page:?} pt, {} texts, least {least:.2} pt",
-                sizes.len()
-            );
+            eprintln!("{kind}.{ext}: least text {least:.2} pt");
         }
     }
 }

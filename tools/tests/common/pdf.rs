@@ -2,6 +2,9 @@
 //! of every text shown (the text operators' font size under the text and graphics
 //! transforms, into form XObjects), and whether every font is embedded.
 
+// Shared by several test crates (by path), each using a part of it.
+#![allow(dead_code)]
+
 use lopdf::content::Content;
 use lopdf::{Document, Object, ObjectId};
 
@@ -116,6 +119,31 @@ fn walk(doc: &Document, content: &[u8], resources: &lopdf::Dictionary, ctm: M, o
             }
             _ => {}
         }
+    }
+}
+
+impl Pdf {
+    /// Panics unless the page is `width_pt` wide (within a point), every text on it is at
+    /// least `least_pt` and every font is embedded; returns the smallest text size.
+    pub fn printed(&self, width_pt: f32, least_pt: f32) -> f32 {
+        assert!(
+            (self.page_pt.0 - width_pt).abs() < 1.0,
+            "page {:?} pt, not {width_pt} wide",
+            self.page_pt
+        );
+        assert!(
+            self.fonts > 0 && self.embedded_fonts == self.fonts,
+            "{} of {} fonts embedded",
+            self.embedded_fonts,
+            self.fonts
+        );
+        assert!(!self.sizes_pt.is_empty(), "no text");
+        let min = self.sizes_pt.iter().copied().fold(f32::INFINITY, f32::min);
+        assert!(
+            min >= least_pt - 1e-3,
+            "a text of {min} pt, under {least_pt} pt"
+        );
+        min
     }
 }
 

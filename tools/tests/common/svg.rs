@@ -3,6 +3,9 @@
 //! of embedded images. Shared by the chart
 //! tests of the tools, the accuracy study and the campaign (included by path).
 
+// Shared by several test crates (by path), each using a part of it.
+#![allow(dead_code)]
+
 /// What a parsed SVG holds.
 pub struct Svg {
     pub texts: Vec<String>,
@@ -37,6 +40,37 @@ impl Svg {
         );
         self
     }
+}
+
+impl Svg {
+    /// Panics unless the page is `width_pt` wide (within a point), every text on it is at
+    /// least `least_pt`, and no text is drawn in visible ink (all outlined, so nothing
+    /// depends on the reader's fonts); returns the smallest text size.
+    pub fn printed(&self, width_pt: f32, least_pt: f32) -> f32 {
+        assert!(
+            (self.page_pt.0 - width_pt).abs() < 1.0,
+            "page {:?} pt, not {width_pt} wide",
+            self.page_pt
+        );
+        assert_eq!(
+            self.visible_texts, 0,
+            "texts needing a font: {:?}",
+            self.texts
+        );
+        assert!(self.paths > self.texts.len(), "no outlines");
+        least(&self.sizes_pt, least_pt)
+    }
+}
+
+/// The smallest of `sizes` (points), panicking if there are none or one is under `least_pt`.
+pub fn least(sizes: &[f32], least_pt: f32) -> f32 {
+    assert!(!sizes.is_empty(), "no text");
+    let min = sizes.iter().copied().fold(f32::INFINITY, f32::min);
+    assert!(
+        min >= least_pt - 1e-3,
+        "a text of {min} pt, under {least_pt} pt"
+    );
+    min
 }
 
 /// Parses `bytes` (panicking with the parser's error if it is not SVG).
