@@ -14,23 +14,20 @@
 //! - [`contact_time`]: t_c of the WCA force against the impact speed;
 //! - [`precision`]: what the frame precision changes in slice concentrations and bands;
 //! - [`fit`]: power-law and line fits, medians;
-//! - [`charts`], [`output`]: the PNG charts, the JSON/CSV/markdown tables;
-//! - [`outcomes`], [`outcome_chart`]: segregation outcomes (onset, band count, wavelength,
+//! - [`study::charts`], [`study::output`]: the study's charts, its JSON/CSV/markdown tables;
+//! - [`outcomes`], [`outcomes::chart`]: segregation outcomes (onset, band count, wavelength,
 //!   contrast) over seed ensembles against dt, f32 and skin, and the rule that picks the
 //!   cheapest setting that keeps them.
 //!
-//! The binary `granrot-accuracy` runs [`study::run`] and writes [`output::write_all`];
+//! The binary `granrot-accuracy` runs [`study::run`] and writes [`study::output::write_all`];
 //! `granrot-accuracy outcomes` runs the outcome ensembles.
 
-pub mod charts;
 pub mod contact_time;
 pub mod error;
 pub mod fit;
 mod json;
 pub mod observe;
-pub mod outcome_chart;
 pub mod outcomes;
-pub mod output;
 pub mod power;
 pub mod precision;
 pub mod study;

@@ -55,6 +55,7 @@
 //! skips the runs whose file exists, so the study resumes and can be split into parts
 //! (scenes, settings, seeds) that write into the same folder.
 
+pub mod chart;
 mod member;
 mod verdict;
 
@@ -635,7 +636,7 @@ pub fn write_report(
         ("summary.json".to_string(), json),
     ];
     for &f in figures.formats() {
-        if let Some(chart) = crate::outcome_chart::chart_of(opts, &ens, f)? {
+        if let Some(chart) = chart::chart_of(opts, &ens, f)? {
             files.push((format!("outcomes.{}", f.extension()), chart));
         }
     }

@@ -1,6 +1,6 @@
 //! The study itself: the settings swept, the shared settled state, the interleaved timing,
 //! the errors against the reference, the stability scan, the energy audit and the choice of
-//! defaults. [`run`] does everything and returns a [`Report`]; [`crate::output`] writes it.
+//! defaults. [`run`] does everything and returns a [`Report`]; [`output`] writes it.
 //!
 //! Reference: the smallest δt in f64 (default skin). Noise floor: twins of the default
 //! setting whose one grain starts 1e-9, 2e-9, … faster; the flow is chaotic, so a twin's
@@ -8,7 +8,9 @@
 //! measured turns, the largest over the twins is the floor, and an error below it cannot be
 //! told from chance.
 
+pub mod charts;
 mod measure;
+pub mod output;
 mod results;
 
 pub(crate) use measure::load_average;

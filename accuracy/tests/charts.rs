@@ -6,7 +6,7 @@ mod pdf;
 #[path = "../../tools/tests/common/svg.rs"]
 mod svg;
 
-use accuracy::charts;
+use accuracy::study::charts;
 use accuracy::study::{self, Silent, StudyOptions};
 use tools::chart::Format;
 

@@ -451,7 +451,7 @@ fn the_outcome_chart_is_an_svg_with_its_labels_and_ticks() {
     r.extend(ensemble(dt(0.005), 1.0, 0.0, 1.0));
     r.extend(ensemble(dt(0.01), 0.5, 0.05, 6.0));
     let ens = ensembles(&o, &r);
-    let bytes = accuracy::outcome_chart::chart_of(&o, &ens, tools::chart::Format::Svg)
+    let bytes = accuracy::outcomes::chart::chart_of(&o, &ens, tools::chart::Format::Svg)
         .unwrap()
         .expect("a chart");
     let v = svg::parse(&bytes);

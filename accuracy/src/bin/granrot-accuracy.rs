@@ -342,9 +342,9 @@ fn run() -> anyhow::Result<()> {
         return outcomes(o);
     }
     if let Some(src) = &a.redraw {
-        let report = accuracy::output::read_results(src)?;
+        let report = accuracy::study::output::read_results(src)?;
         // Read fully before writing: --out may be the folder it came from.
-        let files = accuracy::output::write_all(&report, &a.out, &a.figures.figures())?;
+        let files = accuracy::study::output::write_all(&report, &a.out, &a.figures.figures())?;
         if !a.quiet {
             eprintln!("redrew from {}:", src.display());
             for f in files {
@@ -385,7 +385,7 @@ fn run() -> anyhow::Result<()> {
     if let Some(b) = &progress.0 {
         b.finish_and_clear();
     }
-    let files = accuracy::output::write_all(&report, &a.out, &a.figures.figures())?;
+    let files = accuracy::study::output::write_all(&report, &a.out, &a.figures.figures())?;
     if !a.quiet {
         eprintln!(
             "{} grains, {} settings, {:.0} s; wrote:",

@@ -3,9 +3,9 @@
 //! Everything is computed before the first file is written, and each file is written under
 //! a temporary name and renamed, so an interrupted write leaves no half file.
 
-use crate::charts;
 use crate::error::{AccuracyError, Result};
 use crate::study::Report;
+use crate::study::charts;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use tools::chart::{Figures, Format};
