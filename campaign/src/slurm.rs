@@ -18,6 +18,7 @@ use crate::runner::{self, RunState};
 use crate::sweep::{
     Plan, check_name, duration_text, extra_option, script_path, state_word, write_atomic,
 };
+use cmdline::{Align, Table};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -469,24 +470,25 @@ impl Status {
     pub fn table(&self) -> String {
         use std::fmt::Write;
         let mut s = String::new();
-        let _ = writeln!(
-            s,
-            "{:<6} {:<12} {:<10} {:<24} last finished attempt",
-            "index", "run", "file", "queue"
-        );
+        let mut table = Table::new([
+            ("index", Align::Right),
+            ("run", Align::Left),
+            ("file", Align::Left),
+            ("queue", Align::Left),
+            ("last finished attempt", Align::Left),
+        ]);
         let mut counts: BTreeMap<&str, usize> = BTreeMap::new();
         for t in &self.tasks {
             *counts.entry(t.file.as_str()).or_default() += 1;
-            let _ = writeln!(
-                s,
-                "{:<6} {:<12} {:<10} {:<24} {}",
-                t.index,
-                t.name,
-                t.file,
-                t.queue.as_deref().unwrap_or("-"),
-                t.last_job.as_deref().unwrap_or("-")
-            );
+            table.row([
+                t.index.to_string(),
+                t.name.clone(),
+                t.file.clone(),
+                t.queue.clone().unwrap_or_else(|| "-".into()),
+                t.last_job.clone().unwrap_or_else(|| "-".into()),
+            ]);
         }
+        s.push_str(&table.text());
         let queued = self.tasks.iter().filter(|t| t.queue.is_some()).count();
         let _ = writeln!(
             s,

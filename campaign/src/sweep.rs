@@ -35,6 +35,7 @@ pub(crate) use description::{check_name, extra_option, script_path};
 
 use crate::error::{CampaignError, Result, io};
 use crate::runner::RunSpec;
+use cmdline::{Align, Table};
 use model::RunConfig;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -411,40 +412,42 @@ impl Plan {
             self.threads,
             self.dir.display()
         );
-        let _ = write!(s, "{:<12} {:>5}", "run", "seed");
-        for (k, _) in &self.axes {
-            let _ = write!(s, " {:>10}", k);
+        let mut columns = vec![
+            ("run".to_string(), Align::Left),
+            ("seed".into(), Align::Right),
+        ];
+        columns.extend(self.axes.iter().map(|(k, _)| (k.clone(), Align::Right)));
+        for h in ["N", "turns", "steps", "particle-steps", "core-h"] {
+            columns.push((h.into(), Align::Right));
         }
-        let _ = writeln!(
-            s,
-            " {:>7} {:>9} {:>9} {:>15} {:>8}  state",
-            "N", "turns", "steps", "particle-steps", "core-h"
-        );
+        columns.push(("state".into(), Align::Left));
+        let mut table = Table::new(columns);
         let mut total = 0.0;
         let mut todo = 0.0;
         for p in &self.points {
             let st = crate::runner::state(&self.spec(p));
-            let _ = write!(s, "{:<12} {:>5}", p.name, p.seed);
-            for (k, _) in &self.axes {
-                let v = p.values.get(k).map_or(String::new(), value_text);
-                let _ = write!(s, " {:>10}", v);
-            }
+            let mut row = vec![p.name.clone(), p.seed.to_string()];
+            row.extend(
+                self.axes
+                    .iter()
+                    .map(|(k, _)| p.values.get(k).map_or(String::new(), value_text)),
+            );
             let cs = self.core_seconds(p);
             total += cs;
             if st != crate::runner::RunState::Complete {
                 todo += cs;
             }
-            let _ = writeln!(
-                s,
-                " {:>7} {:>9} {:>9} {:>15.3e} {:>8.3}  {}",
-                p.particles,
-                p.turns,
-                p.steps,
-                p.particle_steps(),
-                cs / 3600.0,
-                state_word(&st)
-            );
+            row.extend([
+                p.particles.to_string(),
+                p.turns.to_string(),
+                p.steps.to_string(),
+                format!("{:.3e}", p.particle_steps()),
+                format!("{:.3}", cs / 3600.0),
+                state_word(&st).to_string(),
+            ]);
+            table.row(row);
         }
+        s.push_str(&table.text());
         let ps: f64 = self.points.iter().map(Point::particle_steps).sum();
         let jobs = jobs.max(1);
         let _ = writeln!(

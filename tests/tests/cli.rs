@@ -191,8 +191,31 @@ fn completions_and_man_pages_come_from_the_binaries() {
         let page = String::from_utf8_lossy(&o.stdout);
         assert!(page.contains(&format!(".TH {tool} 1")), "{tool}: {page}");
         assert!(
-            page.contains(".SH OPTIONS") || page.contains(".SH SUBCOMMANDS"),
+            page.contains(".SH OPTIONS") || page.contains(".SH COMMANDS"),
             "{tool}"
         );
+        // One page per binary: it names no other page that nothing would install.
+        assert!(
+            !page.contains(&format!("{tool}-")) || !page.contains("(1)"),
+            "{tool}: the man page points to other pages"
+        );
+        let o = run(tool, &["--help"]);
+        assert!(
+            String::from_utf8_lossy(&o.stdout).contains("--generate <KIND>"),
+            "{tool}: --generate is not in --help"
+        );
     }
+    // A command with subcommands documents them all in its one page.
+    let page =
+        String::from_utf8_lossy(&run("granrot-sweep", &["--generate", "man"]).stdout).into_owned();
+    for sub in ["plan", "run", "submit", "status", "collect"] {
+        assert!(
+            page.contains(&format!(".SS \"granrot-sweep {sub}\"")),
+            "granrot-sweep {sub} missing from its man page"
+        );
+    }
+    // A completion script cut short by its reader ends quietly.
+    let o = into_closed_pipe("granrot-sim", &["--generate", "bash"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).is_empty(), "{}", stderr(&o));
 }

@@ -3,7 +3,6 @@
 //! tolerates a closed pipe.
 
 use std::fmt::Display;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -189,104 +188,15 @@ impl TrackerArgs {
     }
 }
 
-/// Parses the command line; usage errors are reported on one line (exit code 2), help and
-/// version are printed in full (exit code 0). Every tool also takes the hidden
-/// `--generate KIND` ([`with_generate`]).
+/// Parses the command line as every granrot binary does ([`cmdline::parse`]: one-line usage
+/// errors with exit code 2, `--generate KIND`), after letting a closed pipe end the tool
+/// quietly: every tool prints and exits.
 pub fn parse<T: clap::Parser>() -> T {
-    quiet_broken_pipe();
-    let mut cmd = with_generate(T::command());
-    // A tool that requires a subcommand still answers `--generate` alone.
-    if std::env::args_os().any(|a| a.to_string_lossy().starts_with("--generate")) {
-        cmd = cmd.subcommand_required(false).arg_required_else_help(false);
-    }
-    let parsed = cmd
-        .try_get_matches_from_mut(std::env::args_os())
-        .and_then(|m| match generated(&mut cmd, &m) {
-            Ok(true) => std::process::exit(0),
-            Ok(false) => T::from_arg_matches(&m),
-            Err(e) => Err(clap::Error::raw(clap::error::ErrorKind::Io, e)),
-        });
-    match parsed {
-        Ok(args) => args,
-        Err(e) if e.use_stderr() => {
-            let text = e.to_string();
-            let first = first_paragraph(&text);
-            eprintln!("{}: {first} (see --help)", cmd.get_name());
-            std::process::exit(2);
-        }
-        Err(e) => {
-            let _ = e.print();
-            std::process::exit(0);
-        }
-    }
+    cmdline::quiet_broken_pipe();
+    cmdline::parse()
 }
 
-const GENERATE: &str = "generate";
-
-/// Adds the hidden `--generate KIND` option: `bash`, `zsh`, `fish`, `elvish` or
-/// `powershell` print a completion script for that shell, `man` a man page (roff), both
-/// from the clap definition, so they always match the binary (README: shell completions).
-pub fn with_generate(cmd: clap::Command) -> clap::Command {
-    cmd.arg(
-        clap::Arg::new(GENERATE)
-            .long(GENERATE)
-            .value_name("KIND")
-            .value_parser(["bash", "zsh", "fish", "elvish", "powershell", "man"])
-            .exclusive(true)
-            .hide(true),
-    )
-}
-
-/// Prints what `--generate` asked for, if it was given; true when it was.
-pub fn generated(cmd: &mut clap::Command, m: &clap::ArgMatches) -> std::io::Result<bool> {
-    use clap_complete::Shell;
-    let Some(kind) = m.get_one::<String>(GENERATE) else {
-        return Ok(false);
-    };
-    let mut out = std::io::stdout().lock();
-    let name = cmd.get_name().to_string();
-    let mut clean = cmd.clone();
-    let shell = match kind.as_str() {
-        "man" => {
-            clap_mangen::Man::new(clean).render(&mut out)?;
-            return Ok(true);
-        }
-        "bash" => Shell::Bash,
-        "zsh" => Shell::Zsh,
-        "fish" => Shell::Fish,
-        "elvish" => Shell::Elvish,
-        _ => Shell::PowerShell,
-    };
-    clap_complete::generate(shell, &mut clean, name, &mut out);
-    Ok(true)
-}
-
-/// clap's message up to its first blank line, on one line: the reason and what it names
-/// (the missing arguments are listed on the lines after "not provided:").
-fn first_paragraph(text: &str) -> String {
-    let lines: Vec<&str> = text
-        .lines()
-        .map(str::trim)
-        .take_while(|l| !l.is_empty())
-        .collect();
-    if lines.is_empty() {
-        "invalid arguments".into()
-    } else {
-        lines.join(" ")
-    }
-}
-
-/// Makes a write to a closed pipe end the process quietly, as other Unix tools do
-/// (`granrot-info a.mcap | head`), instead of a panic on the first `println!`. Rust
-/// starts programs with SIGPIPE ignored; this restores the default action.
-pub fn quiet_broken_pipe() {
-    // SAFETY: called at the start of main, before any thread is spawned; it only resets a
-    // signal's disposition to the system default.
-    #[cfg(unix)]
-    unsafe {
-        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
-    }
-}
+pub use cmdline::{generated, quiet_broken_pipe, with_generate};
 
 /// A request refused before any work (exit code 2).
 pub fn usage(msg: impl Into<String>) -> ToolsError {
@@ -317,40 +227,8 @@ pub fn is_refusal(e: &(dyn std::error::Error + 'static)) -> bool {
     })
 }
 
-/// Parses a count that must be at least 1 (`--jobs`, `--repeat`...): 0 is refused at parse
-/// time with a one-line reason rather than meaning "nothing" or "one" silently.
-pub fn positive(s: &str) -> Result<usize, String> {
-    match s.trim().parse::<usize>() {
-        Ok(0) => Err("must be at least 1".into()),
-        Ok(n) => Ok(n),
-        Err(e) => Err(format!("`{s}` is not a whole number: {e}")),
-    }
-}
-
-/// Parses a number that must be finite and above zero (a time step, a speed, a length):
-/// 0, negative numbers, `inf` and `NaN` are refused at parse time.
-pub fn positive_finite(s: &str) -> Result<f64, String> {
-    let x = finite(s)?;
-    if x > 0.0 {
-        Ok(x)
-    } else {
-        Err(format!("`{s}` is not a positive number"))
-    }
-}
-
-/// Parses a number that must be finite: `inf`, `NaN` and the like are refused with a
-/// one-line reason (they would otherwise pick turn 0 or an empty range silently).
-pub fn finite(s: &str) -> Result<f64, String> {
-    let x: f64 = s
-        .trim()
-        .parse()
-        .map_err(|_| format!("`{s}` is not a number"))?;
-    if x.is_finite() {
-        Ok(x)
-    } else {
-        Err(format!("`{s}` is not a finite number"))
-    }
-}
+pub use cmdline::print;
+pub use cmdline::values::{finite, positive, positive_finite};
 
 /// Exit status of a tool: errors are printed on one line, prefixed with the tool's name.
 /// Requests refused before any work ([`ToolsError::Usage`], an invalid parameter, files that
@@ -373,14 +251,5 @@ where
                 ExitCode::FAILURE
             }
         }
-    }
-}
-
-/// Writes text to standard output; a closed pipe (`| head`) is not an error.
-pub fn print(text: &str) -> std::io::Result<()> {
-    let mut out = std::io::stdout().lock();
-    match out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
-        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
-        other => other,
     }
 }

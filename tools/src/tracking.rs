@@ -29,6 +29,7 @@
 //! `sample_every` turns), not by the number of snapshots.
 
 mod report;
+mod text;
 
 use serde::Serialize;
 

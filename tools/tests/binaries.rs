@@ -155,21 +155,27 @@ fn bands_report_table_agrees_with_its_count_changes() {
     let human = ok(&tool("bands", &[s(run_file())]));
     let mut rows = Vec::new();
     let mut changes = Vec::new();
-    let mut in_changes = false;
+    // Two tables under their headings: rows start with the turn, then the accepted count.
+    let mut section = "";
     for line in human.lines() {
-        let words: Vec<&str> = line.split_whitespace().collect();
-        if line.starts_with("band count changes") {
-            in_changes = true;
+        if line.starts_with("over time") {
+            section = "timeline";
+        } else if line.starts_with("band count changes") {
+            section = "changes";
         } else if line.starts_with("final bands") {
-            in_changes = false;
-        } else if words.first() == Some(&"turn") {
-            let turn: f64 = words[1].parse().unwrap();
-            let count: usize = words[2].parse().unwrap();
-            if in_changes {
-                changes.push((turn, count));
-            } else {
-                rows.push((turn, count));
-            }
+            section = "";
+        }
+        let words: Vec<&str> = line.split_whitespace().collect();
+        let (Some(Ok(turn)), Some(Ok(count))) = (
+            words.first().map(|w| w.parse::<f64>()),
+            words.get(1).map(|w| w.parse::<usize>()),
+        ) else {
+            continue;
+        };
+        match section {
+            "timeline" => rows.push((turn, count)),
+            "changes" => changes.push((turn, count)),
+            _ => {}
         }
     }
     assert!(rows.len() >= 10 && changes.len() >= 2, "{human}");

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::Parser;
+use cmdline::{Align, Table};
 use serde_json::json;
 use tools::chart::{self, Format, Marker};
 use tools::cli::{self, TrackerArgs};
@@ -199,11 +200,24 @@ fn run(args: Args) -> Result<()> {
             s.table,
             events.len()
         );
-        let _ = writeln!(
-            o,
-            "  {:>9}  {:<14} {:>9} {:<7} {:<10} {:<12} {:<10} speed",
-            "turn", "kind", "position", "species", "bands", "joined", "into"
-        );
+        let mut table = Table::new([
+            ("turn", Align::Right),
+            ("kind", Align::Left),
+            ("position", Align::Right),
+            ("species", Align::Left),
+            ("bands", Align::Left),
+            ("joined", Align::Left),
+            ("into", Align::Left),
+            ("speed", Align::Left),
+        ])
+        .indent("  ");
+        let list = |v: &[u32]| {
+            if v.is_empty() {
+                String::new()
+            } else {
+                format!("{v:?}")
+            }
+        };
         for e in &events {
             let speed = match (e.speed, e.end_turn) {
                 (Some(v), Some(t1)) => format!(
@@ -212,27 +226,18 @@ fn run(args: Args) -> Result<()> {
                 ),
                 _ => String::new(),
             };
-            let _ = writeln!(
-                o,
-                "  {:>9.1}  {:<14} {:>9} {:<7} {:<10} {:<12} {:<10} {}",
-                e.turn,
-                e.kind.name(),
+            table.row([
+                format!("{:.1}", e.turn),
+                e.kind.name().to_string(),
                 e.position.map_or_else(String::new, |p| format!("{p:.2}")),
-                e.species.map_or("", |s| s.name()),
+                e.species.map_or("", |s| s.name()).to_string(),
                 format!("{:?}", e.bands),
-                if e.joined.is_empty() {
-                    String::new()
-                } else {
-                    format!("{:?}", e.joined)
-                },
-                if e.into.is_empty() {
-                    String::new()
-                } else {
-                    format!("{:?}", e.into)
-                },
-                speed
-            );
+                list(&e.joined),
+                list(&e.into),
+                speed,
+            ]);
         }
+        o.push_str(&table.text());
         if let Some(p) = &args.overlay {
             let _ = writeln!(o, "overlay {}", p.display());
         }

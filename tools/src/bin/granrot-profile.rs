@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{Result, bail};
 use clap::Parser;
+use cmdline::{Align, Table};
 use serde_json::json;
 use tools::chart::{self, Axis, Format, Marker, Note, Plot, Series};
 use tools::cli;
@@ -190,7 +191,6 @@ fn run(args: Args) -> Result<()> {
         let _ = writeln!(o, "  small  {}", angle(&profile.fit_small));
         let _ = writeln!(o, "  big    {}", angle(&profile.fit_big));
         let _ = writeln!(o, "  all    {}", angle(&profile.fit_all));
-        let _ = writeln!(o, "  {:>7} {:>8} {:>8} {:>8}", "x", "small", "big", "all");
         let f = |v: f64| {
             if v.is_finite() {
                 format!("{v:.3}")
@@ -198,16 +198,22 @@ fn run(args: Args) -> Result<()> {
                 "-".into()
             }
         };
+        let mut table = Table::new([
+            ("x", Align::Right),
+            ("small", Align::Right),
+            ("big", Align::Right),
+            ("all", Align::Right),
+        ])
+        .indent("  ");
         for i in 0..profile.x.len() {
-            let _ = writeln!(
-                o,
-                "  {:>7.2} {:>8} {:>8} {:>8}",
-                profile.x[i],
+            table.row([
+                format!("{:.2}", profile.x[i]),
                 f(profile.small[i]),
                 f(profile.big[i]),
-                f(profile.all[i])
-            );
+                f(profile.all[i]),
+            ]);
         }
+        o.push_str(&table.text());
         if let Some(p) = &args.output {
             let _ = writeln!(o, "chart {}", p.display());
         }

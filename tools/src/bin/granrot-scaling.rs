@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{Result, bail};
 use clap::Parser;
+use cmdline::{Align, Table};
 use tools::cli;
 use tools::output::write_atomic;
 use tools::scaling::{self, BenchRow};
@@ -50,24 +51,29 @@ fn run(a: Args) -> Result<()> {
     }
     rows.sort_by_key(|r| (r.threads, r.particles));
     let mut out = String::new();
-    writeln!(
-        out,
-        "scene          N        threads  ms/step    ns/particle-step  rebuilds/1k  engine B/p  peak RSS B/p"
-    )?;
+    let mut table = Table::new([
+        ("scene", Align::Left),
+        ("N", Align::Right),
+        ("threads", Align::Right),
+        ("ms/step", Align::Right),
+        ("ns/particle-step", Align::Right),
+        ("rebuilds/1k", Align::Right),
+        ("engine B/p", Align::Right),
+        ("peak RSS B/p", Align::Right),
+    ]);
     for r in &rows {
-        writeln!(
-            out,
-            "{:<14} {:<8} {:>7} {:>9.3} {:>17.1} {:>12.1} {:>11.0} {:>13.0}",
-            r.scene,
-            r.particles,
-            r.threads,
-            r.ms_per_step(),
-            r.ns_per_particle_step,
-            r.rebuilds_per_1000_steps,
-            r.engine_bytes_per_particle,
-            r.peak_rss_bytes_per_particle
-        )?;
+        table.row([
+            r.scene.clone(),
+            r.particles.to_string(),
+            r.threads.to_string(),
+            format!("{:.3}", r.ms_per_step()),
+            format!("{:.1}", r.ns_per_particle_step),
+            format!("{:.1}", r.rebuilds_per_1000_steps),
+            format!("{:.0}", r.engine_bytes_per_particle),
+            format!("{:.0}", r.peak_rss_bytes_per_particle),
+        ]);
     }
+    out.push_str(&table.text());
     for f in scaling::fits(&rows) {
         writeln!(
             out,

@@ -385,77 +385,13 @@ fn worker_threads(t: usize) -> usize {
     }
 }
 
-/// Lets a listing piped into `head` end quietly (the default action of SIGPIPE, which Rust
-/// ignores so that `println!` would panic). Only for the commands that print and exit: a
-/// simulation keeps running, and recording, whatever happens to its terminal.
-fn quiet_broken_pipe() {
-    // SAFETY: single-threaded at this point; resets one signal's disposition to the default.
-    unsafe {
-        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
-    }
-}
-
-/// Parses the command line, answering the hidden `--generate KIND` first: a shell
-/// completion script (bash, zsh, fish, elvish, powershell) or the man page (`man`), from the
-/// clap definition (the tools' `tools::cli::with_generate`; the model crate does not link
-/// the tools).
-fn parse_cli() -> Cli {
-    use clap::{CommandFactory, FromArgMatches};
-    let mut cmd = Cli::command().arg(
-        clap::Arg::new("generate")
-            .long("generate")
-            .value_name("KIND")
-            .value_parser(["bash", "zsh", "fish", "elvish", "powershell", "man"])
-            .exclusive(true)
-            .hide(true),
-    );
-    let m = match cmd.try_get_matches_from_mut(std::env::args_os()) {
-        Ok(m) => m,
-        Err(e) => usage_exit(&mut cmd, e),
-    };
-    if let Some(kind) = m.get_one::<String>("generate") {
-        let mut out = std::io::stdout().lock();
-        let shell = match kind.as_str() {
-            "man" => {
-                let _ = clap_mangen::Man::new(cmd).render(&mut out);
-                std::process::exit(0);
-            }
-            "bash" => clap_complete::Shell::Bash,
-            "zsh" => clap_complete::Shell::Zsh,
-            "fish" => clap_complete::Shell::Fish,
-            "elvish" => clap_complete::Shell::Elvish,
-            _ => clap_complete::Shell::PowerShell,
-        };
-        clap_complete::generate(shell, &mut cmd, "granrot-sim", &mut out);
-        std::process::exit(0);
-    }
-    Cli::from_arg_matches(&m).unwrap_or_else(|e| usage_exit(&mut cmd, e))
-}
-
-/// Ends the process for a command line clap refused: help and version in full (exit 0),
-/// a usage error on one line, the reason up to clap's first blank line (exit 2), as the
-/// tools do (`tools::cli::parse`).
-fn usage_exit(cmd: &mut clap::Command, e: clap::Error) -> ! {
-    if !e.use_stderr() {
-        e.exit();
-    }
-    let text = e.format(cmd).render().to_string();
-    let lines: Vec<&str> = text
-        .lines()
-        .map(str::trim)
-        .take_while(|l| !l.is_empty())
-        .collect();
-    let reason = lines.join(" ");
-    let reason = reason.strip_prefix("error: ").unwrap_or(&reason);
-    eprintln!("granrot-sim: error: {reason} (see --help)");
-    std::process::exit(2);
-}
-
 fn main() -> ExitCode {
-    let cli = parse_cli();
+    // The shared conventions (`cmdline`):
+    // one-line usage errors (exit 2), `--generate KIND`.
+    let cli: Cli = cmdline::parse();
     let r = match &cli.command {
         Some(Command::Presets { json }) => {
-            quiet_broken_pipe();
+            cmdline::quiet_broken_pipe();
             presets_table(*json).map_err(Failure::Run).map(|_| false)
         }
         Some(Command::Bench(b)) => bench(b).map(|_| false),
@@ -603,7 +539,7 @@ fn real_main(a: &RunArgs) -> Result<bool, Failure> {
         }
     };
     if a.print_config {
-        quiet_broken_pipe();
+        cmdline::quiet_broken_pipe();
         print!("{}", toml::to_string(&cfg).map_err(input)?);
         return Ok(false);
     }
