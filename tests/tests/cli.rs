@@ -219,3 +219,24 @@ fn completions_and_man_pages_come_from_the_binaries() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).is_empty(), "{}", stderr(&o));
 }
+
+/// `-o -` is standard output for charts and CSVs too, never a file named `-`; a chart sent to
+/// a file the shell opened is written into it, not renamed over it.
+#[test]
+fn a_dash_is_standard_output_for_charts() {
+    let f = small_run("cli-dash");
+    let dir = f.parent().unwrap();
+    let line = format!(
+        "cd '{}' && '{}' run.mcap -o - > st.png && '{}' run.mcap --csv - > st.csv",
+        dir.display(),
+        bin("granrot-spacetime").display(),
+        bin("granrot-spacetime").display(),
+    );
+    let o = Command::new("bash").args(["-c", &line]).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!dir.join("-").exists(), "a file named - was written");
+    let png = std::fs::read(dir.join("st.png")).unwrap();
+    assert!(png.starts_with(b"\x89PNG\r\n\x1a\n"), "not a PNG");
+    let csv = std::fs::read_to_string(dir.join("st.csv")).unwrap();
+    assert!(csv.lines().count() > 1, "{csv}");
+}

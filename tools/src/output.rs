@@ -398,9 +398,31 @@ fn spool_file() -> std::io::Result<File> {
     )))
 }
 
+/// Whether `path` is this process's standard output (`-`, /dev/stdout, or the file or pipe
+/// it is by another name).
+pub fn is_stdout(path: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    if path == Path::new("-") {
+        return true;
+    }
+    let (Ok(out), Ok(p)) = (std::fs::metadata("/dev/stdout"), std::fs::metadata(path)) else {
+        return false;
+    };
+    (out.dev(), out.ino()) == (p.dev(), p.ino())
+}
+
 /// Writes `bytes` to `path` as [`AtomicFile`] does: replaced atomically, written through
-/// symlinks, written into devices.
+/// symlinks, written into devices. Standard output (`-`, /dev/stdout, or the file it is
+/// redirected to) is written in place, in one piece: the bytes are complete before
+/// anything is written, and a file that the shell opened for us must not be replaced.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    if is_stdout(path) {
+        let mut out = std::io::stdout().lock();
+        return match out.write_all(bytes).and_then(|_| out.flush()) {
+            Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+            other => other.map_err(|e| io_err(path, e)),
+        };
+    }
     let mut f = AtomicFile::create(path)?;
     f.write_all(bytes)?;
     f.commit().map(|_| ())

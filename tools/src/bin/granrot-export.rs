@@ -61,21 +61,8 @@ struct Args {
     json: bool,
 }
 
-/// Whether `path` is this process's standard output (`-`, /dev/stdout, or the file or pipe
-/// it is by another name).
-fn is_stdout(path: &Path) -> bool {
-    use std::os::unix::fs::MetadataExt;
-    if path == Path::new("-") {
-        return true;
-    }
-    let (Ok(out), Ok(p)) = (std::fs::metadata("/dev/stdout"), std::fs::metadata(path)) else {
-        return false;
-    };
-    (out.dev(), out.ino()) == (p.dev(), p.ino())
-}
-
 fn run(mut args: Args) -> Result<()> {
-    let to_stdout = is_stdout(&args.output);
+    let to_stdout = tools::output::is_stdout(&args.output);
     if args.output == Path::new("-") {
         if args.format == Format::Vtk {
             return Err(cli::usage(
