@@ -21,6 +21,8 @@ enum Inner<'a> {
         /// SVG elements (images, texts) that replace the placeholders, in drawing order.
         inserts: &'a mut Vec<String>,
         mode: text::Mode,
+        /// The glyphs the outlined texts use, defined once at the top.
+        glyphs: &'a mut text::Glyphs,
     },
     Png {
         bmp: BitMapBackend<'a>,
@@ -276,7 +278,12 @@ impl DrawingBackend for Backend<'_> {
         let bold = matches!(style.style(), FontStyle::Bold);
         let deg = text::degrees(&style.transform());
         match &mut self.0 {
-            Inner::Svg { svg, inserts, mode } => {
+            Inner::Svg {
+                svg,
+                inserts,
+                mode,
+                glyphs,
+            } => {
                 let (r, g, b) = color.rgb;
                 inserts.push(
                     text::svg(
@@ -289,6 +296,7 @@ impl DrawingBackend for Backend<'_> {
                         &format!("#{r:02X}{g:02X}{b:02X}"),
                         color.alpha,
                         *mode,
+                        glyphs,
                     )
                     .map_err(drawing_error)?,
                 );
@@ -441,18 +449,29 @@ fn svg_of(
 ) -> Result<String> {
     let mut svg = String::new();
     let mut inserts = Vec::new();
+    let mut glyphs = text::Glyphs::default();
     {
         let backend = Backend(Inner::Svg {
             svg: SVGBackend::with_string(&mut svg, layout.canvas),
             inserts: &mut inserts,
             mode,
+            glyphs: &mut glyphs,
         });
         let root = backend.into_drawing_area();
         root.fill(&color(PAPER))?;
         paint(&root)?;
         root.present()?;
     }
-    Ok(set_page(embed(svg, &inserts), layout))
+    let mut svg = embed(svg, &inserts);
+    // The glyphs' definitions go first inside the root element.
+    let defs = glyphs.defs()?;
+    if let Some(open) = svg
+        .find("<svg")
+        .and_then(|at| svg[at..].find('>').map(|e| at + e + 1))
+    {
+        svg.insert_str(open, &format!("\n{defs}"));
+    }
+    Ok(set_page(svg, layout))
 }
 
 /// The PDF of a chart's SVG (texts as text): one page of the SVG's size, the fonts

@@ -261,6 +261,7 @@ pub fn svg(
     fill: &str,
     opacity: f64,
     mode: Mode,
+    glyphs: &mut Glyphs,
 ) -> Result<String> {
     let run = shape(text, em_of(size), bold)?;
     let (ox, oy) = origin(&run, anchor)?;
@@ -291,29 +292,119 @@ pub fn svg(
             text_el("")
         )),
         Mode::Outline => {
+            // Each glyph drawn once in the document's <defs> (font units, y up) and placed
+            // here by reference: a chart repeats a few dozen glyphs hundreds of times.
             let f = face(bold)?;
-            let mut d = String::new();
+            let k = run.em / f.upem;
+            let mut uses = String::new();
             for g in &run.glyphs {
-                let mut b = PathData {
-                    d: &mut d,
-                    x: x + g.x,
-                    y: y + g.y,
-                    k: run.em / f.upem,
-                };
-                f.rb.outline_glyph(ttf_parser::GlyphId(g.id), &mut b);
+                glyphs.0.insert((bold, g.id));
+                let _ = write!(
+                    uses,
+                    "<use href=\"#{}\" x=\"{}\" y=\"{}\"/>",
+                    glyph_id(bold, g.id),
+                    num(g.x / k),
+                    num(g.y / k)
+                );
             }
             Ok(format!(
-                "<g fill=\"{fill}\"{opacity}{turn}><path d=\"{}\"/>{}</g>\n",
-                d.trim_end(),
+                "<g fill=\"{fill}\"{opacity}{turn}><g transform=\"translate({} {}) scale({})\">{uses}</g>{}</g>\n",
+                num(x),
+                num(y),
+                k,
                 text_el(" fill-opacity=\"0\"")
             ))
         }
     }
 }
 
+/// The glyphs an outlined SVG uses (bold or not, glyph id), to be defined once.
+#[derive(Debug, Default)]
+pub struct Glyphs(std::collections::BTreeSet<(bool, u16)>);
+
+impl Glyphs {
+    /// The `<defs>` element that defines every glyph used: its outline in font units,
+    /// y pointing down as SVG's does. Empty when no text was drawn.
+    pub fn defs(&self) -> Result<String> {
+        if self.0.is_empty() {
+            return Ok(String::new());
+        }
+        let mut out = String::from("<defs>");
+        for &(bold, id) in &self.0 {
+            let f = face(bold)?;
+            let mut d = String::new();
+            let mut b = PathData {
+                d: &mut d,
+                x: 0.0,
+                y: 0.0,
+                k: 1.0,
+            };
+            f.rb.outline_glyph(ttf_parser::GlyphId(id), &mut b);
+            let _ = write!(
+                out,
+                "<path id=\"{}\" d=\"{}\"/>",
+                glyph_id(bold, id),
+                d.trim_end()
+            );
+        }
+        out.push_str("</defs>\n");
+        Ok(out)
+    }
+}
+
+fn glyph_id(bold: bool, id: u16) -> String {
+    format!("{}{id}", if bold { "gb" } else { "g" })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// An outlined text refers to its glyphs, each defined once, in font units.
+    #[test]
+    fn outlined_text_uses_glyphs_defined_once() {
+        let mut glyphs = Glyphs::default();
+        let mut texts = String::new();
+        for t in ["0.0125", "0.015", "turns"] {
+            texts += &svg(
+                t,
+                12.0,
+                false,
+                Pos::new(HPos::Left, VPos::Top),
+                (10, 20),
+                0,
+                "#000",
+                1.0,
+                Mode::Outline,
+                &mut glyphs,
+            )
+            .unwrap();
+        }
+        let defs = glyphs.defs().unwrap();
+        let ids: Vec<&str> = defs
+            .split("id=\"")
+            .skip(1)
+            .map(|s| &s[..s.find('"').unwrap()])
+            .collect();
+        let uses: Vec<&str> = texts
+            .split("href=\"#")
+            .skip(1)
+            .map(|s| &s[..s.find('"').unwrap()])
+            .collect();
+        assert_eq!(uses.len(), 6 + 5 + 5, "{texts}");
+        // "0.0125" + "0.015" + "turns": 0 . 1 2 5 t u r n s
+        assert_eq!(ids.len(), 10, "{defs}");
+        for u in &uses {
+            assert!(ids.contains(u), "{u} not defined in {defs}");
+        }
+        let mut unique = ids.clone();
+        unique.dedup();
+        assert_eq!(unique.len(), ids.len());
+        assert!(
+            texts.contains("fill-opacity=\"0\">0.0125</text>"),
+            "{texts}"
+        );
+    }
 
     #[test]
     fn shaping_follows_the_fonts_advances_and_kerning() {
