@@ -369,6 +369,9 @@ impl RunConfig {
     }
 }
 
+/// The longest run of frames one keyframe may carry: a damaged keyframe costs its followers.
+pub const MAX_KEYFRAME_EVERY: u32 = 1000;
+
 /// What is recorded and how often; intervals in cylinder turns.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -391,6 +394,11 @@ pub struct Schedule {
     pub precision: f64,
     /// Axial slice width (length units).
     pub slice_width: f64,
+    /// One keyframe every this many frames, the frames between stored as differences to it
+    /// (schemas/FORMAT.md, "Frame codec"). 1, the default, stores only keyframes: at frames a
+    /// turn apart a delta saves 4%; at 0.01 turn apart 4 saves 25% of the frames' bytes
+    /// (docs/decisions/0008), and a damaged keyframe then costs the frames that follow it.
+    pub keyframe_every: u32,
 }
 
 impl Default for Schedule {
@@ -404,6 +412,7 @@ impl Default for Schedule {
             point_cloud_every: 0.0,
             precision: 0.001,
             slice_width: 1.0,
+            keyframe_every: 1,
         }
     }
 }
@@ -433,6 +442,12 @@ impl Schedule {
                     "`{k}` must be zero or positive, got {x}"
                 )));
             }
+        }
+        if !(1..=MAX_KEYFRAME_EVERY).contains(&self.keyframe_every) {
+            return Err(ModelError::Config(format!(
+                "`keyframe_every` must be 1 to {MAX_KEYFRAME_EVERY} frames, got {}",
+                self.keyframe_every
+            )));
         }
         if self.slice_width > cfg.length {
             return Err(ModelError::Config(format!(

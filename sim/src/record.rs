@@ -98,6 +98,7 @@ impl Recorder {
         };
         let options = WriterOptions {
             point_cloud: cfg.record.point_cloud_every > 0.0,
+            keyframe_interval: cfg.record.keyframe_every,
             ..WriterOptions::default()
         };
         let writer = RunWriter::create_locked(file, options, &meta, &toml).map_err(out)?;

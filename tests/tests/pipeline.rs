@@ -71,3 +71,48 @@ fn a_real_run_goes_through_every_tool() {
         assert!(o.status.success() && is_png(&img), "{view}: {}", stderr(&o));
     }
 }
+
+/// `--keyframe-every` stores frames as differences to a keyframe: the file is smaller and
+/// every frame reads back exactly as the keyframe-only file's (both are the same quantised
+/// positions), through the export that any user reads them with.
+#[test]
+fn delta_frames_read_back_as_the_keyframes_do() {
+    let d = scratch("pipeline-delta");
+    let mut xyz = Vec::new();
+    let mut sizes = Vec::new();
+    for (name, every) in [("key", "1"), ("delta", "4")] {
+        let f = d.join(format!("{name}.mcap"));
+        let mut args: Vec<&str> = SMALL_DRUM.to_vec();
+        args.extend_from_slice(&[
+            "--turns",
+            "0.2",
+            "--frame-every",
+            "0.01",
+            "--keyframe-every",
+            every,
+            "-o",
+            f.to_str().unwrap(),
+        ]);
+        let o = run("granrot-sim", &args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let o = run(
+            "granrot-export",
+            &[f.to_str().unwrap(), "--to", "xyz", "-o", "-"],
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+        xyz.push(o.stdout);
+        sizes.push(std::fs::metadata(&f).unwrap().len());
+    }
+    assert!(xyz[0].len() > 10_000, "too few frames exported");
+    assert!(xyz[0] == xyz[1], "delta frames decode to other positions");
+    assert!(
+        sizes[1] < sizes[0],
+        "delta frames made no smaller file: {sizes:?}"
+    );
+    let bad = d.join("bad.mcap");
+    let mut args: Vec<&str> = SMALL_DRUM.to_vec();
+    args.extend_from_slice(&["--keyframe-every", "0", "-o", bad.to_str().unwrap()]);
+    let o = run("granrot-sim", &args);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(!bad.exists(), "a refused run left a file");
+}

@@ -281,6 +281,12 @@ pub(crate) struct RunArgs {
     /// Axial slice width [length units; default 1].
     #[arg(long, allow_hyphen_values = true, help_heading = "Recording")]
     pub(crate) slice_width: Option<f64>,
+    /// One keyframe every N frames, the frames between stored as differences to it: 1
+    /// stores only keyframes; 4 saves about 25% of the frames' bytes at frames 0.01 turn
+    /// apart, 4% at a turn apart, and a damaged keyframe then costs up to N-1 frames after it
+    /// [frames; default 1].
+    #[arg(long, value_name = "N", help_heading = "Recording")]
+    pub(crate) keyframe_every: Option<u32>,
 
     /// Serve the run live over the Foxglove WebSocket protocol at ADDR (HOST:PORT; without a
     /// value 127.0.0.1:8765, this machine only), and open ws://ADDR in Foxglove (Open

@@ -76,7 +76,8 @@ fn apply_overrides(mut cfg: RunConfig, a: &RunArgs) -> Result<RunConfig, Failure
         scene_every,
         point_cloud_every,
         precision,
-        slice_width
+        slice_width,
+        keyframe_every
     );
     cfg.validate_run().map_err(input)?;
     Ok(cfg)

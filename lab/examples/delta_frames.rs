@@ -1,0 +1,46 @@
+//! Measures what delta frames (`keyframe_interval > 1` of the schemas writer) would save on a
+//! real run: every frame of the file is re-encoded as a keyframe and as a delta to the last
+//! keyframe of an interval of k frames, each compressed with zstd at the chunks' level 3 (as
+//! the MCAP chunks are), and the mean bytes per particle per frame reported per k, with the
+//! frames' share of the whole file.
+//!
+//! `cargo run --release -p granrot-lab --example delta_frames -- RUN.mcap`
+use schemas::RunReader;
+use schemas::codec;
+
+fn main() {
+    let path = std::env::args()
+        .nth(1)
+        .expect("usage: delta_frames RUN.mcap");
+    let run = RunReader::open(&path).expect("open the run");
+    let box_y = schemas::writer::periodic_y(run.metadata());
+    let frames: Vec<_> = run.frames().map(|f| f.expect("frame")).collect();
+    let n = frames.first().map_or(0, |f| f.positions.len());
+    let file = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+    println!(
+        "{path}: {} frames of {n} grains, {:.3} turns apart; file {file} bytes",
+        frames.len(),
+        frames.get(1).map_or(0.0, |f| f.turn - frames[0].turn)
+    );
+    for k in [1usize, 2, 4, 8, 16] {
+        let mut bytes = 0usize;
+        let mut key: Option<Vec<f64>> = None;
+        for (i, f) in frames.iter().enumerate() {
+            let xyz: Vec<f64> = f.positions.iter().flatten().copied().collect();
+            let enc = if i % k == 0 {
+                let e = codec::encode_positions(&xyz, f.precision, box_y).expect("encode");
+                key = Some(codec::decode_positions(&e.data).expect("decode"));
+                e
+            } else {
+                codec::encode_delta(&xyz, f.precision, box_y, key.as_deref().unwrap())
+                    .expect("encode delta")
+            };
+            bytes += zstd::bulk::compress(&enc.data, 3).expect("zstd").len();
+        }
+        let per = bytes as f64 / (frames.len() * n) as f64;
+        println!(
+            "keyframe every {k:>2}: {per:.3} bytes/particle/frame, frames {bytes} bytes = {:.1}% of the file",
+            100.0 * bytes as f64 / file as f64
+        );
+    }
+}
