@@ -12,21 +12,34 @@
 //! so a thread mostly touches the same particles pass after pass, and the threads stay
 //! balanced when a run costs more or a core is slowed.
 //!
+//! When the cores are shared (docs/decisions/0012) the team must not cost more than it buys:
+//! a helper *joins* a pass only if it gets there while the pass is open, and the calling
+//! thread closes the pass once every task is claimed, so a pass never waits for a helper
+//! that the scheduler has not run (it waits only for tasks already under way). And the
+//! calling thread measures what its helpers buy (its own busy time, the share of tasks the
+//! helpers took, the time it waited for them: [`Governor`]); when they buy less than
+//! [`WORTH`], it runs the passes alone for a while, so that the helpers park and leave the
+//! core to whoever else needs it, and tries the team again after a back-off that doubles
+//! while the team keeps losing.
+//!
 //! What a task computes never depends on which thread computes it, and results come back in
-//! task order, so trajectories stay bit-identical for any number of threads.
+//! task order, so trajectories stay bit-identical for any number of threads, and whether a
+//! pass ran on the team or on one thread.
 
-use std::cell::Cell;
+use std::cell::{Cell, RefCell};
 use std::hint::spin_loop;
 use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
 
 /// Particles per task of a pass (`run`); fixed, so that the work split never depends on the
 /// thread count.
 pub const CHUNK: usize = 256;
 
 /// `work(index, task)` for every task, shared among the threads of the current [`Team`] (in
-/// this thread alone outside one); the outputs in task order.
+/// this thread alone outside one, or while the team's helpers buy too little); the outputs
+/// in task order.
 pub(crate) fn run<T, O, F>(tasks: Vec<T>, work: F) -> Vec<O>
 where
     T: Send,
@@ -38,7 +51,11 @@ where
     // SAFETY: CURRENT is set only by `Team::scope`, for the calling thread, while the team
     // it points to is alive on that thread's stack.
     let team = match unsafe { team.as_ref() } {
-        Some(t) if t.threads > 1 && n > 1 => t,
+        Some(t)
+            if t.threads > 1 && n > 1 && GOVERNOR.with(|g| g.borrow_mut().team(Instant::now())) =>
+        {
+            t
+        }
         _ => {
             return tasks
                 .into_iter()
@@ -47,26 +64,43 @@ where
                 .collect();
         }
     };
+    let start = Instant::now();
     let threads = team.threads;
     let inputs: Vec<Mutex<Option<T>>> = tasks.into_iter().map(|t| Mutex::new(Some(t))).collect();
     let outputs: Vec<Mutex<Option<O>>> = (0..n).map(|_| Mutex::new(None)).collect();
     let homes: Vec<Home> = (0..threads)
         .map(|k| Home::new(k * n / threads, (k + 1) * n / threads))
         .collect();
-    let one = |c: usize| {
+    let helped = AtomicUsize::new(0);
+    let one = |k: usize, c: usize| {
         let task = lock(&inputs[c]).take().expect("each task is claimed once");
         *lock(&outputs[c]) = Some(work(c, task));
+        if k > 0 {
+            helped.fetch_add(1, Ordering::Relaxed);
+        }
     };
-    team.each(&|k| {
+    let waited = team.each(&|k| {
         while let Some(c) = homes[k].front() {
-            one(c);
+            one(k, c);
         }
         for other in 1..threads {
             let home = &homes[(k + other) % threads];
             while let Some(c) = home.back() {
-                one(c);
+                one(k, c);
             }
         }
+    });
+    let wall = start.elapsed();
+    GOVERNOR.with(|g| {
+        g.borrow_mut().record(
+            Instant::now(),
+            Pass {
+                tasks: n,
+                helped: helped.into_inner(),
+                wall,
+                waited,
+            },
+        )
     });
     outputs
         .into_iter()
@@ -84,19 +118,31 @@ fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
 
 thread_local! {
     static CURRENT: Cell<*const Team> = const { Cell::new(std::ptr::null()) };
+    /// What the team bought this thread lately; kept across teams, because an engine starts
+    /// a team per call to `run_steps`, and the cores' sharing outlives a call.
+    static GOVERNOR: RefCell<Governor> = RefCell::new(Governor::default());
 }
 
 /// The job of one pass, called once on every thread of the team with the thread's index.
 type Job<'a> = dyn Fn(usize) + Sync + 'a;
 
+/// The low bits of [`Team::state`]: helpers that joined the current pass.
+const JOINED: u64 = 0x7fff;
+/// Set once the current pass takes no more helpers.
+const CLOSED: u64 = 0x8000;
+/// The pass number sits above the bits of [`JOINED`] and [`CLOSED`].
+const PASS: u32 = 16;
+
 /// Threads that stay awake between the passes of [`Team::scope`] (see [`Idle`]).
 pub(crate) struct Team {
     threads: usize,
-    /// Bumped once per pass; helpers start the pass when they see it change.
-    pass: AtomicU64,
+    /// The pass number (bumped once per pass, `<< PASS`), whether the pass is closed, and how
+    /// many helpers joined it. A helper joins by one compare-and-swap on an open pass it has
+    /// not seen; the calling thread closes the pass when no task is left to claim.
+    state: AtomicU64,
     job: Mutex<Option<JobRef>>,
-    /// Helpers done with the current pass.
-    done: AtomicUsize,
+    /// Helpers that joined the current pass and are done with it.
+    left: AtomicUsize,
     panicked: AtomicBool,
     stop: AtomicBool,
     /// Helpers that gave up waiting awake and are parked (see [`Idle`]).
@@ -104,8 +150,9 @@ pub(crate) struct Team {
     helpers: Mutex<Vec<std::thread::Thread>>,
 }
 
-/// A job borrowed for one pass. `Team::each` does not return before every helper is done with
-/// it, which is what makes the erased lifetime sound.
+/// A job borrowed for one pass. `Team::each` does not return before every helper that joined
+/// the pass is done with it, and a helper calls it only after joining an open pass, which is
+/// what makes the erased lifetime sound.
 #[derive(Clone, Copy)]
 struct JobRef(*const Job<'static>);
 
@@ -116,12 +163,12 @@ impl Team {
     /// Runs `body` on this thread with `threads - 1` helpers; [`run`] inside it shares its
     /// tasks among all `threads`.
     pub(crate) fn scope<R>(threads: usize, body: impl FnOnce() -> R) -> R {
-        let threads = threads.max(1);
+        let threads = threads.clamp(1, JOINED as usize);
         let team = Team {
             threads,
-            pass: AtomicU64::new(0),
+            state: AtomicU64::new(0),
             job: Mutex::new(None),
-            done: AtomicUsize::new(0),
+            left: AtomicUsize::new(0),
             panicked: AtomicBool::new(false),
             stop: AtomicBool::new(false),
             parked: AtomicUsize::new(0),
@@ -156,55 +203,77 @@ impl Team {
         })
     }
 
-    /// A helper's loop: wait for a pass, do its part, report.
+    /// A helper's loop: wait for an open pass, join it, do its part, report.
     fn help(&self, k: usize) {
         let mut seen = 0;
+        let mut idle = Idle::default();
         loop {
-            let mut now = self.pass.load(Ordering::Acquire);
-            let mut idle = Idle::default();
-            while now == seen {
-                if self.stop.load(Ordering::SeqCst) {
-                    return;
-                }
+            if self.stop.load(Ordering::SeqCst) {
+                return;
+            }
+            let s = self.state.load(Ordering::SeqCst);
+            let pass = s >> PASS;
+            if pass == seen || s & CLOSED != 0 {
+                // Nothing new, or a pass that closed before this thread got there.
+                seen = pass;
                 if idle.wait() {
-                    // Announce, then look again: `each` bumps `pass` before it reads `parked`
-                    // (all SeqCst), so either this sees the new pass or `each` unparks us.
+                    // Announce, then look again: `each` bumps the pass before it reads
+                    // `parked` (all SeqCst), so either this sees the new pass or `each`
+                    // unparks us.
                     self.parked.fetch_add(1, Ordering::SeqCst);
-                    if self.pass.load(Ordering::SeqCst) == seen && !self.stop.load(Ordering::SeqCst)
+                    if self.state.load(Ordering::SeqCst) >> PASS == seen
+                        && !self.stop.load(Ordering::SeqCst)
                     {
-                        std::thread::park_timeout(std::time::Duration::from_millis(100));
+                        std::thread::park_timeout(Duration::from_millis(100));
                     }
                     self.parked.fetch_sub(1, Ordering::SeqCst);
                 }
-                now = self.pass.load(Ordering::SeqCst);
+                continue;
             }
-            seen = now;
-            let job = lock(&self.job).expect("a pass has a job");
-            // SAFETY: `each` keeps the job alive until `done` counts this helper.
+            if self
+                .state
+                .compare_exchange(s, s + 1, Ordering::SeqCst, Ordering::SeqCst)
+                .is_err()
+            {
+                continue;
+            }
+            seen = pass;
+            let job = lock(&self.job).expect("an open pass has a job");
+            // SAFETY: `each` keeps the job alive until `left` counts this helper.
             let f = unsafe { &*job.0 };
             if catch_unwind(AssertUnwindSafe(|| f(k))).is_err() {
                 self.panicked.store(true, Ordering::Release);
             }
-            self.done.fetch_add(1, Ordering::AcqRel);
+            self.left.fetch_add(1, Ordering::AcqRel);
+            idle = Idle::default();
         }
     }
 
-    /// Calls `job(k)` on every thread `k` of the team (this one is 0) and returns when all
-    /// are done; a panic in any of them is raised here after all are done.
-    fn each(&self, job: &Job<'_>) {
+    /// Calls `job(0)` on this thread and `job(k)` on every helper `k` that joins before this
+    /// thread is done with its part (which includes claiming every task left), and returns
+    /// when all who joined are done, with the time it waited for them; a panic in any of them
+    /// is raised here after all are done.
+    fn each(&self, job: &Job<'_>) -> Duration {
         // SAFETY: only the lifetime is erased; see `JobRef`.
         let erased: *const Job<'static> = unsafe { std::mem::transmute(job as *const Job<'_>) };
         *lock(&self.job) = Some(JobRef(erased));
-        self.done.store(0, Ordering::Release);
-        self.pass.fetch_add(1, Ordering::SeqCst);
+        self.left.store(0, Ordering::SeqCst);
+        let next = ((self.state.load(Ordering::SeqCst) >> PASS) + 1) << PASS;
+        self.state.store(next, Ordering::SeqCst);
         if self.parked.load(Ordering::SeqCst) > 0 {
             self.wake();
         }
         let mine = catch_unwind(AssertUnwindSafe(|| job(0)));
-        let mut idle = Idle::default();
-        while self.done.load(Ordering::Acquire) < self.threads - 1 {
-            // The helpers are working, so this thread never parks; it keeps yielding.
-            let _ = idle.wait();
+        let joined = (self.state.fetch_or(CLOSED, Ordering::SeqCst) & JOINED) as usize;
+        let mut waited = Duration::ZERO;
+        if self.left.load(Ordering::Acquire) < joined {
+            let t = Instant::now();
+            let mut idle = Idle::default();
+            while self.left.load(Ordering::Acquire) < joined {
+                // The helpers are working, so this thread never parks; it keeps yielding.
+                let _ = idle.wait();
+            }
+            waited = t.elapsed();
         }
         *lock(&self.job) = None;
         if let Err(p) = mine {
@@ -213,6 +282,7 @@ impl Team {
         if self.panicked.swap(false, Ordering::AcqRel) {
             panic!("a thread of the team panicked");
         }
+        waited
     }
 
     fn wake(&self) {
@@ -222,21 +292,114 @@ impl Team {
     }
 }
 
+/// What one pass on the team cost, as the calling thread saw it.
+#[derive(Clone, Copy, Debug)]
+struct Pass {
+    tasks: usize,
+    /// Tasks the helpers ran.
+    helped: usize,
+    /// The whole pass.
+    wall: Duration,
+    /// Waiting for helpers at its end, all tasks claimed.
+    waited: Duration,
+}
+
+/// The team buys less than this (its speed over what the calling thread alone would do in
+/// the same time, [`Governor::record`]): the calling thread runs the passes alone for a
+/// while. Two threads alone on two cores measure ~1.8-2 by this estimate.
+const WORTH: f64 = 1.15;
+/// Passes on the team are judged over windows of this much time...
+const WINDOW: Duration = Duration::from_millis(20);
+/// ...and a losing team is set aside for this long, doubled after each window lost in a row
+/// up to [`LONGEST`], so that a team that keeps losing spends ~1% of the time trying.
+const FIRST: Duration = Duration::from_millis(50);
+const LONGEST: Duration = Duration::from_millis(1600);
+
+/// Decides whether the next pass runs on the team or on the calling thread alone, from what
+/// the team's passes bought over the last [`WINDOW`].
+#[derive(Debug)]
+struct Governor {
+    /// Passes run alone until then.
+    alone_until: Option<Instant>,
+    backoff: Duration,
+    /// The window so far.
+    tasks: usize,
+    helped: usize,
+    wall: Duration,
+    waited: Duration,
+    /// Tests of the sharing itself keep the team regardless.
+    always: bool,
+}
+
+impl Default for Governor {
+    fn default() -> Self {
+        Governor {
+            alone_until: None,
+            backoff: FIRST,
+            tasks: 0,
+            helped: 0,
+            wall: Duration::ZERO,
+            waited: Duration::ZERO,
+            always: false,
+        }
+    }
+}
+
+impl Governor {
+    /// Whether the pass starting `now` runs on the team.
+    fn team(&mut self, now: Instant) -> bool {
+        match self.alone_until {
+            Some(t) if now < t && !self.always => false,
+            Some(_) => {
+                self.alone_until = None;
+                true
+            }
+            None => true,
+        }
+    }
+
+    /// Adds a pass run on the team; at the end of a window, judges the team. The calling
+    /// thread ran `tasks - helped` of the tasks in `wall - waited`, so alone it would have
+    /// taken about `(wall - waited) tasks / (tasks - helped)`; the team's gain is that over
+    /// `wall`.
+    fn record(&mut self, now: Instant, p: Pass) {
+        self.tasks += p.tasks;
+        self.helped += p.helped;
+        self.wall += p.wall;
+        self.waited += p.waited;
+        if self.wall < WINDOW {
+            return;
+        }
+        let mine = (self.tasks - self.helped).max(1) as f64;
+        let busy = self.wall.saturating_sub(self.waited).as_secs_f64();
+        let gain = busy * self.tasks as f64 / mine / self.wall.as_secs_f64();
+        if gain < WORTH && !self.always {
+            self.alone_until = Some(now + self.backoff);
+            self.backoff = (2 * self.backoff).min(LONGEST);
+        } else {
+            self.backoff = FIRST;
+        }
+        (self.tasks, self.helped) = (0, 0);
+        (self.wall, self.waited) = (Duration::ZERO, Duration::ZERO);
+    }
+}
+
 /// Waiting between passes: spin for [`SPIN`], then yield the core, and after [`PARK`] say it is
 /// time to park. The gaps between the passes of a step are a few to a few tens of
 /// microseconds, so the team stays awake through a step; a longer wait (the serial part of a
-/// list build, the time between calls to `run_steps`, or a host running more threads than it
-/// has cores) parks the helper, so an oversubscribed host does not spend its cores spinning.
+/// list build, the time between calls to `run_steps`, passes run alone by the [`Governor`],
+/// or a host running more threads than it has cores) parks the helper, so an oversubscribed
+/// host does not spend its cores spinning.
 #[derive(Default)]
 struct Idle {
     spins: u32,
-    since: Option<std::time::Instant>,
+    since: Option<Instant>,
 }
 
 /// How long a waiting thread spins before it yields.
-const SPIN: std::time::Duration = std::time::Duration::from_micros(SPIN_US);
+const SPIN: Duration = Duration::from_micros(SPIN_US);
 /// How long a waiting helper stays awake before it parks.
-const PARK: std::time::Duration = std::time::Duration::from_micros(PARK_US);
+const PARK: Duration = Duration::from_micros(PARK_US);
 const SPIN_US: u64 = 50;
 const PARK_US: u64 = 200;
 
@@ -244,7 +407,7 @@ impl Idle {
     /// Waits a moment; true once the wait has lasted [`PARK`].
     fn wait(&mut self) -> bool {
         self.spins = self.spins.wrapping_add(1);
-        let since = *self.since.get_or_insert_with(std::time::Instant::now);
+        let since = *self.since.get_or_insert_with(Instant::now);
         // Reading the clock costs about as much as a few dozen spins.
         if !self.spins.is_multiple_of(32) {
             spin_loop();
@@ -307,6 +470,71 @@ fn unpack(w: u64) -> (usize, usize) {
 mod tests {
     use super::*;
 
+    /// The tests of the sharing itself must not depend on how busy the host is.
+    fn keep_the_team() {
+        GOVERNOR.with(|g| g.borrow_mut().always = true);
+    }
+
+    fn pass(tasks: usize, helped: usize, wall_us: u64, waited_us: u64) -> Pass {
+        Pass {
+            tasks,
+            helped,
+            wall: Duration::from_micros(wall_us),
+            waited: Duration::from_micros(waited_us),
+        }
+    }
+
+    #[test]
+    fn a_team_that_buys_its_keep_stays() {
+        let mut g = Governor::default();
+        let t0 = Instant::now();
+        // Half the tasks on the helper, little waiting: a gain of ~1.9.
+        for k in 0..100 {
+            let now = t0 + Duration::from_micros(500 * k);
+            assert!(g.team(now), "pass {k}");
+            g.record(now, pass(20, 10, 500, 25));
+        }
+    }
+
+    #[test]
+    fn a_team_that_loses_runs_alone_then_tries_again_after_a_growing_backoff() {
+        let mut g = Governor::default();
+        let t0 = Instant::now();
+        let mut now = t0;
+        // A helper that the scheduler keeps off the core: it takes a quarter of the tasks,
+        // and the calling thread waits a third of the pass for tasks it holds (gain 0.89).
+        let losing = pass(20, 5, 600, 200);
+        let mut lost_at = Vec::new();
+        while now < t0 + Duration::from_secs(4) {
+            if g.team(now) {
+                g.record(now, losing);
+                if g.alone_until.is_some() {
+                    lost_at.push(now);
+                }
+            }
+            now += Duration::from_micros(600);
+        }
+        // Windows lost at 20 ms, then after 50, 100, 200, 400, 800, 1600, 1600 ms of running
+        // alone (each followed by a 20 ms window on the team).
+        let gaps: Vec<u128> = lost_at
+            .windows(2)
+            .map(|w| (w[1] - w[0]).as_millis())
+            .collect();
+        assert!(lost_at.len() >= 7, "{gaps:?}");
+        for (g, want) in gaps.iter().zip([50, 100, 200, 400, 800, 1600]) {
+            assert!(g.abs_diff(want + 20) <= 2, "{gaps:?}");
+        }
+        // A team that wins again is kept, and a later loss backs off from the start.
+        assert!(!g.team(now));
+        now = g.alone_until.unwrap();
+        for _ in 0..100 {
+            assert!(g.team(now));
+            g.record(now, pass(20, 10, 500, 25));
+            now += Duration::from_micros(500);
+        }
+        assert_eq!(g.backoff, FIRST);
+    }
+
     #[test]
     fn every_task_runs_once_and_outputs_come_back_in_task_order() {
         for threads in [1, 2, 3, 5] {
@@ -323,6 +551,7 @@ mod tests {
 
     #[test]
     fn the_work_is_shared_among_the_team() {
+        keep_the_team();
         let seen = Mutex::new(std::collections::HashSet::new());
         Team::scope(2, || {
             let tasks: Vec<usize> = (0..64).collect();
@@ -336,6 +565,7 @@ mod tests {
 
     #[test]
     fn a_parked_helper_is_woken_by_the_next_pass() {
+        keep_the_team();
         Team::scope(2, || {
             for gap_us in [0, 50, 150, 400, 3000, 20000] {
                 // Longer than PARK from 400 µs on: the helper parks in the gap.
