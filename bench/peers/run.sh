@@ -15,6 +15,11 @@
 # (timed steps: STEPS_A 5000, STEPS_J 2000, STEPS_T 1000; STEPS, if set, is the default for
 # all three), PROCS (process counts, "1 2"), SEED (initial state, 1), SKIP_GRANROT=1 to
 # leave it out, OMEGA (drum angular velocity, 0.5; OMEGA=0 shows the tumble check failing).
+# Time to result (issue #38): TURNS (turns granrot runs per measurement from its settled bed
+# through its run loop, recording on at the default schedule, 0 to skip; 5), DTS (granrot's
+# time steps, "0.005 0.0125"), TTR_REPEAT (rounds, 3). The peers' seconds per turn come from
+# their timed segment at the paper's dt 0.005 (2*pi/(OMEGA*0.005) steps a turn, no output
+# written); both are extrapolated to the preset's length in Table I.
 set -euo pipefail
 
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
@@ -28,6 +33,9 @@ settle_free_all=${SETTLE_FREE:-800}
 procs=${PROCS:-"1 2"}
 seed=${SEED:-1}
 omega=${OMEGA:-0.5}
+ttr_turns=${TURNS:-5}
+ttr_dts=${DTS:-"0.005 0.0125"}
+ttr_repeat=${TTR_REPEAT:-3}
 
 # Geometry of each preset: L D ends N (Table I).
 declare -A geometry=(
@@ -158,16 +166,31 @@ for preset in $presets; do
         fi
     fi
 
+    # --- 5b. granrot's time to result ------------------------------------------------------
+    ttr_json="" ttr_cmd=""
+    if [[ -z $granrot_skip && $ttr_turns != 0 ]] && grep -q -- '--turns' <<< "$granrot_help"; then
+        targs=(bench --preset "$preset" --threads "$settle_np" --settle $((settle_capped + settle_free))
+            --turns "$ttr_turns" --dt "$(tr " " "," <<< "$ttr_dts")" --repeat "$ttr_repeat" --json)
+        ttr_cmd="granrot-sim ${targs[*]}"
+        log "$ttr_cmd"
+        if "$sim" "${targs[@]}" > "$pw/granrot_ttr.json" 2> "$pw/granrot_ttr.err"; then
+            ttr_json="$pw/granrot_ttr.json"
+        else
+            log "granrot-sim bench --turns failed (see $pw/granrot_ttr.err)"
+        fi
+    fi
+
     # What summarize.py needs to know about this preset.
     PRESET="$preset" LENGTH="$length" DIAMETER="$diameter" ENDS="$ends" ATOMS="$atoms" \
     SC="$settle_capped" SF="$settle_free" ST="$steps" GJ="$granrot_json" GN="$granrot_note" \
-    GC="$granrot_cmd" python3 - "$pw/meta.json" <<'PY'
+    GC="$granrot_cmd" TJ="$ttr_json" TC="$ttr_cmd" python3 - "$pw/meta.json" <<'PY'
 import json, os, sys
 e = os.environ
 json.dump({"preset": e["PRESET"], "length": float(e["LENGTH"]), "diameter": float(e["DIAMETER"]),
            "ends": e["ENDS"], "atoms": int(e["ATOMS"]), "settle_capped": int(e["SC"]),
            "settle_free": int(e["SF"]), "steps": int(e["ST"]), "granrot_json": e["GJ"],
-           "granrot_note": e["GN"], "granrot_command": e["GC"]}, open(sys.argv[1], "w"), indent=2)
+           "granrot_note": e["GN"], "granrot_command": e["GC"], "ttr_json": e["TJ"],
+           "ttr_command": e["TC"]}, open(sys.argv[1], "w"), indent=2)
 PY
 done
 

@@ -205,6 +205,63 @@ def granrot_entry(path, note, preset):
     return {"ran": True, "note": note, "runs": rows}
 
 
+PAPER_DT = 0.005
+
+
+def paper_turns(preset):
+    """The preset's run length in Table I (model/data/table1.csv), if found."""
+    path = os.path.join(os.path.dirname(__file__), "..", "..", "model", "data", "table1.csv")
+    text = read_text(path) or ""
+    lines = text.splitlines()
+    if not lines:
+        return None
+    head = lines[0].split(",")
+    for line in lines[1:]:
+        row = dict(zip(head, line.split(",")))
+        if row.get("id") == preset and row.get("turns"):
+            return float(row["turns"])
+    return None
+
+
+def time_to_result(meta, runs, omega):
+    """Seconds per turn: the peers at the paper's dt from their timed segment, granrot from
+    its --turns rows (recording on); the ratios on the same core count, and the paper's
+    length in hours."""
+    turns = paper_turns(meta["preset"])
+    steps_per_turn = 2 * math.pi / (omega * PAPER_DT)
+    rows = []
+    for r in runs:
+        if r["ok"]:
+            spt = r["loop_seconds"] / r["steps"] * steps_per_turn
+            rows.append({"code": r["code"], "procs": r["procs"], "dt": PAPER_DT, "recording": False,
+                         "seconds_per_turn": spt, "paper_hours": turns * spt / 3600 if turns else None})
+    text = read_text(meta.get("ttr_json", "")) if meta.get("ttr_json") else None
+    granrot = []
+    if text:
+        try:
+            granrot = json.loads(text)
+        except json.JSONDecodeError:
+            granrot = []
+    for g in granrot:
+        m = g["median"]
+        rows.append({"code": "granrot", "procs": m["threads"], "dt": m["dt"], "recording": m["recording"],
+                     "seconds_per_turn": m["seconds_per_turn"], "rounds": g["rounds"],
+                     "paired_speedup_over_first_dt": g["speedup"],
+                     "paper_hours": turns * m["seconds_per_turn"] / 3600 if turns else None})
+    ratios = {}
+    for g in (x for x in rows if x["code"] == "granrot"):
+        for r in (x for x in rows if x["code"] != "granrot" and x["procs"] == g["procs"]):
+            ratios[f"{r['code']} dt {r['dt']} / granrot dt {g['dt']} on {g['procs']} core(s)"] = (
+                r["seconds_per_turn"] / g["seconds_per_turn"])
+    peers = [x for x in rows if x["code"] != "granrot"]
+    for code in CODES.values():
+        best = min((x["seconds_per_turn"] for x in peers if x["code"] == code), default=None)
+        for g in (x for x in rows if x["code"] == "granrot") if best else ():
+            ratios[f"{code} best dt {PAPER_DT} / granrot dt {g['dt']} on {g['procs']} thread(s)"] = (
+                best / g["seconds_per_turn"])
+    return {"paper_turns": turns, "command": meta.get("ttr_command", ""), "rows": rows, "ratios": ratios}
+
+
 def preset_entry(work, meta, procs, kn, omega):
     """Checks, granrot rows and ratios of one preset (the fields A's results.json had)."""
     atoms = meta["atoms"]
@@ -246,6 +303,7 @@ def preset_entry(work, meta, procs, kn, omega):
         "peers": runs,
         "granrot": granrot,
         "ratios": ratios,
+        "time_to_result": time_to_result(meta, runs, omega),
     }
 
 
@@ -317,6 +375,19 @@ def main():
                 print(f"{preset}: no ratio: no peer run passed its checks")
         else:
             print(f"{preset} granrot: not run ({e['granrot']['note']})")
+    for preset, e in entries.items():
+        t = e["time_to_result"]
+        if not any(r["code"] == "granrot" for r in t["rows"]):
+            continue
+        print(f"time to result, {preset} ({t['paper_turns'] or '?'} turns in Table I): "
+              f"{'code':<9} {'procs':>5} {'dt':>7} {'record':>6} {'s/turn':>8} {'paper h':>8}")
+        for r in t["rows"]:
+            h = r["paper_hours"]
+            print(f"{'':<{len(preset) + 35}}{r['code']:<9} {r['procs']:>5} {r['dt']:>7} "
+                  f"{'on' if r['recording'] else 'off':>6} {r['seconds_per_turn']:>8.3f} "
+                  f"{(h if h is not None else float('nan')):>8.2f}")
+        for name, value in t["ratios"].items():
+            print(f"time to result {preset}: {name}: {value:.2f}")
     print(f"wrote {args.out}")
     return 0 if all(r["ok"] for e in entries.values() for r in e["peers"]) else 1
 

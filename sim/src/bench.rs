@@ -299,3 +299,196 @@ pub fn table(rows: &[BenchResult]) -> String {
     }
     out
 }
+
+/// What a time-to-result measurement runs: a scene from its settled bed at these settings.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct TurnSetting {
+    pub dt: f64,
+    pub skin: f64,
+    pub threads: usize,
+}
+
+/// One time-to-result measurement ([`time_turns`]).
+#[derive(Clone, Debug, Serialize)]
+pub struct TurnsResult {
+    pub scene: String,
+    pub arithmetic: &'static str,
+    pub particles: usize,
+    pub threads: usize,
+    pub dt: f64,
+    pub skin: f64,
+    pub turns: f64,
+    pub steps: u64,
+    /// Whether the run recorded its file at the default schedule (frames every turn, slices
+    /// and diagnostics every 0.1 turn, scenes every 10, checkpoints every 100 and at the end).
+    pub recording: bool,
+    pub wall_seconds: f64,
+    pub seconds_per_turn: f64,
+    pub rebuilds_per_turn: f64,
+    pub steps_per_rebuild: f64,
+}
+
+/// Wall time of `turns` turns of the settled bed's scene at `set` (the bed was settled at the
+/// scene's own dt; the run resumes from it at `set.dt`), through the same run loop as
+/// `granrot-sim` with its recorder writing `record` (a scratch file, removed by the caller)
+/// at the scene's schedule, or no file when `record` is `None`. The file's closing (summary,
+/// footer) is timed too: it is part of the result.
+pub fn time_turns<R: Real>(
+    s: &Settled,
+    set: TurnSetting,
+    turns: f64,
+    record: Option<&std::path::Path>,
+) -> Result<TurnsResult, SimError> {
+    use crate::run::{Nothing, run};
+    let cfg = model::RunConfig {
+        dt: set.dt,
+        skin: set.skin,
+        threads: set.threads,
+        ..s.config.clone()
+    };
+    let mut e = Engine::<R>::from_checkpoint(&cfg, &s.species, &s.diameters, &s.checkpoint)?;
+    let steps = ((turns * cfg.steps_per_turn()).round() as u64).max(1);
+    let end = e.step_count() + steps;
+    let builds0 = e.rebuilds();
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let t = Instant::now();
+    match record {
+        Some(path) => {
+            let mut rec = crate::record::Recorder::create(path, &cfg, e.len())?;
+            run(&mut e, &cfg.record, end, &mut rec, &stop)?;
+            rec.finish()?;
+        }
+        None => {
+            run(&mut e, &cfg.record, end, &mut Nothing, &stop)?;
+        }
+    }
+    let wall = t.elapsed().as_secs_f64();
+    let builds = (e.rebuilds() - builds0).max(1) as f64;
+    let turns = steps as f64 / cfg.steps_per_turn();
+    Ok(TurnsResult {
+        scene: s.config.name.clone(),
+        arithmetic: R::NAME,
+        particles: e.len(),
+        threads: set.threads,
+        dt: set.dt,
+        skin: set.skin,
+        turns,
+        steps,
+        recording: record.is_some(),
+        wall_seconds: wall,
+        seconds_per_turn: wall / turns,
+        rebuilds_per_turn: builds / turns,
+        steps_per_rebuild: steps as f64 / builds,
+    })
+}
+
+/// The time-to-result of one setting over the rounds of [`time_to_result`].
+#[derive(Clone, Debug, Serialize)]
+pub struct TurnsRow {
+    /// The round with the median wall time.
+    pub median: TurnsResult,
+    /// Seconds per turn of every round, in round order.
+    pub rounds: Vec<f64>,
+    /// Against the first setting of the same thread count: its time over this one's, per
+    /// round (paired: both ran in the same round), and their median. 1 for that setting.
+    pub speedup_rounds: Vec<f64>,
+    pub speedup: f64,
+    /// The paper's length of the run (Table I), and the hours it takes at the median speed.
+    pub paper_turns: Option<f64>,
+    pub paper_hours: Option<f64>,
+}
+
+/// Times every setting `rounds` times, round by round, the order rotated from round to round
+/// so that the host's drift falls on all alike; each measurement records to a scratch file
+/// in `scratch` (removed after) unless `record` is false.
+pub fn time_to_result<R: Real>(
+    s: &Settled,
+    settings: &[TurnSetting],
+    turns: f64,
+    rounds: usize,
+    record: bool,
+    scratch: &std::path::Path,
+    paper_turns: Option<f64>,
+) -> Result<Vec<TurnsRow>, SimError> {
+    let rounds = rounds.max(1);
+    let mut runs: Vec<Vec<TurnsResult>> = vec![Vec::with_capacity(rounds); settings.len()];
+    for r in 0..rounds {
+        for k in 0..settings.len() {
+            let j = (k + r) % settings.len();
+            let file = scratch.join(format!("granrot-bench-{}-{r}-{j}.mcap", std::process::id()));
+            let out = time_turns::<R>(s, settings[j], turns, record.then_some(file.as_path()));
+            let _ = std::fs::remove_file(&file);
+            runs[j].push(out?);
+        }
+    }
+    let first_of = |threads: usize| {
+        settings
+            .iter()
+            .position(|t| t.threads == threads)
+            .expect("a setting of this thread count")
+    };
+    Ok((0..settings.len())
+        .map(|j| {
+            let base = &runs[first_of(settings[j].threads)];
+            let speedup_rounds: Vec<f64> = runs[j]
+                .iter()
+                .zip(base)
+                .map(|(x, b)| b.wall_seconds / x.wall_seconds)
+                .collect();
+            let mut sorted = speedup_rounds.clone();
+            sorted.sort_by(f64::total_cmp);
+            let mut by_time = runs[j].clone();
+            by_time.sort_by(|x, y| x.wall_seconds.total_cmp(&y.wall_seconds));
+            let median = by_time[by_time.len() / 2].clone();
+            let paper_hours = paper_turns.map(|t| t * median.seconds_per_turn / 3600.0);
+            TurnsRow {
+                rounds: runs[j].iter().map(|x| x.seconds_per_turn).collect(),
+                speedup: sorted[sorted.len() / 2],
+                speedup_rounds,
+                paper_turns,
+                paper_hours,
+                median,
+            }
+        })
+        .collect())
+}
+
+/// The table of `granrot-sim bench --turns`.
+pub fn turns_table(rows: &[TurnsRow]) -> String {
+    use std::fmt::Write;
+    let mut out = String::new();
+    let w = rows
+        .iter()
+        .map(|r| r.median.scene.len())
+        .max()
+        .unwrap_or(0)
+        .max(5);
+    let _ = writeln!(
+        out,
+        "{:<w$} arith  N       threads  dt       skin  record  turns  steps/rebuild  rebuilds/turn  s/turn (rounds)              paired speed-up  paper turns  paper hours",
+        "scene"
+    );
+    for r in rows {
+        let m = &r.median;
+        let rounds: Vec<String> = r.rounds.iter().map(|x| format!("{x:.3}")).collect();
+        let _ = writeln!(
+            out,
+            "{:<w$} {:<6} {:<7} {:>7}  {:<7}  {:<4}  {:<6} {:>6.1} {:>14.1} {:>14.1}  {:<28} {:>15.3}  {:>11}  {:>11}",
+            m.scene,
+            m.arithmetic,
+            m.particles,
+            m.threads,
+            m.dt,
+            m.skin,
+            if m.recording { "on" } else { "off" },
+            m.turns,
+            m.steps_per_rebuild,
+            m.rebuilds_per_turn,
+            format!("{:.3} ({})", m.seconds_per_turn, rounds.join(" ")),
+            r.speedup,
+            r.paper_turns.map_or("-".into(), |t| format!("{t:.0}")),
+            r.paper_hours.map_or("-".into(), |h| format!("{h:.2}")),
+        );
+    }
+    out
+}

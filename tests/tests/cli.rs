@@ -175,6 +175,57 @@ fn bench_compares_two_settings_on_one_trajectory() {
     }
 }
 
+/// `granrot-sim bench --turns` times turns through the run loop with the recorder on, per
+/// dt, paired round by round, and refuses a step of zero before any work.
+#[test]
+fn bench_times_turns_to_result_per_dt() {
+    let o = run(
+        "granrot-sim",
+        &[
+            "bench",
+            "--preset",
+            "small",
+            "--threads",
+            "1",
+            "--settle",
+            "200",
+            "--turns",
+            "0.2",
+            "--dt",
+            "0.005,0.01",
+            "--repeat",
+            "2",
+            "--json",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON rows");
+    let rows = v.as_array().expect("a list of rows");
+    assert_eq!(rows.len(), 2, "{v}");
+    // 0.2 turn = 0.2 x 2 pi / (0.5 dt) steps.
+    for (row, (dt, steps)) in rows.iter().zip([(0.005, 503), (0.01, 251)]) {
+        let m = &row["median"];
+        assert_eq!(m["dt"], dt, "{row}");
+        assert_eq!(m["steps"], steps, "{row}");
+        assert_eq!(m["recording"], true, "{row}");
+        assert_eq!(row["rounds"].as_array().map(Vec::len), Some(2), "{row}");
+        assert!(
+            m["seconds_per_turn"].as_f64().is_some_and(|s| s > 0.0),
+            "{row}"
+        );
+        assert!(
+            row["paper_turns"].is_null(),
+            "small has no length in Table I: {row}"
+        );
+    }
+    assert_eq!(rows[0]["speedup"], 1.0, "{v}");
+    let o = run(
+        "granrot-sim",
+        &["bench", "--preset", "small", "--turns", "1", "--dt", "0"],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+}
+
 /// Every binary prints its shell completions and man page from its clap definition.
 #[test]
 fn completions_and_man_pages_come_from_the_binaries() {

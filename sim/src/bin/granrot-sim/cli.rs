@@ -41,7 +41,7 @@ pub(crate) enum Command {
     /// Time the engine on presets from a settled bed (settling is not timed) and print
     /// particle-steps per second, ns per particle-step, neighbour rebuilds per 1,000 steps,
     /// contacts per particle and memory per particle.
-    Bench(BenchArgs),
+    Bench(Box<BenchArgs>),
 }
 
 /// When `bench` rebuilds the neighbour list.
@@ -117,9 +117,34 @@ pub(crate) struct BenchArgs {
     /// Steps per segment of --compare (a second or two of work pairs up the slow drifts).
     #[arg(long, default_value_t = 120, value_name = "STEPS", value_parser = steps(1))]
     pub(crate) segment: u64,
+    /// Time to result: instead of --steps, time this many turns of each preset from its
+    /// settled bed (settled at the preset's dt) through the run loop of `granrot-sim`,
+    /// recording a scratch file at the default schedule in the temporary directory (removed
+    /// after; --no-record for none), at every --dt on every --threads, in --repeat rounds
+    /// with the order rotated; prints seconds per turn, the speed-up over the first --dt
+    /// paired round by round, and the hours the paper's length takes (--paper-turns).
+    #[arg(long, value_name = "TURNS", value_parser = positive)]
+    pub(crate) turns: Option<f64>,
+    /// Time steps of --turns, comma separated [default: the preset's, 0.005].
+    #[arg(long, value_delimiter = ',', value_parser = positive)]
+    pub(crate) dt: Vec<f64>,
+    /// --turns without the recorder.
+    #[arg(long)]
+    pub(crate) no_record: bool,
+    /// The run length --turns extrapolates to [default: the preset's turns in Table I].
+    #[arg(long, value_name = "TURNS", value_parser = positive)]
+    pub(crate) paper_turns: Option<f64>,
     /// Print JSON instead of a table.
     #[arg(long)]
     pub(crate) json: bool,
+}
+
+/// A finite number above zero (turns, time steps).
+fn positive(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
+        _ => Err(format!("`{s}` is not a number above zero")),
+    }
 }
 
 /// Step counts from `least` up to [`model::limits::MAX_STEPS`], the most a run may take.

@@ -115,6 +115,14 @@ fn bench_scenes(b: &BenchArgs) -> Result<Vec<RunConfig>, Failure> {
             cfg.name = format!("{}@D{d}", cfg.name);
         }
         cfg.validate().map_err(input)?;
+        for &dt in &b.dt {
+            RunConfig { dt, ..cfg.clone() }.validate().map_err(|e| {
+                input(anyhow::anyhow!(
+                    "bench scene {} at --dt {dt}: {e}",
+                    cfg.name
+                ))
+            })?;
+        }
         model::check_particle_budget(&cfg, b.max_particles)
             .map_err(|e| input(anyhow::anyhow!("bench scene {}: {e}", cfg.name)))?;
         scenes.push(cfg);
@@ -144,6 +152,47 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
         } else {
             settled
         };
+        if let Some(turns) = b.turns {
+            let dts = if b.dt.is_empty() {
+                vec![cfg.dt]
+            } else {
+                b.dt.clone()
+            };
+            let settings: Vec<bench::TurnSetting> = b
+                .threads
+                .iter()
+                .flat_map(|&t| {
+                    dts.iter().map(move |&dt| bench::TurnSetting {
+                        dt,
+                        skin: cfg.skin,
+                        threads: worker_threads(t),
+                    })
+                })
+                .collect();
+            let paper = b
+                .paper_turns
+                .or_else(|| presets::find(&cfg.name).map(|p| p.config.turns));
+            let scratch = std::env::temp_dir();
+            let record = !b.no_record;
+            let rows = match b.arithmetic {
+                Arithmetic::F64 => bench::time_to_result::<f64>(
+                    &settled, &settings, turns, b.repeat, record, &scratch, paper,
+                ),
+                Arithmetic::F32 => bench::time_to_result::<f32>(
+                    &settled, &settings, turns, b.repeat, record, &scratch, paper,
+                ),
+            }
+            .map_err(|e| Failure::Run(e.into()))?;
+            if b.json {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&rows).map_err(|e| Failure::Run(e.into()))?
+                );
+            } else {
+                print!("{}", bench::turns_table(&rows));
+            }
+            continue;
+        }
         if let Some(what) = b.compare {
             let comparison = match what {
                 CompareArg::Trigger => bench::Comparison::Trigger,
@@ -198,7 +247,7 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
             rows.push(median);
         }
     }
-    if b.compare.is_some() {
+    if b.compare.is_some() || b.turns.is_some() {
         return Ok(());
     }
     if b.json {
