@@ -16,11 +16,12 @@
 //! a helper *joins* a pass only if it gets there while the pass is open, and the calling
 //! thread closes the pass once every task is claimed, so a pass never waits for a helper
 //! that the scheduler has not run (it waits only for tasks already under way). And the
-//! calling thread measures what its helpers buy (its own busy time, the share of tasks the
-//! helpers took, the time it waited for them: [`Governor`]); when they buy less than
-//! [`WORTH`], it runs the passes alone for a while, so that the helpers park and leave the
-//! core to whoever else needs it, and tries the team again after a back-off that doubles
-//! while the team keeps losing.
+//! calling thread's [`Governor`] judges the team over windows of 20 ms: from what the
+//! helpers bought by its own count (its busy time, their share of the tasks, its waiting)
+//! and, when that is in doubt, from the rate of tasks timed alone against the rate on the
+//! team; when the team loses, the passes run on the calling thread alone (the helpers park
+//! and leave the core to whoever else needs it), and the team is tried again after a wait
+//! that doubles while it keeps losing.
 //!
 //! What a task computes never depends on which thread computes it, and results come back in
 //! task order, so trajectories stay bit-identical for any number of threads, and whether a
@@ -51,11 +52,7 @@ where
     // SAFETY: CURRENT is set only by `Team::scope`, for the calling thread, while the team
     // it points to is alive on that thread's stack.
     let team = match unsafe { team.as_ref() } {
-        Some(t)
-            if t.threads > 1 && n > 1 && GOVERNOR.with(|g| g.borrow_mut().team(Instant::now())) =>
-        {
-            t
-        }
+        Some(t) if t.threads > 1 && n > 1 => t,
         _ => {
             return tasks
                 .into_iter()
@@ -65,6 +62,15 @@ where
         }
     };
     let start = Instant::now();
+    if !GOVERNOR.with(|g| g.borrow_mut().team(start)) {
+        let out = tasks
+            .into_iter()
+            .enumerate()
+            .map(|(c, t)| work(c, t))
+            .collect();
+        GOVERNOR.with(|g| g.borrow_mut().alone(Instant::now(), n));
+        return out;
+    }
     let threads = team.threads;
     let inputs: Vec<Mutex<Option<T>>> = tasks.into_iter().map(|t| Mutex::new(Some(t))).collect();
     let outputs: Vec<Mutex<Option<O>>> = (0..n).map(|_| Mutex::new(None)).collect();
@@ -304,25 +310,48 @@ struct Pass {
     waited: Duration,
 }
 
-/// The team buys less than this (its speed over what the calling thread alone would do in
-/// the same time, [`Governor::record`]): the calling thread runs the passes alone for a
-/// while. Two threads alone on two cores measure ~1.8-2 by this estimate.
+/// The team buys less than this by the estimate of [`Governor::record`] (its speed over what
+/// the calling thread alone would do in the same time): the calling thread runs the passes
+/// alone at once. Two threads alone on two cores measure ~1.9 by this estimate.
 const WORTH: f64 = 1.15;
-/// Passes on the team are judged over windows of this much time...
+/// Below this estimate the team may still be losing (the estimate takes the calling
+/// thread's speed for what it would be alone, and on a shared host that thread gets more of
+/// a core once its helpers park): the governor then times a window alone now and then.
+const DOUBT: f64 = 1.6;
+/// Passes alone replace a team in doubt if they reach this share of its rate (the team must
+/// buy more than ~11% to keep a second core busy)...
+const ALONE_IF: f64 = 0.9;
+/// ...and a team replaces passes alone if it beats their rate by this much.
+const TEAM_IF: f64 = 1.25;
+/// The rates are measured over windows of this much time...
 const WINDOW: Duration = Duration::from_millis(20);
-/// ...and a losing team is set aside for this long, doubled after each window lost in a row
-/// up to [`LONGEST`], so that a team that keeps losing spends ~1% of the time trying.
-const FIRST: Duration = Duration::from_millis(50);
-const LONGEST: Duration = Duration::from_millis(1600);
+/// ...and the mode that runs is tried against the other after this long, doubled after each
+/// trial it wins, up to [`LONGEST`], so that trials cost ~1% of the time.
+const FIRST: Duration = Duration::from_millis(100);
+const LONGEST: Duration = Duration::from_millis(3200);
 
-/// Decides whether the next pass runs on the team or on the calling thread alone, from what
-/// the team's passes bought over the last [`WINDOW`].
+/// How the passes run: on the team, or on the calling thread alone.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Mode {
+    Team,
+    Alone,
+}
+
+/// Decides whether the next pass runs on the team or on the calling thread alone, from the
+/// rate of tasks each mode achieved over its last [`WINDOW`] and, on the team, from the
+/// estimate of what the helpers bought ([`Governor::record`]).
 #[derive(Debug)]
 struct Governor {
-    /// Passes run alone until then.
-    alone_until: Option<Instant>,
+    /// The mode that runs between trials, and the one running now (the other during a trial).
+    incumbent: Mode,
+    now: Mode,
+    /// The incumbent's rate (tasks per second) over its last full window.
+    incumbent_rate: f64,
+    /// The next trial of the other mode; the wait before the one after, if it loses.
+    trial_at: Option<Instant>,
     backoff: Duration,
-    /// The window so far.
+    /// The current window: when it started, its tasks, and on the team the estimate's sums.
+    start: Option<Instant>,
     tasks: usize,
     helped: usize,
     wall: Duration,
@@ -334,8 +363,12 @@ struct Governor {
 impl Default for Governor {
     fn default() -> Self {
         Governor {
-            alone_until: None,
+            incumbent: Mode::Team,
+            now: Mode::Team,
+            incumbent_rate: 0.0,
+            trial_at: None,
             backoff: FIRST,
+            start: None,
             tasks: 0,
             helped: 0,
             wall: Duration::ZERO,
@@ -348,37 +381,78 @@ impl Default for Governor {
 impl Governor {
     /// Whether the pass starting `now` runs on the team.
     fn team(&mut self, now: Instant) -> bool {
-        match self.alone_until {
-            Some(t) if now < t && !self.always => false,
-            Some(_) => {
-                self.alone_until = None;
-                true
-            }
-            None => true,
-        }
+        self.start.get_or_insert(now);
+        self.always || self.now == Mode::Team
     }
 
-    /// Adds a pass run on the team; at the end of a window, judges the team. The calling
-    /// thread ran `tasks - helped` of the tasks in `wall - waited`, so alone it would have
-    /// taken about `(wall - waited) tasks / (tasks - helped)`; the team's gain is that over
-    /// `wall`.
+    /// Adds a pass run alone.
+    fn alone(&mut self, now: Instant, tasks: usize) {
+        self.tasks += tasks;
+        self.close(now);
+    }
+
+    /// Adds a pass run on the team. The calling thread ran `tasks - helped` of the tasks in
+    /// `wall - waited`, so alone it would have taken about `(wall - waited) tasks / (tasks -
+    /// helped)`; the team's estimated gain is that over `wall`.
     fn record(&mut self, now: Instant, p: Pass) {
         self.tasks += p.tasks;
         self.helped += p.helped;
         self.wall += p.wall;
         self.waited += p.waited;
-        if self.wall < WINDOW {
+        self.close(now);
+    }
+
+    /// At the end of a window, judges it: a trial that ends hands over to the mode that did
+    /// better; a team that loses by its own estimate steps aside at once; a team in doubt, or
+    /// passes alone, are tried against the other mode when the trial is due.
+    fn close(&mut self, now: Instant) {
+        let start = *self.start.get_or_insert(now);
+        let span = now.saturating_duration_since(start);
+        if span < WINDOW || self.always {
             return;
         }
-        let mine = (self.tasks - self.helped).max(1) as f64;
-        let busy = self.wall.saturating_sub(self.waited).as_secs_f64();
-        let gain = busy * self.tasks as f64 / mine / self.wall.as_secs_f64();
-        if gain < WORTH && !self.always {
-            self.alone_until = Some(now + self.backoff);
-            self.backoff = (2 * self.backoff).min(LONGEST);
-        } else {
+        let rate = self.tasks as f64 / span.as_secs_f64();
+        let gain = (self.now == Mode::Team).then(|| {
+            let mine = (self.tasks - self.helped).max(1) as f64;
+            let busy = self.wall.saturating_sub(self.waited).as_secs_f64();
+            busy * self.tasks as f64 / mine / self.wall.as_secs_f64().max(1e-9)
+        });
+        if self.now != self.incumbent {
+            let wins = match self.now {
+                Mode::Alone => rate >= ALONE_IF * self.incumbent_rate,
+                Mode::Team => {
+                    rate >= TEAM_IF * self.incumbent_rate && gain.is_some_and(|g| g >= WORTH)
+                }
+            };
+            if wins {
+                self.incumbent = self.now;
+                self.incumbent_rate = rate;
+                self.backoff = FIRST;
+            } else {
+                self.now = self.incumbent;
+                self.backoff = (2 * self.backoff).min(LONGEST);
+            }
+            self.trial_at = Some(now + self.backoff);
+        } else if gain.is_some_and(|g| g < WORTH) {
+            (self.incumbent, self.now) = (Mode::Alone, Mode::Alone);
+            self.incumbent_rate = rate / gain.unwrap_or(1.0).max(0.1);
             self.backoff = FIRST;
+            self.trial_at = Some(now + self.backoff);
+        } else {
+            self.incumbent_rate = rate;
+            let doubt = gain.is_none_or(|g| g < DOUBT);
+            match self.trial_at {
+                None => self.trial_at = Some(now + self.backoff),
+                Some(t) if doubt && now >= t => {
+                    self.now = match self.incumbent {
+                        Mode::Team => Mode::Alone,
+                        Mode::Alone => Mode::Team,
+                    };
+                }
+                Some(_) => {}
+            }
         }
+        self.start = Some(now);
         (self.tasks, self.helped) = (0, 0);
         (self.wall, self.waited) = (Duration::ZERO, Duration::ZERO);
     }
@@ -484,55 +558,124 @@ mod tests {
         }
     }
 
+    /// Runs passes of 20 tasks from `now` until `until` in a world where a pass costs
+    /// `team` on the team and `alone_us` alone; gives each pass's start and mode.
+    fn simulate(
+        g: &mut Governor,
+        now: &mut Instant,
+        until: Instant,
+        team: Pass,
+        alone_us: u64,
+    ) -> Vec<(Instant, Mode)> {
+        let mut log = Vec::new();
+        while *now < until {
+            let at = *now;
+            if g.team(at) {
+                *now += team.wall;
+                g.record(*now, team);
+                log.push((at, Mode::Team));
+            } else {
+                *now += Duration::from_micros(alone_us);
+                g.alone(*now, team.tasks);
+                log.push((at, Mode::Alone));
+            }
+        }
+        log
+    }
+
+    /// When each run of passes in a mode other than `usual` started, and how long it lasted.
+    fn excursions(log: &[(Instant, Mode)], usual: Mode) -> Vec<(Instant, Duration)> {
+        let mut out: Vec<(Instant, Duration)> = Vec::new();
+        let mut open: Option<Instant> = None;
+        for &(t, m) in log {
+            match (m == usual, open) {
+                (false, None) => open = Some(t),
+                (true, Some(s)) => {
+                    out.push((s, t - s));
+                    open = None;
+                }
+                _ => {}
+            }
+        }
+        out
+    }
+
     #[test]
-    fn a_team_that_buys_its_keep_stays() {
+    fn a_team_on_free_cores_is_never_set_aside() {
+        let mut g = Governor::default();
+        let mut now = Instant::now();
+        let until = now + Duration::from_secs(5);
+        // Half the tasks on the helper, little waiting: an estimated gain of 1.9.
+        let log = simulate(&mut g, &mut now, until, pass(20, 10, 500, 25), 950);
+        assert!(log.iter().all(|&(_, m)| m == Mode::Team));
+    }
+
+    #[test]
+    fn a_collapsed_team_steps_aside_at_once_and_is_tried_again_ever_less_often() {
         let mut g = Governor::default();
         let t0 = Instant::now();
-        // Half the tasks on the helper, little waiting: a gain of ~1.9.
-        for k in 0..100 {
-            let now = t0 + Duration::from_micros(500 * k);
-            assert!(g.team(now), "pass {k}");
-            g.record(now, pass(20, 10, 500, 25));
+        let mut now = t0;
+        // A helper the scheduler keeps off the core: it takes a quarter of the tasks, and the
+        // calling thread waits a third of the pass for tasks it holds (estimated gain 0.89);
+        // alone, the pass takes 400 µs.
+        let log = simulate(
+            &mut g,
+            &mut now,
+            t0 + Duration::from_secs(8),
+            pass(20, 5, 600, 200),
+            400,
+        );
+        assert_eq!(log[0].1, Mode::Team);
+        let first_alone = log.iter().find(|&&(_, m)| m == Mode::Alone).unwrap().0;
+        assert!(first_alone - t0 <= WINDOW + Duration::from_millis(1));
+        let trials = excursions(
+            &log[log.iter().position(|&(t, _)| t == first_alone).unwrap()..],
+            Mode::Alone,
+        );
+        let gaps: Vec<u128> = trials
+            .windows(2)
+            .map(|w| (w[1].0 - w[0].0).as_millis())
+            .collect();
+        // Each trial is one window on the team, then twice the wait of the one before.
+        for (gap, want) in gaps.iter().zip([200, 400, 800, 1600, 3200]) {
+            assert!(gap.abs_diff(want + 20) <= 3, "{gaps:?}");
+        }
+        assert!(gaps.len() >= 4, "{gaps:?}");
+        for (_, d) in &trials {
+            assert!(*d <= WINDOW + Duration::from_millis(1), "{trials:?}");
         }
     }
 
     #[test]
-    fn a_team_that_loses_runs_alone_then_tries_again_after_a_growing_backoff() {
+    fn a_team_in_doubt_is_timed_against_passes_alone_and_loses_to_them() {
         let mut g = Governor::default();
         let t0 = Instant::now();
         let mut now = t0;
-        // A helper that the scheduler keeps off the core: it takes a quarter of the tasks,
-        // and the calling thread waits a third of the pass for tasks it holds (gain 0.89).
-        let losing = pass(20, 5, 600, 200);
-        let mut lost_at = Vec::new();
-        while now < t0 + Duration::from_secs(4) {
-            if g.team(now) {
-                g.record(now, losing);
-                if g.alone_until.is_some() {
-                    lost_at.push(now);
-                }
-            }
-            now += Duration::from_micros(600);
-        }
-        // Windows lost at 20 ms, then after 50, 100, 200, 400, 800, 1600, 1600 ms of running
-        // alone (each followed by a 20 ms window on the team).
-        let gaps: Vec<u128> = lost_at
-            .windows(2)
-            .map(|w| (w[1] - w[0]).as_millis())
+        // Estimated gain 1.31, but alone the thread gets more of the core: 500 µs alone
+        // against 600 µs on the team.
+        let log = simulate(
+            &mut g,
+            &mut now,
+            t0 + Duration::from_secs(4),
+            pass(20, 6, 600, 50),
+            500,
+        );
+        let late: Vec<_> = log
+            .iter()
+            .filter(|&&(t, _)| t - t0 > Duration::from_millis(500))
             .collect();
-        assert!(lost_at.len() >= 7, "{gaps:?}");
-        for (g, want) in gaps.iter().zip([50, 100, 200, 400, 800, 1600]) {
-            assert!(g.abs_diff(want + 20) <= 2, "{gaps:?}");
-        }
-        // A team that wins again is kept, and a later loss backs off from the start.
-        assert!(!g.team(now));
-        now = g.alone_until.unwrap();
-        for _ in 0..100 {
-            assert!(g.team(now));
-            g.record(now, pass(20, 10, 500, 25));
-            now += Duration::from_micros(500);
-        }
-        assert_eq!(g.backoff, FIRST);
+        let alone = late.iter().filter(|&&&(_, m)| m == Mode::Alone).count();
+        assert!(alone * 100 >= 95 * late.len(), "{alone} of {}", late.len());
+        // The cores come free: the next trial of the team wins it back for good.
+        let log = simulate(
+            &mut g,
+            &mut now,
+            t0 + Duration::from_secs(12),
+            pass(20, 10, 500, 25),
+            950,
+        );
+        let back = log.iter().position(|&(_, m)| m == Mode::Team).unwrap();
+        assert!(log[back..].iter().all(|&(_, m)| m == Mode::Team));
     }
 
     #[test]

@@ -366,6 +366,24 @@ impl<R: Real> Engine<R> {
         }
     }
 
+    /// The neighbour list's skin from now on; the list is built again at once. Results do
+    /// not depend on the skin (the list only decides which pairs are tested); the number of
+    /// builds and the pairs tested per step do. Refused as the configuration's skin is.
+    pub fn set_skin(&mut self, skin: f64) -> Result<(), ModelError> {
+        let cfg = RunConfig {
+            skin,
+            ..self.cfg.clone()
+        };
+        cfg.validate()?;
+        self.cfg = cfg;
+        self.integration = Integration::new(&self.cfg);
+        if self.trigger.is_some() {
+            self.trigger = Some(self.new_trigger());
+        }
+        Team::scope(self.threads, || self.rebuild());
+        Ok(())
+    }
+
     /// Runs the pair pass as a wavefront of blocks of about `particles` particles, or, for 0,
     /// in three sweeps over the drum (the default is [`PAIR_BLOCK`] from [`WAVEFRONT_FROM`]
     /// particles on, 0 below). Results do not change, only the order of independent work.
