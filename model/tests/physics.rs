@@ -370,6 +370,27 @@ fn the_skin_changes_the_work_but_not_the_trajectory() {
 }
 
 #[test]
+fn a_skin_changed_mid_run_changes_the_work_but_not_the_trajectory() {
+    // `Engine::set_skin` (what `granrot-sim bench --compare skin` alternates) builds the list
+    // again at once with the new skin; the trajectory is the one of a constant skin.
+    let cfg = drum(10.0, 12.0, Ends::Periodic);
+    let mut steady = Engine::<f64>::new(&cfg).unwrap();
+    steady.run_steps(900).unwrap();
+    let mut switched = Engine::<f64>::new(&cfg).unwrap();
+    for skin in [0.7, 0.25, 0.4] {
+        switched.set_skin(skin).unwrap();
+        switched.run_steps(300).unwrap();
+    }
+    assert_eq!(switched.config().skin, 0.4);
+    assert_ne!(switched.rebuilds(), steady.rebuilds());
+    let (a, b) = (steady.checkpoint(), switched.checkpoint());
+    assert!(a.positions == b.positions);
+    assert!(a.velocities == b.velocities);
+    assert!(a.angular_velocities == b.angular_velocities);
+    assert!(switched.set_skin(2.5).is_err(), "a skin above 2 is refused");
+}
+
+#[test]
 fn the_local_rebuild_trigger_builds_fewer_lists_and_changes_nothing() {
     // A list kept past half the skin while no missing pair can touch gives the forces a
     // fresh one would; the turning bed needs fewer builds for it.

@@ -166,7 +166,7 @@ pub fn alternate<R: Real>(
 }
 
 /// Two settings of the engine that give the same bits, compared by [`compare`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub enum Comparison {
     /// The usual half-skin rebuild test alone (`a`) against the local trigger behind it
     /// (`b`): docs/decisions/0007.
@@ -174,6 +174,8 @@ pub enum Comparison {
     /// The pair pass in three sweeps (`a`) against a wavefront of blocks of about `block`
     /// particles (`b`): docs/decisions/0006.
     PairBlock { block: usize },
+    /// The list's skin `a` against `b` (the list is built again at each switch).
+    Skin { a: f64, b: f64 },
 }
 
 /// What [`compare`] measured.
@@ -201,6 +203,7 @@ impl std::fmt::Display for Compared {
             Comparison::PairBlock { block } => {
                 ("sweeps".to_string(), format!("wavefront of {block}"))
             }
+            Comparison::Skin { a, b } => (format!("skin {a}"), format!("skin {b}")),
         };
         let (q1, q3) = self.quartiles;
         write!(
@@ -232,15 +235,24 @@ pub fn compare<R: Real>(
     let mut e = s.engine::<R>(threads)?;
     e.run_steps(steps)?;
     let mut builds = [0u64; 2];
+    let mut failed = None;
     let mut last = (false, e.rebuilds());
     let paired = alternate(&mut e, pairs, steps, |e, b| {
         builds[last.0 as usize] += e.rebuilds() - last.1;
         match comparison {
             Comparison::Trigger => e.set_local_trigger(b),
             Comparison::PairBlock { block } => e.set_pair_block(if b { block } else { 0 }),
+            Comparison::Skin { a, b: skin_b } => {
+                if let Err(err) = e.set_skin(if b { skin_b } else { a }) {
+                    failed.get_or_insert(err);
+                }
+            }
         }
         last = (b, e.rebuilds());
     })?;
+    if let Some(err) = failed {
+        return Err(err.into());
+    }
     builds[last.0 as usize] += e.rebuilds() - last.1;
     let per_k = |n: u64| 1000.0 * n as f64 / (paired.ratios.len() as f64 * steps as f64);
     Ok(Compared {

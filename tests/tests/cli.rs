@@ -147,32 +147,47 @@ fn info_rounds_for_people_and_is_exact_in_json() {
 /// `granrot-sim bench --compare` times two settings with the same bits on one trajectory.
 #[test]
 fn bench_compares_two_settings_on_one_trajectory() {
-    for what in ["trigger", "pair-block"] {
-        let o = run(
-            "granrot-sim",
-            &[
-                "bench",
-                "--preset",
-                "small",
-                "--threads",
-                "1",
-                "--settle",
-                "200",
-                "--compare",
-                what,
-                "--pairs",
-                "2",
-                "--segment",
-                "20",
-                "--json",
-            ],
-        );
+    for what in ["trigger", "pair-block", "skin"] {
+        let mut args = vec![
+            "bench",
+            "--preset",
+            "small",
+            "--threads",
+            "1",
+            "--settle",
+            "200",
+            "--compare",
+            what,
+            "--pairs",
+            "2",
+            "--segment",
+            "20",
+            "--json",
+        ];
+        if what == "skin" {
+            args.extend(["--skin", "0.4,0.6", "--dt", "0.01"]);
+        }
+        let o = run("granrot-sim", &args);
         assert!(o.status.success(), "{what}: {}", stderr(&o));
         let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON line");
         assert_eq!(v["particles"], 160, "{v}");
         assert_eq!(v["ratios"].as_array().map(Vec::len), Some(2), "{v}");
         assert!(v["median_ratio"].as_f64().is_some_and(|r| r > 0.0), "{v}");
     }
+    // Skins are compared two at a time.
+    let o = run(
+        "granrot-sim",
+        &[
+            "bench",
+            "--preset",
+            "small",
+            "--compare",
+            "skin",
+            "--skin",
+            "0.4",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
 }
 
 /// `granrot-sim bench --turns` times turns through the run loop with the recorder on, per

@@ -73,9 +73,10 @@ pub(crate) struct BenchArgs {
     /// Refuse scenes expected to place more particles than this, as a run does.
     #[arg(long, value_name = "N", default_value_t = model::limits::DEFAULT_MAX_PARTICLES)]
     pub(crate) max_particles: u64,
-    /// Neighbour-list skin override [length units].
-    #[arg(long)]
-    pub(crate) skin: Option<f64>,
+    /// Neighbour-list skin override [length units]; with --turns a comma-separated list,
+    /// each timed at every --dt.
+    #[arg(long, value_delimiter = ',')]
+    pub(crate) skin: Vec<f64>,
     /// Cylinder length L of every timed scene instead of its preset's [length units]; the
     /// scene is then named e.g. `T@L1280`. With the preset's D this scales N in proportion,
     /// e.g. `--preset T --length 1280` for a drum of about 250,000 grains.
@@ -106,8 +107,9 @@ pub(crate) struct BenchArgs {
     pub(crate) trigger: Trigger,
     /// Instead of timing each setting alone, compare two settings that give the same bits
     /// on one trajectory, in alternate segments (the host's slow drifts fall on both alike):
-    /// `trigger` (usual against local rebuild trigger) or `pair-block` (three sweeps
-    /// against a wavefront of --pair-block P particles, 8,192 by default). Prints the
+    /// `trigger` (usual against local rebuild trigger), `pair-block` (three sweeps
+    /// against a wavefront of --pair-block P particles, 8,192 by default) or `skin` (the
+    /// first of two --skin values against the second; with one --dt, at that step). Prints the
     /// median speed ratio of the pairs of segments and the builds per 1,000 steps.
     #[arg(long, value_enum, value_name = "WHAT")]
     pub(crate) compare: Option<CompareArg>,
@@ -166,6 +168,8 @@ fn count(most: u64) -> RangedU64ValueParser<usize> {
 pub(crate) enum CompareArg {
     Trigger,
     PairBlock,
+    /// The first --skin against the second.
+    Skin,
 }
 
 #[derive(Args, Debug)]

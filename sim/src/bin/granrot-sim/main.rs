@@ -103,7 +103,30 @@ fn bench_scenes(b: &BenchArgs) -> Result<Vec<RunConfig>, Failure> {
                 })?
                 .config
         };
-        if let Some(s) = b.skin {
+        if matches!(b.compare, Some(CompareArg::Skin)) && (b.skin.len() != 2 || b.dt.len() > 1) {
+            return Err(input(anyhow::anyhow!(
+                "--compare skin needs two --skin values (A,B) and at most one --dt"
+            )));
+        }
+        if b.skin.len() > 1 && b.turns.is_none() && b.compare.is_none() {
+            return Err(input(anyhow::anyhow!(
+                "several --skin values need --turns; time one skin at a time otherwise"
+            )));
+        }
+        for &skin in &b.skin {
+            RunConfig {
+                skin,
+                ..cfg.clone()
+            }
+            .validate()
+            .map_err(|e| {
+                input(anyhow::anyhow!(
+                    "bench scene {} at --skin {skin}: {e}",
+                    cfg.name
+                ))
+            })?;
+        }
+        if let Some(&s) = b.skin.first() {
             cfg.skin = s;
         }
         if let Some(l) = b.length {
@@ -158,14 +181,22 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
             } else {
                 b.dt.clone()
             };
+            let skins = if b.skin.is_empty() {
+                vec![cfg.skin]
+            } else {
+                b.skin.clone()
+            };
             let settings: Vec<bench::TurnSetting> = b
                 .threads
                 .iter()
                 .flat_map(|&t| {
-                    dts.iter().map(move |&dt| bench::TurnSetting {
-                        dt,
-                        skin: cfg.skin,
-                        threads: worker_threads(t),
+                    let skins = &skins;
+                    dts.iter().flat_map(move |&dt| {
+                        skins.iter().map(move |&skin| bench::TurnSetting {
+                            dt,
+                            skin,
+                            threads: worker_threads(t),
+                        })
                     })
                 })
                 .collect();
@@ -199,7 +230,16 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
                 CompareArg::PairBlock => bench::Comparison::PairBlock {
                     block: b.pair_block.unwrap_or(8192).max(1),
                 },
+                CompareArg::Skin => bench::Comparison::Skin {
+                    a: b.skin[0],
+                    b: b.skin[1],
+                },
             };
+            // The settled bed resumed at another step, if asked.
+            let mut settled = settled;
+            if let Some(&dt) = b.dt.first() {
+                settled.config.dt = dt;
+            }
             for &t in &b.threads {
                 let c = match b.arithmetic {
                     Arithmetic::F64 => {
