@@ -41,7 +41,7 @@ pub(crate) enum Command {
     /// Time the engine on presets from a settled bed (settling is not timed) and print
     /// particle-steps per second, ns per particle-step, neighbour rebuilds per 1,000 steps,
     /// contacts per particle and memory per particle.
-    Bench(BenchArgs),
+    Bench(Box<BenchArgs>),
 }
 
 /// When `bench` rebuilds the neighbour list.
@@ -73,9 +73,10 @@ pub(crate) struct BenchArgs {
     /// Refuse scenes expected to place more particles than this, as a run does.
     #[arg(long, value_name = "N", default_value_t = model::limits::DEFAULT_MAX_PARTICLES)]
     pub(crate) max_particles: u64,
-    /// Neighbour-list skin override [length units].
-    #[arg(long)]
-    pub(crate) skin: Option<f64>,
+    /// Neighbour-list skin override [length units]; with --turns a comma-separated list,
+    /// each timed at every --dt.
+    #[arg(long, value_delimiter = ',')]
+    pub(crate) skin: Vec<f64>,
     /// Cylinder length L of every timed scene instead of its preset's [length units]; the
     /// scene is then named e.g. `T@L1280`. With the preset's D this scales N in proportion,
     /// e.g. `--preset T --length 1280` for a drum of about 250,000 grains.
@@ -106,8 +107,9 @@ pub(crate) struct BenchArgs {
     pub(crate) trigger: Trigger,
     /// Instead of timing each setting alone, compare two settings that give the same bits
     /// on one trajectory, in alternate segments (the host's slow drifts fall on both alike):
-    /// `trigger` (usual against local rebuild trigger) or `pair-block` (three sweeps
-    /// against a wavefront of --pair-block P particles, 8,192 by default). Prints the
+    /// `trigger` (usual against local rebuild trigger), `pair-block` (three sweeps
+    /// against a wavefront of --pair-block P particles, 8,192 by default) or `skin` (the
+    /// first of two --skin values against the second; with one --dt, at that step). Prints the
     /// median speed ratio of the pairs of segments and the builds per 1,000 steps.
     #[arg(long, value_enum, value_name = "WHAT")]
     pub(crate) compare: Option<CompareArg>,
@@ -117,9 +119,34 @@ pub(crate) struct BenchArgs {
     /// Steps per segment of --compare (a second or two of work pairs up the slow drifts).
     #[arg(long, default_value_t = 120, value_name = "STEPS", value_parser = steps(1))]
     pub(crate) segment: u64,
+    /// Time to result: instead of --steps, time this many turns of each preset from its
+    /// settled bed (settled at the preset's dt) through the run loop of `granrot-sim`,
+    /// recording a scratch file at the default schedule in the temporary directory (removed
+    /// after; --no-record for none), at every --dt on every --threads, in --repeat rounds
+    /// with the order rotated; prints seconds per turn, the speed-up over the first --dt
+    /// paired round by round, and the hours the paper's length takes (--paper-turns).
+    #[arg(long, value_name = "TURNS", value_parser = positive)]
+    pub(crate) turns: Option<f64>,
+    /// Time steps of --turns, comma separated [default: the preset's, 0.005].
+    #[arg(long, value_delimiter = ',', value_parser = positive)]
+    pub(crate) dt: Vec<f64>,
+    /// --turns without the recorder.
+    #[arg(long)]
+    pub(crate) no_record: bool,
+    /// The run length --turns extrapolates to [default: the preset's turns in Table I].
+    #[arg(long, value_name = "TURNS", value_parser = positive)]
+    pub(crate) paper_turns: Option<f64>,
     /// Print JSON instead of a table.
     #[arg(long)]
     pub(crate) json: bool,
+}
+
+/// A finite number above zero (turns, time steps).
+fn positive(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
+        _ => Err(format!("`{s}` is not a number above zero")),
+    }
 }
 
 /// Step counts from `least` up to [`model::limits::MAX_STEPS`], the most a run may take.
@@ -141,6 +168,8 @@ fn count(most: u64) -> RangedU64ValueParser<usize> {
 pub(crate) enum CompareArg {
     Trigger,
     PairBlock,
+    /// The first --skin against the second.
+    Skin,
 }
 
 #[derive(Args, Debug)]

@@ -104,7 +104,30 @@ fn bench_scenes(b: &BenchArgs) -> Result<Vec<RunConfig>, Failure> {
                 })?
                 .config
         };
-        if let Some(s) = b.skin {
+        if matches!(b.compare, Some(CompareArg::Skin)) && (b.skin.len() != 2 || b.dt.len() > 1) {
+            return Err(input(anyhow::anyhow!(
+                "--compare skin needs two --skin values (A,B) and at most one --dt"
+            )));
+        }
+        if b.skin.len() > 1 && b.turns.is_none() && b.compare.is_none() {
+            return Err(input(anyhow::anyhow!(
+                "several --skin values need --turns; time one skin at a time otherwise"
+            )));
+        }
+        for &skin in &b.skin {
+            RunConfig {
+                skin,
+                ..cfg.clone()
+            }
+            .validate()
+            .map_err(|e| {
+                input(anyhow::anyhow!(
+                    "bench scene {} at --skin {skin}: {e}",
+                    cfg.name
+                ))
+            })?;
+        }
+        if let Some(&s) = b.skin.first() {
             cfg.skin = s;
         }
         if let Some(l) = b.length {
@@ -116,6 +139,14 @@ fn bench_scenes(b: &BenchArgs) -> Result<Vec<RunConfig>, Failure> {
             cfg.name = format!("{}@D{d}", cfg.name);
         }
         cfg.validate().map_err(input)?;
+        for &dt in &b.dt {
+            RunConfig { dt, ..cfg.clone() }.validate().map_err(|e| {
+                input(anyhow::anyhow!(
+                    "bench scene {} at --dt {dt}: {e}",
+                    cfg.name
+                ))
+            })?;
+        }
         model::check_particle_budget(&cfg, b.max_particles)
             .map_err(|e| input(anyhow::anyhow!("bench scene {}: {e}", cfg.name)))?;
         scenes.push(cfg);
@@ -145,13 +176,71 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
         } else {
             settled
         };
+        if let Some(turns) = b.turns {
+            let dts = if b.dt.is_empty() {
+                vec![cfg.dt]
+            } else {
+                b.dt.clone()
+            };
+            let skins = if b.skin.is_empty() {
+                vec![cfg.skin]
+            } else {
+                b.skin.clone()
+            };
+            let settings: Vec<bench::TurnSetting> = b
+                .threads
+                .iter()
+                .flat_map(|&t| {
+                    let skins = &skins;
+                    dts.iter().flat_map(move |&dt| {
+                        skins.iter().map(move |&skin| bench::TurnSetting {
+                            dt,
+                            skin,
+                            threads: worker_threads(t),
+                        })
+                    })
+                })
+                .collect();
+            let paper = b
+                .paper_turns
+                .or_else(|| presets::find(&cfg.name).map(|p| p.config.turns));
+            let scratch = std::env::temp_dir();
+            let record = !b.no_record;
+            let rows = match b.arithmetic {
+                Arithmetic::F64 => bench::time_to_result::<f64>(
+                    &settled, &settings, turns, b.repeat, record, &scratch, paper,
+                ),
+                Arithmetic::F32 => bench::time_to_result::<f32>(
+                    &settled, &settings, turns, b.repeat, record, &scratch, paper,
+                ),
+            }
+            .map_err(|e| Failure::Run(e.into()))?;
+            if b.json {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&rows).map_err(|e| Failure::Run(e.into()))?
+                );
+            } else {
+                print!("{}", bench::turns_table(&rows));
+            }
+            continue;
+        }
         if let Some(what) = b.compare {
             let comparison = match what {
                 CompareArg::Trigger => bench::Comparison::Trigger,
                 CompareArg::PairBlock => bench::Comparison::PairBlock {
                     block: b.pair_block.unwrap_or(8192).max(1),
                 },
+                CompareArg::Skin => bench::Comparison::Skin {
+                    a: b.skin[0],
+                    b: b.skin[1],
+                },
             };
+            // The settled bed resumed at another step, if asked.
+            let mut settled = settled;
+            if let Some(&dt) = b.dt.first() {
+                settled.config.dt = dt;
+            }
             for &t in &b.threads {
                 let c = match b.arithmetic {
                     Arithmetic::F64 => {
@@ -199,7 +288,7 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
             rows.push(median);
         }
     }
-    if b.compare.is_some() {
+    if b.compare.is_some() || b.turns.is_some() {
         return Ok(());
     }
     if b.json {
