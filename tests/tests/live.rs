@@ -315,10 +315,11 @@ fn a_viewer_that_leaves_or_stops_reading_neither_stops_nor_holds_the_run() {
     let port = free_port();
     let addr = format!("127.0.0.1:{port}");
     // Clouds every ~5 steps, so that a viewer that stops reading fills its socket and
-    // the server's backlog for it.
+    // the server's backlog for it; 10 turns (about a second on free cores) leave the next
+    // viewer time to connect.
     let mut args = drum(&[
         "--turns",
-        "3",
+        "10",
         "--live",
         &addr,
         "--live-every",
@@ -330,6 +331,18 @@ fn a_viewer_that_leaves_or_stops_reading_neither_stops_nor_holds_the_run() {
     let sim = spawn_sim(&args);
     let leaver = spawn_client(port, &["--leave-after", "3"]);
     let stuck = spawn_client(port, &["--stall", "600", "--topics", "/particles"]);
+    // The next viewer's Node starts now and connects once told to: a 3-turn run of this
+    // drum takes well under a second when the cores are free, less than Node's start-up.
+    let go = d.join("next-may-connect");
+    let next = spawn_client(
+        port,
+        &[
+            "--topics",
+            "/granrot/run,/particles",
+            "--connect-when",
+            &go.display().to_string(),
+        ],
+    );
     let left = summary(&finish(
         leaver,
         Duration::from_secs(30),
@@ -338,8 +351,7 @@ fn a_viewer_that_leaves_or_stops_reading_neither_stops_nor_holds_the_run() {
     assert_eq!(left["reason"], "left");
     assert_eq!(count(&left, topics::POINT_CLOUD), 3);
     // A viewer that comes after one has left is served as well.
-    std::thread::sleep(Duration::from_millis(200));
-    let next = spawn_client(port, &["--topics", "/granrot/run,/particles"]);
+    std::fs::write(&go, b"").unwrap();
     let sim = finish(sim, Duration::from_secs(60), "granrot-sim --live");
     assert!(sim.status.success(), "{}", err(&sim));
     let line = live_line(&sim);
