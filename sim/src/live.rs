@@ -19,8 +19,18 @@
 //! offers it to a bounded queue of [`QUEUE`] messages without waiting; when the queue is
 //! full the message is dropped and counted ([`LiveReport::dropped`]). With no viewer it
 //! does nothing at all. A publisher thread encodes (point clouds, frame codec, scenes) and
-//! hands each message to the server, which queues up to [`BACKLOG`] messages per viewer and
-//! drops a slow viewer's oldest; the server's sockets run on a runtime of one worker thread.
+//! hands each message to the server; in front of it the [`relay`] queues up to
+//! [`relay::WINDOW`] data messages per viewer, drops a slow viewer's oldest, counts what each
+//! viewer lost and tells it so (status messages); server and relay run on a runtime of one
+//! worker thread.
+//!
+//! **Any viewer.** The relay answers both names of the protocol, `foxglove.sdk.v1` (the
+//! Foxglove SDK's, the app's) and `foxglove.websocket.v1` (the npm client's default,
+//! Lichtblick's): see [`relay`].
+//!
+//! **Time.** The server advertises the `time` capability and, after each message whose log
+//! time moves the clock on, sends that log time: the run's simulated time, the same clock
+//! as the file's playback.
 //! So a viewer that is slow, leaves or never reads costs the engine nothing but that one
 //! copy; what the two extra threads take from a machine's cores is measured in
 //! `docs/PERFORMANCE.md`. [`LiveServer::finish`] stops the server within [`STOP_WAIT`] also
@@ -30,6 +40,7 @@
 //! only splits the stepping into more calls, on which no trajectory depends.
 
 mod feed;
+pub mod relay;
 #[cfg(test)]
 mod tests;
 
@@ -39,8 +50,10 @@ use feed::{Encoder, Item, publish};
 use crate::error::SimError;
 use crate::record;
 use foxglove::messages as fg;
-use foxglove::websocket::{ChannelView, Client, ServerListener};
-use foxglove::{Context, Encode, PartialMetadata, RawChannel, Schema, WebSocketServer};
+use foxglove::websocket::{Capability, ChannelView, Client, ServerListener};
+use foxglove::{
+    Context, Encode, PartialMetadata, RawChannel, Schema, WebSocketServer, WebSocketServerHandle,
+};
 use model::Engine;
 use model::Real;
 use prost::Message;
@@ -133,6 +146,11 @@ pub struct LiveReport {
     pub dropped: Counts,
     /// Viewers that connected during the run.
     pub viewers: u64,
+    /// Each viewer's subprotocol and the data messages it lost of those sent to it
+    /// ([`relay::Viewer::line`]), in the order they connected.
+    pub per_viewer: Vec<String>,
+    /// Data messages lost by all viewers together (each counted for the viewer it was for).
+    pub viewer_dropped: u64,
     /// Viewers still connected at the end.
     pub connected_at_end: usize,
     /// Whether every connection closed within [`STOP_WAIT`] (else they were cut off).
@@ -155,14 +173,20 @@ impl LiveReport {
                 parts.join(", ")
             }
         };
+        let per_viewer = if self.per_viewer.is_empty() {
+            String::new()
+        } else {
+            format!(" [{}]", self.per_viewer.join("; "))
+        };
         format!(
-            "{} viewers ({} still connected at the end{}); published {}; dropped (queue full) {} = {}",
+            "{} viewers ({} still connected at the end{}); published {}; dropped (queue full) {} = {}; lost by slow viewers {}{per_viewer}",
             self.viewers,
             self.connected_at_end,
             if self.closed_cleanly { "" } else { ", cut off" },
             list(&self.published),
             self.dropped.iter().sum::<u64>(),
-            list(&self.dropped)
+            list(&self.dropped),
+            self.viewer_dropped,
         )
     }
 }
@@ -179,12 +203,22 @@ struct Shared {
     subscriptions: AtomicU64,
     /// Milliseconds from `start` to the latest subscription.
     last_subscription_ms: AtomicU64,
-    connects: AtomicU64,
+    /// The server, for the publisher's time messages (taken out when the view ends).
+    server: Mutex<Option<WebSocketServerHandle>>,
 }
 
 impl Shared {
     fn wanted(&self, t: Topic) -> bool {
         self.channels[t as usize].has_sinks()
+    }
+
+    /// Tells every viewer the simulated time `log_time` (ns): the time capability.
+    fn broadcast_time(&self, log_time: u64) {
+        if let Ok(s) = self.server.lock()
+            && let Some(h) = s.as_ref()
+        {
+            h.broadcast_time(log_time);
+        }
     }
 
     fn latch(&self, t: Topic, log_time: u64, bytes: Arc<[u8]>) {
@@ -217,19 +251,15 @@ impl ServerListener for Listener {
             s.channels[k].log_with_meta_to_sink(&bytes, at(t), client.sink_id());
         }
     }
-
-    fn on_client_connect(&self) {
-        self.0.connects.fetch_add(1, Ordering::Relaxed);
-    }
 }
 
 /// The running server, its runtime and the publisher thread.
 pub struct LiveServer {
     runtime: tokio::runtime::Runtime,
-    handle: foxglove::WebSocketServerHandle,
     shared: Arc<Shared>,
     publisher: JoinHandle<Counts>,
     addr: SocketAddr,
+    viewers: Arc<relay::Viewers>,
     feed: Option<(SyncSender<Item>, f64)>,
     /// The server and the channels hold the context weakly; it lives as long as this.
     _context: Arc<Context>,
@@ -298,7 +328,7 @@ impl LiveServer {
             start: Instant::now(),
             subscriptions: AtomicU64::new(0),
             last_subscription_ms: AtomicU64::new(0),
-            connects: AtomicU64::new(0),
+            server: Mutex::new(None),
         });
         // One worker: the server only moves bytes, and the engine's threads want the cores.
         let runtime = tokio::runtime::Builder::new_multi_thread()
@@ -307,23 +337,38 @@ impl LiveServer {
             .enable_all()
             .build()
             .map_err(live_error)?;
-        let server = WebSocketServer::new()
-            .name(format!("granrot-sim {}", meta.name))
-            .bind(options.addr.ip().to_string(), options.addr.port())
-            .context(&ctx)
-            .listener(Arc::new(Listener(Arc::clone(&shared))))
-            .message_backlog_size(BACKLOG);
-        let handle = runtime.block_on(server.start()).map_err(|e| {
-            let why = match e {
-                foxglove::FoxgloveError::Bind(io) => io.to_string(),
-                other => other.to_string(),
-            };
+        // The relay takes the address asked for (both names of the protocol, drops counted
+        // per viewer: `relay`); the crate's server listens on a loopback port of its own.
+        let taken = |why: String| {
             live_error(format!(
                 "cannot serve on {}: {why}; pass a free address, e.g. --live 127.0.0.1:0 for any free port",
                 options.addr
             ))
+        };
+        let front = {
+            let _in = runtime.enter();
+            relay::bind(options.addr).map_err(|e| taken(e.to_string()))?
+        };
+        let addr = front.local_addr().map_err(|e| taken(e.to_string()))?;
+        let server = WebSocketServer::new()
+            .name(format!("granrot-sim {}", meta.name))
+            .bind("127.0.0.1", 0)
+            .context(&ctx)
+            .listener(Arc::new(Listener(Arc::clone(&shared))))
+            .capabilities([Capability::Time])
+            .message_backlog_size(BACKLOG);
+        let handle = runtime.block_on(server.start()).map_err(|e| {
+            taken(match e {
+                foxglove::FoxgloveError::Bind(io) => io.to_string(),
+                other => other.to_string(),
+            })
         })?;
-        let addr = SocketAddr::new(options.addr.ip(), handle.port());
+        let upstream = SocketAddr::from(([127, 0, 0, 1], handle.port()));
+        if let Ok(mut h) = shared.server.lock() {
+            *h = Some(handle);
+        }
+        let viewers = Arc::new(relay::Viewers::default());
+        runtime.spawn(relay::serve(front, upstream, Arc::clone(&viewers)));
         let (tx, rx) = sync_channel(QUEUE);
         let enc = Encoder {
             species: species.iter().map(|&s| u32::from(s)).collect(),
@@ -337,10 +382,10 @@ impl LiveServer {
             .map_err(live_error)?;
         Ok(LiveServer {
             runtime,
-            handle,
             shared,
             publisher,
             addr,
+            viewers,
             feed: Some((tx, options.every)),
             _context: ctx,
         })
@@ -405,25 +450,40 @@ impl LiveServer {
         let dropped = feed.map(|f| f.dropped).unwrap_or_default();
         let LiveServer {
             runtime,
-            handle,
             shared,
             publisher,
+            viewers,
             feed: unused,
             ..
         } = self;
         drop(unused);
         // The publisher ends once every sender is gone; it never waits on a viewer.
         let published = publisher.join().unwrap_or_default();
-        let connected_at_end = handle.client_count();
-        let stopping = handle.stop();
-        let closed_cleanly = runtime
-            .block_on(async { tokio::time::timeout(STOP_WAIT, stopping.wait()).await })
-            .is_ok();
+        let connected_at_end = viewers.active();
+        let handle = shared.server.lock().ok().and_then(|mut h| h.take());
+        let deadline = Instant::now() + STOP_WAIT;
+        let server_closed = handle.is_none_or(|h| {
+            let stopping = h.stop();
+            runtime
+                .block_on(async { tokio::time::timeout(STOP_WAIT, stopping.wait()).await })
+                .is_ok()
+        });
+        // The relay forwards the server's close to each viewer; one that does not read is
+        // cut off when the runtime ends.
+        while viewers.active() > 0 && Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let closed_cleanly = server_closed && viewers.active() == 0;
         runtime.shutdown_timeout(Duration::from_millis(500));
+        let all = viewers.all();
+        let per_viewer = all.iter().map(|v| v.line()).collect();
+        let viewer_dropped = all.iter().map(|v| v.dropped.load(Ordering::Relaxed)).sum();
         LiveReport {
             published,
             dropped,
-            viewers: shared.connects.load(Ordering::Relaxed),
+            viewers: all.len() as u64,
+            per_viewer,
+            viewer_dropped,
             connected_at_end,
             closed_cleanly,
         }

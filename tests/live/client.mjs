@@ -7,6 +7,11 @@
 //
 //   node client.mjs --url ws://127.0.0.1:8765 [--topics a,b] [--leave-after N]
 //                   [--slow MS] [--stall S] [--timeout S] [--connect-when FILE]
+//                   [--protocol NAME,...]
+//
+// --protocol NAMES the subprotocols to offer (default: the npm client's own,
+//                  foxglove.websocket.v1, as Lichtblick offers it); the summary says which
+//                  one the server chose
 //
 // --leave-after N  drop the connection (no close handshake) after N /particles clouds
 // --slow MS        block this many milliseconds in the handler of every message (a viewer
@@ -25,7 +30,6 @@ import WebSocket from "ws";
 import { existsSync } from "node:fs";
 
 const { FoxgloveClient } = wsProtocol;
-
 const args = process.argv.slice(2);
 function opt(name, fallback) {
   const i = args.indexOf(`--${name}`);
@@ -38,6 +42,7 @@ const slowMs = Number(opt("slow", "0"));
 const stallS = Number(opt("stall", "0"));
 const timeoutS = Number(opt("timeout", "60"));
 const connectWhen = opt("connect-when");
+const protocols = opt("protocol", FoxgloveClient.SUPPORTED_SUBPROTOCOL).split(",");
 if (!url) {
   console.error("client.mjs: --url ws://HOST:PORT is required");
   process.exit(2);
@@ -50,6 +55,10 @@ const channels = new Map(); // subscription id -> { topic, decode }
 let nGrains = null;
 let nSlices = null;
 let config = null;
+let serverInfo = null;
+let protocol = null;
+const times = []; // the server's time messages (ns), in order
+const statuses = []; // status messages: { level, message, id }
 const sleeper = new Int32Array(new SharedArrayBuffer(4));
 
 function check(ok, what) {
@@ -78,7 +87,9 @@ function summary(topic) {
   return topics[topic];
 }
 
+const logTimesSeen = new Set();
 function onMessage(topic, msg, logTime) {
+  logTimesSeen.add(logTime);
   const s = summary(topic);
   s.count += 1;
   if (s.last_log_time !== undefined) {
@@ -148,6 +159,13 @@ function onMessage(topic, msg, logTime) {
 }
 
 function finish(code, reason) {
+  if (!wanted && slowMs === 0 && stallS === 0 && reason === "server closed") {
+    // A viewer of every topic that lost nothing: each time message is the log time of a
+    // message it received (time and data travel separately, so either may come first).
+    for (const t of times) {
+      check(logTimesSeen.has(t), `time ${t} is no log time received`);
+    }
+  }
   for (const s of Object.values(topics)) {
     delete s.last_log_time;
     delete s.log_times;
@@ -175,6 +193,10 @@ function finish(code, reason) {
     slices: nSlices,
     name: config?.metadata?.name ?? null,
     advertised: [...new Set([...channels.values()].map((c) => c.topic))].sort(),
+    protocol,
+    capabilities: serverInfo?.capabilities ?? null,
+    times: { count: times.length, first: times[0] ?? null, last: times.at(-1) ?? null, all: times },
+    statuses,
     topics,
     errors,
   };
@@ -184,13 +206,27 @@ function finish(code, reason) {
 
 let cloudsSeen = 0;
 function connect() {
-  // Foxglove's SDK server speaks the protocol as "foxglove.sdk.v1" (the same messages as
-  // the npm client's "foxglove.websocket.v1", renamed).
-  const ws = new WebSocket(url, ["foxglove.sdk.v1", FoxgloveClient.SUPPORTED_SUBPROTOCOL]);
+  // "foxglove.websocket.v1" (the npm client's, Lichtblick's) and "foxglove.sdk.v1" (the
+  // Foxglove SDK's and app's) name the same protocol.
+  const ws = new WebSocket(url, protocols);
   const client = new FoxgloveClient({ ws });
   let opened = false;
   client.on("open", () => {
     opened = true;
+    protocol = ws.protocol;
+  });
+  client.on("serverInfo", (info) => {
+    serverInfo = info;
+  });
+  client.on("time", ({ timestamp }) => {
+    const t = Number(timestamp);
+    if (times.length > 0) {
+      check(t > times.at(-1), `time ${t} after ${times.at(-1)}`);
+    }
+    times.push(t);
+  });
+  client.on("status", ({ level, message, id }) => {
+    statuses.push({ level, message, id });
   });
   client.on("error", () => {});
   client.on("advertise", (advertised) => {

@@ -189,7 +189,14 @@ fn a_viewer_from_the_start_gets_every_message_the_file_has() {
     let line = live_line(&sim);
     assert!(line.contains("dropped (queue full) 0 ="), "{line}");
     assert!(line.contains("1 viewers (1 still connected"), "{line}");
+    assert!(line.contains("lost by slow viewers 0 ["), "{line}");
     assert_eq!(v["reason"], "server closed", "{v:#}");
+    // The npm client's own subprotocol name, answered as asked.
+    assert_eq!(v["protocol"], "foxglove.websocket.v1", "{v:#}");
+    assert!(
+        line.contains("#1 foxglove.websocket.v1: lost 0 of"),
+        "{line}"
+    );
 
     let r = RunReader::open(&live_file).unwrap();
     assert!(r.is_complete());
@@ -220,6 +227,28 @@ fn a_viewer_from_the_start_gets_every_message_the_file_has() {
         assert_eq!(v["topics"][t]["first_turn"], 0.0);
         assert_eq!(v["topics"][t]["last_turn"], last.turn, "{t}");
     }
+    // The viewer's clock is the file's: every time message the server sent is the log time
+    // of a message in the file (the clouds' schedule is the slices' here), in order, from
+    // the first step after 0 to the last message's.
+    assert_eq!(v["capabilities"], serde_json::json!(["time"]), "{v:#}");
+    let file_times: std::collections::BTreeSet<u64> = counts
+        .keys()
+        .flat_map(|t| r.raw_messages(t, 0, u64::MAX).map(|m| m.unwrap().log_time))
+        .collect();
+    let times: Vec<u64> = v["times"]["all"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t.as_u64().unwrap())
+        .collect();
+    assert!(times.len() > 5, "{v:#}");
+    for t in &times {
+        assert!(
+            file_times.contains(t),
+            "time {t} is no log time of the file"
+        );
+    }
+    assert_eq!(times.last(), file_times.last(), "{v:#}");
 
     // The same run without --live writes the same file: every deterministic message, the
     // same topics and counts, the checkpoints byte for byte.
@@ -356,6 +385,107 @@ fn a_viewer_that_leaves_or_stops_reading_neither_stops_nor_holds_the_run() {
     let r = RunReader::open(&f).unwrap();
     assert!(r.is_complete());
     assert_eq!(r.metadata().n_particles, next["n_particles"]);
+}
+
+#[test]
+fn both_names_of_the_protocol_connect_subscribe_and_decode() {
+    if !need_node() {
+        return;
+    }
+    let d = scratch("live-names");
+    let f = out(&d, "run.mcap");
+    let port = free_port();
+    let addr = format!("127.0.0.1:{port}");
+    let mut args = drum(&["--turns", "0.5", "--live", &addr, "--live-wait", "-o"]);
+    args.push(f.display().to_string());
+    let sim = spawn_sim(&args);
+    // The SDK's and Foxglove app's name, the npm client's and Lichtblick's, and both.
+    let names = [
+        "foxglove.sdk.v1",
+        "foxglove.websocket.v1",
+        "foxglove.websocket.v1,foxglove.sdk.v1",
+    ];
+    let clients: Vec<Child> = names
+        .iter()
+        .map(|n| spawn_client(port, &["--protocol", n]))
+        .collect();
+    let sim = finish(sim, Duration::from_secs(60), "granrot-sim --live");
+    assert!(sim.status.success(), "{}", err(&sim));
+    for (c, name) in clients.into_iter().zip(names) {
+        let v = summary(&finish(c, Duration::from_secs(30), name));
+        assert_eq!(v["reason"], "server closed", "{name}: {v:#}");
+        let answered = if name.contains("sdk") {
+            "foxglove.sdk.v1"
+        } else {
+            "foxglove.websocket.v1"
+        };
+        assert_eq!(v["protocol"], answered, "{name}: {v:#}");
+        assert_eq!(v["advertised"].as_array().unwrap().len(), LIVE_TOPICS.len());
+        assert_eq!(count(&v, RUN), 1, "{name}: {v:#}");
+        assert!(count(&v, topics::POINT_CLOUD) > 0, "{name}: {v:#}");
+    }
+    assert!(live_line(&sim).contains("3 viewers"), "{}", live_line(&sim));
+}
+
+#[test]
+fn a_stalled_viewer_is_told_what_it_lost_and_the_closing_line_counts_it() {
+    if !need_node() {
+        return;
+    }
+    let d = scratch("live-stall");
+    let f = out(&d, "run.mcap");
+    let port = free_port();
+    let addr = format!("127.0.0.1:{port}");
+    // A cloud every 2 steps: in 3 s the viewer that stopped reading falls behind by more
+    // than the kernel's buffers and the relay's window hold.
+    let mut args = drum(&[
+        "--turns",
+        "3",
+        "--live",
+        &addr,
+        "--live-every",
+        "0.0008",
+        "--live-wait",
+        "-o",
+    ]);
+    args.push(f.display().to_string());
+    let sim = spawn_sim(&args);
+    let stalled = spawn_client(port, &["--stall", "3", "--topics", "/particles"]);
+    let sim = finish(sim, Duration::from_secs(60), "granrot-sim --live");
+    assert!(sim.status.success(), "{}", err(&sim));
+    let v = summary(&finish(
+        stalled,
+        Duration::from_secs(30),
+        "the stalled client",
+    ));
+    assert_eq!(v["reason"], "server closed", "{v:#}");
+    let line = live_line(&sim);
+    let lost = |s: &str, pat: &str| -> u64 {
+        let at = s.find(pat).unwrap_or_else(|| panic!("no {pat:?} in {s}")) + pat.len();
+        s[at..]
+            .split(|c: char| !c.is_ascii_digit())
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    let n = lost(&line, "#1 foxglove.websocket.v1: lost ");
+    let sent = lost(&line, &format!("lost {n} of "));
+    assert!(n > 0, "{line}");
+    assert_eq!(lost(&line, "lost by slow viewers "), n, "{line}");
+    // What it received and what it lost are what was sent to it.
+    assert_eq!(count(&v, topics::POINT_CLOUD) + n, sent, "{line}\n{v:#}");
+    // It was told, as a warning, with the count the closing line has.
+    let st = v["statuses"].as_array().unwrap();
+    let last = st
+        .iter()
+        .rfind(|s| s["id"] == "granrot.drops")
+        .unwrap_or_else(|| panic!("no drops status: {v:#}"));
+    assert_eq!(last["level"], 1, "{v:#}");
+    let msg = last["message"].as_str().unwrap();
+    assert_eq!(lost(msg, "this viewer lost "), n, "{msg}");
+    // The engine's own queue lost nothing: the viewer's loss is its own.
+    assert!(line.contains("dropped (queue full) 0 ="), "{line}");
 }
 
 #[test]

@@ -103,6 +103,7 @@ impl Encoder {
 /// the engine's side of the queue is dropped; returns the messages published per topic.
 pub(super) fn publish(rx: Receiver<Item>, shared: Arc<Shared>, enc: Encoder) -> Counts {
     let mut published = Counts::default();
+    let mut clock: Option<u64> = None;
     while let Ok(item) = rx.recv() {
         let t = item.topic();
         // Encoding cannot fail on the engine's own arrays; a message that did is skipped
@@ -116,6 +117,12 @@ pub(super) fn publish(rx: Receiver<Item>, shared: Arc<Shared>, enc: Encoder) -> 
         if shared.wanted(t) {
             shared.channels[t as usize].log_with_meta(&bytes, at(log_time));
             published[t as usize] += 1;
+        }
+        // The viewers' clock is the run's simulated time, the log times of the file: sent
+        // after the message it dates, whenever it moves on.
+        if clock.is_none_or(|c| log_time > c) {
+            clock = Some(log_time);
+            shared.broadcast_time(log_time);
         }
     }
     published

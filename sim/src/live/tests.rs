@@ -47,7 +47,7 @@ fn a_full_queue_drops_and_counts_without_waiting() {
         start: Instant::now(),
         subscriptions: AtomicU64::new(0),
         last_subscription_ms: AtomicU64::new(0),
-        connects: AtomicU64::new(0),
+        server: Mutex::new(None),
     });
     let start = Instant::now();
     for _ in 0..5 {
