@@ -13,6 +13,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "granrot/v1/slices.proto",
         "granrot/v1/diagnostics.proto",
         "granrot/v1/checkpoint.proto",
+        "granrot/v1/event.proto",
     ];
     for file in &files {
         println!("cargo:rerun-if-changed=proto/{file}");

@@ -19,11 +19,15 @@ pub const DIAGNOSTICS: &str = "granrot.v1.Diagnostics";
 /// Schema name of [`crate::pb::Checkpoint`].
 pub const CHECKPOINT: &str = "granrot.v1.Checkpoint";
 
+/// Schema name of [`crate::pb::Event`].
+pub const EVENT: &str = "granrot.v1.Event";
+
 /// Every granrot message name, in the order their channels are registered.
-pub const MESSAGE_NAMES: [&str; 5] = [
+pub const MESSAGE_NAMES: [&str; 6] = [
     PARTICLES,
     PARTICLE_FRAME,
     SLICE_CONCENTRATIONS,
     DIAGNOSTICS,
     CHECKPOINT,
+    EVENT,
 ];

@@ -14,6 +14,12 @@ pub const CHECKPOINT: &str = "/granrot/checkpoint";
 pub const SCENE: &str = "/scene";
 /// Optional point cloud of all particles (`foxglove.PointCloud`), for very large runs.
 pub const POINT_CLOUD: &str = "/particles";
+/// The drum's frame [`DRUM_FRAME_ID`] turning in [`FRAME_ID`] at Ω t (`foxglove.FrameTransforms`).
+pub const TF: &str = "/tf";
+/// The drum's outline with marks, in [`DRUM_FRAME_ID`], once at the start (`foxglove.SceneUpdate`).
+pub const DRUM: &str = "/drum";
+/// Service calls and other events of the run (`granrot.v1.Event`).
+pub const EVENTS: &str = "/granrot/events";
 
 /// Name of the MCAP metadata record holding [`crate::RunMetadata`].
 pub const RUN_METADATA: &str = "granrot.run";
@@ -29,6 +35,8 @@ pub const ENCODING: &str = "protobuf";
 /// Frame id used by the Foxglove messages (the simulation's own coordinates: axis along y,
 /// gravity along -z).
 pub const FRAME_ID: &str = "cylinder";
+/// Frame id of the turning drum (child of [`FRAME_ID`], on [`TF`]).
+pub const DRUM_FRAME_ID: &str = "drum";
 
 /// Converts simulated time (reduced units, 1 unit = 1 s) to MCAP log time in nanoseconds.
 ///

@@ -101,6 +101,9 @@ struct Channels {
     checkpoint: u16,
     scene: u16,
     point_cloud: Option<u16>,
+    tf: u16,
+    drum: u16,
+    events: u16,
 }
 
 /// The previous keyframe, kept for delta frames.
@@ -241,6 +244,7 @@ impl RunWriter {
         let slices = granrot_channel(descriptor::SLICE_CONCENTRATIONS, topics::SLICES)?;
         let diagnostics = granrot_channel(descriptor::DIAGNOSTICS, topics::DIAGNOSTICS)?;
         let checkpoint = granrot_channel(descriptor::CHECKPOINT, topics::CHECKPOINT)?;
+        let events = granrot_channel(descriptor::EVENT, topics::EVENTS)?;
         let mut foxglove_channel = |schema: Option<foxglove::Schema>, topic: &str| -> Result<u16> {
             let schema = schema.ok_or_else(|| Error::Missing(format!("schema for {topic}")))?;
             let id = mcap
@@ -258,6 +262,8 @@ impl RunWriter {
         } else {
             None
         };
+        let tf = foxglove_channel(<fg::FrameTransforms as Encode>::get_schema(), topics::TF)?;
+        let drum = foxglove_channel(<fg::SceneUpdate as Encode>::get_schema(), topics::DRUM)?;
 
         mcap.write_metadata(&mcap::records::Metadata {
             name: topics::RUN_METADATA.into(),
@@ -292,6 +298,9 @@ impl RunWriter {
                 checkpoint,
                 scene,
                 point_cloud,
+                tf,
+                drum,
+                events,
             },
             sequences: BTreeMap::new(),
             options,
@@ -476,6 +485,29 @@ impl RunWriter {
         let bytes = Message::encode_to_vec(&crate::cloud::point_cloud(time, species, xyz));
         self.write_raw(channel, time, &bytes)?;
         Ok(bytes.len())
+    }
+
+    /// The drum's frame at `time` ([`crate::drum::frame_transforms`]) on `/tf`.
+    pub fn write_transform(&mut self, time: f64, omega: f64) -> Result<()> {
+        let m = crate::drum::frame_transforms(time, omega);
+        self.write_raw(self.channels.tf, time, &Message::encode_to_vec(&m))
+    }
+
+    /// The drum's outline ([`crate::drum::outline`]) on `/drum`, once at the start.
+    pub fn write_drum(&mut self, time: f64, metadata: &RunMetadata) -> Result<()> {
+        let m = crate::drum::outline(time, metadata);
+        self.write_raw(self.channels.drum, time, &Message::encode_to_vec(&m))
+    }
+
+    /// An event ([`pb::Event`]) on `/granrot/events`; flushed at once, so that a run's
+    /// history is on disk as it happens.
+    pub fn write_event(&mut self, event: &pb::Event) -> Result<()> {
+        self.write_raw(
+            self.channels.events,
+            event.time,
+            &Message::encode_to_vec(event),
+        )?;
+        self.flush()
     }
 
     /// Closes the open chunk and flushes it to the operating system.

@@ -240,13 +240,16 @@ fn schemas_and_channels_follow_the_format() {
     assert_eq!(
         topics_and_names,
         [
+            ("/drum", "foxglove.SceneUpdate"),
             ("/granrot/checkpoint", "granrot.v1.Checkpoint"),
             ("/granrot/diagnostics", "granrot.v1.Diagnostics"),
+            ("/granrot/events", "granrot.v1.Event"),
             ("/granrot/frame", "granrot.v1.ParticleFrame"),
             ("/granrot/particles", "granrot.v1.Particles"),
             ("/granrot/slices", "granrot.v1.SliceConcentrations"),
             ("/particles", "foxglove.PointCloud"),
             ("/scene", "foxglove.SceneUpdate"),
+            ("/tf", "foxglove.FrameTransforms"),
         ]
     );
     // Message log time is simulated time in ns.

@@ -49,8 +49,13 @@ use feed::{Encoder, Item, publish};
 
 use crate::error::SimError;
 use crate::record;
+use crate::run::{Control, Request};
 use foxglove::messages as fg;
-use foxglove::websocket::{Capability, ChannelView, Client, ServerListener};
+use foxglove::websocket::service::{Service, ServiceSchema};
+use foxglove::websocket::{
+    AnyClient, Capability, ChannelView, Client, GetParametersResponder, Parameter,
+    ParameterHandler, ServerListener, SetParametersResponder,
+};
 use foxglove::{
     Context, Encode, PartialMetadata, RawChannel, Schema, WebSocketServer, WebSocketServerHandle,
 };
@@ -90,10 +95,13 @@ enum Topic {
     Diagnostics,
     Scene,
     Cloud,
+    Tf,
+    Drum,
+    Events,
 }
 
 /// Every served topic's name, indexed by [`Topic`].
-pub const TOPICS: [&str; 7] = [
+pub const TOPICS: [&str; 10] = [
     RUN_TOPIC,
     topics::PARTICLES,
     topics::FRAME,
@@ -101,7 +109,16 @@ pub const TOPICS: [&str; 7] = [
     topics::DIAGNOSTICS,
     topics::SCENE,
     topics::POINT_CLOUD,
+    topics::TF,
+    topics::DRUM,
+    topics::EVENTS,
 ];
+
+/// The Foxglove layout for watching a run of `cfg` with `n` grains live
+/// (`granrot-sim --live --layout FILE`): [`schemas::layout`] with the served topics.
+pub fn layout_text(cfg: &model::RunConfig, n: usize) -> Result<String, SimError> {
+    schemas::layout::layout_text(&record::metadata(cfg, n), &TOPICS).map_err(live_error)
+}
 
 /// Parses `--live`'s HOST:PORT (`127.0.0.1:8765`, `[::1]:8765`, `localhost:8765`;
 /// port 0 picks a free one).
@@ -135,7 +152,7 @@ pub struct LiveOptions {
 }
 
 /// Messages per topic, in [`TOPICS`] order.
-pub type Counts = [u64; 7];
+pub type Counts = [u64; TOPICS.len()];
 
 /// What the live view did, for the closing summary.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -253,6 +270,147 @@ impl ServerListener for Listener {
     }
 }
 
+/// The run's parameters, read-only (`parameters` capability): the `granrot.run` metadata,
+/// numbers as float64, the rest as strings. Physics does not change mid-run, so that the
+/// file stays reproducible; a viewer that sets one is told so and gets the value back.
+struct Params(Vec<Parameter>);
+
+impl Params {
+    fn of(meta: &RunMetadata) -> Result<Params, SimError> {
+        let map = meta.to_map().map_err(live_error)?;
+        Ok(Params(
+            map.into_iter()
+                .map(|(k, v)| match v.parse::<f64>() {
+                    Ok(x) if !v.is_empty() && k != "seed" && k != "name" => {
+                        Parameter::float64(k, x)
+                    }
+                    _ => Parameter::string(k, v),
+                })
+                .collect(),
+        ))
+    }
+
+    fn named(&self, names: &[String]) -> Vec<Parameter> {
+        self.0
+            .iter()
+            .filter(|p| names.is_empty() || names.contains(&p.name))
+            .cloned()
+            .collect()
+    }
+}
+
+impl ParameterHandler for Params {
+    fn get(
+        &self,
+        _client: AnyClient,
+        names: Vec<String>,
+        _request_id: Option<String>,
+        responder: GetParametersResponder,
+    ) {
+        responder.respond(self.named(&names));
+    }
+
+    fn set(
+        &self,
+        client: AnyClient,
+        parameters: Vec<Parameter>,
+        _request_id: Option<String>,
+        responder: SetParametersResponder,
+    ) {
+        client.send_warning(
+            "granrot-sim: the run's parameters are read-only (physics does not change mid-run, so that the file stays reproducible)",
+        );
+        let names: Vec<String> = parameters.into_iter().map(|p| p.name).collect();
+        responder.respond(self.named(&names));
+    }
+}
+
+/// Names of the services, in the order they are advertised.
+pub const SERVICES: [&str; 5] = [
+    "/granrot/pause",
+    "/granrot/resume",
+    "/granrot/step",
+    "/granrot/checkpoint",
+    "/granrot/stop",
+];
+
+/// The services that steer the run through `control`: each answers JSON
+/// `{"accepted": ..., "paused": ..., "step": ...}` at once, and the run loop carries the
+/// request out at its next step boundary (recording it on `/granrot/events`). `step` takes
+/// `{"steps": N}` (default 1) and works only while paused.
+fn services(control: &Arc<Control>) -> Vec<Service> {
+    let json = |name: &str, request: Option<&str>| {
+        let mut s = ServiceSchema::new(name);
+        if let Some(r) = request {
+            s = s.with_request(
+                "json",
+                Schema::new(
+                    format!("{name}.Request"),
+                    "jsonschema",
+                    r.as_bytes().to_vec(),
+                ),
+            );
+        }
+        s.with_response(
+            "json",
+            Schema::new(
+                format!("{name}.Response"),
+                "jsonschema",
+                br#"{"type":"object","properties":{"accepted":{"type":"string"},"paused":{"type":"boolean"},"step":{"type":"integer"}}}"#.to_vec(),
+            ),
+        )
+    };
+    SERVICES
+        .iter()
+        .map(|&name| {
+            let control = Arc::clone(control);
+            let schema = json(
+                name,
+                (name == "/granrot/step").then_some(
+                    r#"{"type":"object","properties":{"steps":{"type":"integer","minimum":1}}}"#,
+                ),
+            );
+            Service::builder(name, schema).handler_fn(move |req| -> Result<Vec<u8>, String> {
+                let who = format!("client {}", u32::from(req.client_id()));
+                let r = match name {
+                    "/granrot/pause" => Request::Pause,
+                    "/granrot/resume" => Request::Resume,
+                    "/granrot/checkpoint" => Request::Checkpoint,
+                    "/granrot/stop" => Request::Stop,
+                    _ => {
+                        let body: serde_json::Value = if req.payload().is_empty() {
+                            serde_json::json!({})
+                        } else {
+                            serde_json::from_slice(req.payload()).map_err(|e| {
+                                format!(
+                                    "{name}: the request is not JSON ({e}); send {{\"steps\": N}}"
+                                )
+                            })?
+                        };
+                        let n = body.get("steps").map_or(Some(1), serde_json::Value::as_u64);
+                        match n {
+                            Some(n) if n > 0 => Request::Step(n),
+                            _ => {
+                                return Err(format!(
+                                    "{name}: \"steps\" must be a positive integer"
+                                ));
+                            }
+                        }
+                    }
+                };
+                let accepted = format!("{r:?}").to_lowercase();
+                control.request(r, &who);
+                let (paused, step) = control.state();
+                Ok(
+                    serde_json::json!({ "accepted": accepted, "paused": paused, "step": step })
+                        .to_string()
+                        .into_bytes(),
+                )
+            })
+        })
+        .collect()
+}
+
 /// The running server, its runtime and the publisher thread.
 pub struct LiveServer {
     runtime: tokio::runtime::Runtime,
@@ -260,6 +418,7 @@ pub struct LiveServer {
     publisher: JoinHandle<Counts>,
     addr: SocketAddr,
     viewers: Arc<relay::Viewers>,
+    control: Arc<Control>,
     feed: Option<(SyncSender<Item>, f64)>,
     /// The server and the channels hold the context weakly; it lives as long as this.
     _context: Arc<Context>,
@@ -292,7 +451,7 @@ impl LiveServer {
             "jsonschema",
             br#"{"type":"object","properties":{"metadata":{"type":"object","additionalProperties":{"type":"string"}},"run_toml":{"type":"string"}}}"#.as_slice(),
         );
-        let specs: [(Option<Schema>, &str); 7] = [
+        let specs: [(Option<Schema>, &str); TOPICS.len()] = [
             (Some(run_schema), "json"),
             (granrot(descriptor::PARTICLES), topics::ENCODING),
             (granrot(descriptor::PARTICLE_FRAME), topics::ENCODING),
@@ -300,6 +459,12 @@ impl LiveServer {
             (granrot(descriptor::DIAGNOSTICS), topics::ENCODING),
             (<fg::SceneUpdate as Encode>::get_schema(), topics::ENCODING),
             (<fg::PointCloud as Encode>::get_schema(), topics::ENCODING),
+            (
+                <fg::FrameTransforms as Encode>::get_schema(),
+                topics::ENCODING,
+            ),
+            (<fg::SceneUpdate as Encode>::get_schema(), topics::ENCODING),
+            (granrot(descriptor::EVENT), topics::ENCODING),
         ];
         let channels = specs
             .into_iter()
@@ -322,6 +487,10 @@ impl LiveServer {
         latched[Topic::Run as usize] = Some((0, run.to_string().into_bytes().into()));
         latched[Topic::Particles as usize] =
             Some((schemas::time_to_ns(0.0), particles.encode_to_vec().into()));
+        latched[Topic::Drum as usize] = Some((
+            schemas::time_to_ns(0.0),
+            schemas::drum::outline(0.0, meta).encode_to_vec().into(),
+        ));
         let shared = Arc::new(Shared {
             channels,
             latched: Mutex::new(latched),
@@ -345,6 +514,7 @@ impl LiveServer {
                 options.addr
             ))
         };
+        let control = Arc::new(Control::default());
         let front = {
             let _in = runtime.enter();
             relay::bind(options.addr).map_err(|e| taken(e.to_string()))?
@@ -355,7 +525,9 @@ impl LiveServer {
             .bind("127.0.0.1", 0)
             .context(&ctx)
             .listener(Arc::new(Listener(Arc::clone(&shared))))
-            .capabilities([Capability::Time])
+            .capabilities([Capability::Time, Capability::Services])
+            .parameter_handler(Arc::new(Params::of(meta)?))
+            .services(services(&control))
             .message_backlog_size(BACKLOG);
         let handle = runtime.block_on(server.start()).map_err(|e| {
             taken(match e {
@@ -386,6 +558,7 @@ impl LiveServer {
             publisher,
             addr,
             viewers,
+            control,
             feed: Some((tx, options.every)),
             _context: ctx,
         })
@@ -416,6 +589,11 @@ impl LiveServer {
     /// The URL to open in Foxglove (*Open connection -> Foxglove WebSocket*).
     pub fn url(&self) -> String {
         format!("ws://{}", self.addr)
+    }
+
+    /// The requests of the viewers' services, for [`crate::run::run_with`].
+    pub fn control(&self) -> Arc<Control> {
+        Arc::clone(&self.control)
     }
 
     /// The engine's side: the [`Observer`] to hand to the run loop (once; `None` after).

@@ -129,6 +129,17 @@ impl Recorder {
     }
 }
 
+/// The `/granrot/events` message of an event at the engine's step.
+pub fn event_message<R: Real>(e: &Engine<R>, kind: &str, detail: &str) -> pb::Event {
+    pb::Event {
+        step: e.step_count(),
+        time: e.time(),
+        turn: e.turn(),
+        kind: kind.into(),
+        detail: detail.into(),
+    }
+}
+
 /// The `/granrot/particles` message of an engine: species and diameter per particle id.
 pub fn particles_message<R: Real>(e: &Engine<R>) -> pb::Particles {
     pb::Particles {
@@ -200,11 +211,23 @@ pub fn checkpoint_message(c: &Checkpoint, dt: f64, steps_per_turn: f64) -> pb::C
 }
 
 impl<R: Real> Observer<R> for Recorder {
+    /// With the drum's outline (`/drum`), once: the run loop calls this at its start.
     fn particles(&mut self, e: &Engine<R>) -> Result<(), SimError> {
         let t = e.time();
-        self.w()?
-            .write_particles(t, &particles_message(e))
-            .map_err(out)
+        let meta = self.meta.clone();
+        let w = self.w()?;
+        w.write_particles(t, &particles_message(e)).map_err(out)?;
+        w.write_drum(t, &meta).map_err(out)
+    }
+
+    fn event(&mut self, e: &Engine<R>, kind: &str, detail: &str) -> Result<(), SimError> {
+        let msg = event_message(e, kind, detail);
+        self.w()?.write_event(&msg).map_err(out)
+    }
+
+    fn transform(&mut self, e: &Engine<R>) -> Result<(), SimError> {
+        let omega = self.meta.omega;
+        self.w()?.write_transform(e.time(), omega).map_err(out)
     }
 
     fn frame(&mut self, e: &Engine<R>) -> Result<(), SimError> {

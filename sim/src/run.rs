@@ -11,8 +11,9 @@ use model::Real;
 use model::Schedule;
 use model::slices::{self, SliceVolumes};
 use model::{Checkpoint, Diagnostics, Engine};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Instant;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::{Duration, Instant};
 
 /// Particle-steps per second of one core while the other core runs a job too, from
 /// `docs/PERFORMANCE.md` (two one-thread runs side by side on 2 cores: A 7.4-8.0 M, J
@@ -43,6 +44,11 @@ fn every(turns: f64, steps_per_turn: f64) -> u64 {
         ((turns * steps_per_turn).round() as u64).max(1)
     }
 }
+
+/// Turns between the drum's `/tf` transforms (45 degrees): Foxglove interpolates a frame
+/// between two transforms (spherical, for the rotation), which is exact for a turning at a
+/// constant rate when they are less than half a turn apart.
+pub const TF_EVERY: f64 = 0.125;
 
 fn due(step: u64, interval: u64) -> bool {
     interval > 0 && step.is_multiple_of(interval)
@@ -77,6 +83,10 @@ pub trait Observer<R: Real> {
     fn point_cloud(&mut self, _e: &Engine<R>) -> Result<(), SimError> {
         Ok(())
     }
+    /// The drum's orientation (`/tf`), every [`TF_EVERY`] turns, at the start and at the end.
+    fn transform(&mut self, _e: &Engine<R>) -> Result<(), SimError> {
+        Ok(())
+    }
     /// Turns between calls of [`Observer::live`] this observer wants (0: none). Asked once,
     /// when the run starts; a schedule of its own because a live view wants the grains more
     /// often than a file keeps them.
@@ -90,6 +100,144 @@ pub trait Observer<R: Real> {
     }
     /// Called about every 0.1 s of wall time and once at the end.
     fn progress(&mut self, _step: u64, _total: u64, _wall: f64) {}
+    /// Something that happened to the run besides its physics (a viewer's service call, as
+    /// [`Control`] carries it out), at the step it took effect.
+    fn event(&mut self, _e: &Engine<R>, _kind: &str, _detail: &str) -> Result<(), SimError> {
+        Ok(())
+    }
+}
+
+/// A request to the running loop (the live view's services).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Request {
+    Pause,
+    Resume,
+    /// Take this many steps, then stay paused (only while paused).
+    Step(u64),
+    /// Write a checkpoint at the next step boundary.
+    Checkpoint,
+    /// End the run as SIGINT does: checkpoint, complete file, exit status 130.
+    Stop,
+}
+
+impl Request {
+    fn kind(&self) -> &'static str {
+        match self {
+            Request::Pause => "pause",
+            Request::Resume => "resume",
+            Request::Step(_) => "step",
+            Request::Checkpoint => "checkpoint",
+            Request::Stop => "stop",
+        }
+    }
+}
+
+/// The run loop's side of the live view's services: requests queue here and the loop carries
+/// them out between steps (a batch of steps in flight ends at the next step: `halt`).
+/// Pausing only splits the stepping into more calls, on which no trajectory depends, so a
+/// paused and resumed run is the unpaused one bit for bit.
+#[derive(Debug, Default)]
+pub struct Control {
+    /// Ends the batch in flight at the next step boundary: set with every request, and by
+    /// SIGINT/SIGTERM (the binary registers it beside its stop flag).
+    pub halt: Arc<AtomicBool>,
+    queue: Mutex<Vec<(Request, String)>>,
+    wake: Condvar,
+    paused: AtomicBool,
+    step: AtomicU64,
+}
+
+impl Control {
+    /// Queues `r` (with `who` for the event's detail, e.g. "client 3").
+    pub fn request(&self, r: Request, who: &str) {
+        if let Ok(mut q) = self.queue.lock() {
+            q.push((r, who.to_string()));
+        }
+        self.halt.store(true, Ordering::SeqCst);
+        self.wake.notify_all();
+    }
+
+    /// Whether the run is paused, and its step (as of the last batch).
+    pub fn state(&self) -> (bool, u64) {
+        (
+            self.paused.load(Ordering::Relaxed),
+            self.step.load(Ordering::Relaxed),
+        )
+    }
+
+    fn take(&self) -> Vec<(Request, String)> {
+        self.queue
+            .lock()
+            .map(|mut q| std::mem::take(&mut *q))
+            .unwrap_or_default()
+    }
+
+    /// Waits (paused) until a request comes, `stop` is set, or 50 ms pass.
+    fn idle(&self, stop: &AtomicBool) {
+        if let Ok(q) = self.queue.lock()
+            && q.is_empty()
+            && !stop.load(Ordering::Relaxed)
+        {
+            let _ = self.wake.wait_timeout(q, Duration::from_millis(50));
+        }
+    }
+}
+
+/// What the loop does with the requests taken at a step boundary.
+struct Steering {
+    paused: bool,
+    budget: u64,
+    stop: bool,
+    /// The step of the latest live state handed over (none is handed twice).
+    shown: Option<u64>,
+}
+
+impl Steering {
+    fn apply<R: Real>(
+        &mut self,
+        c: &Control,
+        e: &Engine<R>,
+        obs: &mut dyn Observer<R>,
+    ) -> Result<(), SimError> {
+        c.halt.store(false, Ordering::SeqCst);
+        for (r, who) in c.take() {
+            let detail = match &r {
+                Request::Pause if self.paused => format!("{who}: already paused"),
+                Request::Resume if !self.paused => format!("{who}: not paused"),
+                Request::Step(_) if !self.paused => format!("{who}: not paused, no steps taken"),
+                Request::Step(n) => {
+                    self.budget += n;
+                    format!("{who}: {n} steps")
+                }
+                Request::Pause => {
+                    self.paused = true;
+                    self.budget = 0;
+                    format!("{who}: paused")
+                }
+                Request::Resume => {
+                    self.paused = false;
+                    format!("{who}: resumed")
+                }
+                Request::Checkpoint => format!("{who}: checkpoint written"),
+                Request::Stop => {
+                    self.stop = true;
+                    format!("{who}: stopping as on SIGINT")
+                }
+            };
+            obs.event(e, r.kind(), &detail)?;
+            if r == Request::Checkpoint {
+                obs.checkpoint(e, &e.checkpoint())?;
+            }
+            if r == Request::Pause && self.shown != Some(e.step_count()) {
+                // The viewer sees the state it paused at.
+                obs.live(e)?;
+                self.shown = Some(e.step_count());
+            }
+        }
+        c.paused.store(self.paused, Ordering::Relaxed);
+        c.step.store(e.step_count(), Ordering::Relaxed);
+        Ok(())
+    }
 }
 
 /// An observer that records nothing.
@@ -131,6 +279,9 @@ impl<R: Real> Observer<R> for Fanout<'_, R> {
     fn point_cloud(&mut self, e: &Engine<R>) -> Result<(), SimError> {
         self.0.iter_mut().try_for_each(|o| o.point_cloud(e))
     }
+    fn transform(&mut self, e: &Engine<R>) -> Result<(), SimError> {
+        self.0.iter_mut().try_for_each(|o| o.transform(e))
+    }
     fn live_every(&self) -> f64 {
         self.0
             .iter()
@@ -145,6 +296,9 @@ impl<R: Real> Observer<R> for Fanout<'_, R> {
         for o in &mut self.0 {
             o.progress(step, total, wall);
         }
+    }
+    fn event(&mut self, e: &Engine<R>, kind: &str, detail: &str) -> Result<(), SimError> {
+        self.0.iter_mut().try_for_each(|o| o.event(e, kind, detail))
     }
 }
 
@@ -209,6 +363,18 @@ pub fn run<R: Real>(
     obs: &mut dyn Observer<R>,
     stop: &AtomicBool,
 ) -> Result<Outcome, SimError> {
+    run_with(e, rec, end_step, obs, stop, None)
+}
+
+/// [`run`], steered by `control` (the live view's pause, step, checkpoint and stop).
+pub fn run_with<R: Real>(
+    e: &mut Engine<R>,
+    rec: &Schedule,
+    end_step: u64,
+    obs: &mut dyn Observer<R>,
+    stop: &AtomicBool,
+    control: Option<&Control>,
+) -> Result<Outcome, SimError> {
     let spt = e.config().steps_per_turn();
     let (fr, sl, dg, ck, sc, pc) = (
         every(rec.frame_every, spt),
@@ -221,6 +387,7 @@ pub fn run<R: Real>(
     // The live view's schedule only splits the stepping into more calls; a trajectory does
     // not depend on how its steps are grouped, so the file and checkpoints keep their bits.
     let lv = every(obs.live_every(), spt);
+    let tf = every(TF_EVERY, spt);
     let start = Instant::now();
     let first = e.step_count();
     let mut last_progress = 0.0;
@@ -247,6 +414,9 @@ pub fn run<R: Real>(
         if (fresh && pc > 0) || due(s, pc) {
             obs.point_cloud(e)?;
         }
+        if fresh || due(s, tf) {
+            obs.transform(e)?;
+        }
         if !fresh && due(s, ck) && s != end_step {
             obs.checkpoint(e, &e.checkpoint())?;
         }
@@ -261,26 +431,58 @@ pub fn run<R: Real>(
         obs.live(e)?;
     }
     let mut interrupted = false;
+    let halt = control.map_or(stop, |c| c.halt.as_ref());
+    let mut steer = Steering {
+        paused: false,
+        budget: 0,
+        stop: false,
+        shown: (lv > 0).then_some(first),
+    };
     while e.step_count() < end_step {
         if stop.load(Ordering::Relaxed) {
             interrupted = true;
             break;
         }
+        if let Some(c) = control {
+            steer.apply(c, e, obs)?;
+            if steer.stop {
+                interrupted = true;
+                break;
+            }
+            if steer.paused && steer.budget == 0 {
+                c.idle(stop);
+                continue;
+            }
+        }
         // Advance to the next scheduled snapshot in one call (fewer pool entries).
         let s = e.step_count();
         let mut next = end_step;
-        for iv in [fr, sl, dg, ck, sc, pc, lv] {
+        for iv in [fr, sl, dg, ck, sc, pc, lv, tf] {
             if let Some(k) = s.checked_div(iv) {
                 next = next.min((k + 1) * iv);
             }
         }
-        let next = next.min(s + 200);
-        // Stops within a step of a signal; the loop's head then ends the run.
-        e.run_steps_until(next - s, stop)?;
+        let mut next = next.min(s + 200);
+        if steer.paused {
+            next = next.min(s + steer.budget);
+        }
+        // Stops within a step of a signal or a request; the loop's head then acts on it.
+        let taken = e.run_steps_until(next - s, halt)?;
+        if taken == 0 {
+            // Halted before a step: nothing new to record (at a scheduled step everything
+            // would be recorded twice); the loop's head acts on the signal or request.
+            continue;
+        }
+        if steer.paused {
+            steer.budget -= taken;
+        }
         let wall = start.elapsed().as_secs_f64();
         emit(e, obs, &mut since_diag, wall, false)?;
-        if due(e.step_count(), lv) {
+        if due(e.step_count(), lv) || (steer.paused && steer.budget == 0 && taken > 0) {
+            // On the schedule, or the steps asked for are done: the viewer sees where
+            // they led.
             obs.live(e)?;
+            steer.shown = Some(e.step_count());
         }
         if wall - last_progress > 0.1 {
             obs.progress(e.step_count(), end_step, wall);
@@ -304,7 +506,10 @@ pub fn run<R: Real>(
         if pc > 0 && !due(s, pc) {
             obs.point_cloud(e)?;
         }
-        if lv > 0 && !due(s, lv) {
+        if !due(s, tf) {
+            obs.transform(e)?;
+        }
+        if lv > 0 && steer.shown != Some(s) {
             obs.live(e)?;
         }
     }
@@ -322,7 +527,133 @@ pub fn run<R: Real>(
 mod tests {
     use super::*;
     use model::RunConfig;
-    use std::sync::Arc;
+
+    /// The events and checkpoints a run loop hands over, with their steps.
+    #[derive(Default)]
+    struct Log {
+        events: Vec<(u64, String)>,
+        checkpoints: Vec<u64>,
+    }
+
+    impl<R: Real> Observer<R> for Log {
+        fn event(&mut self, e: &Engine<R>, kind: &str, _detail: &str) -> Result<(), SimError> {
+            self.events.push((e.step_count(), kind.to_string()));
+            Ok(())
+        }
+        fn checkpoint(&mut self, _e: &Engine<R>, c: &Checkpoint) -> Result<(), SimError> {
+            self.checkpoints.push(c.step);
+            Ok(())
+        }
+    }
+
+    /// Bit-exact compare of two states (NaN-safe, -0 != +0).
+    fn bits(c: &Checkpoint) -> Vec<u64> {
+        [&c.positions, &c.velocities, &c.angular_velocities]
+            .iter()
+            .flat_map(|v| v.iter().flatten().map(|x| x.to_bits()))
+            .collect()
+    }
+
+    /// Pausing, stepping while paused, a checkpoint asked for and resuming change nothing of
+    /// the trajectory: the state at the end is the unpaused run's, bit for bit; each request
+    /// is carried out at the step it was made at and handed on as an event.
+    #[test]
+    fn a_paused_stepped_and_resumed_run_is_the_unpaused_one_bit_for_bit() {
+        let cfg = RunConfig {
+            length: 12.0,
+            diameter: 10.0,
+            density: 0.3,
+            threads: 2,
+            turns: 0.25,
+            ..RunConfig::default()
+        };
+        let total = cfg.total_steps();
+        let stop = AtomicBool::new(false);
+        let mut plain = Engine::<f64>::new(&cfg).unwrap();
+        run(&mut plain, &cfg.record, total, &mut Nothing, &stop).unwrap();
+
+        let mut steered = Engine::<f64>::new(&cfg).unwrap();
+        let control = Arc::new(Control::default());
+        control.request(Request::Pause, "test");
+        let viewer = {
+            let c = Arc::clone(&control);
+            std::thread::spawn(move || {
+                let wait_for = |step: u64| {
+                    let start = Instant::now();
+                    while c.state() != (true, step) {
+                        assert!(start.elapsed() < Duration::from_secs(30), "{:?}", c.state());
+                        std::thread::sleep(Duration::from_millis(5));
+                    }
+                };
+                wait_for(0);
+                c.request(Request::Step(37), "test");
+                wait_for(37);
+                c.request(Request::Checkpoint, "test");
+                c.request(Request::Step(5), "test");
+                wait_for(42);
+                c.request(Request::Resume, "test");
+            })
+        };
+        let mut log = Log::default();
+        let out = run_with(
+            &mut steered,
+            &cfg.record,
+            total,
+            &mut log,
+            &stop,
+            Some(&control),
+        )
+        .unwrap();
+        viewer.join().unwrap();
+        assert!(!out.interrupted);
+        assert_eq!(steered.step_count(), total);
+        assert!(bits(&plain.checkpoint()) == bits(&steered.checkpoint()));
+        assert_eq!(plain.checkpoint(), steered.checkpoint());
+        let kinds: Vec<(u64, &str)> = log.events.iter().map(|(s, k)| (*s, k.as_str())).collect();
+        assert_eq!(
+            kinds,
+            [
+                (0, "pause"),
+                (0, "step"),
+                (37, "checkpoint"),
+                (37, "step"),
+                (42, "resume")
+            ]
+        );
+        // The one asked for and the final one, nothing recorded twice.
+        assert_eq!(log.checkpoints, [37, total]);
+    }
+
+    /// The stop service ends the run as SIGINT does: interrupted, with the final checkpoint.
+    #[test]
+    fn the_stop_request_ends_the_run_like_a_signal() {
+        let cfg = RunConfig {
+            length: 12.0,
+            diameter: 10.0,
+            density: 0.3,
+            threads: 1,
+            turns: 1.0,
+            ..RunConfig::default()
+        };
+        let mut e = Engine::<f64>::new(&cfg).unwrap();
+        let control = Control::default();
+        control.request(Request::Stop, "test");
+        let mut log = Log::default();
+        let stop = AtomicBool::new(false);
+        let out = run_with(
+            &mut e,
+            &cfg.record,
+            cfg.total_steps(),
+            &mut log,
+            &stop,
+            Some(&control),
+        )
+        .unwrap();
+        assert!(out.interrupted);
+        assert_eq!(out.steps, 0);
+        assert_eq!(log.events, [(0, "stop".to_string())]);
+        assert_eq!(log.checkpoints, [0]);
+    }
 
     /// A stop flag set while a batch of steps runs ends the run within a step, not at the
     /// batch's end: a drum of ~30,000 grains on one thread takes several ms a step, so the

@@ -9,6 +9,10 @@
 //                   [--slow MS] [--stall S] [--timeout S] [--connect-when FILE]
 //                   [--protocol NAME,...]
 //
+// --call A,B,...   call the run's services in turn once subscribed, each 300 ms after the
+//                  previous answer: pause, resume, checkpoint, stop, step:N
+// --params         read the run's parameters, then try to set omega (read-only: the answer
+//                  must be the value it had)
 // --protocol NAMES the subprotocols to offer (default: the npm client's own,
 //                  foxglove.websocket.v1, as Lichtblick offers it); the summary says which
 //                  one the server chose
@@ -43,6 +47,12 @@ const stallS = Number(opt("stall", "0"));
 const timeoutS = Number(opt("timeout", "60"));
 const connectWhen = opt("connect-when");
 const protocols = opt("protocol", FoxgloveClient.SUPPORTED_SUBPROTOCOL).split(",");
+const calls = (opt("call") ?? "").split(",").filter(Boolean);
+const wantParams = args.includes("--params");
+const serviceIds = {}; // name -> id
+const answers = []; // { service, ...answer } or { service, failure }
+let params = null;
+let paramsAfterSet = null;
 if (!url) {
   console.error("client.mjs: --url ws://HOST:PORT is required");
   process.exit(2);
@@ -98,7 +108,9 @@ function onMessage(topic, msg, logTime) {
   s.last_log_time = logTime;
   if (typeof msg.turn === "number") {
     if (s.last_turn !== null) {
-      check(msg.turn > s.last_turn, `${topic}: turn ${msg.turn} after ${s.last_turn}`);
+      // Events may come several at one step.
+      const later = topic === "/granrot/events" ? msg.turn >= s.last_turn : msg.turn > s.last_turn;
+      check(later, `${topic}: turn ${msg.turn} after ${s.last_turn}`);
     }
     s.first_turn ??= msg.turn;
     s.last_turn = msg.turn;
@@ -196,6 +208,10 @@ function finish(code, reason) {
     protocol,
     capabilities: serverInfo?.capabilities ?? null,
     times: { count: times.length, first: times[0] ?? null, last: times.at(-1) ?? null, all: times },
+    services: Object.keys(serviceIds).sort(),
+    answers,
+    params,
+    params_after_set: paramsAfterSet,
     statuses,
     topics,
     errors,
@@ -217,6 +233,9 @@ function connect() {
   });
   client.on("serverInfo", (info) => {
     serverInfo = info;
+    if (wantParams) {
+      client.getParameters([], "get");
+    }
   });
   client.on("time", ({ timestamp }) => {
     const t = Number(timestamp);
@@ -227,6 +246,50 @@ function connect() {
   });
   client.on("status", ({ level, message, id }) => {
     statuses.push({ level, message, id });
+  });
+  let pending = null; // the service being called
+  let callId = 0;
+  function nextCall() {
+    const c = calls.shift();
+    if (!c) {
+      return;
+    }
+    const [name, arg] = c.split(":");
+    pending = `/granrot/${name}`;
+    const body = arg === undefined ? {} : { steps: Number(arg) };
+    client.sendServiceCallRequest({
+      serviceId: serviceIds[pending],
+      callId: ++callId,
+      encoding: "json",
+      data: new TextEncoder().encode(JSON.stringify(body)),
+    });
+  }
+  client.on("advertiseServices", (services) => {
+    for (const svc of services) {
+      serviceIds[svc.name] = svc.id;
+    }
+    if (calls.length > 0 && pending === null) {
+      pending = "";
+      setTimeout(nextCall, 300);
+    }
+  });
+  client.on("serviceCallResponse", ({ data }) => {
+    const text = new TextDecoder().decode(new Uint8Array(data.buffer, data.byteOffset, data.byteLength));
+    answers.push({ service: pending, ...JSON.parse(text) });
+    setTimeout(nextCall, 300);
+  });
+  client.on("serviceCallFailure", ({ message }) => {
+    answers.push({ service: pending, failure: message });
+    setTimeout(nextCall, 300);
+  });
+  client.on("parameterValues", ({ parameters, id }) => {
+    const byName = Object.fromEntries(parameters.map((p) => [p.name, p.value]));
+    if (id === "get") {
+      params = byName;
+      client.setParameters([{ name: "omega", value: 99 }], "set");
+    } else if (id === "set") {
+      paramsAfterSet = byName;
+    }
   });
   client.on("error", () => {});
   client.on("advertise", (advertised) => {

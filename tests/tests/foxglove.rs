@@ -1,6 +1,8 @@
 //! What Foxglove plays back: `--point-cloud-every` writes the grains of every frame as a
 //! `/particles` point cloud in the layout FORMAT.md gives, at the frames' positions; without
-//! it the channel is not in the file.
+//! it the channel is not in the file. The drum turns: `/tf` puts the frame `drum` at Ω t
+//! about −y every 1/8 turn, `/drum` draws the outline in it, both under the foxglove
+//! schemas the file itself carries.
 
 use granrot_e2e::{SMALL_DRUM, run, scratch, stderr};
 use schemas::reader::RunReader;
@@ -112,4 +114,113 @@ fn without_the_option_the_file_has_no_particles_channel() {
     ]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("point_cloud_every"), "{}", stderr(&o));
+}
+
+/// The message descriptor `name` (`package.Message`) from a schema record's FileDescriptorSet.
+fn descriptor_of(data: &[u8], name: &str) -> prost_types::DescriptorProto {
+    use prost::Message;
+    let set = prost_types::FileDescriptorSet::decode(data).unwrap();
+    set.file
+        .iter()
+        .flat_map(|f| {
+            f.message_type
+                .iter()
+                .map(move |m| (format!("{}.{}", f.package(), m.name()), m))
+        })
+        .find(|(n, _)| n == name)
+        .map(|(_, m)| m.clone())
+        .unwrap_or_else(|| panic!("{name} is not in its own schema record"))
+}
+
+#[test]
+fn the_drum_turns_in_the_file_at_omega_t_under_foxglove_schemas() {
+    use foxglove::messages as fg;
+    use prost::Message;
+    let d = scratch("foxglove-tf");
+    let f = d.join("run.mcap");
+    let o = sim(&[
+        "--turns",
+        "0.6",
+        "--omega",
+        "0.5",
+        "-o",
+        f.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bytes = std::fs::read(&f).unwrap();
+    let summary = mcap::read::Summary::read(&bytes).unwrap().unwrap();
+    let mut schema_of = std::collections::BTreeMap::new();
+    for ch in summary.channels.values() {
+        let s = ch.schema.as_ref().unwrap();
+        schema_of.insert(
+            ch.topic.clone(),
+            (s.name.clone(), s.encoding.clone(), s.data.to_vec()),
+        );
+    }
+    let (name, enc, data) = &schema_of[topics::TF];
+    assert_eq!(
+        (name.as_str(), enc.as_str()),
+        ("foxglove.FrameTransforms", "protobuf")
+    );
+    let tf = descriptor_of(data, name);
+    assert_eq!(tf.field[0].name(), "transforms");
+    let one = descriptor_of(data, "foxglove.FrameTransform");
+    let fields: Vec<_> = one.field.iter().map(|f| f.name().to_owned()).collect();
+    for want in [
+        "timestamp",
+        "parent_frame_id",
+        "child_frame_id",
+        "translation",
+        "rotation",
+    ] {
+        assert!(fields.iter().any(|f| f == want), "{fields:?}");
+    }
+    let (name, _, data) = &schema_of[topics::DRUM];
+    assert_eq!(name, "foxglove.SceneUpdate");
+    descriptor_of(data, "foxglove.LinePrimitive");
+
+    let r = RunReader::open(&f).unwrap();
+    let omega = r.metadata().omega;
+    let spt = r.metadata().steps_per_turn;
+    let msgs: Vec<_> = r
+        .raw_messages(topics::TF, 0, u64::MAX)
+        .map(|m| m.unwrap())
+        .collect();
+    // Turns 0, 1/8, ..., 4/8 and the final 0.6.
+    assert_eq!(msgs.len(), 6, "{}", msgs.len());
+    for (k, m) in msgs.iter().enumerate() {
+        let t = fg::FrameTransforms::decode(&m.data[..]).unwrap();
+        let x = &t.transforms[0];
+        assert_eq!(
+            (x.parent_frame_id.as_str(), x.child_frame_id.as_str()),
+            ("cylinder", "drum")
+        );
+        let ts = x.timestamp.unwrap();
+        let ns = ts.total_nanos();
+        assert_eq!(ns, m.log_time);
+        if k < 5 {
+            let step = k as f64 * (0.125 * spt).round();
+            assert_eq!(
+                m.log_time,
+                schemas::time_to_ns(step * r.metadata().dt),
+                "{k}"
+            );
+        }
+        // A rotation about -y by Ω t: q = (0, -sin(a/2), 0, cos(a/2)).
+        let a = omega * schemas::topics::ns_to_time(m.log_time);
+        let q = x.rotation.unwrap();
+        assert!(q.x.abs() < 1e-12 && q.z.abs() < 1e-12, "{q:?}");
+        assert!(
+            (q.y + (a / 2.0).sin()).abs() < 1e-9 && (q.w - (a / 2.0).cos()).abs() < 1e-9,
+            "{q:?} at {a}"
+        );
+    }
+    let drums: Vec<_> = r
+        .raw_messages(topics::DRUM, 0, u64::MAX)
+        .map(|m| m.unwrap())
+        .collect();
+    assert_eq!(drums.len(), 1);
+    let u = fg::SceneUpdate::decode(&drums[0].data[..]).unwrap();
+    assert_eq!(u.entities[0].frame_id, "drum");
+    assert!(!u.entities[0].lines.is_empty());
 }

@@ -230,7 +230,12 @@ fn a_viewer_from_the_start_gets_every_message_the_file_has() {
     // The viewer's clock is the file's: every time message the server sent is the log time
     // of a message in the file (the clouds' schedule is the slices' here), in order, from
     // the first step after 0 to the last message's.
-    assert_eq!(v["capabilities"], serde_json::json!(["time"]), "{v:#}");
+    for c in ["time", "services", "parameters"] {
+        assert!(
+            v["capabilities"].as_array().unwrap().contains(&c.into()),
+            "{v:#}"
+        );
+    }
     let file_times: std::collections::BTreeSet<u64> = counts
         .keys()
         .flat_map(|t| r.raw_messages(t, 0, u64::MAX).map(|m| m.unwrap().log_time))
@@ -273,7 +278,7 @@ fn a_viewer_from_the_start_gets_every_message_the_file_has() {
 const RUN: &str = "/granrot/run";
 
 /// Every topic `--live` serves: the file's but the checkpoints, and the description.
-const LIVE_TOPICS: [&str; 7] = [
+const LIVE_TOPICS: [&str; 10] = [
     RUN,
     topics::PARTICLES,
     topics::FRAME,
@@ -281,6 +286,9 @@ const LIVE_TOPICS: [&str; 7] = [
     topics::DIAGNOSTICS,
     topics::SCENE,
     topics::POINT_CLOUD,
+    topics::TF,
+    topics::DRUM,
+    topics::EVENTS,
 ];
 
 #[test]
@@ -436,15 +444,15 @@ fn a_stalled_viewer_is_told_what_it_lost_and_the_closing_line_counts_it() {
     let f = out(&d, "run.mcap");
     let port = free_port();
     let addr = format!("127.0.0.1:{port}");
-    // A cloud every 2 steps: in 3 s the viewer that stopped reading falls behind by more
-    // than the kernel's buffers and the relay's window hold.
+    // A cloud every step: in 3 s the viewer that stopped reading falls behind by more
+    // than the kernel's buffers and the relay's window hold (some 1,500 clouds, 3 MB).
     let mut args = drum(&[
         "--turns",
         "3",
         "--live",
         &addr,
         "--live-every",
-        "0.0008",
+        "0.0004",
         "--live-wait",
         "-o",
     ]);
@@ -486,6 +494,102 @@ fn a_stalled_viewer_is_told_what_it_lost_and_the_closing_line_counts_it() {
     assert_eq!(lost(msg, "this viewer lost "), n, "{msg}");
     // The engine's own queue lost nothing: the viewer's loss is its own.
     assert!(line.contains("dropped (queue full) 0 ="), "{line}");
+}
+
+#[test]
+fn a_viewer_reads_the_parameters_pauses_steps_checkpoints_and_stops_the_run() {
+    use prost::Message;
+    if !need_node() {
+        return;
+    }
+    let d = scratch("live-services");
+    let f = out(&d, "run.mcap");
+    let layout = out(&d, "live-layout.json");
+    let port = free_port();
+    let addr = format!("127.0.0.1:{port}");
+    let mut args = drum(&["--turns", "30", "--live", &addr, "--live-wait", "--layout"]);
+    args.push(layout.display().to_string());
+    args.push("-o".into());
+    args.push(f.display().to_string());
+    let sim = spawn_sim(&args);
+    let client = spawn_client(
+        port,
+        &["--params", "--call", "pause,step:50,checkpoint,resume,stop"],
+    );
+    let sim = finish(sim, Duration::from_secs(90), "granrot-sim --live");
+    // Stopped from the viewer as by SIGINT: a complete file and exit status 130.
+    assert_eq!(sim.status.code(), Some(130), "{}", err(&sim));
+    let v = summary(&finish(client, Duration::from_secs(30), "the client"));
+    let r = RunReader::open(&f).unwrap();
+    assert!(r.is_complete());
+    let services = [
+        "/granrot/checkpoint",
+        "/granrot/pause",
+        "/granrot/resume",
+        "/granrot/step",
+        "/granrot/stop",
+    ];
+    assert_eq!(v["services"], serde_json::json!(services), "{v:#}");
+    let answers = v["answers"].as_array().unwrap();
+    let accepted: Vec<&str> = answers
+        .iter()
+        .map(|a| a["accepted"].as_str().unwrap_or(""))
+        .collect();
+    assert_eq!(
+        accepted,
+        ["pause", "step(50)", "checkpoint", "resume", "stop"],
+        "{v:#}"
+    );
+    // The parameters: the file's, read-only.
+    let m = r.metadata();
+    assert_eq!(v["params"]["omega"], m.omega, "{v:#}");
+    assert_eq!(v["params"]["dt"], m.dt, "{v:#}");
+    assert_eq!(v["params"]["name"], m.name.as_str(), "{v:#}");
+    assert!(v["params"]["gamma_bb"].is_number(), "{v:#}");
+    assert_eq!(v["params_after_set"]["omega"], m.omega, "{v:#}");
+    assert!(
+        v["statuses"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|s| s["message"].as_str().unwrap().contains("read-only")),
+        "{v:#}"
+    );
+    // Every call is in the file, at the step it took effect; the 50 steps were taken while
+    // paused and the checkpoint written where they ended.
+    let events: Vec<schemas::pb::Event> = r
+        .raw_messages(topics::EVENTS, 0, u64::MAX)
+        .map(|m| schemas::pb::Event::decode(&m.unwrap().data[..]).unwrap())
+        .collect();
+    let kinds: Vec<&str> = events.iter().map(|e| e.kind.as_str()).collect();
+    assert_eq!(
+        kinds,
+        ["pause", "step", "checkpoint", "resume", "stop"],
+        "{events:?}"
+    );
+    let paused_at = events[0].step;
+    assert_eq!(events[1].step, paused_at);
+    assert_eq!(events[2].step, paused_at + 50, "{events:?}");
+    let checkpoints: Vec<u64> = r
+        .raw_messages(topics::CHECKPOINT, 0, u64::MAX)
+        .map(|m| {
+            schemas::pb::Checkpoint::decode(&m.unwrap().data[..])
+                .unwrap()
+                .step
+        })
+        .collect();
+    assert!(checkpoints.contains(&(paused_at + 50)), "{checkpoints:?}");
+    assert_eq!(checkpoints.last(), Some(&events[4].step));
+    // The viewer saw them too.
+    assert_eq!(count(&v, topics::EVENTS), 5, "{v:#}");
+    // The live layout names only served topics, the drum among them.
+    let l: Value = serde_json::from_str(&std::fs::read_to_string(&layout).unwrap()).unwrap();
+    let view = l["configById"]["3D!granrot"]["topics"].as_object().unwrap();
+    for t in view.keys() {
+        assert!(LIVE_TOPICS.contains(&t.as_str()), "{t}");
+    }
+    assert_eq!(view[topics::DRUM]["visible"], true);
+    assert_eq!(view[topics::POINT_CLOUD]["visible"], true);
 }
 
 #[test]

@@ -162,10 +162,29 @@ fn check_layout(l: &Value, m: &RunMetadata) {
     assert_eq!(plotted.len(), slices.min(3));
     let view = &l["configById"]["3D!granrot"]["topics"];
     for topic in view.as_object().unwrap().keys() {
-        assert!([topics::SCENE, topics::POINT_CLOUD].contains(&topic.as_str()));
+        assert!([topics::SCENE, topics::POINT_CLOUD, topics::DRUM].contains(&topic.as_str()));
     }
-    let field = view[topics::POINT_CLOUD]["colorField"].as_str().unwrap();
-    assert!(cloud::FIELDS.iter().any(|f| f.0 == field));
+    if let Some(field) = view[topics::POINT_CLOUD]["colorField"].as_str() {
+        assert!(cloud::FIELDS.iter().any(|f| f.0 == field));
+    }
+}
+
+/// The topics of a file of granrot-sim, with or without point clouds.
+fn file_topics(clouds: bool) -> Vec<&'static str> {
+    let mut t = vec![
+        topics::PARTICLES,
+        topics::FRAME,
+        topics::SLICES,
+        topics::DIAGNOSTICS,
+        topics::CHECKPOINT,
+        topics::SCENE,
+        topics::TF,
+        topics::DRUM,
+    ];
+    if clouds {
+        t.push(topics::POINT_CLOUD);
+    }
+    t
 }
 
 #[test]
@@ -179,19 +198,29 @@ fn layouts_of_runs_of_any_length_are_what_foxglove_imports() {
     ] {
         let m = metadata("X", length, 10.0, width);
         for clouds in [false, true] {
-            let l = foxglove_layout(&m, clouds).unwrap();
+            let l = foxglove_layout(&m, &file_topics(clouds)).unwrap();
             check_layout(&l, &m);
             let view = &l["configById"]["3D!granrot"]["topics"];
-            assert_eq!(view[topics::POINT_CLOUD]["visible"], clouds);
+            // Only the topics the run has; the drum beside clouds or spheres.
+            assert_eq!(view.get(topics::POINT_CLOUD).is_some(), clouds);
+            assert_eq!(
+                view[topics::POINT_CLOUD]["visible"].as_bool(),
+                clouds.then_some(true)
+            );
             assert_eq!(view[topics::SCENE]["visible"], !clouds);
+            assert_eq!(view[topics::DRUM]["visible"], true);
         }
+        // A run without /scene (no scenes written) lists none.
+        let l = foxglove_layout(&m, &[topics::SLICES, topics::DIAGNOSTICS]).unwrap();
+        let view = l["configById"]["3D!granrot"]["topics"].as_object().unwrap();
+        assert!(view.is_empty(), "{view:?}");
     }
-    let l = foxglove_layout(&metadata("A", 128.0, 16.0, 1.0), false).unwrap();
+    let l = foxglove_layout(&metadata("A", 128.0, 16.0, 1.0), &file_topics(false)).unwrap();
     let paths = message_paths(&l);
     for k in [16, 64, 112] {
         assert!(paths.contains(&format!("/granrot/slices.small_fraction[{k}]")));
     }
-    let l = foxglove_layout(&metadata("S", 12.0, 10.0, 1.0), false).unwrap();
+    let l = foxglove_layout(&metadata("S", 12.0, 10.0, 1.0), &file_topics(false)).unwrap();
     let labels: Vec<_> = l["configById"]["Plot!slices"]["paths"]
         .as_array()
         .unwrap()
@@ -211,18 +240,24 @@ fn layouts_of_runs_of_any_length_are_what_foxglove_imports() {
 #[test]
 fn the_example_layout_is_preset_a_as_generated() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let generated =
+        layout::layout_text(&metadata("A", 128.0, 16.0, 1.0), &file_topics(false)).unwrap();
+    if std::env::var_os("GRANROT_BLESS").is_some() {
+        std::fs::write(root.join("examples/foxglove-layout.json"), &generated).unwrap();
+    }
     let example = std::fs::read_to_string(root.join("examples/foxglove-layout.json")).unwrap();
-    let generated = layout::layout_text(&metadata("A", 128.0, 16.0, 1.0), false).unwrap();
     assert_eq!(
         example, generated,
         "regenerate with granrot-info A.mcap --foxglove-layout -o examples/foxglove-layout.json"
     );
     let parsed: Value = serde_json::from_str(&example).unwrap();
     check_layout(&parsed, &metadata("A", 128.0, 16.0, 1.0));
-    // The layout for watching preset A live (`granrot-sim --live` always serves clouds):
-    // the same with /particles shown. GRANROT_BLESS=1 rewrites it.
+    // The layout for watching preset A live (`granrot-sim --live --layout FILE` writes it;
+    // the live view always serves clouds): the same with /particles shown. GRANROT_BLESS=1
+    // rewrites it.
     let live = root.join("examples/foxglove-layout-live.json");
-    let generated = layout::layout_text(&metadata("A", 128.0, 16.0, 1.0), true).unwrap();
+    let generated =
+        layout::layout_text(&metadata("A", 128.0, 16.0, 1.0), &file_topics(true)).unwrap();
     if std::env::var_os("GRANROT_BLESS").is_some() {
         std::fs::write(&live, &generated).unwrap();
     }
@@ -346,6 +381,7 @@ fn the_layout_of_a_real_run_names_its_topics_and_fields() {
             let want = match topic.as_str() {
                 topics::SCENE => "foxglove.SceneUpdate",
                 topics::POINT_CLOUD => "foxglove.PointCloud",
+                topics::DRUM => "foxglove.SceneUpdate",
                 other => panic!("3D panel shows {other}"),
             };
             match schemas.get(topic) {

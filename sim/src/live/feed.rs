@@ -32,6 +32,10 @@ pub(super) enum Item {
         time: f64,
         xyz: Arc<[f64]>,
     },
+    Tf {
+        time: f64,
+    },
+    Event(pb::Event),
 }
 
 impl Item {
@@ -42,6 +46,8 @@ impl Item {
             Item::Diagnostics(_) => Topic::Diagnostics,
             Item::Scene { .. } => Topic::Scene,
             Item::Cloud { .. } => Topic::Cloud,
+            Item::Tf { .. } => Topic::Tf,
+            Item::Event(_) => Topic::Events,
         }
     }
 }
@@ -95,6 +101,11 @@ impl Encoder {
                 let c = schemas::cloud::point_cloud(time, &self.species, &xyz);
                 (ns(time), c.encode_to_vec())
             }
+            Item::Tf { time } => {
+                let m = schemas::drum::frame_transforms(time, self.meta.omega);
+                (ns(time), m.encode_to_vec())
+            }
+            Item::Event(m) => (ns(m.time), m.encode_to_vec()),
         })
     }
 }
@@ -111,7 +122,8 @@ pub(super) fn publish(rx: Receiver<Item>, shared: Arc<Shared>, enc: Encoder) -> 
         let Ok((log_time, bytes)) = enc.encode(item) else {
             continue;
         };
-        if t == Topic::Scene {
+        // A late viewer gets the latest scene and the drum's latest orientation at once.
+        if matches!(t, Topic::Scene | Topic::Tf) {
             shared.latch(t, log_time, bytes.clone().into());
         }
         if shared.wanted(t) {
@@ -191,6 +203,17 @@ impl<R: Real> Observer<R> for Feed {
             time: e.time(),
             xyz: e.positions_xyz(),
         });
+        Ok(())
+    }
+
+    /// Always, also unwatched, as the scenes: the latest is what a late viewer gets.
+    fn transform(&mut self, e: &Engine<R>) -> Result<(), SimError> {
+        self.offer(Item::Tf { time: e.time() });
+        Ok(())
+    }
+
+    fn event(&mut self, e: &Engine<R>, kind: &str, detail: &str) -> Result<(), SimError> {
+        self.offer(Item::Event(record::event_message(e, kind, detail)));
         Ok(())
     }
 

@@ -475,9 +475,10 @@ async fn writer(
 
 /// The kernel's send buffer of a viewer's socket (Linux doubles it): fixed, so that what
 /// a slow viewer cannot take piles up in the relay's window, where it is counted and the
-/// oldest is dropped, rather than in a buffer the kernel grows to 4 MB unseen. 2 MB in
-/// flight still carry 40 MB/s over a tunnel of 50 ms round trip.
-pub const SEND_BUFFER: u32 = 1 << 20;
+/// oldest is dropped, rather than in a buffer the kernel grows to 4 MB unseen. 512 kB in
+/// flight still carry 10 MB/s over a tunnel of 50 ms round trip (a 250,000-grain cloud,
+/// 3 MB, every 10 s or so is 0.3 MB/s).
+pub const SEND_BUFFER: u32 = 1 << 18;
 
 /// Binds `addr` for the relay (before the run starts, so that a taken address is refused
 /// at once). Within the runtime.

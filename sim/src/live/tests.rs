@@ -42,8 +42,8 @@ fn a_full_queue_drops_and_counts_without_waiting() {
     assert!(watched.has_sinks());
     // The feed's own view of which topics are watched (the server keeps its own).
     feed.shared = Arc::new(Shared {
-        channels: vec![watched; 7],
-        latched: Mutex::new(vec![None; 7]),
+        channels: vec![watched; TOPICS.len()],
+        latched: Mutex::new(vec![None; TOPICS.len()]),
         start: Instant::now(),
         subscriptions: AtomicU64::new(0),
         last_subscription_ms: AtomicU64::new(0),

@@ -65,8 +65,13 @@ fn run(args: Args) -> Result<()> {
     let rec = args.run.open("granrot-info", &[args.output.as_ref()])?;
     if args.foxglove_layout {
         let chain = rec.chain();
-        let clouds = chain.message_counts().get(topics::POINT_CLOUD) > Some(&0);
-        let text = tools::layout::layout_text(chain.metadata(), clouds)?;
+        let present: Vec<&str> = chain
+            .message_counts()
+            .iter()
+            .filter(|(_, n)| **n > 0)
+            .map(|(t, _)| t.as_str())
+            .collect();
+        let text = tools::layout::layout_text(chain.metadata(), &present)?;
         match &args.output {
             Some(path) => tools::output::write_atomic(path, text.as_bytes())?,
             None => cli::print(&text)?,

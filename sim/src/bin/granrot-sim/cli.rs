@@ -309,4 +309,14 @@ pub(crate) struct RunArgs {
     /// Wait for a viewer to connect and subscribe before the first step (Ctrl-C gives up).
     #[arg(long, requires = "live", help_heading = "Live view")]
     pub(crate) live_wait: bool,
+    /// Write a Foxglove layout for watching this run live to FILE (Layouts -> Import from
+    /// file): the 3D view of the clouds and the turning drum, plots of three slices and the
+    /// energies, made for this run's parameters and listing only the topics served.
+    #[arg(
+        long,
+        value_name = "FILE",
+        requires = "live",
+        help_heading = "Live view"
+    )]
+    pub(crate) layout: Option<PathBuf>,
 }

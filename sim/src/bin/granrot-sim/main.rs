@@ -292,6 +292,14 @@ fn run_typed<R: Real>(
     };
     let mut progress = Progress::new(a.quiet, n, cfg.steps_per_turn(), engine.step_count(), total);
     let mut feed = live.as_mut().and_then(LiveServer::feed);
+    // The viewers' pause, step, checkpoint and stop; a signal also ends a batch in flight.
+    let control = live.as_ref().map(LiveServer::control);
+    if let Some(c) = &control {
+        for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+            signal_hook::flag::register(sig, Arc::clone(&c.halt))
+                .map_err(|e| Failure::Run(e.into()))?;
+        }
+    }
     let result = {
         let mut all: Vec<&mut dyn Observer<R>> = Vec::new();
         if let Some(r) = recorder.as_mut() {
@@ -301,7 +309,14 @@ fn run_typed<R: Real>(
             all.push(f);
         }
         all.push(&mut progress);
-        run::run(&mut engine, &cfg.record, total, &mut Fanout(all), stop)
+        run::run_with(
+            &mut engine,
+            &cfg.record,
+            total,
+            &mut Fanout(all),
+            stop,
+            control.as_deref(),
+        )
     };
     progress.finish();
     let report = live.map(|l| l.finish(feed));
@@ -356,6 +371,15 @@ fn start_live<R: Real>(
         every: a.live_every,
     };
     let server = LiveServer::for_run(&options, cfg, engine).map_err(input)?;
+    if let Some(path) = &a.layout {
+        let text = live::layout_text(cfg, engine.len()).map_err(input)?;
+        std::fs::write(path, text).map_err(|e| {
+            input(anyhow::anyhow!(
+                "cannot write the layout to {}: {e}; pass a writable path to --layout",
+                path.display()
+            ))
+        })?;
+    }
     if !a.quiet {
         eprintln!(
             "granrot-sim: live at {} (Foxglove: Open connection -> Foxglove WebSocket)",
