@@ -211,13 +211,17 @@ pub fn checkpoint_message(c: &Checkpoint, dt: f64, steps_per_turn: f64) -> pb::C
 }
 
 impl<R: Real> Observer<R> for Recorder {
-    /// With the drum's outline (`/drum`), once: the run loop calls this at its start.
+    /// With the drum's outline (`/drum`) at step 0 only: a resumed piece continues a chain
+    /// whose first piece has it, and the chain reads as the uninterrupted run.
     fn particles(&mut self, e: &Engine<R>) -> Result<(), SimError> {
         let t = e.time();
         let meta = self.meta.clone();
         let w = self.w()?;
         w.write_particles(t, &particles_message(e)).map_err(out)?;
-        w.write_drum(t, &meta).map_err(out)
+        if e.step_count() == 0 {
+            w.write_drum(t, &meta).map_err(out)?;
+        }
+        Ok(())
     }
 
     fn event(&mut self, e: &Engine<R>, kind: &str, detail: &str) -> Result<(), SimError> {
