@@ -19,8 +19,18 @@
 //! offers it to a bounded queue of [`QUEUE`] messages without waiting; when the queue is
 //! full the message is dropped and counted ([`LiveReport::dropped`]). With no viewer it
 //! does nothing at all. A publisher thread encodes (point clouds, frame codec, scenes) and
-//! hands each message to the server, which queues up to [`BACKLOG`] messages per viewer and
-//! drops a slow viewer's oldest; the server's sockets run on a runtime of one worker thread.
+//! hands each message to the server; in front of it the [`relay`] queues up to
+//! [`relay::WINDOW`] data messages per viewer, drops a slow viewer's oldest, counts what each
+//! viewer lost and tells it so (status messages); server and relay run on a runtime of one
+//! worker thread.
+//!
+//! **Any viewer.** The relay answers both names of the protocol, `foxglove.sdk.v1` (the
+//! Foxglove SDK's, the app's) and `foxglove.websocket.v1` (the npm client's default,
+//! Lichtblick's): see [`relay`].
+//!
+//! **Time.** The server advertises the `time` capability and, after each message whose log
+//! time moves the clock on, sends that log time: the run's simulated time, the same clock
+//! as the file's playback.
 //! So a viewer that is slow, leaves or never reads costs the engine nothing but that one
 //! copy; what the two extra threads take from a machine's cores is measured in
 //! `docs/PERFORMANCE.md`. [`LiveServer::finish`] stops the server within [`STOP_WAIT`] also
@@ -30,6 +40,7 @@
 //! only splits the stepping into more calls, on which no trajectory depends.
 
 mod feed;
+pub mod relay;
 #[cfg(test)]
 mod tests;
 
@@ -38,9 +49,16 @@ use feed::{Encoder, Item, publish};
 
 use crate::error::SimError;
 use crate::record;
+use crate::run::{Control, Request};
 use foxglove::messages as fg;
-use foxglove::websocket::{ChannelView, Client, ServerListener};
-use foxglove::{Context, Encode, PartialMetadata, RawChannel, Schema, WebSocketServer};
+use foxglove::websocket::service::{Service, ServiceSchema};
+use foxglove::websocket::{
+    AnyClient, Capability, ChannelView, Client, GetParametersResponder, Parameter,
+    ParameterHandler, ServerListener, SetParametersResponder,
+};
+use foxglove::{
+    Context, Encode, PartialMetadata, RawChannel, Schema, WebSocketServer, WebSocketServerHandle,
+};
 use model::Engine;
 use model::Real;
 use prost::Message;
@@ -77,10 +95,13 @@ enum Topic {
     Diagnostics,
     Scene,
     Cloud,
+    Tf,
+    Drum,
+    Events,
 }
 
 /// Every served topic's name, indexed by [`Topic`].
-pub const TOPICS: [&str; 7] = [
+pub const TOPICS: [&str; 10] = [
     RUN_TOPIC,
     topics::PARTICLES,
     topics::FRAME,
@@ -88,7 +109,16 @@ pub const TOPICS: [&str; 7] = [
     topics::DIAGNOSTICS,
     topics::SCENE,
     topics::POINT_CLOUD,
+    topics::TF,
+    topics::DRUM,
+    topics::EVENTS,
 ];
+
+/// The Foxglove layout for watching a run of `cfg` with `n` grains live
+/// (`granrot-sim --live --layout FILE`): [`schemas::layout`] with the served topics.
+pub fn layout_text(cfg: &model::RunConfig, n: usize) -> Result<String, SimError> {
+    schemas::layout::layout_text(&record::metadata(cfg, n), &TOPICS).map_err(live_error)
+}
 
 /// Parses `--live`'s HOST:PORT (`127.0.0.1:8765`, `[::1]:8765`, `localhost:8765`;
 /// port 0 picks a free one).
@@ -122,7 +152,7 @@ pub struct LiveOptions {
 }
 
 /// Messages per topic, in [`TOPICS`] order.
-pub type Counts = [u64; 7];
+pub type Counts = [u64; TOPICS.len()];
 
 /// What the live view did, for the closing summary.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -133,6 +163,11 @@ pub struct LiveReport {
     pub dropped: Counts,
     /// Viewers that connected during the run.
     pub viewers: u64,
+    /// Each viewer's subprotocol and the data messages it lost of those sent to it
+    /// ([`relay::Viewer::line`]), in the order they connected.
+    pub per_viewer: Vec<String>,
+    /// Data messages lost by all viewers together (each counted for the viewer it was for).
+    pub viewer_dropped: u64,
     /// Viewers still connected at the end.
     pub connected_at_end: usize,
     /// Whether every connection closed within [`STOP_WAIT`] (else they were cut off).
@@ -155,14 +190,20 @@ impl LiveReport {
                 parts.join(", ")
             }
         };
+        let per_viewer = if self.per_viewer.is_empty() {
+            String::new()
+        } else {
+            format!(" [{}]", self.per_viewer.join("; "))
+        };
         format!(
-            "{} viewers ({} still connected at the end{}); published {}; dropped (queue full) {} = {}",
+            "{} viewers ({} still connected at the end{}); published {}; dropped (queue full) {} = {}; lost by slow viewers {}{per_viewer}",
             self.viewers,
             self.connected_at_end,
             if self.closed_cleanly { "" } else { ", cut off" },
             list(&self.published),
             self.dropped.iter().sum::<u64>(),
-            list(&self.dropped)
+            list(&self.dropped),
+            self.viewer_dropped,
         )
     }
 }
@@ -179,12 +220,22 @@ struct Shared {
     subscriptions: AtomicU64,
     /// Milliseconds from `start` to the latest subscription.
     last_subscription_ms: AtomicU64,
-    connects: AtomicU64,
+    /// The server, for the publisher's time messages (taken out when the view ends).
+    server: Mutex<Option<WebSocketServerHandle>>,
 }
 
 impl Shared {
     fn wanted(&self, t: Topic) -> bool {
         self.channels[t as usize].has_sinks()
+    }
+
+    /// Tells every viewer the simulated time `log_time` (ns): the time capability.
+    fn broadcast_time(&self, log_time: u64) {
+        if let Ok(s) = self.server.lock()
+            && let Some(h) = s.as_ref()
+        {
+            h.broadcast_time(log_time);
+        }
     }
 
     fn latch(&self, t: Topic, log_time: u64, bytes: Arc<[u8]>) {
@@ -217,19 +268,157 @@ impl ServerListener for Listener {
             s.channels[k].log_with_meta_to_sink(&bytes, at(t), client.sink_id());
         }
     }
+}
 
-    fn on_client_connect(&self) {
-        self.0.connects.fetch_add(1, Ordering::Relaxed);
+/// The run's parameters, read-only (`parameters` capability): the `granrot.run` metadata,
+/// numbers as float64, the rest as strings. Physics does not change mid-run, so that the
+/// file stays reproducible; a viewer that sets one is told so and gets the value back.
+struct Params(Vec<Parameter>);
+
+impl Params {
+    fn of(meta: &RunMetadata) -> Result<Params, SimError> {
+        let map = meta.to_map().map_err(live_error)?;
+        Ok(Params(
+            map.into_iter()
+                .map(|(k, v)| match v.parse::<f64>() {
+                    Ok(x) if !v.is_empty() && k != "seed" && k != "name" => {
+                        Parameter::float64(k, x)
+                    }
+                    _ => Parameter::string(k, v),
+                })
+                .collect(),
+        ))
     }
+
+    fn named(&self, names: &[String]) -> Vec<Parameter> {
+        self.0
+            .iter()
+            .filter(|p| names.is_empty() || names.contains(&p.name))
+            .cloned()
+            .collect()
+    }
+}
+
+impl ParameterHandler for Params {
+    fn get(
+        &self,
+        _client: AnyClient,
+        names: Vec<String>,
+        _request_id: Option<String>,
+        responder: GetParametersResponder,
+    ) {
+        responder.respond(self.named(&names));
+    }
+
+    fn set(
+        &self,
+        client: AnyClient,
+        parameters: Vec<Parameter>,
+        _request_id: Option<String>,
+        responder: SetParametersResponder,
+    ) {
+        client.send_warning(
+            "granrot-sim: the run's parameters are read-only (physics does not change mid-run, so that the file stays reproducible)",
+        );
+        let names: Vec<String> = parameters.into_iter().map(|p| p.name).collect();
+        responder.respond(self.named(&names));
+    }
+}
+
+/// Names of the services, in the order they are advertised.
+pub const SERVICES: [&str; 5] = [
+    "/granrot/pause",
+    "/granrot/resume",
+    "/granrot/step",
+    "/granrot/checkpoint",
+    "/granrot/stop",
+];
+
+/// The services that steer the run through `control`: each answers JSON
+/// `{"accepted": ..., "paused": ..., "step": ...}` at once, and the run loop carries the
+/// request out at its next step boundary (recording it on `/granrot/events`). `step` takes
+/// `{"steps": N}` (default 1) and works only while paused.
+fn services(control: &Arc<Control>) -> Vec<Service> {
+    let json = |name: &str, request: Option<&str>| {
+        let mut s = ServiceSchema::new(name);
+        if let Some(r) = request {
+            s = s.with_request(
+                "json",
+                Schema::new(
+                    format!("{name}.Request"),
+                    "jsonschema",
+                    r.as_bytes().to_vec(),
+                ),
+            );
+        }
+        s.with_response(
+            "json",
+            Schema::new(
+                format!("{name}.Response"),
+                "jsonschema",
+                br#"{"type":"object","properties":{"accepted":{"type":"string"},"paused":{"type":"boolean"},"step":{"type":"integer"}}}"#.to_vec(),
+            ),
+        )
+    };
+    SERVICES
+        .iter()
+        .map(|&name| {
+            let control = Arc::clone(control);
+            let schema = json(
+                name,
+                (name == "/granrot/step").then_some(
+                    r#"{"type":"object","properties":{"steps":{"type":"integer","minimum":1}}}"#,
+                ),
+            );
+            Service::builder(name, schema).handler_fn(move |req| -> Result<Vec<u8>, String> {
+                let who = format!("client {}", u32::from(req.client_id()));
+                let r = match name {
+                    "/granrot/pause" => Request::Pause,
+                    "/granrot/resume" => Request::Resume,
+                    "/granrot/checkpoint" => Request::Checkpoint,
+                    "/granrot/stop" => Request::Stop,
+                    _ => {
+                        let body: serde_json::Value = if req.payload().is_empty() {
+                            serde_json::json!({})
+                        } else {
+                            serde_json::from_slice(req.payload()).map_err(|e| {
+                                format!(
+                                    "{name}: the request is not JSON ({e}); send {{\"steps\": N}}"
+                                )
+                            })?
+                        };
+                        let n = body.get("steps").map_or(Some(1), serde_json::Value::as_u64);
+                        match n {
+                            Some(n) if n > 0 => Request::Step(n),
+                            _ => {
+                                return Err(format!(
+                                    "{name}: \"steps\" must be a positive integer"
+                                ));
+                            }
+                        }
+                    }
+                };
+                let accepted = format!("{r:?}").to_lowercase();
+                control.request(r, &who);
+                let (paused, step) = control.state();
+                Ok(
+                    serde_json::json!({ "accepted": accepted, "paused": paused, "step": step })
+                        .to_string()
+                        .into_bytes(),
+                )
+            })
+        })
+        .collect()
 }
 
 /// The running server, its runtime and the publisher thread.
 pub struct LiveServer {
     runtime: tokio::runtime::Runtime,
-    handle: foxglove::WebSocketServerHandle,
     shared: Arc<Shared>,
     publisher: JoinHandle<Counts>,
     addr: SocketAddr,
+    viewers: Arc<relay::Viewers>,
+    control: Arc<Control>,
     feed: Option<(SyncSender<Item>, f64)>,
     /// The server and the channels hold the context weakly; it lives as long as this.
     _context: Arc<Context>,
@@ -262,7 +451,7 @@ impl LiveServer {
             "jsonschema",
             br#"{"type":"object","properties":{"metadata":{"type":"object","additionalProperties":{"type":"string"}},"run_toml":{"type":"string"}}}"#.as_slice(),
         );
-        let specs: [(Option<Schema>, &str); 7] = [
+        let specs: [(Option<Schema>, &str); TOPICS.len()] = [
             (Some(run_schema), "json"),
             (granrot(descriptor::PARTICLES), topics::ENCODING),
             (granrot(descriptor::PARTICLE_FRAME), topics::ENCODING),
@@ -270,6 +459,12 @@ impl LiveServer {
             (granrot(descriptor::DIAGNOSTICS), topics::ENCODING),
             (<fg::SceneUpdate as Encode>::get_schema(), topics::ENCODING),
             (<fg::PointCloud as Encode>::get_schema(), topics::ENCODING),
+            (
+                <fg::FrameTransforms as Encode>::get_schema(),
+                topics::ENCODING,
+            ),
+            (<fg::SceneUpdate as Encode>::get_schema(), topics::ENCODING),
+            (granrot(descriptor::EVENT), topics::ENCODING),
         ];
         let channels = specs
             .into_iter()
@@ -292,13 +487,17 @@ impl LiveServer {
         latched[Topic::Run as usize] = Some((0, run.to_string().into_bytes().into()));
         latched[Topic::Particles as usize] =
             Some((schemas::time_to_ns(0.0), particles.encode_to_vec().into()));
+        latched[Topic::Drum as usize] = Some((
+            schemas::time_to_ns(0.0),
+            schemas::drum::outline(0.0, meta).encode_to_vec().into(),
+        ));
         let shared = Arc::new(Shared {
             channels,
             latched: Mutex::new(latched),
             start: Instant::now(),
             subscriptions: AtomicU64::new(0),
             last_subscription_ms: AtomicU64::new(0),
-            connects: AtomicU64::new(0),
+            server: Mutex::new(None),
         });
         // One worker: the server only moves bytes, and the engine's threads want the cores.
         let runtime = tokio::runtime::Builder::new_multi_thread()
@@ -307,23 +506,41 @@ impl LiveServer {
             .enable_all()
             .build()
             .map_err(live_error)?;
-        let server = WebSocketServer::new()
-            .name(format!("granrot-sim {}", meta.name))
-            .bind(options.addr.ip().to_string(), options.addr.port())
-            .context(&ctx)
-            .listener(Arc::new(Listener(Arc::clone(&shared))))
-            .message_backlog_size(BACKLOG);
-        let handle = runtime.block_on(server.start()).map_err(|e| {
-            let why = match e {
-                foxglove::FoxgloveError::Bind(io) => io.to_string(),
-                other => other.to_string(),
-            };
+        // The relay takes the address asked for (both names of the protocol, drops counted
+        // per viewer: `relay`); the crate's server listens on a loopback port of its own.
+        let taken = |why: String| {
             live_error(format!(
                 "cannot serve on {}: {why}; pass a free address, e.g. --live 127.0.0.1:0 for any free port",
                 options.addr
             ))
+        };
+        let control = Arc::new(Control::default());
+        let front = {
+            let _in = runtime.enter();
+            relay::bind(options.addr).map_err(|e| taken(e.to_string()))?
+        };
+        let addr = front.local_addr().map_err(|e| taken(e.to_string()))?;
+        let server = WebSocketServer::new()
+            .name(format!("granrot-sim {}", meta.name))
+            .bind("127.0.0.1", 0)
+            .context(&ctx)
+            .listener(Arc::new(Listener(Arc::clone(&shared))))
+            .capabilities([Capability::Time, Capability::Services])
+            .parameter_handler(Arc::new(Params::of(meta)?))
+            .services(services(&control))
+            .message_backlog_size(BACKLOG);
+        let handle = runtime.block_on(server.start()).map_err(|e| {
+            taken(match e {
+                foxglove::FoxgloveError::Bind(io) => io.to_string(),
+                other => other.to_string(),
+            })
         })?;
-        let addr = SocketAddr::new(options.addr.ip(), handle.port());
+        let upstream = SocketAddr::from(([127, 0, 0, 1], handle.port()));
+        if let Ok(mut h) = shared.server.lock() {
+            *h = Some(handle);
+        }
+        let viewers = Arc::new(relay::Viewers::default());
+        runtime.spawn(relay::serve(front, upstream, Arc::clone(&viewers)));
         let (tx, rx) = sync_channel(QUEUE);
         let enc = Encoder {
             species: species.iter().map(|&s| u32::from(s)).collect(),
@@ -337,10 +554,11 @@ impl LiveServer {
             .map_err(live_error)?;
         Ok(LiveServer {
             runtime,
-            handle,
             shared,
             publisher,
             addr,
+            viewers,
+            control,
             feed: Some((tx, options.every)),
             _context: ctx,
         })
@@ -371,6 +589,11 @@ impl LiveServer {
     /// The URL to open in Foxglove (*Open connection -> Foxglove WebSocket*).
     pub fn url(&self) -> String {
         format!("ws://{}", self.addr)
+    }
+
+    /// The requests of the viewers' services, for [`crate::run::run_with`].
+    pub fn control(&self) -> Arc<Control> {
+        Arc::clone(&self.control)
     }
 
     /// The engine's side: the [`Observer`] to hand to the run loop (once; `None` after).
@@ -405,25 +628,40 @@ impl LiveServer {
         let dropped = feed.map(|f| f.dropped).unwrap_or_default();
         let LiveServer {
             runtime,
-            handle,
             shared,
             publisher,
+            viewers,
             feed: unused,
             ..
         } = self;
         drop(unused);
         // The publisher ends once every sender is gone; it never waits on a viewer.
         let published = publisher.join().unwrap_or_default();
-        let connected_at_end = handle.client_count();
-        let stopping = handle.stop();
-        let closed_cleanly = runtime
-            .block_on(async { tokio::time::timeout(STOP_WAIT, stopping.wait()).await })
-            .is_ok();
+        let connected_at_end = viewers.active();
+        let handle = shared.server.lock().ok().and_then(|mut h| h.take());
+        let deadline = Instant::now() + STOP_WAIT;
+        let server_closed = handle.is_none_or(|h| {
+            let stopping = h.stop();
+            runtime
+                .block_on(async { tokio::time::timeout(STOP_WAIT, stopping.wait()).await })
+                .is_ok()
+        });
+        // The relay forwards the server's close to each viewer; one that does not read is
+        // cut off when the runtime ends.
+        while viewers.active() > 0 && Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let closed_cleanly = server_closed && viewers.active() == 0;
         runtime.shutdown_timeout(Duration::from_millis(500));
+        let all = viewers.all();
+        let per_viewer = all.iter().map(|v| v.line()).collect();
+        let viewer_dropped = all.iter().map(|v| v.dropped.load(Ordering::Relaxed)).sum();
         LiveReport {
             published,
             dropped,
-            viewers: shared.connects.load(Ordering::Relaxed),
+            viewers: all.len() as u64,
+            per_viewer,
+            viewer_dropped,
             connected_at_end,
             closed_cleanly,
         }

@@ -7,6 +7,15 @@
 //
 //   node client.mjs --url ws://127.0.0.1:8765 [--topics a,b] [--leave-after N]
 //                   [--slow MS] [--stall S] [--timeout S] [--connect-when FILE]
+//                   [--protocol NAME,...]
+//
+// --call A,B,...   call the run's services in turn once subscribed, each 300 ms after the
+//                  previous answer: pause, resume, checkpoint, stop, step:N
+// --params         read the run's parameters, then try to set omega (read-only: the answer
+//                  must be the value it had)
+// --protocol NAMES the subprotocols to offer (default: the npm client's own,
+//                  foxglove.websocket.v1, as Lichtblick offers it); the summary says which
+//                  one the server chose
 //
 // --leave-after N  drop the connection (no close handshake) after N /particles clouds
 // --slow MS        block this many milliseconds in the handler of every message (a viewer
@@ -25,7 +34,6 @@ import WebSocket from "ws";
 import { existsSync } from "node:fs";
 
 const { FoxgloveClient } = wsProtocol;
-
 const args = process.argv.slice(2);
 function opt(name, fallback) {
   const i = args.indexOf(`--${name}`);
@@ -38,6 +46,13 @@ const slowMs = Number(opt("slow", "0"));
 const stallS = Number(opt("stall", "0"));
 const timeoutS = Number(opt("timeout", "60"));
 const connectWhen = opt("connect-when");
+const protocols = opt("protocol", FoxgloveClient.SUPPORTED_SUBPROTOCOL).split(",");
+const calls = (opt("call") ?? "").split(",").filter(Boolean);
+const wantParams = args.includes("--params");
+const serviceIds = {}; // name -> id
+const answers = []; // { service, ...answer } or { service, failure }
+let params = null;
+let paramsAfterSet = null;
 if (!url) {
   console.error("client.mjs: --url ws://HOST:PORT is required");
   process.exit(2);
@@ -50,6 +65,10 @@ const channels = new Map(); // subscription id -> { topic, decode }
 let nGrains = null;
 let nSlices = null;
 let config = null;
+let serverInfo = null;
+let protocol = null;
+const times = []; // the server's time messages (ns), in order
+const statuses = []; // status messages: { level, message, id }
 const sleeper = new Int32Array(new SharedArrayBuffer(4));
 
 function check(ok, what) {
@@ -78,7 +97,9 @@ function summary(topic) {
   return topics[topic];
 }
 
+const logTimesSeen = new Set();
 function onMessage(topic, msg, logTime) {
+  logTimesSeen.add(logTime);
   const s = summary(topic);
   s.count += 1;
   if (s.last_log_time !== undefined) {
@@ -87,7 +108,9 @@ function onMessage(topic, msg, logTime) {
   s.last_log_time = logTime;
   if (typeof msg.turn === "number") {
     if (s.last_turn !== null) {
-      check(msg.turn > s.last_turn, `${topic}: turn ${msg.turn} after ${s.last_turn}`);
+      // Events may come several at one step.
+      const later = topic === "/granrot/events" ? msg.turn >= s.last_turn : msg.turn > s.last_turn;
+      check(later, `${topic}: turn ${msg.turn} after ${s.last_turn}`);
     }
     s.first_turn ??= msg.turn;
     s.last_turn = msg.turn;
@@ -148,6 +171,13 @@ function onMessage(topic, msg, logTime) {
 }
 
 function finish(code, reason) {
+  if (!wanted && slowMs === 0 && stallS === 0 && reason === "server closed") {
+    // A viewer of every topic that lost nothing: each time message is the log time of a
+    // message it received (time and data travel separately, so either may come first).
+    for (const t of times) {
+      check(logTimesSeen.has(t), `time ${t} is no log time received`);
+    }
+  }
   for (const s of Object.values(topics)) {
     delete s.last_log_time;
     delete s.log_times;
@@ -175,6 +205,14 @@ function finish(code, reason) {
     slices: nSlices,
     name: config?.metadata?.name ?? null,
     advertised: [...new Set([...channels.values()].map((c) => c.topic))].sort(),
+    protocol,
+    capabilities: serverInfo?.capabilities ?? null,
+    times: { count: times.length, first: times[0] ?? null, last: times.at(-1) ?? null, all: times },
+    services: Object.keys(serviceIds).sort(),
+    answers,
+    params,
+    params_after_set: paramsAfterSet,
+    statuses,
     topics,
     errors,
   };
@@ -184,13 +222,74 @@ function finish(code, reason) {
 
 let cloudsSeen = 0;
 function connect() {
-  // Foxglove's SDK server speaks the protocol as "foxglove.sdk.v1" (the same messages as
-  // the npm client's "foxglove.websocket.v1", renamed).
-  const ws = new WebSocket(url, ["foxglove.sdk.v1", FoxgloveClient.SUPPORTED_SUBPROTOCOL]);
+  // "foxglove.websocket.v1" (the npm client's, Lichtblick's) and "foxglove.sdk.v1" (the
+  // Foxglove SDK's and app's) name the same protocol.
+  const ws = new WebSocket(url, protocols);
   const client = new FoxgloveClient({ ws });
   let opened = false;
   client.on("open", () => {
     opened = true;
+    protocol = ws.protocol;
+  });
+  client.on("serverInfo", (info) => {
+    serverInfo = info;
+    if (wantParams) {
+      client.getParameters([], "get");
+    }
+  });
+  client.on("time", ({ timestamp }) => {
+    const t = Number(timestamp);
+    if (times.length > 0) {
+      check(t > times.at(-1), `time ${t} after ${times.at(-1)}`);
+    }
+    times.push(t);
+  });
+  client.on("status", ({ level, message, id }) => {
+    statuses.push({ level, message, id });
+  });
+  let pending = null; // the service being called
+  let callId = 0;
+  function nextCall() {
+    const c = calls.shift();
+    if (!c) {
+      return;
+    }
+    const [name, arg] = c.split(":");
+    pending = `/granrot/${name}`;
+    const body = arg === undefined ? {} : { steps: Number(arg) };
+    client.sendServiceCallRequest({
+      serviceId: serviceIds[pending],
+      callId: ++callId,
+      encoding: "json",
+      data: new TextEncoder().encode(JSON.stringify(body)),
+    });
+  }
+  client.on("advertiseServices", (services) => {
+    for (const svc of services) {
+      serviceIds[svc.name] = svc.id;
+    }
+    if (calls.length > 0 && pending === null) {
+      pending = "";
+      setTimeout(nextCall, 300);
+    }
+  });
+  client.on("serviceCallResponse", ({ data }) => {
+    const text = new TextDecoder().decode(new Uint8Array(data.buffer, data.byteOffset, data.byteLength));
+    answers.push({ service: pending, ...JSON.parse(text) });
+    setTimeout(nextCall, 300);
+  });
+  client.on("serviceCallFailure", ({ message }) => {
+    answers.push({ service: pending, failure: message });
+    setTimeout(nextCall, 300);
+  });
+  client.on("parameterValues", ({ parameters, id }) => {
+    const byName = Object.fromEntries(parameters.map((p) => [p.name, p.value]));
+    if (id === "get") {
+      params = byName;
+      client.setParameters([{ name: "omega", value: 99 }], "set");
+    } else if (id === "set") {
+      paramsAfterSet = byName;
+    }
   });
   client.on("error", () => {});
   client.on("advertise", (advertised) => {

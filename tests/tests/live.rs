@@ -189,7 +189,14 @@ fn a_viewer_from_the_start_gets_every_message_the_file_has() {
     let line = live_line(&sim);
     assert!(line.contains("dropped (queue full) 0 ="), "{line}");
     assert!(line.contains("1 viewers (1 still connected"), "{line}");
+    assert!(line.contains("lost by slow viewers 0 ["), "{line}");
     assert_eq!(v["reason"], "server closed", "{v:#}");
+    // The npm client's own subprotocol name, answered as asked.
+    assert_eq!(v["protocol"], "foxglove.websocket.v1", "{v:#}");
+    assert!(
+        line.contains("#1 foxglove.websocket.v1: lost 0 of"),
+        "{line}"
+    );
 
     let r = RunReader::open(&live_file).unwrap();
     assert!(r.is_complete());
@@ -220,6 +227,33 @@ fn a_viewer_from_the_start_gets_every_message_the_file_has() {
         assert_eq!(v["topics"][t]["first_turn"], 0.0);
         assert_eq!(v["topics"][t]["last_turn"], last.turn, "{t}");
     }
+    // The viewer's clock is the file's: every time message the server sent is the log time
+    // of a message in the file (the clouds' schedule is the slices' here), in order, from
+    // the first step after 0 to the last message's.
+    for c in ["time", "services", "parameters"] {
+        assert!(
+            v["capabilities"].as_array().unwrap().contains(&c.into()),
+            "{v:#}"
+        );
+    }
+    let file_times: std::collections::BTreeSet<u64> = counts
+        .keys()
+        .flat_map(|t| r.raw_messages(t, 0, u64::MAX).map(|m| m.unwrap().log_time))
+        .collect();
+    let times: Vec<u64> = v["times"]["all"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t.as_u64().unwrap())
+        .collect();
+    assert!(times.len() > 5, "{v:#}");
+    for t in &times {
+        assert!(
+            file_times.contains(t),
+            "time {t} is no log time of the file"
+        );
+    }
+    assert_eq!(times.last(), file_times.last(), "{v:#}");
 
     // The same run without --live writes the same file: every deterministic message, the
     // same topics and counts, the checkpoints byte for byte.
@@ -244,7 +278,7 @@ fn a_viewer_from_the_start_gets_every_message_the_file_has() {
 const RUN: &str = "/granrot/run";
 
 /// Every topic `--live` serves: the file's but the checkpoints, and the description.
-const LIVE_TOPICS: [&str; 7] = [
+const LIVE_TOPICS: [&str; 10] = [
     RUN,
     topics::PARTICLES,
     topics::FRAME,
@@ -252,6 +286,9 @@ const LIVE_TOPICS: [&str; 7] = [
     topics::DIAGNOSTICS,
     topics::SCENE,
     topics::POINT_CLOUD,
+    topics::TF,
+    topics::DRUM,
+    topics::EVENTS,
 ];
 
 #[test]
@@ -368,6 +405,203 @@ fn a_viewer_that_leaves_or_stops_reading_neither_stops_nor_holds_the_run() {
     let r = RunReader::open(&f).unwrap();
     assert!(r.is_complete());
     assert_eq!(r.metadata().n_particles, next["n_particles"]);
+}
+
+#[test]
+fn both_names_of_the_protocol_connect_subscribe_and_decode() {
+    if !need_node() {
+        return;
+    }
+    let d = scratch("live-names");
+    let f = out(&d, "run.mcap");
+    let port = free_port();
+    let addr = format!("127.0.0.1:{port}");
+    let mut args = drum(&["--turns", "0.5", "--live", &addr, "--live-wait", "-o"]);
+    args.push(f.display().to_string());
+    let sim = spawn_sim(&args);
+    // The SDK's and Foxglove app's name, the npm client's and Lichtblick's, and both.
+    let names = [
+        "foxglove.sdk.v1",
+        "foxglove.websocket.v1",
+        "foxglove.websocket.v1,foxglove.sdk.v1",
+    ];
+    let clients: Vec<Child> = names
+        .iter()
+        .map(|n| spawn_client(port, &["--protocol", n]))
+        .collect();
+    let sim = finish(sim, Duration::from_secs(60), "granrot-sim --live");
+    assert!(sim.status.success(), "{}", err(&sim));
+    for (c, name) in clients.into_iter().zip(names) {
+        let v = summary(&finish(c, Duration::from_secs(30), name));
+        assert_eq!(v["reason"], "server closed", "{name}: {v:#}");
+        let answered = if name.contains("sdk") {
+            "foxglove.sdk.v1"
+        } else {
+            "foxglove.websocket.v1"
+        };
+        assert_eq!(v["protocol"], answered, "{name}: {v:#}");
+        assert_eq!(v["advertised"].as_array().unwrap().len(), LIVE_TOPICS.len());
+        assert_eq!(count(&v, RUN), 1, "{name}: {v:#}");
+        assert!(count(&v, topics::POINT_CLOUD) > 0, "{name}: {v:#}");
+    }
+    assert!(live_line(&sim).contains("3 viewers"), "{}", live_line(&sim));
+}
+
+#[test]
+fn a_stalled_viewer_is_told_what_it_lost_and_the_closing_line_counts_it() {
+    if !need_node() {
+        return;
+    }
+    let d = scratch("live-stall");
+    let f = out(&d, "run.mcap");
+    let port = free_port();
+    let addr = format!("127.0.0.1:{port}");
+    // A cloud every step: in 3 s the viewer that stopped reading falls behind by more
+    // than the kernel's buffers and the relay's window hold (some 1,500 clouds, 3 MB).
+    let mut args = drum(&[
+        "--turns",
+        "3",
+        "--live",
+        &addr,
+        "--live-every",
+        "0.0004",
+        "--live-wait",
+        "-o",
+    ]);
+    args.push(f.display().to_string());
+    let sim = spawn_sim(&args);
+    let stalled = spawn_client(port, &["--stall", "3", "--topics", "/particles"]);
+    let sim = finish(sim, Duration::from_secs(60), "granrot-sim --live");
+    assert!(sim.status.success(), "{}", err(&sim));
+    let v = summary(&finish(
+        stalled,
+        Duration::from_secs(30),
+        "the stalled client",
+    ));
+    assert_eq!(v["reason"], "server closed", "{v:#}");
+    let line = live_line(&sim);
+    let lost = |s: &str, pat: &str| -> u64 {
+        let at = s.find(pat).unwrap_or_else(|| panic!("no {pat:?} in {s}")) + pat.len();
+        s[at..]
+            .split(|c: char| !c.is_ascii_digit())
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    let n = lost(&line, "#1 foxglove.websocket.v1: lost ");
+    let sent = lost(&line, &format!("lost {n} of "));
+    assert!(n > 0, "{line}");
+    assert_eq!(lost(&line, "lost by slow viewers "), n, "{line}");
+    // What it received and what it lost are what was sent to it.
+    assert_eq!(count(&v, topics::POINT_CLOUD) + n, sent, "{line}\n{v:#}");
+    // It was told, as a warning, with the count the closing line has.
+    let st = v["statuses"].as_array().unwrap();
+    let last = st
+        .iter()
+        .rfind(|s| s["id"] == "granrot.drops")
+        .unwrap_or_else(|| panic!("no drops status: {v:#}"));
+    assert_eq!(last["level"], 1, "{v:#}");
+    let msg = last["message"].as_str().unwrap();
+    assert_eq!(lost(msg, "this viewer lost "), n, "{msg}");
+    // The engine's own queue lost nothing: the viewer's loss is its own.
+    assert!(line.contains("dropped (queue full) 0 ="), "{line}");
+}
+
+#[test]
+fn a_viewer_reads_the_parameters_pauses_steps_checkpoints_and_stops_the_run() {
+    use prost::Message;
+    if !need_node() {
+        return;
+    }
+    let d = scratch("live-services");
+    let f = out(&d, "run.mcap");
+    let layout = out(&d, "live-layout.json");
+    let port = free_port();
+    let addr = format!("127.0.0.1:{port}");
+    let mut args = drum(&["--turns", "30", "--live", &addr, "--live-wait", "--layout"]);
+    args.push(layout.display().to_string());
+    args.push("-o".into());
+    args.push(f.display().to_string());
+    let sim = spawn_sim(&args);
+    let client = spawn_client(
+        port,
+        &["--params", "--call", "pause,step:50,checkpoint,resume,stop"],
+    );
+    let sim = finish(sim, Duration::from_secs(90), "granrot-sim --live");
+    // Stopped from the viewer as by SIGINT: a complete file and exit status 130.
+    assert_eq!(sim.status.code(), Some(130), "{}", err(&sim));
+    let v = summary(&finish(client, Duration::from_secs(30), "the client"));
+    let r = RunReader::open(&f).unwrap();
+    assert!(r.is_complete());
+    let services = [
+        "/granrot/checkpoint",
+        "/granrot/pause",
+        "/granrot/resume",
+        "/granrot/step",
+        "/granrot/stop",
+    ];
+    assert_eq!(v["services"], serde_json::json!(services), "{v:#}");
+    let answers = v["answers"].as_array().unwrap();
+    let accepted: Vec<&str> = answers
+        .iter()
+        .map(|a| a["accepted"].as_str().unwrap_or(""))
+        .collect();
+    assert_eq!(
+        accepted,
+        ["pause", "step(50)", "checkpoint", "resume", "stop"],
+        "{v:#}"
+    );
+    // The parameters: the file's, read-only.
+    let m = r.metadata();
+    assert_eq!(v["params"]["omega"], m.omega, "{v:#}");
+    assert_eq!(v["params"]["dt"], m.dt, "{v:#}");
+    assert_eq!(v["params"]["name"], m.name.as_str(), "{v:#}");
+    assert!(v["params"]["gamma_bb"].is_number(), "{v:#}");
+    assert_eq!(v["params_after_set"]["omega"], m.omega, "{v:#}");
+    assert!(
+        v["statuses"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|s| s["message"].as_str().unwrap().contains("read-only")),
+        "{v:#}"
+    );
+    // Every call is in the file, at the step it took effect; the 50 steps were taken while
+    // paused and the checkpoint written where they ended.
+    let events: Vec<schemas::pb::Event> = r
+        .raw_messages(topics::EVENTS, 0, u64::MAX)
+        .map(|m| schemas::pb::Event::decode(&m.unwrap().data[..]).unwrap())
+        .collect();
+    let kinds: Vec<&str> = events.iter().map(|e| e.kind.as_str()).collect();
+    assert_eq!(
+        kinds,
+        ["pause", "step", "checkpoint", "resume", "stop"],
+        "{events:?}"
+    );
+    let paused_at = events[0].step;
+    assert_eq!(events[1].step, paused_at);
+    assert_eq!(events[2].step, paused_at + 50, "{events:?}");
+    let checkpoints: Vec<u64> = r
+        .raw_messages(topics::CHECKPOINT, 0, u64::MAX)
+        .map(|m| {
+            schemas::pb::Checkpoint::decode(&m.unwrap().data[..])
+                .unwrap()
+                .step
+        })
+        .collect();
+    assert!(checkpoints.contains(&(paused_at + 50)), "{checkpoints:?}");
+    assert_eq!(checkpoints.last(), Some(&events[4].step));
+    // The viewer saw them too.
+    assert_eq!(count(&v, topics::EVENTS), 5, "{v:#}");
+    // The live layout names only served topics, the drum among them.
+    let l: Value = serde_json::from_str(&std::fs::read_to_string(&layout).unwrap()).unwrap();
+    let view = l["configById"]["3D!granrot"]["topics"].as_object().unwrap();
+    for t in view.keys() {
+        assert!(LIVE_TOPICS.contains(&t.as_str()), "{t}");
+    }
+    assert_eq!(view[topics::DRUM]["visible"], true);
+    assert_eq!(view[topics::POINT_CLOUD]["visible"], true);
 }
 
 #[test]

@@ -32,6 +32,10 @@ pub(super) enum Item {
         time: f64,
         xyz: Arc<[f64]>,
     },
+    Tf {
+        time: f64,
+    },
+    Event(pb::Event),
 }
 
 impl Item {
@@ -42,6 +46,8 @@ impl Item {
             Item::Diagnostics(_) => Topic::Diagnostics,
             Item::Scene { .. } => Topic::Scene,
             Item::Cloud { .. } => Topic::Cloud,
+            Item::Tf { .. } => Topic::Tf,
+            Item::Event(_) => Topic::Events,
         }
     }
 }
@@ -95,6 +101,11 @@ impl Encoder {
                 let c = schemas::cloud::point_cloud(time, &self.species, &xyz);
                 (ns(time), c.encode_to_vec())
             }
+            Item::Tf { time } => {
+                let m = schemas::drum::frame_transforms(time, self.meta.omega);
+                (ns(time), m.encode_to_vec())
+            }
+            Item::Event(m) => (ns(m.time), m.encode_to_vec()),
         })
     }
 }
@@ -103,6 +114,7 @@ impl Encoder {
 /// the engine's side of the queue is dropped; returns the messages published per topic.
 pub(super) fn publish(rx: Receiver<Item>, shared: Arc<Shared>, enc: Encoder) -> Counts {
     let mut published = Counts::default();
+    let mut clock: Option<u64> = None;
     while let Ok(item) = rx.recv() {
         let t = item.topic();
         // Encoding cannot fail on the engine's own arrays; a message that did is skipped
@@ -110,12 +122,19 @@ pub(super) fn publish(rx: Receiver<Item>, shared: Arc<Shared>, enc: Encoder) -> 
         let Ok((log_time, bytes)) = enc.encode(item) else {
             continue;
         };
-        if t == Topic::Scene {
+        // A late viewer gets the latest scene and the drum's latest orientation at once.
+        if matches!(t, Topic::Scene | Topic::Tf) {
             shared.latch(t, log_time, bytes.clone().into());
         }
         if shared.wanted(t) {
             shared.channels[t as usize].log_with_meta(&bytes, at(log_time));
             published[t as usize] += 1;
+        }
+        // The viewers' clock is the run's simulated time, the log times of the file: sent
+        // after the message it dates, whenever it moves on.
+        if clock.is_none_or(|c| log_time > c) {
+            clock = Some(log_time);
+            shared.broadcast_time(log_time);
         }
     }
     published
@@ -184,6 +203,17 @@ impl<R: Real> Observer<R> for Feed {
             time: e.time(),
             xyz: e.positions_xyz(),
         });
+        Ok(())
+    }
+
+    /// Always, also unwatched, as the scenes: the latest is what a late viewer gets.
+    fn transform(&mut self, e: &Engine<R>) -> Result<(), SimError> {
+        self.offer(Item::Tf { time: e.time() });
+        Ok(())
+    }
+
+    fn event(&mut self, e: &Engine<R>, kind: &str, detail: &str) -> Result<(), SimError> {
+        self.offer(Item::Event(record::event_message(e, kind, detail)));
         Ok(())
     }
 
