@@ -25,13 +25,15 @@
 // --timeout S      give up (exit 2) when the run has not ended after S seconds
 // --connect-when FILE  connect only once FILE exists (a late viewer whose arrival the test
 //                  times, not Node's start-up)
+// --ready-file FILE  write FILE once Node has started (so a test knows the viewer can
+//                  connect at once)
 // Exit status: 0 all checks passed, 1 a check failed, 2 no connection or timed out.
 
 import wsProtocol from "@foxglove/ws-protocol";
 import protobuf from "protobufjs";
 import descriptor from "protobufjs/ext/descriptor/index.js";
 import WebSocket from "ws";
-import { existsSync } from "node:fs";
+import { existsSync, writeFileSync } from "node:fs";
 
 const { FoxgloveClient } = wsProtocol;
 const args = process.argv.slice(2);
@@ -46,6 +48,7 @@ const slowMs = Number(opt("slow", "0"));
 const stallS = Number(opt("stall", "0"));
 const timeoutS = Number(opt("timeout", "60"));
 const connectWhen = opt("connect-when");
+const readyFile = opt("ready-file");
 const protocols = opt("protocol", FoxgloveClient.SUPPORTED_SUBPROTOCOL).split(",");
 const calls = (opt("call") ?? "").split(",").filter(Boolean);
 const wantParams = args.includes("--params");
@@ -98,8 +101,15 @@ function summary(topic) {
 }
 
 const logTimesSeen = new Set();
+// Sent once on subscription with their old log times; the rest stream as the run goes.
+const LATCHED = new Set(["/granrot/run", "/granrot/particles", "/scene", "/drum"]);
+let firstStreamed = null;
+let timesWithoutData = 0;
 function onMessage(topic, msg, logTime) {
   logTimesSeen.add(logTime);
+  if (!LATCHED.has(topic) && (firstStreamed === null || logTime < firstStreamed)) {
+    firstStreamed = logTime;
+  }
   const s = summary(topic);
   s.count += 1;
   if (s.last_log_time !== undefined) {
@@ -171,13 +181,13 @@ function onMessage(topic, msg, logTime) {
 }
 
 function finish(code, reason) {
-  if (!wanted && slowMs === 0 && stallS === 0 && reason === "server closed") {
-    // A viewer of every topic that lost nothing: each time message is the log time of a
-    // message it received (time and data travel separately, so either may come first).
-    for (const t of times) {
-      check(logTimesSeen.has(t), `time ${t} is no log time received`);
-    }
-  }
+  // Each time message should name the log time of a message; whether it is one this viewer
+  // received depends on what was dropped before the server (the engine's queue) and when
+  // its subscriptions took effect, so it is counted, and the tests check the times against
+  // the file's log times instead.
+  timesWithoutData = times.filter(
+    (t) => firstStreamed !== null && t >= firstStreamed && !logTimesSeen.has(t),
+  ).length;
   for (const s of Object.values(topics)) {
     delete s.last_log_time;
     delete s.log_times;
@@ -207,7 +217,7 @@ function finish(code, reason) {
     advertised: [...new Set([...channels.values()].map((c) => c.topic))].sort(),
     protocol,
     capabilities: serverInfo?.capabilities ?? null,
-    times: { count: times.length, first: times[0] ?? null, last: times.at(-1) ?? null, all: times },
+    times: { count: times.length, first: times[0] ?? null, last: times.at(-1) ?? null, all: times, without_data: timesWithoutData },
     services: Object.keys(serviceIds).sort(),
     answers,
     params,
@@ -352,5 +362,8 @@ function whenReady() {
   } else {
     connect();
   }
+}
+if (readyFile) {
+  writeFileSync(readyFile, "");
 }
 whenReady();
