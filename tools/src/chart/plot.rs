@@ -507,9 +507,39 @@ pub fn draw_plot(area: &Canvas, plot: &Plot) -> Result<()> {
             }
         }
     }
-    // Notes in order, each at its offset or, where that would overlap a note already
-    // placed, mirrored below and then to the left of its point; one that fits nowhere is
-    // left out rather than drawn over another.
+    // Notes in order, each at the first of eight spots around its point (its own offset
+    // first, then mirrored below, to the left, beside and over or under the point) that
+    // covers no note already placed, no marker and no error bar and stays inside the plot;
+    // where none does, the first spot clear of notes only (markers and bars are thin, a
+    // note over a note is unreadable); one that fits nowhere is left out.
+    let (xs_px, ys_px) = plotting.get_pixel_range();
+    let inside = |b: &(i32, i32, i32, i32)| {
+        b.0 >= xs_px.start && b.2 <= xs_px.end && b.1 >= ys_px.start && b.3 <= ys_px.end
+    };
+    let hits = |a: &(i32, i32, i32, i32), o: &(i32, i32, i32, i32)| {
+        a.0 < o.2 && o.0 < a.2 && a.1 < o.3 && o.1 < a.3
+    };
+    let mut obstacles: Vec<(i32, i32, i32, i32)> = Vec::new();
+    for s in &plot.series {
+        if let Some((_, r)) = s.marker {
+            let r = r as i32 + 1;
+            for p in s.points.iter().map(|&p| pt(p)).filter(ok) {
+                let c = plotting.map_coordinate(&p);
+                obstacles.push((c.0 - r, c.1 - r, c.0 + r + 1, c.1 + r + 1));
+            }
+        }
+    }
+    for b in &plot.bars {
+        let (x, lo, hi) = (px.coord(b.x), py.coord(b.lo), py.coord(b.hi));
+        if x.is_finite() && lo.is_finite() && hi.is_finite() {
+            let top = plotting.map_coordinate(&(x, hi.min(yr.1)));
+            let bottom = plotting.map_coordinate(&(x, lo.max(yr.0)));
+            // The bar's caps are 10 px wide; its stem 2.
+            obstacles.push((top.0 - 5, top.1 - 1, top.0 + 6, top.1 + 2));
+            obstacles.push((bottom.0 - 5, bottom.1 - 1, bottom.0 + 6, bottom.1 + 2));
+            obstacles.push((top.0 - 1, top.1, top.0 + 2, bottom.1));
+        }
+    }
     let mut placed: Vec<(i32, i32, i32, i32)> = Vec::new();
     for n in &plot.notes {
         let p = pt(n.at);
@@ -520,16 +550,27 @@ pub fn draw_plot(area: &Canvas, plot: &Plot) -> Result<()> {
         let (w, h) = screen.estimate_text_size(&n.text, &text(n.size, n.color))?;
         let (w, h) = (w as i32, h as i32);
         let (dx, dy) = n.offset;
-        let candidates = [(dx, dy), (dx, -dy - h), (-dx - w, dy), (-dx - w, -dy - h)];
-        let overlaps = |b: &(i32, i32, i32, i32)| {
-            placed
-                .iter()
-                .any(|o| b.0 < o.2 && o.0 < b.2 && b.1 < o.3 && o.1 < b.3)
-        };
-        let spot = candidates
+        let (ax, ay) = (dx.abs(), dy.abs());
+        let candidates = [
+            (dx, dy),
+            (dx, -dy - h),
+            (-dx - w, dy),
+            (-dx - w, -dy - h),
+            (ax, -h / 2),
+            (-ax - w, -h / 2),
+            (-w / 2, -ay - h),
+            (-w / 2, ay),
+        ];
+        let boxes: Vec<_> = candidates
             .iter()
             .map(|&(ox, oy)| (at.0 + ox, at.1 + oy, at.0 + ox + w, at.1 + oy + h))
-            .find(|b| !overlaps(b));
+            .collect();
+        let clear_of_notes = |b: &(i32, i32, i32, i32)| !placed.iter().any(|o| hits(b, o));
+        let spot = boxes
+            .iter()
+            .find(|b| inside(b) && clear_of_notes(b) && !obstacles.iter().any(|o| hits(b, o)))
+            .or_else(|| boxes.iter().find(|b| clear_of_notes(b)))
+            .copied();
         if let Some(b) = spot {
             placed.push(b);
             screen.draw(&Text::new(
