@@ -26,7 +26,7 @@
 //! γ_s^bw = 2, γ_s^sw = 10), which the paper finds does not segregate (Table I: "-").
 //!
 //! Settings: the dt sweep in f64 at the default skin (the smallest dt is the reference),
-//! f32 at the paper's dt, and other skins at the paper's dt (a control: trajectories do not
+//! f32 at the paper's dt (and at any dt of the sweep asked for), and other skins at the paper's dt (a control: trajectories do not
 //! depend on the rebuild schedule, so a skin must change no outcome, only the cost).
 //!
 //! **The rule** ([`decide`]): per outcome of the segregating scene, the *band of chance* is
@@ -201,7 +201,7 @@ pub struct Setting {
 
 /// The skin of every preset (`RunConfig` default), the dt sweep's skin.
 pub const DEFAULT_SKIN: f64 = 0.4;
-/// The paper's dt, where f32 and the other skins are measured.
+/// The paper's dt, where the other skins (and by default f32) are measured.
 pub const PAPER_DT: f64 = 0.005;
 
 impl Setting {
@@ -260,8 +260,9 @@ pub struct OutcomeOptions {
     pub scenes: Vec<Scene>,
     /// dt values of the sweep (f64, default skin); the smallest is the reference.
     pub dts: Vec<f64>,
-    /// Whether f32 at the paper's dt is measured.
-    pub f32: bool,
+    /// The dts at which f32 (default skin) is measured besides the f64 sweep; each must be
+    /// in the sweep (an f32 setting is judged with the f64 sweep at its dt).
+    pub f32_dts: Vec<f64>,
     /// Other skins at the paper's dt (controls).
     pub skins: Vec<f64>,
     /// Turns at which the band count is read.
@@ -283,7 +284,7 @@ impl OutcomeOptions {
             seeds: (1..=5).collect(),
             scenes: vec![Scene::A, Scene::F],
             dts: vec![0.0025, 0.005, 0.0075, 0.01, 0.0125, 0.015, 0.02],
-            f32: true,
+            f32_dts: vec![PAPER_DT],
             skins: vec![0.8],
             count_turns: vec![50.0, 100.0, 150.0],
             onset_persist: 10.0,
@@ -305,9 +306,14 @@ impl OutcomeOptions {
         if self.dts.iter().any(|&d| !(d.is_finite() && d > 0.0)) {
             return bad("every dt must be positive".into());
         }
-        if (self.f32 || !self.skins.is_empty()) && !self.dts.contains(&PAPER_DT) {
+        if !self.skins.is_empty() && !self.dts.contains(&PAPER_DT) {
             return bad(format!(
-                "f32 and the skins are measured at dt {PAPER_DT}; the sweep must include it"
+                "the skins are measured at dt {PAPER_DT}; the sweep must include it"
+            ));
+        }
+        if let Some(d) = self.f32_dts.iter().find(|d| !self.dts.contains(d)) {
+            return bad(format!(
+                "f32 at dt {d} is judged with the f64 sweep at that dt; add {d} to the dts"
             ));
         }
         if self
@@ -339,16 +345,19 @@ impl OutcomeOptions {
         Setting::f64(self.dts.iter().copied().fold(f64::INFINITY, f64::min))
     }
 
-    /// Every setting: the dt sweep in increasing dt, f32, the skins.
+    /// Every setting: the dt sweep in increasing dt, f32 in increasing dt, the skins.
     pub fn settings(&self) -> Vec<Setting> {
-        let mut dts = self.dts.clone();
-        dts.sort_by(f64::total_cmp);
-        dts.dedup();
-        let mut s: Vec<Setting> = dts.into_iter().map(Setting::f64).collect();
-        if self.f32 {
+        let sorted = |v: &[f64]| {
+            let mut v = v.to_vec();
+            v.sort_by(f64::total_cmp);
+            v.dedup();
+            v
+        };
+        let mut s: Vec<Setting> = sorted(&self.dts).into_iter().map(Setting::f64).collect();
+        for dt in sorted(&self.f32_dts) {
             s.push(Setting {
                 arithmetic: Arithmetic::F32,
-                ..Setting::f64(PAPER_DT)
+                ..Setting::f64(dt)
             });
         }
         for &skin in &self.skins {

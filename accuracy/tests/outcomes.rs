@@ -22,7 +22,7 @@ fn tiny() -> OutcomeOptions {
         seeds: vec![1, 2],
         scenes: vec![Scene::A, Scene::F],
         dts: vec![0.005, 0.01],
-        f32: false,
+        f32_dts: Vec::new(),
         skins: vec![],
         count_turns: vec![1.5, 3.0],
         onset_persist: 1.0,
@@ -178,7 +178,7 @@ fn rec(
 fn opts(dts: &[f64], f32: bool) -> OutcomeOptions {
     OutcomeOptions {
         dts: dts.to_vec(),
-        f32,
+        f32_dts: if f32 { vec![0.005] } else { Vec::new() },
         skins: vec![],
         seeds: (1..=5).collect(),
         ..OutcomeOptions::full()
@@ -402,7 +402,7 @@ fn another_skin_changes_no_outcome_and_f32_runs_the_same_study() {
     let opts = OutcomeOptions {
         scenes: vec![Scene::A],
         seeds: vec![1],
-        f32: true,
+        f32_dts: vec![0.005],
         skins: vec![0.8],
         ..tiny()
     };

@@ -72,7 +72,7 @@ enum Command {
 /// Runs a segregating scene (A: preset A's cross-section, D = 16, periodic, L = --length)
 /// and a control that stays mixed (F: preset F's friction coefficients, same geometry) from
 /// each seed's own initial state, for each setting: the dt sweep in f64 at skin 0.4 (the
-/// smallest dt is the reference), f32 at dt 0.005 and other skins at dt 0.005 (a control:
+/// smallest dt is the reference), f32 at dt 0.005 (--f32-dts for others) and other skins at dt 0.005 (a control:
 /// it must change nothing). Per run, from its slice concentrations (every 0.1 turn) and the
 /// band tracker of granrot-bands: onset turn (the band count stays non-zero for 10 turns
 /// from it; censored at the run's length), band count at fixed turns, wavelength (length
@@ -116,7 +116,11 @@ struct OutcomeArgs {
     /// Skins measured at dt 0.005 besides 0.4 [length units; none: --skins ""]
     #[arg(long, value_delimiter = ',', default_value = "0.8")]
     skins: Vec<String>,
-    /// Leave out f32 at dt 0.005
+    /// dts at which f32 is measured beside the f64 sweep (each must be one of --dts)
+    /// [time units]
+    #[arg(long, value_delimiter = ',', default_value = "0.005")]
+    f32_dts: Vec<f64>,
+    /// Leave out f32 (as --f32-dts "")
     #[arg(long)]
     no_f32: bool,
     /// Turns the band count is read at [default: turns/3, 2 turns/3, turns]
@@ -179,7 +183,11 @@ fn outcome_options(a: &OutcomeArgs) -> anyhow::Result<OutcomeOptions> {
             .map(Scene::parse)
             .collect::<Result<_, _>>()?,
         dts: a.dts.clone(),
-        f32: !a.no_f32,
+        f32_dts: if a.no_f32 {
+            Vec::new()
+        } else {
+            a.f32_dts.clone()
+        },
         skins,
         count_turns: a.count_turns.clone().unwrap_or_else(|| {
             [1.0, 2.0, 3.0]

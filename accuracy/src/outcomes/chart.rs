@@ -98,7 +98,7 @@ pub fn chart_of(
                 series: vec![
                     Series::points("dt sweep (f64, skin 0.4)", BLUE, Marker::Circle, 4)
                         .with(dts.iter().map(|e| pt(e)).collect()),
-                    Series::points("f32 at dt 0.005", RED, Marker::Square, 5)
+                    Series::points("f32 (at its dt)", RED, Marker::Square, 5)
                         .with(of_knob(Knob::Arithmetic)),
                     Series::points("other skin at dt 0.005", GREEN, Marker::Triangle, 5)
                         .with(of_knob(Knob::Skin)),

@@ -31,6 +31,32 @@ fn the_contrast_is_the_spread_across_slices() {
 }
 
 #[test]
+fn f32_at_larger_steps_is_a_setting_judged_beside_its_sweep_dt() {
+    let o = OutcomeOptions {
+        f32_dts: vec![0.0125, 0.005, 0.01],
+        ..OutcomeOptions::full()
+    };
+    let keys: Vec<String> = o.settings().iter().map(Setting::key).collect();
+    assert_eq!(
+        keys[7..10],
+        ["dt0.005-f32", "dt0.01-f32", "dt0.0125-f32"].map(String::from)
+    );
+    assert!(
+        o.settings()[7..10]
+            .iter()
+            .all(|s| s.knob() == Knob::Arithmetic)
+    );
+    o.validate().unwrap();
+    // An f32 dt outside the f64 sweep has nothing to be judged with.
+    let outside = OutcomeOptions {
+        f32_dts: vec![0.011],
+        ..OutcomeOptions::full()
+    };
+    let e = outside.validate().unwrap_err().to_string();
+    assert!(e.contains("0.011") && e.contains("add"), "{e}");
+}
+
+#[test]
 fn settings_keys_and_the_plan_order() {
     let o = OutcomeOptions::full();
     let keys: Vec<String> = o.settings().iter().map(Setting::key).collect();
