@@ -16,7 +16,7 @@
 use crate::error::{CampaignError, Result, io};
 use crate::runner::{self, RunState};
 use crate::sweep::{
-    Plan, check_name, duration_text, extra_option, script_path, state_word, write_atomic,
+    Plan, Point, check_name, duration_text, extra_option, script_path, state_word, write_atomic,
 };
 use cmdline::{Align, Table};
 use serde::Serialize;
@@ -34,16 +34,15 @@ pub fn job_name(plan: &Plan) -> String {
     format!("granrot-{}", plan.name)
 }
 
-/// `--time` of one task: the description's, else three times the slowest run's estimate,
-/// at least ten minutes.
-fn time_limit(plan: &Plan) -> String {
+/// `--time` of the tasks of `points`: the description's, else three times the slowest one's
+/// estimate on its threads, at least ten minutes.
+fn time_limit<'a>(plan: &Plan, points: impl IntoIterator<Item = &'a Point>) -> String {
     if let Some(t) = &plan.slurm.time {
         return t.clone();
     }
-    let worst = plan
-        .points
-        .iter()
-        .map(|p| plan.core_seconds(p) / plan.threads as f64)
+    let worst = points
+        .into_iter()
+        .map(|p| plan.core_seconds(p) / plan.threads_of(p) as f64)
         .fold(0.0, f64::max);
     let minutes = (3.0 * worst / 60.0).ceil().max(10.0) as u64;
     format!("{}:{:02}:00", minutes / 60, minutes % 60)
@@ -95,7 +94,7 @@ pub fn job_script(plan: &Plan, sweep_exe: &Path, sim_exe: &Path) -> Result<Strin
     opt(format!("--output={}", sbatch_quote(&logs)));
     opt("--ntasks=1".into());
     opt(format!("--cpus-per-task={}", plan.threads));
-    opt(format!("--time={}", time_limit(plan)));
+    opt(format!("--time={}", time_limit(plan, &plan.points)));
     if let Some(m) = &plan.slurm.mem {
         opt(format!("--mem={m}"));
     }
@@ -229,11 +228,44 @@ pub fn queued(plan: &Plan) -> Result<BTreeMap<usize, String>> {
     Ok(m)
 }
 
+/// One job array of a submission: the runs that share a thread count.
+#[derive(Clone, Debug, Serialize)]
+pub struct ArrayJob {
+    /// The job id; None on a dry run.
+    pub id: Option<String>,
+    /// `--cpus-per-task` and each run's worker threads.
+    pub threads: usize,
+    /// `--time` of its tasks.
+    pub time: String,
+    pub indices: Vec<usize>,
+}
+
+/// The runs of `indices` grouped by their thread count (fewest threads first), one job array
+/// each: Slurm gives every task of an array the same `--cpus-per-task`.
+pub fn arrays(plan: &Plan, indices: &[usize]) -> Vec<ArrayJob> {
+    let mut groups: BTreeMap<usize, Vec<usize>> = BTreeMap::new();
+    for &i in indices {
+        groups
+            .entry(plan.threads_of(&plan.points[i]))
+            .or_default()
+            .push(i);
+    }
+    groups
+        .into_iter()
+        .map(|(threads, indices)| ArrayJob {
+            id: None,
+            threads,
+            time: time_limit(plan, indices.iter().map(|&i| &plan.points[i])),
+            indices,
+        })
+        .collect()
+}
+
 /// What `submit` did.
 #[derive(Clone, Debug, Serialize)]
 pub struct Submission {
-    /// The job id, or None when nothing needed submitting (or on a dry run).
-    pub job_id: Option<String>,
+    /// One job array per thread count; empty when nothing needed submitting.
+    pub jobs: Vec<ArrayJob>,
     pub indices: Vec<usize>,
     pub script: PathBuf,
     /// Runs already complete, and runs already queued.
@@ -242,8 +274,10 @@ pub struct Submission {
 }
 
 /// Write the run configs, the plan and the job script, and submit the runs that are neither
-/// complete nor queued as one job array with `sbatch` (the program named `sbatch`, e.g. a
-/// wrapper). With `dry_run`, writes everything but does not submit.
+/// complete nor queued with `sbatch` (the program named `sbatch`, e.g. a wrapper): one job
+/// array per thread count ([`arrays`]), each with its `--cpus-per-task` and `--time` given
+/// on the command line (over the script's defaults). With `dry_run`, writes everything but
+/// does not submit.
 pub fn submit(
     plan: &Plan,
     sweep_exe: &Path,
@@ -273,43 +307,49 @@ pub fn submit(
         }
     }
     let mut sub = Submission {
-        job_id: None,
+        jobs: arrays(plan, &indices),
         indices,
         script: script.clone(),
         complete,
         queued: q.len(),
     };
-    if sub.indices.is_empty() || dry_run {
+    if dry_run {
         return Ok(sub);
     }
-    let mut array = array_ranges(&sub.indices);
-    if let Some(n) = plan.slurm.max_running {
-        array.push_str(&format!("%{n}"));
-    }
-    let out = run(
-        sbatch,
-        &[
-            "--parsable",
-            &format!("--array={array}"),
-            &script.to_string_lossy(),
-        ],
-    )?;
-    // --parsable prints `id` or `id;cluster`.
-    let id = out.trim().split(';').next().unwrap_or("").to_string();
-    if id.is_empty() || !id.chars().all(|c| c.is_ascii_digit()) {
-        return Err(CampaignError::Slurm(format!(
-            "sbatch answered {:?}, expected a job id",
-            out.trim()
-        )));
-    }
-    let now = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs());
     let jobs = dir.join("jobs.txt");
-    let mut text = std::fs::read_to_string(&jobs).unwrap_or_default();
-    text.push_str(&format!("{id} {array} {now}\n"));
-    write_atomic(&jobs, text.as_bytes())?;
-    sub.job_id = Some(id);
+    for job in &mut sub.jobs {
+        let mut array = array_ranges(&job.indices);
+        if let Some(n) = plan.slurm.max_running {
+            array.push_str(&format!("%{n}"));
+        }
+        let out = run(
+            sbatch,
+            &[
+                "--parsable",
+                &format!("--array={array}"),
+                &format!("--cpus-per-task={}", job.threads),
+                &format!("--time={}", job.time),
+                &script.to_string_lossy(),
+            ],
+        )?;
+        // --parsable prints `id` or `id;cluster`.
+        let id = out.trim().split(';').next().unwrap_or("").to_string();
+        if id.is_empty() || !id.chars().all(|c| c.is_ascii_digit()) {
+            return Err(CampaignError::Slurm(format!(
+                "sbatch answered {:?}, expected a job id",
+                out.trim()
+            )));
+        }
+        let now = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs());
+        // Each job as soon as it is queued: a later sbatch that fails leaves the earlier
+        // ones known to `status` and to the next submit.
+        let mut text = std::fs::read_to_string(&jobs).unwrap_or_default();
+        text.push_str(&format!("{id} {array} {now}\n"));
+        write_atomic(&jobs, text.as_bytes())?;
+        job.id = Some(id);
+    }
     Ok(sub)
 }
 
@@ -515,29 +555,47 @@ pub fn describe_submission(plan: &Plan, s: &Submission, dry_run: bool) -> String
         .iter()
         .map(|&i| plan.core_seconds(&plan.points[i]))
         .sum();
-    match (&s.job_id, dry_run) {
-        (_, true) => format!(
-            "dry run: would submit {} tasks (array {}) of {}; {} complete, {} queued; script {}",
-            s.indices.len(),
-            array_ranges(&s.indices),
+    let tasks = |n: usize| format!("{n} task{}", if n == 1 { "" } else { "s" });
+    let arrays = s
+        .jobs
+        .iter()
+        .map(|j| {
+            format!(
+                "{}{} (array {}) with {} thread{}{}, --time {}",
+                j.id.as_ref()
+                    .map_or(String::new(), |id| format!("job {id}: ")),
+                tasks(j.indices.len()),
+                array_ranges(&j.indices),
+                j.threads,
+                if j.threads == 1 { "" } else { "s" },
+                if j.indices.len() == 1 { "" } else { " each" },
+                j.time
+            )
+        })
+        .collect::<Vec<_>>()
+        .join("; ");
+    if s.jobs.is_empty() {
+        format!(
+            "nothing to submit: {} runs complete, {} queued",
+            s.complete, s.queued
+        )
+    } else if dry_run {
+        format!(
+            "dry run: would submit {} of {}: {arrays}; {} complete, {} queued; script {}",
+            tasks(s.indices.len()),
             plan.name,
             s.complete,
             s.queued,
             s.script.display()
-        ),
-        (None, _) => format!(
-            "nothing to submit: {} runs complete, {} queued",
-            s.complete, s.queued
-        ),
-        (Some(id), _) => format!(
-            "submitted job {id}: {} tasks (array {}), about {:.2} core-hours ({} on one core); {} complete, {} already queued; follow with `granrot-sweep status`",
-            s.indices.len(),
-            array_ranges(&s.indices),
+        )
+    } else {
+        format!(
+            "submitted {arrays}; about {:.2} core-hours ({} on one core); {} complete, {} already queued; follow with `granrot-sweep status`",
             est / 3600.0,
             duration_text(est),
             s.complete,
             s.queued
-        ),
+        )
     }
 }
 

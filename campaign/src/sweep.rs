@@ -62,6 +62,10 @@ pub struct Point {
     pub turns: f64,
     /// The resolved configuration.
     pub config: RunConfig,
+    /// Worker threads of this run, where they differ from the plan's (`granrot-reproduce
+    /// --slurm` picks them from the run's size); absent in plans written before.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub threads: Option<usize>,
 }
 
 impl Point {
@@ -238,6 +242,7 @@ impl Plan {
                     steps: config.total_steps(),
                     turns: config.turns,
                     config,
+                    threads: None,
                 });
             }
         }
@@ -295,6 +300,11 @@ impl Plan {
     /// Estimated core-seconds of one point at the plan's speed.
     pub fn core_seconds(&self, p: &Point) -> f64 {
         p.particle_steps() / self.speed
+    }
+
+    /// Worker threads of one point: its own, else the plan's (at least 1).
+    pub fn threads_of(&self, p: &Point) -> usize {
+        p.threads.unwrap_or(self.threads).max(1)
     }
 
     /// Write every point's resolved config (`points/<name>.toml`) and the plan

@@ -197,7 +197,7 @@ fn a_tiny_sweep_through_slurm_collects_every_run_and_matches_local() {
     std::fs::remove_file(viaslurm.join("runs/p002-s1.mcap")).unwrap();
     let o = sweep(&["submit", sp, "--out", so]);
     assert!(o.status.success(), "{}", text(&o));
-    assert!(text(&o).contains("1 tasks (array 2)"), "{}", text(&o));
+    assert!(text(&o).contains("1 task (array 2)"), "{}", text(&o));
     wait_for(&s, &viaslurm, Duration::from_secs(300));
 
     // The same sweep here gives the same runs.
@@ -301,7 +301,15 @@ fn a_tiny_tier_of_table_one_goes_through_slurm_and_resumes_after_a_time_limit() 
         run("granrot-reproduce", &args)
     };
     let status = || text(&reproduce(&["--status"]));
-    let o = reproduce(&["--slurm", "--threads", "1"]);
+    // Without --threads each run gets one thread per 2,500 grains: C and F have 4,664.
+    let o = reproduce(&["--slurm", "--dry-run"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("2 tasks (array 0-1) with 2 threads each"),
+        "{}",
+        text(&o)
+    );
+    let o = reproduce(&["--slurm"]);
     assert!(o.status.success(), "{}", text(&o));
     let out = text(&o);
     assert!(
@@ -321,6 +329,13 @@ fn a_tiny_tier_of_table_one_goes_through_slurm_and_resumes_after_a_time_limit() 
         );
         std::thread::sleep(Duration::from_millis(200));
     }
+    // The task runs granrot-sim with the run's own thread count.
+    let started_log = ["C", "F"]
+        .iter()
+        .filter_map(|id| std::fs::read_to_string(data.join(format!("logs/{id}.log"))).ok())
+        .find(|l| l.contains("turn "))
+        .unwrap();
+    assert!(started_log.contains(", 2 threads,"), "{started_log}");
     std::thread::sleep(Duration::from_millis(500));
     let _ = Command::new("scancel")
         .args(["--signal=TERM", "--full", &job])
@@ -348,7 +363,7 @@ fn a_tiny_tier_of_table_one_goes_through_slurm_and_resumes_after_a_time_limit() 
         .collect();
     assert!(!stopped.is_empty(), "no run was left resumable: {after}");
     // The next submit sends exactly the stopped runs, which continue from their checkpoints.
-    let o = reproduce(&["--slurm", "--threads", "1"]);
+    let o = reproduce(&["--slurm"]);
     assert!(o.status.success(), "{}", text(&o));
     assert!(
         text(&o).contains(&format!("{} task", stopped.len())),

@@ -96,7 +96,8 @@ struct Args {
     /// Runs at a time.
     #[arg(short = 'j', long, default_value_t = 1)]
     jobs: usize,
-    /// Worker threads per run; 0 = the machine's cores divided by --jobs.
+    /// Worker threads per run; 0 = the machine's cores divided by --jobs (with --slurm: one
+    /// per 2,500 grains of the run, 1-16).
     #[arg(long, default_value_t = 0)]
     threads: usize,
     /// Print the runs and their cost and exit.
@@ -115,9 +116,10 @@ struct Args {
     /// No progress output.
     #[arg(short, long)]
     quiet: bool,
-    /// Submit the runs that are neither complete nor queued to Slurm as one job array (one
-    /// task per run with --threads threads (at least 1), each resumed from its checkpoint by
-    /// the next submit after a time limit),
+    /// Submit the runs that are neither complete nor queued to Slurm as job arrays (one task
+    /// per run, with --threads threads or, by default, one thread per 2,500 grains of the
+    /// run (1-16; one array per thread count), each resumed from its checkpoint by the next
+    /// submit after a time limit),
     /// instead of running them here; the run files go to <data>/runs/. Then `--status`, and
     /// the report with `--report-only` once they are done. Not with --seeds or --dt-check.
     #[arg(long, conflicts_with_all = ["report_only", "plan", "seeds", "dt_check"])]
@@ -282,7 +284,8 @@ fn run(a: Args) -> Result<()> {
             ..SlurmOptions::default()
         };
         let name = format!("reproduce-{:?}", a.tier).to_lowercase();
-        // --threads per task; 0 (the local default: the machine's cores) means 1 on a node.
+        // --threads per task; 0 (the local default: the machine's cores) picks each run's
+        // from its size on a node.
         let plan = cluster::plan(&name, &data, &runs, a.threads, speed, options)?;
         let me = std::env::current_exe().context("locating granrot-reproduce itself")?;
         let sweep = me.with_file_name(format!("granrot-sweep{}", std::env::consts::EXE_SUFFIX));

@@ -287,7 +287,12 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
                 )
             })?;
             let sim = runner::sim_binary()?;
-            let o = runner::run_one(&plan.spec(point), plan.threads, &plan.log_dir(), &sim)?;
+            let o = runner::run_one(
+                &plan.spec(point),
+                plan.threads_of(point),
+                &plan.log_dir(),
+                &sim,
+            )?;
             eprintln!(
                 "granrot-sweep task {index} ({}): {} in {:.0} s: {}",
                 o.name,

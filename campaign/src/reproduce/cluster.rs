@@ -21,8 +21,21 @@ pub fn is_submitted(data: &Path) -> bool {
     data.join("plan.json").is_file()
 }
 
+/// Grains per worker thread that [`threads_for`] aims at. A's 4,664 grains run 1.79x faster
+/// on 2 threads than on 1 (2,332 per thread, PERFORMANCE.md); thread counts above 2 were
+/// never measured here, so this is a rule of thumb, not a fit.
+pub const GRAINS_PER_THREAD: u64 = 2_500;
+/// The most threads [`threads_for`] gives one run.
+pub const MAX_THREADS: usize = 16;
+
+/// Worker threads of a run of `particles` grains on a cluster node: one per
+/// [`GRAINS_PER_THREAD`] grains (rounded up), 1 to [`MAX_THREADS`]. Same bits for any count.
+pub fn threads_for(particles: u64) -> usize {
+    (particles.div_ceil(GRAINS_PER_THREAD) as usize).clamp(1, MAX_THREADS)
+}
+
 /// The sweep plan of `runs` (planned into [`runs_dir`]`(data)`), named `name`; `threads`
-/// per task, at least 1.
+/// per task, or 0: each run's from its size ([`threads_for`]).
 pub fn plan(
     name: &str,
     data: &Path,
@@ -50,6 +63,7 @@ pub fn plan(
                 steps: (r.turns * config.steps_per_turn()).round() as u64,
                 turns: r.turns,
                 config,
+                threads: (threads == 0).then(|| threads_for(r.particles)),
             }
         })
         .collect::<Vec<_>>();

@@ -179,3 +179,37 @@ fn wall_times_read_in_one_unit_per_range() {
     assert_eq!(hours_minutes(3570.0), "1h00");
     assert_eq!(hours_minutes(3844.0), "1h04");
 }
+
+#[test]
+fn on_a_cluster_each_run_gets_threads_from_its_size_one_array_per_count() {
+    assert_eq!(cluster::threads_for(0), 1);
+    assert_eq!(cluster::threads_for(2_500), 1);
+    assert_eq!(cluster::threads_for(4_664), 2);
+    assert_eq!(cluster::threads_for(27_392), 11);
+    assert_eq!(cluster::threads_for(10_000_000), cluster::MAX_THREADS);
+    let data = std::env::temp_dir().join(format!("granrot-cluster-{}", std::process::id()));
+    let only: Vec<String> = ["A", "J", "B"].iter().map(|s| s.to_string()).collect();
+    let runs = plan(Tier::Full, None, 1, Some(&only), &cluster::runs_dir(&data)).unwrap();
+    let options = crate::sweep::SlurmOptions::default();
+    let by_size = cluster::plan("t", &data, &runs, 0, 5e6, options.clone()).unwrap();
+    let threads: Vec<usize> = by_size
+        .points
+        .iter()
+        .map(|p| by_size.threads_of(p))
+        .collect();
+    assert_eq!(threads, [2, 11, 2]);
+    let arrays = crate::slurm::arrays(&by_size, &[0, 1, 2]);
+    let groups: Vec<(usize, Vec<usize>)> = arrays
+        .iter()
+        .map(|a| (a.threads, a.indices.clone()))
+        .collect();
+    assert_eq!(groups, [(2, vec![0, 2]), (11, vec![1])]);
+    // Each array's time limit is its own slowest run's on its threads: J's on 11 threads
+    // is not A's.
+    assert_ne!(arrays[0].time, arrays[1].time);
+    // --threads N sets every run's, in one array.
+    let fixed = cluster::plan("t", &data, &runs, 3, 5e6, options).unwrap();
+    assert!(fixed.points.iter().all(|p| fixed.threads_of(p) == 3));
+    assert_eq!(crate::slurm::arrays(&fixed, &[0, 1, 2]).len(), 1);
+    let _ = std::fs::remove_dir_all(&data);
+}
