@@ -123,7 +123,7 @@ pub fn same_end(a: &Path, b: &Path) -> Result<(), String> {
 /// Checks that two run files hold the same deterministic content: metadata, run.toml,
 /// particles, every frame (decoded positions), slice snapshot and checkpoint, and the
 /// diagnostics but for their wall-clock fields (`wall_seconds`, `particle_steps_per_second`),
-/// which differ between any two runs. Returns what differs first.
+/// which differ between any two runs, and what live viewers lost (`live_lost`). Returns what differs first.
 pub fn same_run(a: &Path, b: &Path) -> Result<(), String> {
     use schemas::RunReader;
     let open = |p: &Path| RunReader::open(p).map_err(|e| format!("{}: {e}", p.display()));
@@ -164,6 +164,7 @@ pub fn same_run(a: &Path, b: &Path) -> Result<(), String> {
             .map(|mut d| {
                 d.wall_seconds = 0.0;
                 d.particle_steps_per_second = 0.0;
+                d.live_lost = 0;
                 d
             })
             .collect())

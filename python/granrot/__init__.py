@@ -674,8 +674,9 @@ class Run:
         kinetic_translational, kinetic_rotational, potential (energies), max_overlap,
         mean_overlap (d_ij - r), contacts, rebuilds (cumulative), particle_steps_per_second,
         wall_seconds (continued across the pieces of a resumed run, from the wall time the
-        earlier pieces took up to the step each next one resumed at). A dict with
-        ``to_pandas()``."""
+        earlier pieces took up to the step each next one resumed at), live_lost (``--live``:
+        data messages lost by slow viewers so far, 0 without; the file's ``/granrot/events``
+        record of kind ``live`` has the final count). A dict with ``to_pandas()``."""
         return self._cached(
             "diagnostics", lambda: self._read(lambda: Diagnostics(self._reader.diagnostics()))
         )

@@ -467,6 +467,7 @@ impl Run {
                 f(|d| d.particle_steps_per_second),
             ),
             ("wall_seconds", f(|d| d.wall_seconds)),
+            ("live_lost", u(|d| d.live_lost)),
         ])
     }
 

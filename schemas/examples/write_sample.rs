@@ -129,6 +129,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             rebuilds: tenth,
             particle_steps_per_second: 1e6,
             wall_seconds: turn,
+            live_lost: 0,
         })?;
         if tenth % 5 == 0 {
             writer.write_frame(step, time, turn, &xyz, metadata.frame_precision)?;

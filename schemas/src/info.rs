@@ -4,7 +4,7 @@ use std::collections::BTreeMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-use crate::{Result, RunChain, RunMetadata, topics};
+use crate::{Result, RunChain, RunMetadata, pb, topics};
 
 /// What [`summarize`] found out about a run (one file, or the pieces of a resumed run).
 #[derive(Debug, Clone, PartialEq)]
@@ -38,6 +38,9 @@ pub struct FileInfo {
     pub damage: Vec<crate::reader::Damage>,
     /// The files of the run, oldest first (one for a run in one file).
     pub pieces: Vec<PieceInfo>,
+    /// How each live view of the run ended (`granrot-sim --live`): its `live` and `viewer`
+    /// records on `/granrot/events` (viewers, messages sent, lost by slow viewers), in order.
+    pub live: Vec<pb::Event>,
 }
 
 /// One file of a run and the part of the history it gives.
@@ -80,6 +83,13 @@ pub fn summarize_chain(chain: &RunChain) -> Result<FileInfo> {
         }
     }
     let mean_frame_bytes = mean_message_bytes.get(topics::FRAME).copied();
+    let mut live = Vec::new();
+    for e in chain.events() {
+        let e = e?;
+        if e.kind == "live" || e.kind == "viewer" {
+            live.push(e);
+        }
+    }
     chain.verify()?;
     let pieces: Vec<PieceInfo> = chain
         .pieces()
@@ -119,6 +129,7 @@ pub fn summarize_chain(chain: &RunChain) -> Result<FileInfo> {
         mean_message_bytes,
         damage: chain.damage().into_iter().map(|(_, d)| d).collect(),
         pieces,
+        live,
     })
 }
 
@@ -229,6 +240,23 @@ impl fmt::Display for FileInfo {
                 "frames      {bytes:.0} bytes each, {per:.3} bytes/particle at precision {}",
                 m.frame_precision
             )?;
+        }
+        for (k, e) in self.live.iter().enumerate() {
+            match e.kind.as_str() {
+                "live" => writeln!(
+                    f,
+                    "live        to turn {}: {} viewers, lost by slow viewers {} of {} sent, dropped (queue full) {}",
+                    rounded(e.turn, 6),
+                    self.live[k + 1..]
+                        .iter()
+                        .take_while(|v| v.kind == "viewer")
+                        .count(),
+                    e.lost,
+                    e.sent,
+                    e.queue_dropped
+                )?,
+                _ => writeln!(f, "  viewer    {}", e.detail)?,
+            }
         }
         for (k, v) in &m.extra {
             writeln!(f, "extra       {k} = {v}")?;

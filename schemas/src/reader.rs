@@ -373,6 +373,12 @@ impl RunReader {
         self.decoded(topics::POINT_CLOUD, "PointCloud")
     }
 
+    /// Every `/granrot/events` record: the viewers' service calls and how the live view
+    /// ended (none in a run nobody watched).
+    pub fn events(&self) -> impl Iterator<Item = Result<pb::Event>> + '_ {
+        self.decoded(topics::EVENTS, "Event")
+    }
+
     /// Every `Checkpoint` message.
     pub fn checkpoints(&self) -> impl Iterator<Item = Result<pb::Checkpoint>> + '_ {
         self.decoded(topics::CHECKPOINT, "Checkpoint")

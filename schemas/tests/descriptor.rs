@@ -77,7 +77,8 @@ fn descriptor_set_holds_every_message_with_its_fields() {
             "contacts",
             "rebuilds",
             "particle_steps_per_second",
-            "wall_seconds"
+            "wall_seconds",
+            "live_lost"
         ]
     );
     let checkpoint = fields(message(&set, "granrot.v1.Checkpoint"));

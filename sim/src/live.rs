@@ -22,7 +22,9 @@
 //! hands each message to the server; in front of it the [`relay`] queues up to
 //! [`relay::WINDOW`] data messages per viewer, drops a slow viewer's oldest, counts what each
 //! viewer lost and tells it so (status messages); server and relay run on a runtime of one
-//! worker thread.
+//! worker thread. The file counts the losses too: every diagnostics record holds those so
+//! far ([`Losses`]), and the run ends with one `live` event and one `viewer` event per
+//! viewer on `/granrot/events` ([`LiveReport::events`]), the closing line's counts.
 //!
 //! **Any viewer.** The relay answers both names of the protocol, `foxglove.sdk.v1` (the
 //! Foxglove SDK's, the app's) and `foxglove.websocket.v1` (the npm client's default,
@@ -154,6 +156,30 @@ pub struct LiveOptions {
 /// Messages per topic, in [`TOPICS`] order.
 pub type Counts = [u64; TOPICS.len()];
 
+/// One viewer's part of the [`LiveReport`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ViewerReport {
+    /// 1, 2, ... in the order the viewers connected.
+    pub number: u64,
+    /// [`relay::Viewer::line`]: "#1 foxglove.websocket.v1: lost 3698 of 4023".
+    pub line: String,
+    /// Data messages sent to it, and lost by it.
+    pub sent: u64,
+    pub lost: u64,
+}
+
+/// The data messages slow viewers have lost so far, all together, for the diagnostics
+/// records (`live_lost`); see [`LiveServer::losses`].
+#[derive(Clone, Debug)]
+pub struct Losses(Arc<relay::Viewers>);
+
+impl Losses {
+    /// Lost so far.
+    pub fn total(&self) -> u64 {
+        self.0.lost()
+    }
+}
+
 /// What the live view did, for the closing summary.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct LiveReport {
@@ -163,9 +189,9 @@ pub struct LiveReport {
     pub dropped: Counts,
     /// Viewers that connected during the run.
     pub viewers: u64,
-    /// Each viewer's subprotocol and the data messages it lost of those sent to it
-    /// ([`relay::Viewer::line`]), in the order they connected.
-    pub per_viewer: Vec<String>,
+    /// Each viewer's subprotocol and the data messages it lost of those sent to it, in the
+    /// order they connected.
+    pub per_viewer: Vec<ViewerReport>,
     /// Data messages lost by all viewers together (each counted for the viewer it was for).
     pub viewer_dropped: u64,
     /// Viewers still connected at the end.
@@ -193,7 +219,8 @@ impl LiveReport {
         let per_viewer = if self.per_viewer.is_empty() {
             String::new()
         } else {
-            format!(" [{}]", self.per_viewer.join("; "))
+            let lines: Vec<&str> = self.per_viewer.iter().map(|v| v.line.as_str()).collect();
+            format!(" [{}]", lines.join("; "))
         };
         format!(
             "{} viewers ({} still connected at the end{}); published {}; dropped (queue full) {} = {}; lost by slow viewers {}{per_viewer}",
@@ -205,6 +232,26 @@ impl LiveReport {
             list(&self.dropped),
             self.viewer_dropped,
         )
+    }
+
+    /// The `/granrot/events` records of how the view ended, at the engine's final step: one
+    /// of kind `live` (detail: [`LiveReport::summary`]; `sent`, `lost` by slow viewers and
+    /// `queue_dropped` over all viewers), then one of kind `viewer` per viewer (its number,
+    /// `sent`, `lost`; detail: its part of the summary).
+    pub fn events<R: Real>(&self, e: &Engine<R>) -> Vec<pb::Event> {
+        let mut all = vec![pb::Event {
+            sent: self.per_viewer.iter().map(|v| v.sent).sum(),
+            lost: self.viewer_dropped,
+            queue_dropped: self.dropped.iter().sum(),
+            ..record::event_message(e, "live", &self.summary())
+        }];
+        all.extend(self.per_viewer.iter().map(|v| pb::Event {
+            viewer: v.number,
+            sent: v.sent,
+            lost: v.lost,
+            ..record::event_message(e, "viewer", &v.line)
+        }));
+        all
     }
 }
 
@@ -591,6 +638,12 @@ impl LiveServer {
         format!("ws://{}", self.addr)
     }
 
+    /// What slow viewers have lost so far, for the file's diagnostics
+    /// ([`record::Recorder::count_live_losses`]).
+    pub fn losses(&self) -> Losses {
+        Losses(Arc::clone(&self.viewers))
+    }
+
     /// The requests of the viewers' services, for [`crate::run::run_with`].
     pub fn control(&self) -> Arc<Control> {
         Arc::clone(&self.control)
@@ -603,6 +656,7 @@ impl LiveServer {
             shared: Arc::clone(&self.shared),
             every,
             dropped: Counts::default(),
+            losses: self.losses(),
         })
     }
 
@@ -654,8 +708,16 @@ impl LiveServer {
         let closed_cleanly = server_closed && viewers.active() == 0;
         runtime.shutdown_timeout(Duration::from_millis(500));
         let all = viewers.all();
-        let per_viewer = all.iter().map(|v| v.line()).collect();
-        let viewer_dropped = all.iter().map(|v| v.dropped.load(Ordering::Relaxed)).sum();
+        let per_viewer: Vec<ViewerReport> = all
+            .iter()
+            .map(|v| ViewerReport {
+                number: v.number,
+                line: v.line(),
+                sent: v.sent.load(Ordering::Relaxed),
+                lost: v.dropped.load(Ordering::Relaxed),
+            })
+            .collect();
+        let viewer_dropped = per_viewer.iter().map(|v| v.lost).sum();
         LiveReport {
             published,
             dropped,

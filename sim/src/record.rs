@@ -63,6 +63,8 @@ pub struct Recorder {
     /// Bytes of frame messages written, and how many, for the closing summary.
     pub frame_bytes: u64,
     pub frames: u64,
+    /// With `--live`: what slow viewers lost so far, for the diagnostics' `live_lost`.
+    live_losses: Option<crate::live::Losses>,
 }
 
 impl Recorder {
@@ -108,7 +110,22 @@ impl Recorder {
             precision: cfg.record.precision,
             frame_bytes: 0,
             frames: 0,
+            live_losses: None,
         })
+    }
+
+    /// Counts in every diagnostics record (`live_lost`) what the live view's slow viewers
+    /// have lost so far; only those records change, never the trajectory's.
+    pub fn count_live_losses(&mut self, losses: crate::live::Losses) {
+        self.live_losses = Some(losses);
+    }
+
+    /// Writes events made elsewhere (how the live view ended, [`crate::live::LiveReport::events`]).
+    pub fn write_events(&mut self, events: &[pb::Event]) -> Result<(), SimError> {
+        let w = self.w()?;
+        events
+            .iter()
+            .try_for_each(|e| w.write_event(e).map_err(out))
     }
 
     fn w(&mut self) -> Result<&mut RunWriter, SimError> {
@@ -138,6 +155,7 @@ pub fn event_message<R: Real>(e: &Engine<R>, kind: &str, detail: &str) -> pb::Ev
         turn: e.turn(),
         kind: kind.into(),
         detail: detail.into(),
+        ..pb::Event::default()
     }
 }
 
@@ -186,6 +204,7 @@ pub fn diagnostics_message<R: Real>(
         rebuilds: e.rebuilds(),
         particle_steps_per_second: rate,
         wall_seconds: wall,
+        live_lost: 0,
     }
 }
 
@@ -259,7 +278,8 @@ impl<R: Real> Observer<R> for Recorder {
         rate: f64,
         wall: f64,
     ) -> Result<(), SimError> {
-        let msg = diagnostics_message(e, d, rate, wall);
+        let mut msg = diagnostics_message(e, d, rate, wall);
+        msg.live_lost = self.live_losses.as_ref().map_or(0, |l| l.total());
         self.w()?.write_diagnostics(&msg).map_err(out)
     }
 

@@ -10,7 +10,7 @@
 //! fail with the reason when `CI` or `GRANROT_REQUIRE_NODE` (.ci/run sets it) is set, and
 //! otherwise say why they are skipped.
 
-use granrot_e2e::{SMALL_DRUM, bin, root, same_run, scratch};
+use granrot_e2e::{SMALL_DRUM, bin, root, run, same_run, scratch, text};
 use schemas::reader::RunReader;
 use schemas::topics;
 use serde_json::Value;
@@ -215,9 +215,20 @@ fn a_viewer_from_the_start_gets_every_message_the_file_has() {
         match topic.as_str() {
             topics::CHECKPOINT => {}
             topics::PARTICLES => assert_eq!(count(&v, topic), 1, "{topic}: {v:#}"),
+            // How the view ended, written once the viewers have gone: one `live` record
+            // and one `viewer` record.
+            topics::EVENTS => assert_eq!(count(&v, topic) + 2, c, "{topic}: {v:#}"),
             _ => assert_eq!(count(&v, topic), c, "{topic}: {v:#}"),
         }
     }
+    let ev: Vec<_> = r.events().map(|e| e.unwrap()).collect();
+    let (end, viewer) = (&ev[ev.len() - 2], &ev[ev.len() - 1]);
+    assert_eq!((end.kind.as_str(), end.lost), ("live", 0), "{ev:?}");
+    assert_eq!(end.detail, line.trim_start_matches("granrot-sim: live: "));
+    assert_eq!(viewer.kind, "viewer", "{ev:?}");
+    assert_eq!((viewer.viewer, viewer.lost), (1, 0), "{ev:?}");
+    assert!(viewer.sent > 0 && viewer.sent == end.sent, "{ev:?}");
+    assert!(r.diagnostics().all(|d| d.unwrap().live_lost == 0));
     // Clouds on their own schedule, every 0.1 turn from turn 0 and the final state: the
     // slices' schedule here.
     assert_eq!(count(&v, topics::POINT_CLOUD), counts[topics::SLICES]);
@@ -264,7 +275,9 @@ fn a_viewer_from_the_start_gets_every_message_the_file_has() {
     assert!(plain.status.success(), "{}", err(&plain));
     same_run(&live_file, &plain_file).unwrap();
     let p = RunReader::open(&plain_file).unwrap();
-    assert_eq!(r.message_counts(), p.message_counts());
+    let mut live_counts = r.message_counts().clone();
+    *live_counts.get_mut(topics::EVENTS).unwrap() -= 2;
+    assert_eq!(&live_counts, p.message_counts());
     let raw = |r: &RunReader| -> Vec<Vec<u8>> {
         r.raw_messages(topics::CHECKPOINT, 0, u64::MAX)
             .map(|m| m.unwrap().data)
@@ -533,6 +546,36 @@ fn a_stalled_viewer_is_told_what_it_lost_and_the_closing_line_counts_it() {
     // The engine's own queue may drop too (a cloud every step outruns the encoder when the
     // engine has the cores to itself); the closing line counts those apart.
     assert!(line.contains("dropped (queue full) "), "{line}");
+    // The file counts the same: its closing `live` and `viewer` records, and, as they went,
+    // the diagnostics (the last of them, at the final step, after the stall).
+    let r = RunReader::open(&f).unwrap();
+    let ev: Vec<_> = r.events().map(|e| e.unwrap()).collect();
+    let end = ev.iter().find(|e| e.kind == "live").expect("a live event");
+    assert_eq!((end.lost, end.sent), (n, sent), "{ev:?}");
+    assert_eq!(
+        end.queue_dropped,
+        lost(&line, "dropped (queue full) "),
+        "{line}"
+    );
+    assert_eq!(end.detail, line.trim_start_matches("granrot-sim: live: "));
+    let viewer = ev
+        .iter()
+        .find(|e| e.kind == "viewer")
+        .expect("a viewer event");
+    assert_eq!(
+        (viewer.viewer, viewer.lost, viewer.sent),
+        (1, n, sent),
+        "{ev:?}"
+    );
+    let diags: Vec<u64> = r.diagnostics().map(|d| d.unwrap().live_lost).collect();
+    assert!(diags.windows(2).all(|w| w[0] <= w[1]), "{diags:?}");
+    let last = *diags.last().unwrap();
+    assert!(last > 0 && last <= n, "{diags:?} (lost {n})");
+    // granrot-info says so.
+    let info = text(&run("granrot-info", &[f.to_str().unwrap()]));
+    let want = format!("1 viewers, lost by slow viewers {n} of {sent} sent");
+    assert!(info.contains(&want), "{want:?} not in\n{info}");
+    assert!(info.contains("  viewer    #1 "), "{info}");
 }
 
 #[test]
@@ -601,11 +644,21 @@ fn a_viewer_reads_the_parameters_pauses_steps_checkpoints_and_stops_the_run() {
         .map(|m| schemas::pb::Event::decode(&m.unwrap().data[..]).unwrap())
         .collect();
     let kinds: Vec<&str> = events.iter().map(|e| e.kind.as_str()).collect();
+    // ... and then how the view ended (its one viewer lost nothing).
     assert_eq!(
         kinds,
-        ["pause", "step", "checkpoint", "resume", "stop"],
+        [
+            "pause",
+            "step",
+            "checkpoint",
+            "resume",
+            "stop",
+            "live",
+            "viewer"
+        ],
         "{events:?}"
     );
+    assert_eq!((events[5].lost, events[6].viewer), (0, 1), "{events:?}");
     let paused_at = events[0].step;
     assert_eq!(events[1].step, paused_at);
     assert_eq!(events[2].step, paused_at + 50, "{events:?}");

@@ -26,7 +26,7 @@ struct Column {
     value: fn(&Diagnostics) -> Value,
 }
 
-const COLUMNS: [Column; 13] = [
+const COLUMNS: [Column; 14] = [
     Column {
         name: "Step",
         unit: "-",
@@ -104,6 +104,13 @@ const COLUMNS: [Column; 13] = [
         unit: "s",
         csv: "wall_seconds [s]",
         value: |d| Value::Real(d.wall_seconds),
+    },
+    // `--live`: data messages slow viewers lost so far (0 in a run nobody watched).
+    Column {
+        name: "LiveLost",
+        unit: "-",
+        csv: "live_lost",
+        value: |d| Value::Int(d.live_lost),
     },
 ];
 
@@ -234,6 +241,7 @@ mod tests {
             rebuilds: 3 * k,
             particle_steps_per_second: 1.5e7,
             wall_seconds: 0.25 * k as f64,
+            live_lost: 7 * k,
         }
     }
 
@@ -280,6 +288,7 @@ mod tests {
         let header: Vec<&str> = lines.next().unwrap().split(',').collect();
         assert_eq!(header.len(), COLUMNS.len());
         assert_eq!(header[3], "kinetic_translational [E]");
+        assert_eq!(header[13], "live_lost");
         for (d, line) in rows.iter().zip(lines) {
             let f: Vec<&str> = line.split(',').collect();
             assert_eq!(f[0].parse::<u64>().unwrap(), d.step);
@@ -288,6 +297,7 @@ mod tests {
                 d.kinetic_translational.to_bits()
             );
             assert_eq!(f[9].parse::<u64>().unwrap(), d.contacts);
+            assert_eq!(f[13].parse::<u64>().unwrap(), d.live_lost);
         }
     }
 }

@@ -104,6 +104,7 @@ pub fn diagnostics(k: u64) -> pb::Diagnostics {
         rebuilds: k,
         particle_steps_per_second: 1.0e6,
         wall_seconds: 0.1 * t,
+        live_lost: 0,
     }
 }
 

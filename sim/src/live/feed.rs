@@ -2,7 +2,7 @@
 //! that copies what a watched topic needs and offers it without waiting, and [`publish`],
 //! the thread that encodes it and hands it to the server.
 
-use super::{Counts, Shared, Topic, at};
+use super::{Counts, Losses, Shared, Topic, at};
 use crate::error::SimError;
 use crate::record;
 use crate::run::Observer;
@@ -147,6 +147,8 @@ pub struct Feed {
     pub(super) shared: Arc<Shared>,
     pub(super) every: f64,
     pub(super) dropped: Counts,
+    /// For the diagnostics' `live_lost`, as the file has it.
+    pub(super) losses: Losses,
 }
 
 impl Feed {
@@ -189,9 +191,9 @@ impl<R: Real> Observer<R> for Feed {
         wall: f64,
     ) -> Result<(), SimError> {
         if self.shared.wanted(Topic::Diagnostics) {
-            self.offer(Item::Diagnostics(record::diagnostics_message(
-                e, d, rate, wall,
-            )));
+            let mut msg = record::diagnostics_message(e, d, rate, wall);
+            msg.live_lost = self.losses.total();
+            self.offer(Item::Diagnostics(msg));
         }
         Ok(())
     }

@@ -93,6 +93,13 @@ impl Viewers {
     pub fn all(&self) -> Vec<Arc<Viewer>> {
         self.list.lock().map(|l| l.clone()).unwrap_or_default()
     }
+    /// Data messages lost by all viewers together so far.
+    pub fn lost(&self) -> u64 {
+        self.all()
+            .iter()
+            .map(|v| v.dropped.load(Ordering::Relaxed))
+            .sum()
+    }
 }
 
 /// Accepts viewers on `listener` and relays each to the server at `upstream`, until the

@@ -10,15 +10,16 @@ use tools::cli;
 /// Summary of a run file, or of the pieces of a resumed run (each piece's span, then the whole
 /// run's): run parameters, particle count, simulated span in turns, messages
 /// per topic, file size, bytes per particle per frame, whether the file is complete or was
-/// cut short (then readable up to its last complete chunk), and the analysis tools that
-/// apply (space-time plot, bands and merges need slice snapshots; profile and render need
+/// cut short (then readable up to its last complete chunk), how a live view of the run
+/// ended (`granrot-sim --live`: messages sent to the viewers and lost by slow ones, per
+/// viewer), and the analysis tools that apply (space-time plot, bands and merges need slice snapshots; profile and render need
 /// frames).
 ///
 /// --diagnostics prints instead the thermo table, as in a LAMMPS log: per diagnostics
 /// message (every --diag-every turns of the run) Step, Turn, Time, the kinetic energies of
 /// translation and rotation, the potential (gravity + repulsion) and total energy, largest
-/// and mean overlap, contacts, neighbour-list rebuilds, speed and wall time, each column
-/// with its unit. --diagnostics-csv prints the same columns as CSV in full precision.
+/// and mean overlap, contacts, neighbour-list rebuilds, speed, wall time and (with --live)
+/// the data messages slow viewers had lost so far, each column with its unit. --diagnostics-csv prints the same columns as CSV in full precision.
 ///
 /// --foxglove-layout prints (or with -o writes) a layout for Foxglove's *Layouts -> Import
 /// from file*: the grains in 3D (the /particles point cloud if the run has one, else /scene)
@@ -99,6 +100,7 @@ fn run(args: Args) -> Result<()> {
             "target_turns": info.target_turns,
             "damage": info.damage.iter().map(|d| json!({"offset": d.offset, "reason": d.reason, "lost": d.lost})).collect::<Vec<_>>(),
             "pieces": info.pieces.iter().map(|p| json!({"path": p.path, "file_size": p.file_size, "complete": p.complete, "time_range": p.span, "read_whole": p.read_whole})).collect::<Vec<_>>(),
+            "live": info.live.iter().map(|e| json!({"kind": e.kind, "step": e.step, "turn": e.turn, "viewer": e.viewer, "sent": e.sent, "lost": e.lost, "queue_dropped": e.queue_dropped, "detail": e.detail})).collect::<Vec<_>>(),
             "tools": tools.iter().map(|(t, _)| *t).collect::<Vec<_>>(),
         });
         serde_json::to_string_pretty(&v)? + "\n"

@@ -380,6 +380,9 @@ fn run_typed<R: Real>(
         }
         None => None,
     };
+    if let (Some(r), Some(l)) = (recorder.as_mut(), live.as_ref()) {
+        r.count_live_losses(l.losses());
+    }
     let mut progress = Progress::new(a.quiet, n, cfg.steps_per_turn(), engine.step_count(), total);
     let mut feed = live.as_mut().and_then(LiveServer::feed);
     // The viewers' pause, step, checkpoint and stop; a signal also ends a batch in flight.
@@ -410,12 +413,19 @@ fn run_typed<R: Real>(
     };
     progress.finish();
     let report = live.map(|l| l.finish(feed));
+    // How the view ended, in the file as in the closing line (events only: the trajectory
+    // and the checkpoints are those of a run nobody watched).
+    let noted = match (&report, recorder.as_mut()) {
+        (Some(rep), Some(rec)) => rec.write_events(&rep.events(&engine)),
+        _ => Ok(()),
+    };
     // Close the file whatever happened, so what was written so far stays readable.
     let (frames, frame_bytes) = recorder
         .as_ref()
         .map_or((0, 0), |r| (r.frames, r.frame_bytes));
     let closed = recorder.map(Recorder::finish).transpose();
     let outcome = result.map_err(|e| Failure::Run(e.into()))?;
+    noted.map_err(|e| Failure::Run(e.into()))?;
     closed.map_err(|e| Failure::Run(e.into()))?;
     if !a.quiet {
         eprintln!(
