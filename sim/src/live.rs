@@ -386,19 +386,17 @@ pub const SERVICES: [&str; 5] = [
 /// request out at its next step boundary (recording it on `/granrot/events`). `step` takes
 /// `{"steps": N}` (default 1) and works only while paused.
 fn services(control: &Arc<Control>) -> Vec<Service> {
-    let json = |name: &str, request: Option<&str>| {
-        let mut s = ServiceSchema::new(name);
-        if let Some(r) = request {
-            s = s.with_request(
+    let json = |name: &str, request: &str| {
+        ServiceSchema::new(name)
+            .with_request(
                 "json",
                 Schema::new(
                     format!("{name}.Request"),
                     "jsonschema",
-                    r.as_bytes().to_vec(),
+                    request.as_bytes().to_vec(),
                 ),
-            );
-        }
-        s.with_response(
+            )
+            .with_response(
             "json",
             Schema::new(
                 format!("{name}.Response"),
@@ -411,11 +409,15 @@ fn services(control: &Arc<Control>) -> Vec<Service> {
         .iter()
         .map(|&name| {
             let control = Arc::clone(control);
+            // Every service has a request schema, also those that take nothing: Lichtblick
+            // (1.28) refuses to list a service without one.
             let schema = json(
                 name,
-                (name == "/granrot/step").then_some(
-                    r#"{"type":"object","properties":{"steps":{"type":"integer","minimum":1}}}"#,
-                ),
+                if name == "/granrot/step" {
+                    r#"{"type":"object","properties":{"steps":{"type":"integer","minimum":1}}}"#
+                } else {
+                    r#"{"type":"object","properties":{}}"#
+                },
             );
             Service::builder(name, schema).handler_fn(move |req| -> Result<Vec<u8>, String> {
                 let who = format!("client {}", u32::from(req.client_id()));
@@ -575,6 +577,9 @@ impl LiveServer {
             .capabilities([Capability::Time, Capability::Services])
             .parameter_handler(Arc::new(Params::of(meta)?))
             .services(services(&control))
+            // Service requests and answers are JSON; a viewer that finds no encoding it
+            // knows in the server's list disables service calls (Lichtblick 1.28 does).
+            .supported_encodings(["json"])
             .message_backlog_size(BACKLOG);
         let handle = runtime.block_on(server.start()).map_err(|e| {
             taken(match e {
