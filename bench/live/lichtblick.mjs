@@ -71,6 +71,21 @@ try {
     page.evaluate(() => (document.body.innerText.match(/\/\s*([0-9]+\.[0-9]{9})/) ?? [])[1]);
   note(`clock ${await clock()}`);
 
+  // The Call Service panel's button (data-testid from Lichtblick's CallService.tsx).
+  const button = await page.$('[data-testid="call-service-button"]');
+  if (button) {
+    // A DOM click: the panel may lie partly outside the window.
+    await button.evaluate((b) => b.click());
+    note(`clicked the Call Service button at clock ${await clock()}`);
+    await sleep(3000);
+    note(`clock ${await clock()} 3 s later`);
+    const text2 = await page.evaluate(() => document.body.innerText);
+    writeFileSync(join(out, "2-text.txt"), text2);
+    await page.screenshot({ path: join(out, "2-after-pause.png") });
+    note("screenshot 2-after-pause.png");
+  } else {
+    note("no Call Service button on the page");
+  }
   // The Topics tab of the left sidebar.
   const [topicsTab] = await page.$$("xpath/.//button[normalize-space(.)='Topics']");
   if (topicsTab) {
@@ -85,20 +100,6 @@ try {
     note("no Topics tab");
   }
 
-  // The Call Service panel's button (data-testid from Lichtblick's CallService.tsx).
-  const button = await page.$('[data-testid="call-service-button"]');
-  if (button) {
-    await button.click();
-    note(`clicked the Call Service button at clock ${await clock()}`);
-    await sleep(3000);
-    note(`clock ${await clock()} 3 s later`);
-    const text2 = await page.evaluate(() => document.body.innerText);
-    writeFileSync(join(out, "2-text.txt"), text2);
-    await page.screenshot({ path: join(out, "2-after-pause.png") });
-    note("screenshot 2-after-pause.png");
-  } else {
-    note("no Call Service button on the page");
-  }
   await sleep(5000);
   await page.screenshot({ path: join(out, "3-later.png") });
   note(`screenshot 3-later.png, clock ${await clock()} (paused: the same as 5 s before)`);
