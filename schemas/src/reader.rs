@@ -18,12 +18,18 @@
 //! `run.toml` attachment, and their copy `granrot.run.copy` (both, under a CRC). A damaged
 //! record is read from the other and listed in [`RunReader::damage`]; nothing is lost.
 //!
+//! A run is read from a file ([`RunReader::open`]: positioned reads, so that threads read it
+//! in parallel), from bytes in memory ([`RunReader::from_bytes`]) or from any [`Read`] +
+//! [`Seek`] ([`RunReader::from_reader`]), with the same guarantees: bad bytes give errors or
+//! [`Damage`], a damaged or cut run is read up to the damage.
+//!
 //! The index is built in `index` (summary or linear scan), chunks are decompressed and
 //! checked in `chunk`, bytes are read in `source`; this file holds the reader and its
 //! iterators.
 
 use std::collections::{BTreeMap, BTreeSet, VecDeque};
-use std::path::{Path, PathBuf};
+use std::io::{Read, Seek};
+use std::path::Path;
 
 use prost::Message;
 
@@ -120,7 +126,6 @@ impl std::fmt::Display for Damage {
 /// A granrot run file opened for reading.
 pub struct RunReader {
     src: Source,
-    path: PathBuf,
     index: FileIndex,
     metadata: RunMetadata,
     run_toml: Option<String>,
@@ -132,7 +137,7 @@ pub struct RunReader {
 impl std::fmt::Debug for RunReader {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("RunReader")
-            .field("path", &self.path)
+            .field("path", &self.path())
             .field("complete", &self.index.complete)
             .field("chunks", &self.index.chunks.len())
             .field("counts", &self.counts)
@@ -144,14 +149,33 @@ impl RunReader {
     /// Opens and indexes a file; fails if it is not MCAP or lacks the `granrot.run` metadata
     /// (in both of its copies).
     pub fn open(path: impl AsRef<Path>) -> Result<Self> {
-        let path = path.as_ref().to_owned();
-        let src = Source::open(&path)?;
+        Self::index(Source::open(path.as_ref())?)
+    }
+
+    /// As [`Self::open`], over a run's bytes in memory; [`Self::path`] and errors call it
+    /// `<bytes>`.
+    pub fn from_bytes(bytes: Vec<u8>) -> Result<Self> {
+        Self::index(Source::memory(bytes, "<bytes>"))
+    }
+
+    /// As [`Self::open`], over any reader that can seek (read under a lock, one range at a
+    /// time, so threads sharing the reader take turns); [`Self::path`] and errors call it
+    /// `<reader>`. Its length is found by seeking to its end.
+    pub fn from_reader(reader: impl Read + Seek + Send + 'static) -> Result<Self> {
+        Self::index(Source::stream(Box::new(reader), "<reader>")?)
+    }
+
+    fn index(src: Source) -> Result<Self> {
         let magic = mcap::MAGIC.len() as u64;
         let head_ok = src.get(0..magic)?.is_some_and(|m| m == mcap::MAGIC);
         let mut index = match index_from_summary(&src)? {
             Summary::Indexed(index) => *index,
             // Without a summary the leading magic is all that says this is MCAP.
-            _ if !head_ok => return Err(Error::NotMcap { path }),
+            _ if !head_ok => {
+                return Err(Error::NotMcap {
+                    path: src.path().to_owned(),
+                });
+            }
             Summary::Absent => linear_scan(&src)?,
             Summary::Damaged(why) => {
                 let mut index = linear_scan(&src)?;
@@ -193,7 +217,6 @@ impl RunReader {
         let damage = std::sync::Mutex::new(index.damage.clone());
         Ok(Self {
             src,
-            path,
             index,
             metadata,
             run_toml,
@@ -252,8 +275,9 @@ impl RunReader {
         Ok(())
     }
 
+    /// The file's path (`<bytes>` or `<reader>` for a run not read from a file).
     pub fn path(&self) -> &Path {
-        &self.path
+        self.src.path()
     }
 
     /// The run parameters from the `granrot.run` metadata record.

@@ -18,6 +18,12 @@
 //! finished. The kernel drops the lock when the process ends, however it ends (SIGKILL and
 //! crashes included), so no stale lock is ever left behind.
 //!
+//! **Any [`Write`]**: [`RunWriter::new`] writes the same bytes into any sink (a `Vec<u8>`, a
+//! socket, a pipe), with none of a file's guarantees (no lock, no sync, nothing removed on
+//! failure: the sink is the caller's); [`RunWriter::finish_into`] gives the sink back. Every
+//! chunk is assembled in memory and written whole, so the sink need not seek and a file and a
+//! `Vec<u8>` written from the same calls hold the same bytes.
+//!
 //! ```no_run
 //! # use std::sync::atomic::{AtomicBool, Ordering};
 //! # use schemas::{RunMetadata, RunWriter, WriterOptions};
@@ -41,12 +47,13 @@
 use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::BufWriter;
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use foxglove::Encode;
 use foxglove::messages as fg;
+use mcap::write::NoSeek;
 use prost::Message;
 
 use glam::{DQuat, DVec3};
@@ -114,10 +121,12 @@ struct Keyframe {
     frames_since: u32,
 }
 
-/// Writes one granrot run file; see the module docs for the durability rules.
-pub struct RunWriter {
+/// Writes one granrot run into a file (the default, [`RunWriter::create`]) or any other
+/// [`Write`] ([`RunWriter::new`]); see the module docs for the durability rules.
+pub struct RunWriter<W: Write = File> {
     // Always Some until finish() or Drop takes it.
-    mcap: Option<mcap::Writer<BufWriter<File>>>,
+    mcap: Option<mcap::Writer<NoSeek<BufWriter<W>>>>,
+    /// The file's path, or [`STREAM`] for another sink; errors name it.
     path: PathBuf,
     channels: Channels,
     sequences: BTreeMap<u16, u32>,
@@ -125,8 +134,9 @@ pub struct RunWriter {
     last_flush: Instant,
     periodic_y: Option<(f64, f64)>,
     keyframe: Option<Keyframe>,
-    /// A regular file (synced at the end); a device need not support fsync.
-    regular: bool,
+    /// How the sink is made durable at the end: a regular file's `sync_all`; nothing for a
+    /// device (it need not support fsync) or a sink other than a file.
+    sync: Option<fn(&W) -> std::io::Result<()>>,
     /// The encoded particles message, written again beside every checkpoint: a resume and
     /// the tools then survive the loss of the first chunk, which holds the first copy.
     particles: Option<Vec<u8>>,
@@ -148,7 +158,10 @@ fn mcap_error(path: &Path, e: mcap::McapError) -> Error {
     }
 }
 
-impl RunWriter {
+/// What errors of a [`RunWriter::new`] name in place of a path.
+pub const STREAM: &str = "<stream>";
+
+impl RunWriter<File> {
     /// Creates (truncating) the file at `path` and writes everything known up front: schemas,
     /// channels, the `granrot.run` metadata record and the `run.toml` attachment.
     pub fn create(
@@ -204,14 +217,40 @@ impl RunWriter {
             run_toml,
         )
         .map(|mut w| {
-            w.regular = regular;
+            w.sync = regular.then_some(File::sync_all as fn(&File) -> std::io::Result<()>);
             w
         })
         .map_err(removing)
     }
+}
+
+impl<W: Write> RunWriter<W> {
+    /// Writes a run into `out` (a `Vec<u8>`, a socket, ...), the same bytes as
+    /// [`RunWriter::create`] writes into a file, with none of a file's guarantees: no lock,
+    /// no sync, and on an error what was written stays in `out`. [`Self::finish_into`] gives
+    /// `out` back; errors name it [`STREAM`].
+    pub fn new(
+        out: W,
+        options: WriterOptions,
+        metadata: &RunMetadata,
+        run_toml: &str,
+    ) -> Result<Self> {
+        if options.keyframe_interval == 0 {
+            return Err(bad_input("keyframe_interval must be at least 1".into()));
+        }
+        let metadata_map = metadata.to_map()?;
+        Self::start(
+            out,
+            PathBuf::from(STREAM),
+            options,
+            metadata,
+            &metadata_map,
+            run_toml,
+        )
+    }
 
     fn start(
-        file: File,
+        file: W,
         path: PathBuf,
         options: WriterOptions,
         metadata: &RunMetadata,
@@ -227,7 +266,10 @@ impl RunWriter {
             .chunk_size(Some(options.chunk_size))
             .profile("")
             .library(format!("granrot-schemas {}", env!("CARGO_PKG_VERSION")))
-            .create(BufWriter::new(file))
+            // Each chunk is assembled in memory and written whole, so no sink has to seek
+            // (and a file holds the bytes a `Vec<u8>` would).
+            .disable_seeking(true)
+            .create(NoSeek::new(BufWriter::new(file)))
             .map_err(with_path)?;
 
         // Every record goes through the buffered file, so any of them may be the one that
@@ -307,17 +349,17 @@ impl RunWriter {
             last_flush: Instant::now(),
             periodic_y: periodic_y(metadata),
             keyframe: None,
-            regular: true,
+            sync: None,
             particles: None,
         })
     }
 
-    /// Path of the file being written.
+    /// Path of the file being written ([`STREAM`] for a [`RunWriter::new`]).
     pub fn path(&self) -> &Path {
         &self.path
     }
 
-    fn mcap(&mut self) -> Result<&mut mcap::Writer<BufWriter<File>>> {
+    fn mcap(&mut self) -> Result<&mut mcap::Writer<NoSeek<BufWriter<W>>>> {
         self.mcap.as_mut().ok_or(Error::Finished)
     }
 
@@ -520,21 +562,30 @@ impl RunWriter {
 
     /// Writes the last chunk, the summary (indexes, statistics) and the footer, and syncs the
     /// file to disk.
-    pub fn finish(mut self) -> Result<()> {
+    pub fn finish(self) -> Result<()> {
+        self.finish_into().map(drop)
+    }
+
+    /// As [`Self::finish`], and gives the sink back (the bytes of a `Vec<u8>`).
+    pub fn finish_into(mut self) -> Result<W> {
         let mut mcap = self.mcap.take().ok_or(Error::Finished)?;
         mcap.finish().map_err(|e| mcap_error(&self.path, e))?;
-        let file = mcap.into_inner().into_inner().map_err(|e| Error::Io {
-            path: self.path.clone(),
-            cause: e.into_error(),
-        })?;
-        if self.regular {
-            file.sync_all().map_err(io_error(&self.path))?;
+        let out = mcap
+            .into_inner()
+            .into_inner()
+            .into_inner()
+            .map_err(|e| Error::Io {
+                path: self.path.clone(),
+                cause: e.into_error(),
+            })?;
+        if let Some(sync) = self.sync {
+            sync(&out).map_err(io_error(&self.path))?;
         }
-        Ok(())
+        Ok(out)
     }
 }
 
-impl Drop for RunWriter {
+impl<W: Write> Drop for RunWriter<W> {
     fn drop(&mut self) {
         if let Some(mut mcap) = self.mcap.take() {
             // Keep what was written readable, but do not pretend the run ended properly: no

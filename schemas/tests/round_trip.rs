@@ -10,12 +10,19 @@ use schemas::{RunWriter, WriterOptions, topics};
 /// Writes a run with frames every 5 time units, slices and diagnostics every unit and two
 /// checkpoints; returns the frame times.
 fn write_run(path: &std::path::Path, options: WriterOptions) -> Vec<u64> {
-    let meta = metadata();
     let options = WriterOptions {
         point_cloud: true,
         ..options
     };
-    let mut w = RunWriter::create(path, options, &meta, TOML).unwrap();
+    let mut w = RunWriter::create(path, options, &metadata(), TOML).unwrap();
+    let frames = fill(&mut w);
+    w.finish().unwrap();
+    frames
+}
+
+/// The messages of [`write_run`], into any writer.
+fn fill<W: std::io::Write>(w: &mut RunWriter<W>) -> Vec<u64> {
+    let meta = metadata();
     let p = particles();
     w.write_particles(0.0, &p).unwrap();
     let mut frames = Vec::new();
@@ -35,7 +42,6 @@ fn write_run(path: &std::path::Path, options: WriterOptions) -> Vec<u64> {
             w.write_checkpoint(&checkpoint(k)).unwrap();
         }
     }
-    w.finish().unwrap();
     frames
 }
 
@@ -103,6 +109,82 @@ fn complete_run_round_trips() {
     assert!(reader.is_complete());
     assert_eq!(reader.readable_bytes(), reader.file_size());
     check_run(&reader, &frames);
+}
+
+#[test]
+fn a_run_written_into_bytes_is_the_file_and_reads_back_from_bytes() {
+    let dir = scratch("bytes");
+    let path = dir.join("run.mcap");
+    // No flush by wall clock, so that both writers close the same chunks.
+    let options = WriterOptions {
+        flush_interval: None,
+        chunk_size: 4096,
+        keyframe_interval: 3,
+        point_cloud: true,
+        ..WriterOptions::default()
+    };
+    let frames = write_run(&path, options.clone());
+    let mut w = RunWriter::new(Vec::new(), options, &metadata(), TOML).unwrap();
+    assert_eq!(w.path(), std::path::Path::new(schemas::writer::STREAM));
+    assert_eq!(fill(&mut w), frames);
+    let bytes = w.finish_into().unwrap();
+    assert_eq!(
+        bytes,
+        std::fs::read(&path).unwrap(),
+        "bytes and file differ"
+    );
+
+    let from_bytes = RunReader::from_bytes(bytes.clone()).unwrap();
+    assert!(from_bytes.is_complete());
+    assert_eq!(from_bytes.file_size(), bytes.len() as u64);
+    assert_eq!(from_bytes.path(), std::path::Path::new("<bytes>"));
+    check_run(&from_bytes, &frames);
+    let from_reader = RunReader::from_reader(std::io::Cursor::new(bytes)).unwrap();
+    assert!(from_reader.is_complete());
+    check_run(&from_reader, &frames);
+}
+
+/// A sink that takes `room` bytes and then fails like a full disk.
+struct Full {
+    room: usize,
+}
+
+impl std::io::Write for Full {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        if self.room == 0 {
+            return Err(std::io::Error::from(std::io::ErrorKind::StorageFull));
+        }
+        let n = buf.len().min(self.room);
+        self.room -= n;
+        Ok(n)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+#[test]
+fn a_sink_that_fills_up_is_an_io_error_naming_the_stream() {
+    for room in [0, 100, 5_000, 50_000] {
+        let options = WriterOptions {
+            flush_interval: None,
+            chunk_size: 4096,
+            ..WriterOptions::default()
+        };
+        let written =
+            RunWriter::new(Full { room }, options, &metadata(), TOML).and_then(|mut w| {
+                for k in 0..200 {
+                    w.write_diagnostics(&diagnostics(k))?;
+                    w.write_frame(10 * k, k as f64, 0.0, &positions(k), 0.001)?;
+                }
+                w.finish()
+            });
+        let Err(schemas::Error::Io { path, cause }) = written else {
+            panic!("room {room}: {written:?}");
+        };
+        assert_eq!(path, std::path::Path::new(schemas::writer::STREAM));
+        assert_eq!(cause.kind(), std::io::ErrorKind::StorageFull, "room {room}");
+    }
 }
 
 #[test]

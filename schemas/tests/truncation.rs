@@ -176,3 +176,115 @@ fn a_file_cut_short_under_an_open_reader_is_an_error_not_a_crash() {
             .any(|d| matches!(d, Err(schemas::Error::Shrunk { .. })))
     );
 }
+
+#[test]
+fn cut_and_garbled_bytes_read_as_far_as_they_are_whole() {
+    // The same file as bytes in memory and through a reader: every cut reads the same
+    // prefix as the file cut at that byte, and no garbled byte panics.
+    let dir = scratch("cut-bytes");
+    let path = dir.join("full.mcap");
+    write_unfinished(&path, 12, 3).finish().unwrap();
+    let full = std::fs::read(&path).unwrap();
+    let cut_path = dir.join("cut.mcap");
+    let step = (full.len() / 100).max(1);
+    let mut readable = 0;
+    for cut in (0..full.len()).step_by(step) {
+        std::fs::write(&cut_path, &full[..cut]).unwrap();
+        let from_file = RunReader::open(&cut_path).map(|r| diagnostics_steps(&r));
+        let from_bytes = RunReader::from_bytes(full[..cut].to_vec());
+        let from_reader = RunReader::from_reader(std::io::Cursor::new(full[..cut].to_vec()));
+        match (from_file, from_bytes, from_reader) {
+            (Ok(steps), Ok(bytes), Ok(reader)) => {
+                assert!(!bytes.is_complete(), "cut at {cut}");
+                assert_eq!(diagnostics_steps(&bytes), steps, "cut at {cut}");
+                assert_eq!(diagnostics_steps(&reader), steps, "cut at {cut}");
+                readable += 1;
+            }
+            (Err(_), Err(bytes), Err(_)) => assert!(
+                matches!(
+                    bytes,
+                    schemas::Error::NotMcap { .. } | schemas::Error::Missing(_)
+                ),
+                "cut at {cut}: {bytes}"
+            ),
+            (file, bytes, reader) => panic!(
+                "cut at {cut}: file {:?}, bytes {:?}, reader {:?}",
+                file.err(),
+                bytes.err(),
+                reader.err()
+            ),
+        }
+    }
+    assert!(readable > 50, "{readable} of 100 cuts readable");
+
+    let mut rng = Lcg(7);
+    for round in 0..200 {
+        let mut bytes = full.clone();
+        for _ in 0..1 + round % 8 {
+            let at = (rng.next() * bytes.len() as f64) as usize;
+            bytes[at] = (rng.next() * 256.0) as u8;
+        }
+        if let Ok(reader) = RunReader::from_bytes(bytes) {
+            // Errors and damage are fine; panics are not.
+            let _ = reader.frames().count();
+            let _ = reader.diagnostics().count();
+            let _ = reader.last_checkpoint();
+            let _ = reader.verify();
+        }
+    }
+    let err = RunReader::from_bytes(b"not an mcap file at all".to_vec()).unwrap_err();
+    assert!(matches!(&err, schemas::Error::NotMcap { path } if path.to_str() == Some("<bytes>")));
+    assert!(matches!(
+        RunReader::from_bytes(Vec::new()),
+        Err(schemas::Error::NotMcap { .. })
+    ));
+}
+
+/// A reader that says it is `len` bytes long but ends after `has` of them (a pipe that
+/// closed, a file cut under a seekable wrapper).
+struct ShortReader {
+    bytes: std::io::Cursor<Vec<u8>>,
+    len: u64,
+}
+
+impl std::io::Read for ShortReader {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        self.bytes.read(buf)
+    }
+}
+
+impl std::io::Seek for ShortReader {
+    fn seek(&mut self, to: std::io::SeekFrom) -> std::io::Result<u64> {
+        match to {
+            std::io::SeekFrom::End(d) => {
+                let at = self.len.saturating_add_signed(d);
+                self.bytes.set_position(at);
+                Ok(at)
+            }
+            other => self.bytes.seek(other),
+        }
+    }
+}
+
+#[test]
+fn a_reader_that_ends_early_is_a_shrunk_error() {
+    let dir = scratch("short-reader");
+    let path = dir.join("run.mcap");
+    write_unfinished(&path, 12, 4).finish().unwrap();
+    let full = std::fs::read(&path).unwrap();
+    // The summary (at the end) was read at opening; the chunks are past what it holds now.
+    let reader = RunReader::from_reader(std::io::Cursor::new(full.clone())).unwrap();
+    assert_eq!(diagnostics_steps(&reader), (0..12).collect::<Vec<_>>());
+    let short = ShortReader {
+        len: full.len() as u64,
+        bytes: std::io::Cursor::new(full[..200].to_vec()),
+    };
+    match RunReader::from_reader(short) {
+        Ok(reader) => assert!(
+            reader
+                .diagnostics()
+                .any(|d| matches!(d, Err(schemas::Error::Shrunk { .. })))
+        ),
+        Err(e) => assert!(matches!(e, schemas::Error::Shrunk { .. }), "{e}"),
+    }
+}
