@@ -491,15 +491,10 @@ pub fn markdown(opts: &OutcomeOptions, records: &[RunRecord]) -> String {
             s.push_str("No run yet.\n\n");
             continue;
         }
-        s.push_str("| setting | seeds | CPU s/turn |");
-        for n in &names {
-            s.push_str(&format!(" {n} |"));
-        }
-        s.push_str(" segregated seeds | verdict |\n|---|---|---|");
-        for _ in &names {
-            s.push_str("---|");
-        }
-        s.push_str("---|---|\n");
+        let mut headers = vec!["setting".to_string(), "seeds".into(), "CPU s/turn".into()];
+        headers.extend(names.iter().map(|n| n.to_string()));
+        headers.extend(["segregated seeds".into(), "verdict".into()]);
+        let mut table = cmdline::Table::plain(headers);
         for e in ens.iter().filter(|e| e.scene == scene) {
             let v = dec
                 .verdicts
@@ -530,23 +525,22 @@ pub fn markdown(opts: &OutcomeOptions, records: &[RunRecord]) -> String {
             } else if e.identical_to_sweep == Some(false) {
                 seeds.push_str(", **differs from the sweep**");
             }
-            s.push_str(&format!(
-                "| {} | {} | {} |",
+            let mut row = vec![
                 e.setting.label(),
                 seeds,
-                pm(e.cpu_seconds_per_turn, e.cpu_spread, 2)
-            ));
+                pm(e.cpu_seconds_per_turn, e.cpu_spread, 2),
+            ];
             for j in 0..names.len() {
                 let digits = if j + 1 == names.len() { 3 } else { 1 };
-                s.push_str(&format!(" {} |", pm(e.mean[j], e.spread[j], digits)));
+                row.push(pm(e.mean[j], e.spread[j], digits));
             }
-            s.push_str(&format!(
-                " {} of {} | {} |\n",
-                e.segregated.len(),
-                e.seeds.len(),
-                verdict
-            ));
+            row.extend([
+                format!("{} of {}", e.segregated.len(), e.seeds.len()),
+                verdict,
+            ]);
+            table.row(row);
         }
+        s.push_str(&table.markdown());
         s.push('\n');
     }
     s.push_str(&format!(

@@ -164,36 +164,51 @@ fn num(v: Option<f64>, decimals: usize) -> String {
 
 /// The table as CSV: run, seed, the varied parameters, then the outcome columns.
 pub fn to_csv(plan: &Plan, rows: &[Row]) -> String {
-    let mut s = String::from("run,seed");
-    for (k, _) in &plan.axes {
-        s.push(',');
-        s.push_str(k);
-    }
-    s.push_str(",state,last_turn,segregated,initial_bands,final_bands,bands,onset_turn,wavelength,table1,table1_bands,table1_length\n");
+    let mut headers = vec!["run".to_string(), "seed".into()];
+    headers.extend(plan.axes.iter().map(|(k, _)| k.clone()));
+    headers.extend(
+        [
+            "state",
+            "last_turn",
+            "segregated",
+            "initial_bands",
+            "final_bands",
+            "bands",
+            "onset_turn",
+            "wavelength",
+            "table1",
+            "table1_bands",
+            "table1_length",
+        ]
+        .map(String::from),
+    );
+    let mut t = cmdline::Table::plain(headers);
     let opt = |v: Option<usize>| v.map_or(String::new(), |v| v.to_string());
+    let text = |v: &Option<String>| v.clone().unwrap_or_default();
     for r in rows {
-        s.push_str(&format!("{},{}", r.run, r.seed));
-        for (k, _) in &plan.axes {
-            s.push(',');
-            s.push_str(r.values.get(k).map_or("", String::as_str));
-        }
-        s.push_str(&format!(
-            ",{},{},{},{},{},{},{},{},{},{},{}\n",
-            r.state,
+        let mut row = vec![r.run.clone(), r.seed.to_string()];
+        row.extend(
+            plan.axes
+                .iter()
+                .map(|(k, _)| r.values.get(k).cloned().unwrap_or_default()),
+        );
+        row.extend([
+            r.state.to_string(),
             num(r.last_turn, 2),
             r.segregated
                 .map_or(String::new(), |b| if b { "yes" } else { "no" }.into()),
             opt(r.initial_bands),
             opt(r.final_bands),
-            r.bands.as_deref().unwrap_or(""),
+            text(&r.bands),
             num(r.onset_turn, 1),
             num(r.wavelength, 2),
-            r.table1.as_deref().unwrap_or(""),
-            r.table1_bands.as_deref().unwrap_or(""),
+            text(&r.table1),
+            text(&r.table1_bands),
             num(r.table1_length, 0),
-        ));
+        ]);
+        t.row(row);
     }
-    s
+    t.csv()
 }
 
 /// What `collect` wrote.

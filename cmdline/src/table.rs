@@ -1,7 +1,8 @@
 //! The one table writer: the aligned text tables the binaries print (`granrot-bands`'
-//! tracks, `granrot-sweep status`, `granrot-sim bench`) and the Markdown tables the reports
-//! write, from the same rows. Widths are counted in characters, so that names with `Ω` or
-//! `γ` line up; the last column is not padded, so no line ends in blanks.
+//! tracks, `granrot-sweep status`, `granrot-sim bench`), the Markdown tables the reports
+//! write (docs/ACCURACY.md, docs/REPRODUCTION.md) and the CSV and JSON of a table, from the
+//! same rows. Widths are counted in characters, so that names with `Ω` or `γ` line up; the
+//! last column is not padded, so no line ends in blanks.
 
 /// How a column's cells sit in its width.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -45,6 +46,12 @@ impl Table {
     pub fn gap(mut self, gap: usize) -> Self {
         self.gap = gap;
         self
+    }
+
+    /// A table whose columns are all [`Align::Left`]: Markdown rules of plain `---`, as the
+    /// reports' tables have (their numbers carry units and notes, so they are text).
+    pub fn plain<S: Into<String>>(headers: impl IntoIterator<Item = S>) -> Self {
+        Self::new(headers.into_iter().map(|h| (h, Align::Left)))
     }
 
     /// Adds a row; missing cells are empty, cells past the last column are kept in it.
@@ -109,18 +116,19 @@ impl Table {
         out
     }
 
-    /// The table in Markdown (GitHub's pipe tables), numbers right-aligned.
+    /// The table in Markdown (GitHub's pipe tables), numbers right-aligned; `|` in a cell is
+    /// escaped.
     pub fn markdown(&self) -> String {
         let line = |cells: &[String]| {
             let cells: Vec<String> = cells.iter().map(|c| c.replace('|', "\\|")).collect();
             format!("| {} |\n", cells.join(" | "))
         };
-        let rule: Vec<String> = self
+        let rule: Vec<&str> = self
             .align
             .iter()
             .map(|a| match a {
-                Align::Left => "---".to_string(),
-                Align::Right => "---:".to_string(),
+                Align::Left => "---",
+                Align::Right => "---:",
             })
             .collect();
         let mut out = line(&self.headers);
@@ -129,6 +137,49 @@ impl Table {
             out.push_str(&line(r));
         }
         out
+    }
+
+    /// The table as CSV (RFC 4180): the headers, then one line per row; a cell holding a
+    /// comma, a quote or a line break is quoted, its quotes doubled.
+    pub fn csv(&self) -> String {
+        let cell = |c: &String| {
+            if c.contains([',', '"', '\n', '\r']) {
+                format!("\"{}\"", c.replace('"', "\"\""))
+            } else {
+                c.clone()
+            }
+        };
+        let mut out = String::new();
+        for line in std::iter::once(&self.headers).chain(&self.rows) {
+            let cells: Vec<String> = line.iter().map(cell).collect();
+            out.push_str(&cells.join(","));
+            out.push('\n');
+        }
+        out
+    }
+
+    /// The rows as JSON objects keyed by the headers (in column order). A cell of an
+    /// [`Align::Right`] column that reads as a finite number is a JSON number, every other
+    /// cell a string (an empty cell `null`).
+    pub fn json(&self) -> serde_json::Value {
+        let rows = self.rows.iter().map(|r| {
+            let object = self
+                .headers
+                .iter()
+                .zip(r)
+                .zip(&self.align)
+                .map(|((h, c), a)| {
+                    let value = match (c.parse::<i64>(), c.parse::<f64>()) {
+                        _ if c.is_empty() => serde_json::Value::Null,
+                        (Ok(i), _) if *a == Align::Right => serde_json::json!(i),
+                        (_, Ok(x)) if *a == Align::Right && x.is_finite() => serde_json::json!(x),
+                        _ => serde_json::Value::String(c.clone()),
+                    };
+                    (h.clone(), value)
+                });
+            serde_json::Value::Object(object.collect())
+        });
+        serde_json::Value::Array(rows.collect())
     }
 }
 
@@ -169,6 +220,38 @@ mod tests {
         assert_eq!(lines[1], "|---:|---|---:|---|");
         assert_eq!(lines[2], "| 1 | big | 0.25 | from 3 |");
         assert_eq!(lines.len(), 4);
+    }
+
+    #[test]
+    fn markdown_escapes_pipes_and_keeps_empty_cells() {
+        let mut t = Table::plain(["a", "b", "c"]);
+        t.row(["x|y", "", "z"]);
+        assert_eq!(
+            t.markdown(),
+            "| a | b | c |\n|---|---|---|\n| x\\|y |  | z |\n"
+        );
+    }
+
+    #[test]
+    fn csv_quotes_only_what_needs_it() {
+        let mut t = Table::plain(["name", "note"]);
+        t.row(["A", "plain"]);
+        t.row(["B, C", "say \"hi\""]);
+        assert_eq!(t.csv(), "name,note\nA,plain\n\"B, C\",\"say \"\"hi\"\"\"\n");
+    }
+
+    #[test]
+    fn json_has_numbers_only_in_numeric_columns() {
+        let json = bands().json();
+        assert_eq!(
+            json[0],
+            serde_json::json!({"id": 1, "species": "big", "ω (1/turn)": 0.25, "lineage": "from 3"})
+        );
+        assert_eq!(json[1]["lineage"], serde_json::Value::Null);
+        let mut t = Table::new([("n", Align::Right)]);
+        t.row(["-"]);
+        t.row(["inf"]);
+        assert_eq!(t.json(), serde_json::json!([{"n": "-"}, {"n": "inf"}]));
     }
 
     #[test]

@@ -270,46 +270,50 @@ pub fn compare<R: Real>(
     })
 }
 
-/// The table `granrot-sim bench` prints: one row per timing, the first column as wide as
-/// the longest scene name (`T@L1280+shuffled`).
+/// The table `granrot-sim bench` prints: one row per timing ([`cmdline::Table`]).
 pub fn table(rows: &[BenchResult]) -> String {
-    use std::fmt::Write;
-    let mut out = String::new();
-    let w = rows.iter().map(|r| r.scene.len()).max().unwrap_or(0).max(5);
-    let _ = writeln!(
-        out,
-        "{:<w$} arith  N       threads  re-sort  Mpart-steps/s  ns/part-step  rebuilds/1k  contacts/p  neighbours/p  engine B/p  peak RSS B/p  trigger  pair pass",
-        "scene"
-    );
+    use cmdline::{Align, Table};
+    let mut t = Table::new([
+        ("scene", Align::Left),
+        ("arith", Align::Left),
+        ("N", Align::Right),
+        ("threads", Align::Right),
+        ("re-sort", Align::Right),
+        ("Mpart-steps/s", Align::Right),
+        ("ns/part-step", Align::Right),
+        ("rebuilds/1k", Align::Right),
+        ("contacts/p", Align::Right),
+        ("neighbours/p", Align::Right),
+        ("engine B/p", Align::Right),
+        ("peak RSS B/p", Align::Right),
+        ("trigger", Align::Left),
+        ("pair pass", Align::Left),
+    ]);
     for r in rows {
-        let resort = match r.rearrange_every {
-            0 => "never".to_string(),
-            k => format!("/{k}"),
-        };
-        let pass = match r.pair_block {
-            0 => "sweeps".to_string(),
-            p => format!("blocks of {p}"),
-        };
-        let _ = writeln!(
-            out,
-            "{:<w$} {:<6} {:<7} {:>7} {:>8} {:>14.2} {:>13.1} {:>12.1} {:>11.2} {:>13.1} {:>11.0} {:>13.0}  {:<7}  {}",
-            r.scene,
-            r.arithmetic,
-            r.particles,
-            r.threads,
-            resort,
-            r.particle_steps_per_second / 1e6,
-            r.ns_per_particle_step,
-            r.rebuilds_per_1000_steps,
-            r.contacts_per_particle,
-            r.neighbors_per_particle,
-            r.engine_bytes_per_particle,
-            r.peak_rss_bytes_per_particle,
-            if r.local_trigger { "local" } else { "usual" },
-            pass
-        );
+        t.row([
+            r.scene.clone(),
+            r.arithmetic.to_string(),
+            r.particles.to_string(),
+            r.threads.to_string(),
+            match r.rearrange_every {
+                0 => "never".to_string(),
+                k => format!("/{k}"),
+            },
+            format!("{:.2}", r.particle_steps_per_second / 1e6),
+            format!("{:.1}", r.ns_per_particle_step),
+            format!("{:.1}", r.rebuilds_per_1000_steps),
+            format!("{:.2}", r.contacts_per_particle),
+            format!("{:.1}", r.neighbors_per_particle),
+            format!("{:.0}", r.engine_bytes_per_particle),
+            format!("{:.0}", r.peak_rss_bytes_per_particle),
+            if r.local_trigger { "local" } else { "usual" }.to_string(),
+            match r.pair_block {
+                0 => "sweeps".to_string(),
+                p => format!("blocks of {p}"),
+            },
+        ]);
     }
-    out
+    t.text()
 }
 
 /// What a time-to-result measurement runs: a scene from its settled bed at these settings.
@@ -465,42 +469,44 @@ pub fn time_to_result<R: Real>(
         .collect())
 }
 
-/// The table of `granrot-sim bench --turns`.
+/// The table of `granrot-sim bench --turns` ([`cmdline::Table`]).
 pub fn turns_table(rows: &[TurnsRow]) -> String {
-    use std::fmt::Write;
-    let mut out = String::new();
-    let w = rows
-        .iter()
-        .map(|r| r.median.scene.len())
-        .max()
-        .unwrap_or(0)
-        .max(5);
-    let _ = writeln!(
-        out,
-        "{:<w$} arith  N       threads  dt       skin  record  turns  steps/rebuild  rebuilds/turn  s/turn (rounds)              paired speed-up  paper turns  paper hours",
-        "scene"
-    );
+    use cmdline::{Align, Table};
+    let mut t = Table::new([
+        ("scene", Align::Left),
+        ("arith", Align::Left),
+        ("N", Align::Right),
+        ("threads", Align::Right),
+        ("dt", Align::Right),
+        ("skin", Align::Right),
+        ("record", Align::Left),
+        ("turns", Align::Right),
+        ("steps/rebuild", Align::Right),
+        ("rebuilds/turn", Align::Right),
+        ("s/turn (rounds)", Align::Left),
+        ("paired speed-up", Align::Right),
+        ("paper turns", Align::Right),
+        ("paper hours", Align::Right),
+    ]);
     for r in rows {
         let m = &r.median;
         let rounds: Vec<String> = r.rounds.iter().map(|x| format!("{x:.3}")).collect();
-        let _ = writeln!(
-            out,
-            "{:<w$} {:<6} {:<7} {:>7}  {:<7}  {:<4}  {:<6} {:>6.1} {:>14.1} {:>14.1}  {:<28} {:>15.3}  {:>11}  {:>11}",
-            m.scene,
-            m.arithmetic,
-            m.particles,
-            m.threads,
-            m.dt,
-            m.skin,
-            if m.recording { "on" } else { "off" },
-            m.turns,
-            m.steps_per_rebuild,
-            m.rebuilds_per_turn,
+        t.row([
+            m.scene.clone(),
+            m.arithmetic.to_string(),
+            m.particles.to_string(),
+            m.threads.to_string(),
+            m.dt.to_string(),
+            m.skin.to_string(),
+            if m.recording { "on" } else { "off" }.to_string(),
+            format!("{:.1}", m.turns),
+            format!("{:.1}", m.steps_per_rebuild),
+            format!("{:.1}", m.rebuilds_per_turn),
             format!("{:.3} ({})", m.seconds_per_turn, rounds.join(" ")),
-            r.speedup,
+            format!("{:.3}", r.speedup),
             r.paper_turns.map_or("-".into(), |t| format!("{t:.0}")),
             r.paper_hours.map_or("-".into(), |h| format!("{h:.2}")),
-        );
+        ]);
     }
-    out
+    t.text()
 }

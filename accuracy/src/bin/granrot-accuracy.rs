@@ -245,18 +245,7 @@ fn outcomes(a: &OutcomeArgs) -> anyhow::Result<()> {
     if let Some(d) = &a.record {
         std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
     }
-    let bar = (!a.quiet).then(|| {
-        let b = ProgressBar::new(steps);
-        b.set_style(
-            ProgressStyle::with_template(
-                "{elapsed_precise} [{bar:40}] {percent}% steps, eta {eta} {msg}",
-            )
-            .expect("valid template")
-            .progress_chars("=> "),
-        );
-        b
-    });
-    let mut progress = Bar(bar);
+    let mut progress = Bar::new(steps, a.quiet);
     let start = std::time::Instant::now();
     for (k, r) in todo.iter().enumerate() {
         if a.budget
@@ -310,6 +299,23 @@ fn outcomes(a: &OutcomeArgs) -> anyhow::Result<()> {
 }
 
 struct Bar(Option<ProgressBar>);
+
+impl Bar {
+    /// The bar of the study and of the ensembles, over `steps` (none when `quiet`).
+    fn new(steps: u64, quiet: bool) -> Self {
+        Bar((!quiet).then(|| {
+            let b = ProgressBar::new(steps);
+            b.set_style(
+                ProgressStyle::with_template(
+                    "{elapsed_precise} [{bar:40}] {percent}% steps, eta {eta} {msg}",
+                )
+                .expect("valid template")
+                .progress_chars("=> "),
+            );
+            b
+        }))
+    }
+}
 
 impl Progress for Bar {
     fn start(&mut self, total: u64) {
@@ -369,18 +375,7 @@ fn run() -> anyhow::Result<()> {
     }
     opts.validate()
         .context("check --measure-turns, --repeat and --length")?;
-    let bar = (!a.quiet).then(|| {
-        let b = ProgressBar::new(0);
-        b.set_style(
-            ProgressStyle::with_template(
-                "{elapsed_precise} [{bar:40}] {percent}% steps, eta {eta} {msg}",
-            )
-            .expect("valid template")
-            .progress_chars("=> "),
-        );
-        b
-    });
-    let mut progress = Bar(bar);
+    let mut progress = Bar::new(0, a.quiet);
     let report = accuracy::study::run(&opts, &mut progress)?;
     if let Some(b) = &progress.0 {
         b.finish_and_clear();

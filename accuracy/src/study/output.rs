@@ -6,6 +6,7 @@
 use crate::error::{AccuracyError, Result};
 use crate::study::Report;
 use crate::study::charts;
+use cmdline::Table;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use tools::chart::{Figures, Format};
@@ -30,6 +31,9 @@ fn err(x: f64) -> String {
         format!("{x:.1e}")
     }
 }
+
+/// The observables' columns of the cost and the error tables.
+const OBSERVABLES: [&str; 6] = ["T", "E_rot", "slope", "max ov", "mean ov", "var'"];
 
 /// The markdown tables.
 pub fn markdown(rep: &Report) -> String {
@@ -57,8 +61,18 @@ pub fn markdown(rep: &Report) -> String {
          var' = growth per turn of the axial concentration variance, P in energy per time):\n",
         o.repeats, o.timing_steps
     );
-    s.push_str("| setting | M p-steps/s wall | turns/h wall | M p-steps/s CPU | turns/h CPU | T | E_rot | slope | max ov | mean ov | var' | P_wall | -P_diss/P_wall | balance residual |\n");
-    s.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    let mut cost = Table::plain(
+        [
+            "setting",
+            "M p-steps/s wall",
+            "turns/h wall",
+            "M p-steps/s CPU",
+            "turns/h CPU",
+        ]
+        .into_iter()
+        .chain(OBSERVABLES)
+        .chain(["P_wall", "-P_diss/P_wall", "balance residual"]),
+    );
     for r in &rep.rows {
         let mut label = r.label.clone();
         if r.is_default {
@@ -68,97 +82,77 @@ pub fn markdown(rep: &Report) -> String {
             label.push_str(" (reference)");
         }
         let c = &r.cost;
+        let mut row = vec![
+            label,
+            fmt(c.particle_steps_per_second / 1e6, 2),
+            fmt(c.turns_per_hour, 0),
+            fmt(c.cpu_particle_steps_per_second / 1e6, 2),
+            fmt(c.cpu_turns_per_hour, 0),
+        ];
         match (&r.observables, &r.failure) {
-            (Some(v), _) => {
-                let _ = writeln!(
-                    s,
-                    "| {label} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
-                    fmt(c.particle_steps_per_second / 1e6, 2),
-                    fmt(c.turns_per_hour, 0),
-                    fmt(c.cpu_particle_steps_per_second / 1e6, 2),
-                    fmt(c.cpu_turns_per_hour, 0),
-                    fmt(v.temperature, 4),
-                    fmt(v.rotational_energy, 4),
-                    fmt(v.slope_deg, 2),
-                    fmt(v.max_overlap, 3),
-                    fmt(v.mean_overlap, 4),
-                    fmt(v.variance_growth, 5),
-                    fmt(v.wall_power, 1),
-                    fmt(-v.dissipation / v.wall_power, 3),
-                    fmt(v.balance_residual, 3),
-                );
-            }
-            (None, f) => {
-                let _ = writeln!(
-                    s,
-                    "| {label} | {} | {} | {} | {} | stopped: {} |||||||||",
-                    fmt(c.particle_steps_per_second / 1e6, 2),
-                    fmt(c.turns_per_hour, 0),
-                    fmt(c.cpu_particle_steps_per_second / 1e6, 2),
-                    fmt(c.cpu_turns_per_hour, 0),
-                    f.as_deref().unwrap_or("?")
-                );
-            }
+            (Some(v), _) => row.extend([
+                fmt(v.temperature, 4),
+                fmt(v.rotational_energy, 4),
+                fmt(v.slope_deg, 2),
+                fmt(v.max_overlap, 3),
+                fmt(v.mean_overlap, 4),
+                fmt(v.variance_growth, 5),
+                fmt(v.wall_power, 1),
+                fmt(-v.dissipation / v.wall_power, 3),
+                fmt(v.balance_residual, 3),
+            ]),
+            // The observables' cells stay empty.
+            (None, f) => row.push(format!("stopped: {}", f.as_deref().unwrap_or("?"))),
         }
+        cost.row(row);
     }
+    s.push_str(&cost.markdown());
     s.push_str("\n**Relative errors against the reference** (smallest dt, f64); *twin* is the largest difference between the default setting and each of its twins (one grain 1e-9, 2e-9, ... faster at the start), the standard errors come from 5 consecutive blocks of the reference's samples; *pass* = every error within its tolerance or within ");
     let _ = write!(
         s,
         "{}x the noise, the larger of twin and standard errors:\n\n",
         o.tolerances.noise_factor
     );
-    s.push_str("| setting | T | E_rot | slope | max ov | mean ov | var' | bit-identical to default | pass |\n");
-    s.push_str("|---|---|---|---|---|---|---|---|---|\n");
-    let t = &o.tolerances;
-    let _ = writeln!(
-        s,
-        "| *tolerance* | {} | {} | {} | {} | {} | {} | | |",
-        t.temperature,
-        t.rotational_energy,
-        t.slope,
-        t.max_overlap,
-        t.mean_overlap,
-        t.variance_growth
+    let mut errors = Table::plain(
+        ["setting"]
+            .into_iter()
+            .chain(OBSERVABLES)
+            .chain(["bit-identical to default", "pass"]),
     );
+    let t = &o.tolerances;
+    errors.row([
+        "*tolerance*".to_string(),
+        t.temperature.to_string(),
+        t.rotational_energy.to_string(),
+        t.slope.to_string(),
+        t.max_overlap.to_string(),
+        t.mean_overlap.to_string(),
+        t.variance_growth.to_string(),
+    ]);
     for (name, e) in [
         ("twin", rep.twin),
         ("2 std. errors of the reference", rep.reference_stderr),
         ("noise (larger of the two)", rep.noise),
     ] {
         if let Some(n) = e {
-            let v = n.values();
-            let _ = writeln!(
-                s,
-                "| *{name}* | {} | {} | {} | {} | {} | {} | | |",
-                err(v[0]),
-                err(v[1]),
-                err(v[2]),
-                err(v[3]),
-                err(v[4]),
-                err(v[5])
-            );
+            let mut row = vec![format!("*{name}*")];
+            row.extend(n.values().iter().map(|&x| err(x)));
+            errors.row(row);
         }
     }
-
+    let yes_no = |b: Option<bool>| b.map_or("", |b| if b { "yes" } else { "no" }).to_string();
     for r in &rep.rows {
         let Some(e) = r.errors else { continue };
-        let v = e.values();
-        let _ = writeln!(
-            s,
-            "| {}{} | {} | {} | {} | {} | {} | {} | {} | {} |",
+        let mut row = vec![format!(
+            "{}{}",
             r.label,
-            if r.is_default { " **(default)**" } else { "" },
-            err(v[0]),
-            err(v[1]),
-            err(v[2]),
-            err(v[3]),
-            err(v[4]),
-            err(v[5]),
-            r.identical_to_default
-                .map_or("", |b| if b { "yes" } else { "no" }),
-            r.passes.map_or("", |b| if b { "yes" } else { "no" }),
-        );
+            if r.is_default { " **(default)**" } else { "" }
+        )];
+        row.extend(e.values().iter().map(|&x| err(x)));
+        row.extend([yes_no(r.identical_to_default), yes_no(r.passes)]);
+        errors.row(row);
     }
+    s.push_str(&errors.markdown());
     if let Some(d) = rep.twin_divergence {
         let _ = writeln!(
             s,
@@ -173,18 +167,23 @@ pub fn markdown(rep: &Report) -> String {
     }
     s.push_str("\n**Contact time of the WCA force** (head-on, two d = 1 grains, γ_n = ");
     let _ = writeln!(s, "{}):\n", o.scene.gamma_n);
-    s.push_str("| impact speed | t_c | restitution | closest r/d | steps per contact at dt 0.005 |\n|---|---|---|---|---|\n");
+    let mut contacts = Table::plain([
+        "impact speed",
+        "t_c",
+        "restitution",
+        "closest r/d",
+        "steps per contact at dt 0.005",
+    ]);
     for c in &rep.collisions {
-        let _ = writeln!(
-            s,
-            "| {} | {:.3} | {:.2} | {:.3} | {:.0} |",
-            c.speed,
-            c.contact_time,
-            c.restitution,
-            c.closest,
-            c.contact_time / 0.005
-        );
+        contacts.row([
+            c.speed.to_string(),
+            format!("{:.3}", c.contact_time),
+            format!("{:.2}", c.restitution),
+            format!("{:.3}", c.closest),
+            format!("{:.0}", c.contact_time / 0.005),
+        ]);
     }
+    s.push_str(&contacts.markdown());
     if let Some(l) = rep.leapfrog_estimate {
         let _ = writeln!(
             s,
@@ -200,50 +199,58 @@ pub fn markdown(rep: &Report) -> String {
          start; t_c at the fastest impact speed listed):\n",
         o.stability_turns, o.audit_turns
     );
-    s.push_str("| dt | t_c/dt | overlap at ω dt = 2 | driven max overlap | driven stopped | undriven net dE | undriven largest rise | guard (0.4) passes | energy grows | usable |\n|---|---|---|---|---|---|---|---|---|---|\n");
+    let mut stability = Table::plain([
+        "dt",
+        "t_c/dt",
+        "overlap at ω dt = 2",
+        "driven max overlap",
+        "driven stopped",
+        "undriven net dE",
+        "undriven largest rise",
+        "guard (0.4) passes",
+        "energy grows",
+        "usable",
+    ]);
+    let yes_no = |b: bool| if b { "yes" } else { "no" }.to_string();
     for r in &rep.stability {
-        let _ = writeln!(
-            s,
-            "| {} | {:.1} | {:.3} | {:.3} | {} | {} | {} | {} | {} | {} |",
-            r.dt,
-            r.steps_per_contact,
-            r.critical_overlap,
-            r.driven_max_overlap,
-            r.driven_failure.as_deref().unwrap_or("no"),
+        stability.row([
+            r.dt.to_string(),
+            format!("{:.1}", r.steps_per_contact),
+            format!("{:.3}", r.critical_overlap),
+            format!("{:.3}", r.driven_max_overlap),
+            r.driven_failure.as_deref().unwrap_or("no").to_string(),
             r.undriven_failure
                 .as_deref()
                 .map_or_else(|| fmt(r.undriven_net, 3), |f| format!("stopped: {f}")),
             fmt(r.undriven_largest_rise, 3),
-            if r.guard_passes { "yes" } else { "no" },
-            if r.energy_grows { "yes" } else { "no" },
-            if r.usable { "yes" } else { "**no**" },
-        );
+            yes_no(r.guard_passes),
+            yes_no(r.energy_grows),
+            if r.usable { "yes" } else { "**no**" }.to_string(),
+        ]);
     }
+    s.push_str(&stability.markdown());
     let _ = writeln!(
         s,
         "\n**Energy audit** (dissipation off, drum still, from the settled bed, {} turn time(s) = {:.2} time units):\n",
         o.audit_turns,
         o.audit_turns * std::f64::consts::TAU / o.scene.omega.abs()
     );
-    s.push_str(
-        "| dt | max abs(E(t)-E(0)) per grain | net drift per grain per turn |\n|---|---|---|\n",
-    );
+    let mut audit = Table::plain([
+        "dt",
+        "max abs(E(t)-E(0)) per grain",
+        "net drift per grain per turn",
+    ]);
     for a in &rep.audit {
         match &a.failure {
-            None => {
-                let _ = writeln!(
-                    s,
-                    "| {} | {} | {} |",
-                    a.dt,
-                    err(a.worst_per_grain),
-                    err(a.drift_per_grain_per_turn)
-                );
-            }
-            Some(f) => {
-                let _ = writeln!(s, "| {} | stopped: {f} | |", a.dt);
-            }
-        }
+            None => audit.row([
+                a.dt.to_string(),
+                err(a.worst_per_grain),
+                err(a.drift_per_grain_per_turn),
+            ]),
+            Some(f) => audit.row([a.dt.to_string(), format!("stopped: {f}")]),
+        };
     }
+    s.push_str(&audit.markdown());
     if let Some(f) = rep.drift_fit {
         let _ = writeln!(
             s,
@@ -260,26 +267,37 @@ pub fn markdown(rep: &Report) -> String {
             .map_or(0, |p| p.frames.saturating_sub(1)),
         rep.precision_band_counts
     );
-    s.push_str("| precision | keyframe bytes/particle | encode ns/particle | max position error | max abs(dc) | rms dc | band count changes | slope change (deg) |\n|---|---|---|---|---|---|---|---|\n");
+    let mut precision = Table::plain([
+        "precision",
+        "keyframe bytes/particle",
+        "encode ns/particle",
+        "max position error",
+        "max abs(dc)",
+        "rms dc",
+        "band count changes",
+        "slope change (deg)",
+    ]);
     for p in &rep.precision {
-        let _ = writeln!(
-            s,
-            "| {}{} | {:.2} | {:.0} | {} | {} | {} | {} | {} |",
-            p.precision,
-            if p.precision == o.default_precision {
-                " **(default)**"
-            } else {
-                ""
-            },
-            p.bytes_per_particle,
-            p.encode_ns_per_particle,
+        precision.row([
+            format!(
+                "{}{}",
+                p.precision,
+                if p.precision == o.default_precision {
+                    " **(default)**"
+                } else {
+                    ""
+                }
+            ),
+            format!("{:.2}", p.bytes_per_particle),
+            format!("{:.0}", p.encode_ns_per_particle),
             err(p.max_position_error),
             err(p.max_concentration_change),
             err(p.rms_concentration_change),
-            p.band_count_mismatches,
+            p.band_count_mismatches.to_string(),
             err(p.slope_change_deg),
-        );
+        ]);
     }
+    s.push_str(&precision.markdown());
     let c = &rep.choice;
     let _ = writeln!(
         s,
@@ -302,13 +320,34 @@ pub fn markdown(rep: &Report) -> String {
 
 /// One CSV row per setting.
 pub fn csv(rep: &Report) -> String {
-    let mut s = String::from(
-        "knob,dt,skin,arithmetic,default,reference,particle_steps_per_second,turns_per_hour,\
-         cpu_particle_steps_per_second,cpu_turns_per_hour,\
-         temperature,rotational_energy,slope_deg,max_overlap,mean_overlap,variance_growth,\
-         wall_power,dissipation,energy_rate,err_temperature,err_rotational_energy,err_slope,\
-         err_max_overlap,err_mean_overlap,err_variance_growth,failure\n",
-    );
+    let mut t = Table::plain([
+        "knob",
+        "dt",
+        "skin",
+        "arithmetic",
+        "default",
+        "reference",
+        "particle_steps_per_second",
+        "turns_per_hour",
+        "cpu_particle_steps_per_second",
+        "cpu_turns_per_hour",
+        "temperature",
+        "rotational_energy",
+        "slope_deg",
+        "max_overlap",
+        "mean_overlap",
+        "variance_growth",
+        "wall_power",
+        "dissipation",
+        "energy_rate",
+        "err_temperature",
+        "err_rotational_energy",
+        "err_slope",
+        "err_max_overlap",
+        "err_mean_overlap",
+        "err_variance_growth",
+        "failure",
+    ]);
     for r in &rep.rows {
         let o = r.observables.unwrap_or_default();
         let e = r.errors.unwrap_or_default().values();
@@ -327,26 +366,19 @@ pub fn csv(rep: &Report) -> String {
             o.dissipation,
             o.energy_rate,
         ];
-        let _ = write!(
-            s,
-            "{:?},{},{},{:?},{},{}",
-            r.setting.knob,
-            r.setting.dt,
-            r.setting.skin,
-            r.setting.arithmetic,
-            r.is_default,
-            r.is_reference
-        );
-        for x in v.iter().chain(e.iter()) {
-            let _ = write!(s, ",{x}");
-        }
-        let _ = writeln!(
-            s,
-            ",\"{}\"",
-            r.failure.as_deref().unwrap_or("").replace('"', "'")
-        );
+        let mut row = vec![
+            format!("{:?}", r.setting.knob),
+            r.setting.dt.to_string(),
+            r.setting.skin.to_string(),
+            format!("{:?}", r.setting.arithmetic),
+            r.is_default.to_string(),
+            r.is_reference.to_string(),
+        ];
+        row.extend(v.iter().chain(e.iter()).map(|x| x.to_string()));
+        row.push(r.failure.clone().unwrap_or_default());
+        t.row(row);
     }
-    s
+    t.csv()
 }
 
 /// Written as every tool writes (tools::output: a temporary file renamed into place, never

@@ -97,9 +97,7 @@ impl DtCheck {
             "### dt check: {}'s first {} turns at dt {}\n\n\
              The same preset and seed (seed {}) at two time steps, analysed over the same \
              turns with the same tracker settings, so that a run at a dt other than the \
-             paper's can be read beside the paper's.\n\n\
-             | dt | files | onset turn | bands | final count | count stable from | final wavelength |\n\
-             |---|---|---|---|---|---|---|\n",
+             paper's can be read beside the paper's.\n\n",
             self.id,
             turns_text(self.turns),
             self.runs
@@ -109,19 +107,27 @@ impl DtCheck {
                 .join(" and "),
             self.seed
         );
+        let mut table = cmdline::Table::plain([
+            "dt",
+            "files",
+            "onset turn",
+            "bands",
+            "final count",
+            "count stable from",
+            "final wavelength",
+        ]);
         for r in &self.runs {
-            let _ = writeln!(
-                s,
-                "| {} | {} | {} | {} | {} | {} | {} |",
-                r.dt,
-                r.source,
+            table.row([
+                r.dt.to_string(),
+                r.source.to_string(),
                 r.onset_turn.map_or("-".into(), |t| format!("{t:.1}")),
-                r.bands,
-                r.final_count,
+                r.bands.to_string(),
+                r.final_count.to_string(),
                 r.stable_from_turn.map_or("-".into(), |t| format!("{t:.1}")),
                 r.final_wavelength.map_or("-".into(), |w| format!("{w:.1}")),
-            );
+            ]);
         }
+        s += &table.markdown();
         s.push('\n');
         for r in &self.runs {
             let _ = writeln!(

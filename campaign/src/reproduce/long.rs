@@ -413,49 +413,59 @@ pub fn section(ctx: &LongContext, entries: &[LongEntry]) -> String {
         core_hours / 2.0,
         entries.iter().map(entry_cost).fold(0.0, f64::max) / ctx.speed / 3600.0
     );
-    s += "| run | state | N | seed | dt | bands: paper | bands: granrot | final count (paper's) | onset turn | merges | verdict |\n\
-          |---|---|---|---|---|---|---|---|---|---|---|\n";
+    let mut table = cmdline::Table::plain([
+        "run",
+        "state",
+        "N",
+        "seed",
+        "dt",
+        "bands: paper",
+        "bands: granrot",
+        "final count (paper's)",
+        "onset turn",
+        "merges",
+        "verdict",
+    ]);
     for e in entries {
         let p = &e.run.preset;
         let paper_final = super::paper_counts(&p.paper_bands).map_or(0, |c| c.1);
         match &e.result {
             Some((r, m, _)) => {
                 let merges = m.events.iter().filter(|e| e.kind == "merge").count();
-                let _ = writeln!(
-                    s,
-                    "| {} | {} | {} | {} | {} | {} | {}{} | {} ({}) | {} | {} | {} |",
-                    p.id,
+                table.row([
+                    p.id.to_string(),
                     state_text(r),
-                    r.particles,
-                    r.seed,
-                    r.dt,
-                    p.paper_bands,
-                    r.bands,
-                    if r.complete { "" } else { " so far" },
-                    r.final_count,
-                    paper_final,
+                    r.particles.to_string(),
+                    r.seed.to_string(),
+                    r.dt.to_string(),
+                    p.paper_bands.to_string(),
+                    format!("{}{}", r.bands, if r.complete { "" } else { " so far" }),
+                    format!("{} ({paper_final})", r.final_count),
                     r.onset_turn.map_or("-".into(), |t| format!("{t:.1}")),
-                    merges,
+                    merges.to_string(),
                     r.verdict
                         .clone()
-                        .unwrap_or_else(|| "none yet (in progress)".into())
-                );
+                        .unwrap_or_else(|| "none yet (in progress)".into()),
+                ]);
             }
             None => {
-                let _ = writeln!(
-                    s,
-                    "| {} | not started (0 of {} turns) | {} | {} | {} | {} | - | - ({}) | - | - | - |",
-                    p.id,
-                    turns_text(e.run.turns),
-                    e.run.particles,
-                    e.run.seed,
-                    e.run.preset.config.dt,
-                    p.paper_bands,
-                    paper_final
-                );
+                table.row([
+                    p.id.to_string(),
+                    format!("not started (0 of {} turns)", turns_text(e.run.turns)),
+                    e.run.particles.to_string(),
+                    e.run.seed.to_string(),
+                    e.run.preset.config.dt.to_string(),
+                    p.paper_bands.to_string(),
+                    "-".into(),
+                    format!("- ({paper_final})"),
+                    "-".into(),
+                    "-".into(),
+                    "-".into(),
+                ]);
             }
         }
     }
+    s += &table.markdown();
     s += "\nVerdict (complete runs only), as for the quick tier: bands agree when both end \
           segregated with granrot's final count inside the paper's first-to-last range widened \
           by 2, or when neither has bands. \"merges\" counts the merges `granrot-merges` finds \
@@ -536,21 +546,24 @@ pub fn section(ctx: &LongContext, entries: &[LongEntry]) -> String {
             );
         } else {
             s += "Merges (`granrot-merges`: turn of the first window showing it, centre of the \
-                  band that vanished, track ids):\n\n\
-                  | turn | position | vanished band | neighbours joined | into |\n\
-                  |---|---|---|---|---|\n";
+                  band that vanished, track ids):\n\n";
+            let mut table = cmdline::Table::plain([
+                "turn",
+                "position",
+                "vanished band",
+                "neighbours joined",
+                "into",
+            ]);
             for e in merges {
-                let _ = writeln!(
-                    s,
-                    "| {:.1} | {} | {} {} | {} | {} |",
-                    e.turn,
+                table.row([
+                    format!("{:.1}", e.turn),
                     e.position.map_or("-".into(), |y| format!("{y:.1}")),
-                    ids(&e.bands),
-                    e.species.as_deref().unwrap_or(""),
+                    format!("{} {}", ids(&e.bands), e.species.as_deref().unwrap_or("")),
                     ids(&e.joined),
-                    ids(&e.into)
-                );
+                    ids(&e.into),
+                ]);
             }
+            s += &table.markdown();
             s.push('\n');
         }
         let mut others: Vec<String> = Vec::new();

@@ -150,8 +150,17 @@ pub fn table(rows: &[Row], speed: f64, ensemble_dir: &Path) -> String {
          than one way).\n",
         rows.len()
     );
-    s += "| run | scene | state | dt | seed | bands: paper | bands: granrot (initial -> final) | merges | verdict |\n\
-          |---|---|---|---|---|---|---|---|---|\n";
+    let mut table = cmdline::Table::plain([
+        "run",
+        "scene",
+        "state",
+        "dt",
+        "seed",
+        "bands: paper",
+        "bands: granrot (initial -> final)",
+        "merges",
+        "verdict",
+    ]);
     for r in rows {
         let p = &r.preset;
         let paper_turns = p.config.turns;
@@ -178,33 +187,39 @@ pub fn table(rows: &[Row], speed: f64, ensemble_dir: &Path) -> String {
                     (Some(v), false) => format!("so far: {v}"),
                     (None, _) => "-".into(),
                 };
-                let _ = writeln!(
-                    s,
-                    "| {} | {} | {state} | {} | {} | {} | {} | {merges} | {verdict} |",
-                    p.id,
-                    kind(p),
+                table.row([
+                    p.id.to_string(),
+                    kind(p).to_string(),
+                    state,
                     dt_text(p, l.dt, ensemble_dir),
-                    l.seed,
-                    p.paper_bands,
+                    l.seed.to_string(),
+                    p.paper_bands.to_string(),
                     if paper_counts(&l.bands).is_some() || l.final_count > 0 {
                         l.bands.clone()
                     } else {
                         "-".into()
                     },
-                );
+                    merges.to_string(),
+                    verdict,
+                ]);
             }
             None => {
                 let hours = r.particle_steps / speed / 3600.0;
-                let _ = writeln!(
-                    s,
-                    "| {} | {} | not run here ({hours:.1} core-hours) | - | - | {} | - | - | - |",
-                    p.id,
-                    kind(p),
-                    p.paper_bands
-                );
+                table.row([
+                    p.id.to_string(),
+                    kind(p).to_string(),
+                    format!("not run here ({hours:.1} core-hours)"),
+                    "-".into(),
+                    "-".into(),
+                    p.paper_bands.to_string(),
+                    "-".into(),
+                    "-".into(),
+                    "-".into(),
+                ]);
             }
         }
     }
+    s += &table.markdown();
     s
 }
 

@@ -3,6 +3,7 @@
 //! blocks that the long tier and the seed study own inside it ([`splice`], [`keep_blocks`]).
 
 use super::*;
+use cmdline::Table;
 
 /// One line of the report: the plan, and the analysis of what the run's files hold (complete
 /// or stopped short).
@@ -31,23 +32,20 @@ pub struct ReportContext {
 /// The cost of a set of runs: particle-steps and hours on 2, 16 and 64 cores at `speed`
 /// particle-steps per second per core, assuming runs are spread over the cores perfectly.
 pub fn cost_table(runs: &[PlannedRun], speed: f64) -> String {
-    let mut s = String::from(
-        "| run | particles | turns | particle-steps | core-hours |\n|---|---|---|---|---|\n",
-    );
+    let mut table = Table::plain(["run", "particles", "turns", "particle-steps", "core-hours"]);
     let mut total = 0.0;
     for r in runs {
         let ps = r.particle_steps();
         total += ps;
-        let _ = writeln!(
-            s,
-            "| {} | {} | {} | {:.3e} | {:.1} |",
-            r.spec.name,
-            r.particles,
+        table.row([
+            r.spec.name.clone(),
+            r.particles.to_string(),
             turns_text(r.turns),
-            ps,
-            ps / speed / 3600.0
-        );
+            format!("{ps:.3e}"),
+            format!("{:.1}", ps / speed / 3600.0),
+        ]);
     }
+    let mut s = table.markdown();
     let hours = total / speed / 3600.0;
     let _ = writeln!(
         s,
@@ -137,54 +135,64 @@ pub fn report(ctx: &ReportContext, rows: &[ReportRow]) -> String {
           mixed runs, 3,340 for the segregated ones), initial velocities of speed 0.5 in \
           random directions, diameters uniform in [d − 0.2, d], the seed (given per run below), \
           and the band tracker's settings (`granrot-bands` defaults for the run's length).\n\n";
-    s += "## Runs against Table I\n\n\
-          | run | rule | N (paper) | turns (paper) | seed | wall | bands: paper | bands: granrot | onset turn | verdict |\n\
-          |---|---|---|---|---|---|---|---|---|---|\n";
+    s += "## Runs against Table I\n\n";
+    let mut table = Table::plain([
+        "run",
+        "rule",
+        "N (paper)",
+        "turns (paper)",
+        "seed",
+        "wall",
+        "bands: paper",
+        "bands: granrot",
+        "onset turn",
+        "verdict",
+    ]);
     for r in rows {
         let p = &r.run.preset;
         let paper_n = p.paper_n;
         match &r.analysis {
-            Some(a) => {
-                let _ = writeln!(
-                    s,
-                    "| {} | {} | {} ({}) | {} ({:.0}) | {} | {} | {} | {} | {} | {} |",
-                    p.id,
-                    Rule::of(p).text(),
-                    a.particles,
-                    paper_n,
+            Some(a) => table.row([
+                p.id.to_string(),
+                Rule::of(p).text().to_string(),
+                format!("{} ({paper_n})", a.particles),
+                format!(
+                    "{} ({:.0})",
                     if r.state == RunState::Complete {
                         turns_text(a.last_turn)
                     } else {
                         format!("{} of {}, stopped", turns_text(a.last_turn), r.run.turns)
                     },
-                    p.config.turns,
-                    a.seed,
-                    hours_minutes(a.wall_seconds),
-                    p.paper_bands,
-                    a.summary.table,
-                    a.onset_turn.map_or("-".into(), |t| format!("{t:.1}")),
-                    Verdict::judge(p, a).text()
-                );
-            }
-            None => {
-                let _ = writeln!(
-                    s,
-                    "| {} | {} | {} ({}) | - ({:.0}) | {} | - | {} | not run ({}) | - | - |",
-                    p.id,
-                    Rule::of(p).text(),
-                    r.run.particles,
-                    paper_n,
-                    p.config.turns,
-                    r.run.seed,
-                    p.paper_bands,
+                    p.config.turns
+                ),
+                a.seed.to_string(),
+                hours_minutes(a.wall_seconds),
+                p.paper_bands.to_string(),
+                a.summary.table.clone(),
+                a.onset_turn.map_or("-".into(), |t| format!("{t:.1}")),
+                Verdict::judge(p, a).text().to_string(),
+            ]),
+            None => table.row([
+                p.id.to_string(),
+                Rule::of(p).text().to_string(),
+                format!("{} ({paper_n})", r.run.particles),
+                format!("- ({:.0})", p.config.turns),
+                r.run.seed.to_string(),
+                "-".into(),
+                p.paper_bands.to_string(),
+                format!(
+                    "not run ({})",
                     match r.state {
                         RunState::Resumable { .. } => "partial",
                         _ => "missing",
                     }
-                );
-            }
-        }
+                ),
+                "-".into(),
+                "-".into(),
+            ]),
+        };
     }
+    s += &table.markdown();
     s += "\nVerdict: bands agree when both end segregated with granrot's final count inside the \
           paper's first-to-last range widened by 2, or when neither has bands. The paper's runs \
           are longer than ours; a count above the paper's final one can still coarsen.\n\n";

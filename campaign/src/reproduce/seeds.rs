@@ -196,15 +196,21 @@ pub fn section(command: &str, data_dir: &Path, entries: &[SeedEntry]) -> String 
             "### {id} (paper: bands {paper} after {} turns)\n",
             turns_text(group[0].run.preset.config.turns)
         );
-        s += "| seed | state | onset turn | bands | final count | verdict | space-time |\n\
-              |---|---|---|---|---|---|---|\n";
+        let mut table = cmdline::Table::plain([
+            "seed",
+            "state",
+            "onset turn",
+            "bands",
+            "final count",
+            "verdict",
+            "space-time",
+        ]);
         for e in &group {
             match &e.summary {
-                Some(r) => {
-                    let _ = writeln!(
-                        s,
-                        "| {} | {}{} | {} | {}{} | {} | {} | {} |",
-                        r.seed,
+                Some(r) => table.row([
+                    r.seed.to_string(),
+                    format!(
+                        "{}{}",
                         if r.complete {
                             format!("complete ({} turns)", turns_text(r.last_turn))
                         } else {
@@ -214,22 +220,28 @@ pub fn section(command: &str, data_dir: &Path, entries: &[SeedEntry]) -> String 
                                 turns_text(r.planned_turns)
                             )
                         },
-                        if e.stored { ", stored summary" } else { "" },
-                        r.onset_turn.map_or("-".into(), |t| format!("{t:.1}")),
-                        r.bands,
-                        if r.complete { "" } else { " so far" },
-                        r.final_count,
-                        r.verdict.as_deref().unwrap_or("none yet"),
-                        e.picture
-                            .as_ref()
-                            .map_or("-".into(), |p| format!("[png]({p})")),
-                    );
-                }
-                None => {
-                    let _ = writeln!(s, "| {} | not started | - | - | - | - | - |", e.run.seed);
-                }
-            }
+                        if e.stored { ", stored summary" } else { "" }
+                    ),
+                    r.onset_turn.map_or("-".into(), |t| format!("{t:.1}")),
+                    format!("{}{}", r.bands, if r.complete { "" } else { " so far" }),
+                    r.final_count.to_string(),
+                    r.verdict.as_deref().unwrap_or("none yet").to_string(),
+                    e.picture
+                        .as_ref()
+                        .map_or("-".into(), |p| format!("[png]({p})")),
+                ]),
+                None => table.row([
+                    e.run.seed.to_string(),
+                    "not started".into(),
+                    "-".into(),
+                    "-".into(),
+                    "-".into(),
+                    "-".into(),
+                    "-".into(),
+                ]),
+            };
         }
+        s += &table.markdown();
         let done: Vec<&SeedSummary> = group
             .iter()
             .filter_map(|e| e.summary.as_ref())

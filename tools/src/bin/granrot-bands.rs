@@ -1,9 +1,8 @@
 //! granrot-bands: bands in a run's slice history, tracked through time.
 
-use std::fmt::Write as _;
-
 use anyhow::Result;
 use clap::Parser;
+use cmdline::Table;
 use serde_json::json;
 use tools::cli::{self, TrackerArgs};
 use tools::tracking::{self, TrackingReport};
@@ -68,7 +67,7 @@ fn run(args: Args) -> Result<()> {
 }
 
 fn csv(r: &TrackingReport) -> String {
-    let mut s = String::from("turn,id,species,centre,width,purity\n");
+    let mut t = Table::plain(["turn", "id", "species", "centre", "width", "purity"]);
     let mut rows: Vec<(f64, u32, &str, f64, f64, f64)> = r
         .tracks
         .iter()
@@ -80,9 +79,16 @@ fn csv(r: &TrackingReport) -> String {
         .collect();
     rows.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
     for (turn, id, sp, c, w, p) in rows {
-        let _ = writeln!(s, "{turn:.3},{id},{sp},{c:.3},{w:.3},{p:.4}");
+        t.row([
+            format!("{turn:.3}"),
+            id.to_string(),
+            sp.to_string(),
+            format!("{c:.3}"),
+            format!("{w:.3}"),
+            format!("{p:.4}"),
+        ]);
     }
-    s
+    t.csv()
 }
 
 fn main() -> std::process::ExitCode {

@@ -170,26 +170,33 @@ fn run(args: Args) -> Result<()> {
         });
         serde_json::to_string_pretty(&v)? + "\n"
     } else if args.csv {
-        let mut s = String::from(
-            "kind,turn,end_turn,position,species,bands,joined,into,speed,displacement\n",
-        );
+        let mut t = Table::plain([
+            "kind",
+            "turn",
+            "end_turn",
+            "position",
+            "species",
+            "bands",
+            "joined",
+            "into",
+            "speed",
+            "displacement",
+        ]);
         for e in &events {
-            let _ = writeln!(
-                s,
-                "{},{:.3},{},{},{},{},{},{},{},{}",
-                e.kind.name(),
-                e.turn,
+            t.row([
+                e.kind.name().to_string(),
+                format!("{:.3}", e.turn),
                 csv_num(e.end_turn, 3),
                 csv_num(e.position, 3),
-                e.species.map_or("", |s| s.name()),
+                e.species.map_or("", |s| s.name()).to_string(),
                 ids(&e.bands),
                 ids(&e.joined),
                 ids(&e.into),
                 csv_num(e.speed, 5),
-                csv_num(e.displacement, 3)
-            );
+                csv_num(e.displacement, 3),
+            ]);
         }
-        s
+        t.csv()
     } else {
         let m = rec.metadata();
         let s = report.summary();
