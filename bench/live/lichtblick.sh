@@ -3,7 +3,11 @@
 # a headless Chromium, and keeps the screenshots: see "Lichtblick" in bench/live/README.md.
 # Not part of CI (Lichtblick's web build takes ~30 min and ~6 GB of memory).
 #
-#   bench/live/lichtblick.sh [OUT_DIR]
+#   bench/live/lichtblick.sh [OUT_DIR]      (CALLS=pause,checkpoint,stop by default)
+#
+# It calls each service in CALLS from its own Call Service panel (step takes {"steps": 10}),
+# then waits for the run to end (a call to stop ends it with exit 130; otherwise SIGINT) and
+# prints the run's exit code and what granrot-info reads in its file.
 #
 # Needs: LICHTBLICK = a tree of github.com/lichtblick-suite/lichtblick whose web app is built
 # (`yarn install && yarn web:build:prod`, output in web/.webpack); DRIVE = a folder where
@@ -14,6 +18,7 @@ root=$(cd "$(dirname "$0")/../.." && pwd)
 LICHTBLICK=${LICHTBLICK:-/work/lichtblick}
 DRIVE=${DRIVE:-/work/lichtblick-scratch/drive}
 CHROMIUM=${CHROMIUM:-/usr/bin/chromium}
+CALLS=${CALLS:-pause,checkpoint,stop}
 out=$(mkdir -p "${1:-/tmp/granrot-lichtblick}" && cd "${1:-/tmp/granrot-lichtblick}" && pwd)
 app="$LICHTBLICK/web/.webpack"
 [ -f "$app/index.html" ] || { echo "no $app/index.html: build Lichtblick's web app first (yarn web:build:prod)" >&2; exit 2; }
@@ -40,25 +45,33 @@ sim=$!
 pids+=($sim)
 for _ in $(seq 100); do [ -f "$out/granrot-layout.json" ] && break; sleep 0.1; done
 
-# granrot's own layout, with a Call Service panel for /granrot/pause beside the 3D view.
-python3 - "$out/granrot-layout.json" "$site/layout.json" <<'PY'
+# granrot's own layout, with a row of Call Service panels (one per call) below the 3D view.
+python3 - "$out/granrot-layout.json" "$site/layout.json" "$CALLS" <<'PY'
 import json, sys
 l = json.load(open(sys.argv[1]))
-l["configById"]["CallService!pause"] = {
-    "serviceName": "/granrot/pause", "requestPayload": "{}", "layout": "vertical",
-    "buttonText": "Pause the run"}
-l["layout"] = {"direction": "column", "first": l["layout"], "second": "CallService!pause",
-               "splitPercentage": 85}
+row = None
+for name in reversed(sys.argv[3].split(",")):
+    pid = f"CallService!{name}"
+    l["configById"][pid] = {
+        "serviceName": f"/granrot/{name}",
+        "requestPayload": '{"steps": 10}' if name == "step" else "{}",
+        "layout": "vertical", "buttonText": name}
+    row = pid if row is None else {"direction": "row", "first": pid, "second": row}
+l["layout"] = {"direction": "column", "first": l["layout"], "second": row,
+               "splitPercentage": 75}
 json.dump(l, open(sys.argv[2], "w"), indent=2)
 PY
 
 (cd "$DRIVE" && node "$root/bench/live/lichtblick.mjs" --app "http://127.0.0.1:$http_port/" \
   --ws "ws://127.0.0.1:$ws_port" --layout "http://127.0.0.1:$http_port/layout.json" \
-  --out "$out" --chromium "$CHROMIUM")
+  --out "$out" --chromium "$CHROMIUM" --calls "$CALLS")
 
-# Paused by the viewer (or still running): stop it as Ctrl-C does, then read the file.
-kill -INT "$sim" 2>/dev/null || true
-wait "$sim" || true
-grep -E 'live:|interrupted|done:' "$out/sim.log" || true
-"$root/target/release/granrot-info" "$out/run.mcap" | grep -E '^live|viewer|events' || true
+# A call to stop ends the run by itself; otherwise stop it as Ctrl-C does.
+for _ in $(seq 600); do kill -0 "$sim" 2>/dev/null || break; sleep 0.1; done
+if kill -0 "$sim" 2>/dev/null; then echo "the run is still going: SIGINT"; kill -INT "$sim"; fi
+rc=0
+wait "$sim" || rc=$?
+echo "granrot-sim exit code $rc"
+grep -E 'live:|interrupted|stopped|checkpoint|done:' "$out/sim.log" || true
+"$root/target/release/granrot-info" "$out/run.mcap" || echo "granrot-info failed: $?"
 echo "screenshots and logs in $out"
