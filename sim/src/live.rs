@@ -35,8 +35,9 @@
 //! as the file's playback.
 //! So a viewer that is slow, leaves or never reads costs the engine nothing but that one
 //! copy; what the two extra threads take from a machine's cores is measured in
-//! `docs/PERFORMANCE.md`. [`LiveServer::finish`] stops the server within [`STOP_WAIT`] also
-//! with viewers still connected (one that never reads is cut off).
+//! `docs/PERFORMANCE.md`. [`LiveServer::finish`] ends the view within twice [`STOP_WAIT`] also
+//! with viewers still connected (one that never reads is cut off), and not before each
+//! viewer has the run's last message (the relay's end mark).
 //!
 //! Recording is untouched: the file is written by its own observer, and the live schedule
 //! only splits the stepping into more calls, on which no trajectory depends.
@@ -681,8 +682,9 @@ impl LiveServer {
         }
     }
 
-    /// Ends the view after the run: the publisher sends what is queued, then the server
-    /// stops, closing every connection within [`STOP_WAIT`] or cutting it off.
+    /// Ends the view after the run: the publisher sends what is queued, every viewer takes
+    /// in all of it (within [`STOP_WAIT`]), then the server stops, closing every connection
+    /// within [`STOP_WAIT`] or cutting it off.
     pub fn finish(self, feed: Option<Feed>) -> LiveReport {
         let dropped = feed.map(|f| f.dropped).unwrap_or_default();
         let LiveServer {
@@ -696,6 +698,19 @@ impl LiveServer {
         drop(unused);
         // The publisher ends once every sender is gone; it never waits on a viewer.
         let published = publisher.join().unwrap_or_default();
+        // Stopping the server discards what it still holds for a viewer: first every viewer
+        // that got data takes in the end mark behind the last message (see `relay`).
+        let caught_up_by = Instant::now() + STOP_WAIT;
+        let behind = || {
+            viewers.all().iter().any(|v| {
+                v.open.load(Ordering::Relaxed)
+                    && v.sent.load(Ordering::Relaxed) > 0
+                    && !v.caught_up()
+            })
+        };
+        while behind() && Instant::now() < caught_up_by {
+            std::thread::sleep(Duration::from_millis(2));
+        }
         let connected_at_end = viewers.active();
         let handle = shared.server.lock().ok().and_then(|mut h| h.take());
         let deadline = Instant::now() + STOP_WAIT;

@@ -137,6 +137,12 @@ pub(super) fn publish(rx: Receiver<Item>, shared: Arc<Shared>, enc: Encoder) -> 
             shared.broadcast_time(log_time);
         }
     }
+    // The end mark after everything (relay's module docs): each viewer that watches a topic
+    // gets it behind its last message.
+    let mark = clock.unwrap_or(0).to_le_bytes();
+    for c in shared.channels.iter().filter(|c| c.has_sinks()) {
+        c.log_with_meta(&mark, at(super::relay::END_MARK));
+    }
     published
 }
 

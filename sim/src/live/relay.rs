@@ -24,6 +24,14 @@
 //! The relay never waits on a viewer: its reading side does not block on the viewer's
 //! socket, so the server's own per-client queue (which would drop without counting) stays
 //! empty.
+//!
+//! **Nothing lost at the end.** Stopping the crate's server discards what it still has
+//! queued for a client (its poller sends the close at once), so on a loaded machine a
+//! viewer lost the run's final messages. After the last message the publisher logs an end
+//! mark on every watched topic (log time [`END_MARK`], the last time message's value as
+//! payload); the relay takes it out of the stream and notes it ([`Viewer::caught_up`]),
+//! and [`super::LiveServer::finish`] stops the server only once every viewer that got
+//! data has caught up (or [`super::STOP_WAIT`] has passed).
 
 use std::collections::VecDeque;
 use std::net::SocketAddr;
@@ -46,6 +54,8 @@ const STATUS_EVERY: Duration = Duration::from_secs(1);
 /// The names the crate answers to, and the former name the relay translates.
 const SDK_NAMES: [&str; 2] = ["foxglove.sdk.v1", "foxglove.sdk.v1.1"];
 pub const LEGACY_NAME: &str = "foxglove.websocket.v1";
+/// The log time of the end mark: no simulated time reaches it (2^64 ns are 585 years).
+pub const END_MARK: u64 = u64::MAX;
 
 /// One viewer's connection, as the relay saw it.
 #[derive(Debug, Default)]
@@ -60,9 +70,20 @@ pub struct Viewer {
     pub dropped: AtomicU64,
     /// Whether the connection is still open.
     pub open: AtomicBool,
+    /// The end mark came through: the last time message's value it carried.
+    end: Mutex<Option<u64>>,
+    /// The latest time message that came through (ns).
+    clock: AtomicU64,
 }
 
 impl Viewer {
+    /// Whether everything the server sent this viewer before the end has reached the
+    /// relay: the end mark and the time message it names.
+    pub fn caught_up(&self) -> bool {
+        let end = self.end.lock().map(|e| *e).unwrap_or(None);
+        end.is_some_and(|t| self.clock.load(Ordering::Relaxed) >= t)
+    }
+
     /// "#2 foxglove.websocket.v1: lost 3698 of 4023".
     pub fn line(&self) -> String {
         let p = self.protocol.lock().map(|p| p.clone()).unwrap_or_default();
@@ -207,8 +228,10 @@ fn answered(head: &str) -> String {
 enum Kind {
     /// A binary `MessageData` (opcode 1): dropped, oldest first, past [`WINDOW`].
     Data,
-    /// A binary `Time` (opcode 2): the newest replaces one still waiting.
-    Time,
+    /// A binary `Time` (opcode 2) and its timestamp: the newest replaces one still waiting.
+    Time(u64),
+    /// A `MessageData` at [`END_MARK`] and the time it carries: taken out, not relayed.
+    End(u64),
     /// Anything else, kept in order.
     Other,
     /// A close frame.
@@ -249,15 +272,21 @@ async fn read_frame<S: AsyncRead + Unpin>(s: &mut S) -> std::io::Result<(Kind, V
     s.read_exact(&mut frame[at..]).await?;
     let fin = head[0] & 0x80 != 0;
     let opcode = head[0] & 0x0f;
-    let first = if masked || len == 0 {
-        None
-    } else {
-        Some(frame[at])
+    let body = if masked { &[][..] } else { &frame[at..] };
+    // Little-endian u64 at `k` of the body (a short body reads as none).
+    let u64_at = |k: usize| {
+        body.get(k..k + 8)
+            .and_then(|b| b.try_into().ok())
+            .map(u64::from_le_bytes)
     };
-    let kind = match (fin, opcode, first) {
+    let kind = match (fin, opcode, body.first()) {
         (_, 8, _) => Kind::Close,
-        (true, 2, Some(1)) => Kind::Data,
-        (true, 2, Some(2)) => Kind::Time,
+        // MessageData: opcode, subscription id (u32), log time (u64), payload.
+        (true, 2, Some(1)) => match (u64_at(5), u64_at(13)) {
+            (Some(END_MARK), Some(t)) => Kind::End(t),
+            _ => Kind::Data,
+        },
+        (true, 2, Some(2)) => u64_at(1).map_or(Kind::Other, Kind::Time),
         _ => Kind::Other,
     };
     Ok((kind, frame))
@@ -315,10 +344,21 @@ impl Outbox {
                 }
                 self.data += 1;
             }
-            Kind::Time => {
-                if let Some(i) = self.frames.iter().position(|(k, _)| *k == Kind::Time) {
+            Kind::Time(t) => {
+                viewer.clock.fetch_max(t, Ordering::Relaxed);
+                if let Some(i) = self
+                    .frames
+                    .iter()
+                    .position(|(k, _)| matches!(k, Kind::Time(_)))
+                {
                     self.frames.remove(i);
                 }
+            }
+            Kind::End(t) => {
+                if let Ok(mut e) = viewer.end.lock() {
+                    *e = Some(t);
+                }
+                return;
             }
             Kind::Other | Kind::Close => {
                 if self.frames.len() - self.data >= CONTROL_CAP {
@@ -547,17 +587,37 @@ mod tests {
         q.push(Kind::Other, vec![0], &v);
         for k in 0..(WINDOW + 5) {
             q.push(Kind::Data, vec![k as u8], &v);
-            q.push(Kind::Time, vec![k as u8], &v);
+            q.push(Kind::Time(k as u64), vec![k as u8], &v);
         }
         assert_eq!(v.sent.load(Ordering::Relaxed), (WINDOW + 5) as u64);
         assert_eq!(v.dropped.load(Ordering::Relaxed), 5);
         assert_eq!(q.data, WINDOW);
         // The advertisement is kept, one time message (the newest), the newest data.
         assert_eq!(q.frames[0], (Kind::Other, vec![0]));
-        let times: Vec<_> = q.frames.iter().filter(|f| f.0 == Kind::Time).collect();
-        assert_eq!(times, [&(Kind::Time, vec![(WINDOW + 4) as u8])]);
+        let times: Vec<_> = q
+            .frames
+            .iter()
+            .filter(|f| matches!(f.0, Kind::Time(_)))
+            .collect();
+        let newest = (WINDOW + 4) as u64;
+        assert_eq!(times, [&(Kind::Time(newest), vec![newest as u8])]);
+        assert_eq!(v.clock.load(Ordering::Relaxed), newest);
         let first_data = q.frames.iter().find(|f| f.0 == Kind::Data).unwrap();
         assert_eq!(first_data.1, vec![5]);
+    }
+
+    #[test]
+    fn a_viewer_has_caught_up_once_the_end_mark_and_its_time_came() {
+        let v = Viewer::default();
+        let mut q = Outbox::default();
+        assert!(!v.caught_up());
+        q.push(Kind::Time(5), vec![2], &v);
+        q.push(Kind::End(9), vec![1], &v);
+        assert!(!v.caught_up(), "the time message it names is still to come");
+        assert_eq!(q.frames.len(), 1, "the mark is not relayed");
+        assert_eq!(v.sent.load(Ordering::Relaxed), 0, "nor counted as data");
+        q.push(Kind::Time(9), vec![2], &v);
+        assert!(v.caught_up());
     }
 
     #[tokio::test(flavor = "current_thread")]
@@ -567,11 +627,21 @@ mod tests {
         bytes.extend([0x82, 126]);
         bytes.extend((data.len() as u16).to_be_bytes());
         bytes.extend(&data);
-        bytes.extend([0x82, 9, 2, 0, 0, 0, 0, 0, 0, 0, 7]);
+        bytes.extend([0x82, 9, 2, 7, 0, 0, 0, 0, 0, 0, 0]);
         bytes.extend(text_frame("{\"op\":\"advertise\"}"));
+        // The end mark: subscription 3, log time END_MARK, the time 9 as payload.
+        bytes.extend([0x82, 21, 1, 3, 0, 0, 0]);
+        bytes.extend(END_MARK.to_le_bytes());
+        bytes.extend(9u64.to_le_bytes());
         bytes.extend([0x88, 0]);
         let mut s = &bytes[..];
-        let kinds = [Kind::Data, Kind::Time, Kind::Other, Kind::Close];
+        let kinds = [
+            Kind::Data,
+            Kind::Time(7),
+            Kind::Other,
+            Kind::End(9),
+            Kind::Close,
+        ];
         for k in kinds {
             let (kind, _) = read_frame(&mut s).await.unwrap();
             assert_eq!(kind, k);
