@@ -446,7 +446,7 @@ pub fn run_local(
                         if let Ok(o) = &r {
                             // A bar on a terminal; one line per run in a log file.
                             if b.is_hidden() && !o.skipped {
-                                eprintln!(
+                                cmdline::note!(
                                     "[{}/{}] {} {} in {:.0} s: {}",
                                     b.position(),
                                     specs.len(),

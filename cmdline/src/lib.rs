@@ -7,7 +7,11 @@
 //! - [`values`]: value parsers that refuse what would silently mean something else (`NaN`,
 //!   `inf`, 0 where at least 1 is needed);
 //! - [`table`]: the one writer of the aligned text tables and Markdown tables the binaries print;
-//! - [`print`] and [`quiet_broken_pipe`]: output that ends quietly when its pipe closes.
+//! - [`print`] and [`quiet_broken_pipe`]: output that ends quietly when its pipe closes;
+//! - [`note!`] and [`out!`]: `eprintln!` and `println!` that never panic. A note that cannot
+//!   be written (standard error closed, or its file on a full disk) is dropped and the work
+//!   goes on: a run must not die for a log line, and an error must keep its exit code. The
+//!   main output that cannot be written is an error the caller returns (one line, exit 1).
 
 mod generate;
 mod parse;
@@ -33,11 +37,33 @@ pub fn quiet_broken_pipe() {
     }
 }
 
+/// `eprintln!` that never panics: what cannot be written to standard error is dropped.
+#[macro_export]
+macro_rules! note {
+    ($($arg:tt)*) => {{
+        use ::std::io::Write as _;
+        let _ = ::std::writeln!(::std::io::stderr(), $($arg)*);
+    }};
+}
+
+/// `println!` as a result: [`print`] of the formatted line (a closed pipe is not an error;
+/// a full disk is, `std::io::Error` to return).
+#[macro_export]
+macro_rules! out {
+    ($($arg:tt)*) => {
+        $crate::print(&::std::format!("{}\n", ::std::format_args!($($arg)*)))
+    };
+}
+
 /// Writes text to standard output; a closed pipe (`| head`) is not an error.
 pub fn print(text: &str) -> std::io::Result<()> {
     let mut out = std::io::stdout().lock();
     match out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
-        other => other,
+        Err(e) => Err(std::io::Error::new(
+            e.kind(),
+            format!("cannot write standard output: {e}"),
+        )),
+        Ok(()) => Ok(()),
     }
 }

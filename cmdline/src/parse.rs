@@ -28,7 +28,7 @@ pub fn parse_matches(cmd: clap::Command) -> (clap::Command, clap::ArgMatches) {
         Ok(true) => std::process::exit(0),
         Ok(false) => {}
         Err(e) => {
-            eprintln!("{}: error: {e}", cmd.get_name());
+            crate::note!("{}: error: {e}", cmd.get_name());
             std::process::exit(1);
         }
     }
@@ -42,7 +42,7 @@ pub fn usage_exit(cmd: &mut clap::Command, e: clap::Error) -> ! {
         e.exit();
     }
     let text = e.format(cmd).render().to_string();
-    eprintln!(
+    crate::note!(
         "{}: error: {} (see --help)",
         cmd.get_name(),
         first_paragraph(&text)

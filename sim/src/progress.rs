@@ -65,7 +65,7 @@ impl Progress {
             && step != self.last_step
             && (wall - self.last_line >= 10.0 || step == total)
         {
-            eprintln!("granrot-sim: {msg}");
+            cmdline::note!("granrot-sim: {msg}");
             self.last_line = wall;
             self.last_step = step;
         }

@@ -140,6 +140,71 @@ fn a_device_node_is_written_into_and_left_in_place() {
     );
 }
 
+/// A full device (`mknod c 1 7`, the kernel's "disk always full") in the scratch folder;
+/// None where this user may not make device nodes.
+fn make_full_device(d: &Path) -> Option<std::path::PathBuf> {
+    let p = d.join("full");
+    Command::new("mknod")
+        .arg(&p)
+        .args(["c", "1", "7"])
+        .status()
+        .is_ok_and(|s| s.success())
+        .then_some(p)
+}
+
+/// Where notes and reports go can fill up without the run's file: a run whose standard
+/// error cannot be written records its whole file (it did not, exit 101, when its log's
+/// disk filled up); a report that cannot be written to standard output fails in one line
+/// with exit 1, also with standard error full too (exit 1, not a panic's 101).
+#[test]
+fn a_full_disk_under_the_log_costs_the_run_nothing_and_a_report_fails_cleanly() {
+    use std::process::Stdio;
+    let d = scratch("full-log");
+    let Some(full) = make_full_device(&d) else {
+        eprintln!("skipped: cannot make a device node here (not root)");
+        return;
+    };
+    let sink = || Stdio::from(std::fs::OpenOptions::new().write(true).open(&full).unwrap());
+    let f = d.join("run.mcap");
+    let mut args: Vec<&str> = SMALL_DRUM.to_vec();
+    args.extend(["--turns", "0.3", "--checkpoint-every", "0.1", "-o"]);
+    args.push(f.to_str().unwrap());
+    let o = Command::new(bin(SIM))
+        .args(&args)
+        .stderr(sink())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "exit {:?}", o.status.code());
+    let r = schemas::RunReader::open(&f).unwrap();
+    assert!(r.is_complete() && r.damage().is_empty());
+    assert!(r.last_checkpoint().unwrap().is_some());
+
+    for (tool, args) in [
+        (SIM, vec!["presets"]),
+        ("granrot-info", vec![f.to_str().unwrap()]),
+    ] {
+        let o = Command::new(bin(tool))
+            .args(&args)
+            .stdout(sink())
+            .output()
+            .unwrap();
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{tool}: {err}");
+        assert_eq!(err.lines().count(), 1, "{tool}: {err}");
+        assert!(
+            err.contains("cannot write standard output: No space left on device"),
+            "{tool}: {err}"
+        );
+        let o = Command::new(bin(tool))
+            .args(&args)
+            .stdout(sink())
+            .stderr(sink())
+            .status()
+            .unwrap();
+        assert_eq!(o.code(), Some(1), "{tool} with both outputs full");
+    }
+}
+
 #[test]
 fn a_fifo_output_is_refused_before_any_work_and_kept() {
     use std::os::unix::fs::FileTypeExt;

@@ -44,7 +44,7 @@ impl RunFiles {
         let outputs: Vec<&Path> = outputs.iter().flatten().map(|p| p.as_path()).collect();
         crate::output::check_outputs(&rec.paths(), &outputs)?;
         if let Some(note) = rec.chain_note() {
-            eprintln!("{tool}: {note}");
+            cmdline::note!("{tool}: {note}");
         }
         Ok(rec)
     }
@@ -242,7 +242,7 @@ where
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             let msg = format!("{e:#}").replace('\n', " ");
-            eprintln!("{tool}: error: {msg}");
+            cmdline::note!("{tool}: error: {msg}");
             // The whole chain: a refusal wrapped in a context is still a refusal.
             let refused = is_refusal(e.as_ref());
             if refused {

@@ -112,7 +112,7 @@ impl Recording {
     /// still written, but the user learns which part of the run it lacks.
     pub fn warn_damage(&self, tool: &str) {
         for (path, d) in self.reader.damage() {
-            eprintln!("{tool}: warning: {}: {d}", path.display());
+            cmdline::note!("{tool}: warning: {}: {d}", path.display());
         }
     }
 

@@ -244,7 +244,7 @@ fn outcomes(a: &OutcomeArgs) -> anyhow::Result<()> {
         }
         if a.report_only {
             for f in oc::write_report(&a.out, &opts, &a.figures.figures())? {
-                eprintln!("  {}", f.display());
+                cmdline::note!("  {}", f.display());
             }
         }
         return Ok(());
@@ -259,7 +259,7 @@ fn outcomes(a: &OutcomeArgs) -> anyhow::Result<()> {
         if a.budget
             .is_some_and(|m| start.elapsed().as_secs_f64() > 60.0 * m)
         {
-            eprintln!(
+            cmdline::note!(
                 "granrot-accuracy outcomes: budget of {} min used; {} runs left (rerun to continue)",
                 a.budget.unwrap_or_default(),
                 todo.len() - k
@@ -294,14 +294,14 @@ fn outcomes(a: &OutcomeArgs) -> anyhow::Result<()> {
         };
         match &progress.0 {
             Some(b) => b.println(line),
-            None => eprintln!("{line}"),
+            None => cmdline::note!("{line}"),
         }
     }
     if let Some(b) = &progress.0 {
         b.finish_and_clear();
     }
     for f in oc::write_report(&a.out, &opts, &a.figures.figures())? {
-        eprintln!("  {}", f.display());
+        cmdline::note!("  {}", f.display());
     }
     Ok(())
 }
@@ -345,7 +345,7 @@ impl Progress for Bar {
 
 fn main() {
     if let Err(e) = run() {
-        eprintln!("granrot-accuracy: {e:#}");
+        cmdline::note!("granrot-accuracy: {e:#}");
         std::process::exit(2);
     }
 }
@@ -360,9 +360,9 @@ fn run() -> anyhow::Result<()> {
         // Read fully before writing: --out may be the folder it came from.
         let files = accuracy::study::output::write_all(&report, &a.out, &a.figures.figures())?;
         if !a.quiet {
-            eprintln!("redrew from {}:", src.display());
+            cmdline::note!("redrew from {}:", src.display());
             for f in files {
-                eprintln!("  {}", f.display());
+                cmdline::note!("  {}", f.display());
             }
         }
         return Ok(());
@@ -390,18 +390,18 @@ fn run() -> anyhow::Result<()> {
     }
     let files = accuracy::study::output::write_all(&report, &a.out, &a.figures.figures())?;
     if !a.quiet {
-        eprintln!(
+        cmdline::note!(
             "{} grains, {} settings, {:.0} s; wrote:",
             report.particles,
             report.rows.len(),
             report.wall_seconds
         );
         for f in files {
-            eprintln!("  {}", f.display());
+            cmdline::note!("  {}", f.display());
         }
     }
     let c = &report.choice;
-    println!(
+    cmdline::out!(
         "chosen: dt {:?}, skin {}, arithmetic {:?}, precision {:?}; stability limit {:?} (first unusable {:?}); drift exponent {:?}",
         c.dt,
         c.skin,
@@ -410,6 +410,6 @@ fn run() -> anyhow::Result<()> {
         c.stability_limit,
         c.first_unusable,
         report.drift_fit.map(|f| f.exponent)
-    );
+    )?;
     Ok(())
 }

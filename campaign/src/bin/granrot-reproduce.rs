@@ -334,7 +334,7 @@ fn run(a: Args) -> Result<()> {
             .map(|o| format!("{} ({})", o.name, o.message))
             .collect();
         if !failed.is_empty() {
-            eprintln!(
+            cmdline::note!(
                 "granrot-reproduce: {} run(s) failed, the report lists them as not run: {}",
                 failed.len(),
                 failed.join("; ")
@@ -409,7 +409,7 @@ fn run(a: Args) -> Result<()> {
     }
     tools::output::write_atomic(&a.report, text.as_bytes())?;
     if !a.quiet {
-        eprintln!(
+        cmdline::note!(
             "granrot-reproduce: {} of {} runs analysed; report written to {}",
             analysed.0,
             analysed.1,

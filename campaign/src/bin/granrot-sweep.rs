@@ -135,7 +135,7 @@ fn main() -> ExitCode {
     match real_main(cli) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("granrot-sweep: error: {}", one_line(&format!("{e:#}")));
+            cmdline::note!("granrot-sweep: error: {}", one_line(&format!("{e:#}")));
             ExitCode::from(2)
         }
     }
@@ -160,9 +160,9 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
         Command::Plan { common, jobs, json } => {
             let plan = common.plan()?;
             if json {
-                println!("{}", serde_json::to_string_pretty(&plan)?);
+                cmdline::out!("{}", serde_json::to_string_pretty(&plan)?)?;
             } else {
-                print!("{}", plan.table(jobs));
+                cmdline::print(&plan.table(jobs))?;
             }
             Ok(ExitCode::SUCCESS)
         }
@@ -191,7 +191,7 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
                 .iter()
                 .filter(|s| runner::state(s) != runner::RunState::Complete)
                 .count();
-            eprintln!(
+            cmdline::note!(
                 "granrot-sweep: {}: {} runs, {} to run, {} at a time with {} threads each; logs in {}",
                 plan.name,
                 specs.len(),
@@ -204,12 +204,12 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
             let mut failed = 0;
             for o in &outcomes {
                 if !o.ok {
-                    eprintln!("granrot-sweep: {} FAILED: {}", o.name, o.message);
+                    cmdline::note!("granrot-sweep: {} FAILED: {}", o.name, o.message);
                 }
                 failed += usize::from(!o.ok);
             }
             let skipped = outcomes.iter().filter(|o| o.skipped).count();
-            eprintln!(
+            cmdline::note!(
                 "granrot-sweep: {} complete ({} already were), {} not complete",
                 outcomes.len() - failed,
                 skipped,
@@ -230,16 +230,16 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
             let me = std::env::current_exe().context("locating granrot-sweep itself")?;
             let sim = runner::sim_binary()?;
             let sub = slurm::submit(&plan, &me, &sim, &sbatch, dry_run)?;
-            println!("{}", slurm::describe_submission(&plan, &sub, dry_run));
+            cmdline::out!("{}", slurm::describe_submission(&plan, &sub, dry_run))?;
             Ok(ExitCode::SUCCESS)
         }
         Command::Status { common, json } => {
             let plan = common.plan()?;
             let st = slurm::status(&plan);
             if json {
-                println!("{}", serde_json::to_string_pretty(&st)?);
+                cmdline::out!("{}", serde_json::to_string_pretty(&st)?)?;
             } else {
-                print!("{}", st.table());
+                cmdline::print(&st.table())?;
             }
             Ok(ExitCode::SUCCESS)
         }
@@ -257,11 +257,11 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
             let axes = x.as_deref().zip(y.as_deref());
             let w = collect::write(&plan, &rows, &out, axes, &figures.figures())?;
             for r in &rows {
-                println!("{}", collect::row_line(r));
+                cmdline::out!("{}", collect::row_line(r))?;
             }
             let done = rows.iter().filter(|r| r.bands.is_some()).count();
             let seg = rows.iter().filter(|r| r.segregated == Some(true)).count();
-            println!(
+            cmdline::out!(
                 "{done} of {} runs complete, {seg} segregated; wrote {} and {}{}",
                 rows.len(),
                 w.csv.display(),
@@ -270,7 +270,7 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
                     .iter()
                     .map(|p| format!(", {}", p.display()))
                     .collect::<String>()
-            );
+            )?;
             Ok(if require_all && done < rows.len() {
                 ExitCode::FAILURE
             } else {
@@ -293,7 +293,7 @@ fn real_main(cli: Cli) -> Result<ExitCode> {
                 &plan.log_dir(),
                 &sim,
             )?;
-            eprintln!(
+            cmdline::note!(
                 "granrot-sweep task {index} ({}): {} in {:.0} s: {}",
                 o.name,
                 if o.ok { "ok" } else { "FAILED" },

@@ -130,7 +130,7 @@ fn run(mut args: Args) -> Result<()> {
     };
     if to_stdout {
         // Standard output holds the export.
-        eprint!("{text}");
+        cmdline::note!("{}", text.trim_end_matches('\n'));
     } else {
         cli::print(&text)?;
     }

@@ -131,7 +131,7 @@ fn thermo(args: &Args, rec: &tools::recording::Recording) -> Result<()> {
     };
     cli::print(&text)?;
     if !rec.is_complete() {
-        eprintln!(
+        cmdline::note!(
             "granrot-info: note: {} is truncated: diagnostics up to its last complete chunk",
             args.run.named().display()
         );

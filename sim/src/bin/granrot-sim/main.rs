@@ -24,6 +24,13 @@ enum Failure {
     Run(anyhow::Error),
 }
 
+/// Standard output that cannot be written (a full disk): the run's failure, exit 1.
+impl From<std::io::Error> for Failure {
+    fn from(e: std::io::Error) -> Self {
+        Failure::Run(e.into())
+    }
+}
+
 fn input<E: Into<anyhow::Error>>(e: E) -> Failure {
     Failure::Input(e.into())
 }
@@ -159,9 +166,10 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
     let mut rows = Vec::new();
     for cfg in bench_scenes(b)? {
         if !b.json {
-            eprintln!(
+            cmdline::note!(
                 "granrot-sim bench: settling {} ({} steps, not timed)...",
-                cfg.name, b.settle
+                cfg.name,
+                b.settle
             );
         }
         let settled = match b.arithmetic {
@@ -216,12 +224,12 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
             }
             .map_err(|e| Failure::Run(e.into()))?;
             if b.json {
-                println!(
+                cmdline::out!(
                     "{}",
                     serde_json::to_string_pretty(&rows).map_err(|e| Failure::Run(e.into()))?
-                );
+                )?;
             } else {
-                print!("{}", bench::turns_table(&rows));
+                cmdline::print(&bench::turns_table(&rows))?;
             }
             continue;
         }
@@ -252,12 +260,12 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
                 }
                 .map_err(|e| Failure::Run(e.into()))?;
                 if b.json {
-                    println!(
+                    cmdline::out!(
                         "{}",
                         serde_json::to_string(&c).map_err(|e| Failure::Run(e.into()))?
-                    );
+                    )?;
                 } else {
-                    println!("{c}");
+                    cmdline::out!("{c}")?;
                 }
             }
             continue;
@@ -278,7 +286,7 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
             runs.sort_by(|x, y| x.wall_seconds.total_cmp(&y.wall_seconds));
             let median = runs[runs.len() / 2].clone();
             if !b.json {
-                eprintln!(
+                cmdline::note!(
                     "granrot-sim bench: {} on {} threads: {:.2} M particle-steps/s",
                     median.scene,
                     t,
@@ -292,21 +300,21 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
         return Ok(());
     }
     if b.json {
-        println!(
+        cmdline::out!(
             "{}",
             serde_json::to_string_pretty(&rows).map_err(|e| Failure::Run(e.into()))?
-        );
+        )?;
         return Ok(());
     }
-    print!("{}", bench::table(&rows));
+    cmdline::print(&bench::table(&rows))?;
     Ok(())
 }
 
 fn presets_table(json: bool) -> Result<()> {
     if json {
-        println!("{}", serde_json::to_string_pretty(&presets_json())?);
+        cmdline::out!("{}", serde_json::to_string_pretty(&presets_json())?)?;
     } else {
-        print!("{}", presets::table());
+        cmdline::print(&presets::table())?;
     }
     Ok(())
 }
@@ -339,7 +347,7 @@ fn run_typed<R: Real>(
     if !a.quiet {
         let threads = worker_threads(cfg.threads);
         let remaining = (total - engine.step_count()) as f64 * n as f64;
-        eprintln!(
+        cmdline::note!(
             "granrot-sim: run {}: {} particles, L = {}, D = {}, {} ends, {} turns = {} steps of dt = {}, {} threads, {}",
             cfg.name,
             n,
@@ -353,7 +361,7 @@ fn run_typed<R: Real>(
             R::NAME
         );
         let to_go = (total - engine.step_count()) as f64 / cfg.steps_per_turn();
-        eprintln!(
+        cmdline::note!(
             "granrot-sim: {to_go:.2} turns to go, {remaining:.2e} particle-steps: about {} at {} M particle-steps/s per thread (--turns N for a shorter run)",
             sim::run::estimated_time(remaining, threads),
             sim::run::NOMINAL_SPEED_PER_CORE / 1e6
@@ -428,7 +436,7 @@ fn run_typed<R: Real>(
     noted.map_err(|e| Failure::Run(e.into()))?;
     closed.map_err(|e| Failure::Run(e.into()))?;
     if !a.quiet {
-        eprintln!(
+        cmdline::note!(
             "granrot-sim: {} {} particles, {} steps ({:.2} turns) in {} wall, {:.2} M particle-steps/s, {} neighbour-list builds",
             if outcome.interrupted {
                 "interrupted:"
@@ -443,10 +451,10 @@ fn run_typed<R: Real>(
             engine.rebuilds()
         );
         if let Some(r) = report {
-            eprintln!("granrot-sim: live: {}", r.summary());
+            cmdline::note!("granrot-sim: live: {}", r.summary());
         }
         if let (Some(path), true) = (&a.output, frames > 0) {
-            eprintln!(
+            cmdline::note!(
                 "granrot-sim: wrote {} ({} frames, {:.2} bytes per particle per frame)",
                 path.display(),
                 frames,
@@ -481,17 +489,17 @@ fn start_live<R: Real>(
         })?;
     }
     if !a.quiet {
-        eprintln!(
+        cmdline::note!(
             "granrot-sim: live at {} (Foxglove: Open connection -> Foxglove WebSocket)",
             server.url()
         );
         if let Some(note) = live::exposure(server.addr()) {
-            eprintln!("granrot-sim: warning: {note}");
+            cmdline::note!("granrot-sim: warning: {note}");
         }
     }
     if a.live_wait {
         if !a.quiet {
-            eprintln!("granrot-sim: waiting for a viewer (Ctrl-C to give up)");
+            cmdline::note!("granrot-sim: waiting for a viewer (Ctrl-C to give up)");
         }
         // SIGINT ends the process here (the setup flag is still set); `stop` stays clear.
         server.wait_for_viewer(&signals.stop);
@@ -525,11 +533,11 @@ fn main() -> ExitCode {
         Ok(false) => ExitCode::SUCCESS,
         Ok(true) => ExitCode::from(130),
         Err(Failure::Input(e)) => {
-            eprintln!("granrot-sim: error: {e:#}");
+            cmdline::note!("granrot-sim: error: {e:#}");
             ExitCode::from(2)
         }
         Err(Failure::Run(e)) => {
-            eprintln!("granrot-sim: error: {e:#}");
+            cmdline::note!("granrot-sim: error: {e:#}");
             ExitCode::FAILURE
         }
     }
@@ -664,7 +672,7 @@ fn real_main(a: &RunArgs) -> Result<bool, Failure> {
     };
     if a.print_config {
         cmdline::quiet_broken_pipe();
-        print!("{}", toml::to_string(&cfg).map_err(input)?);
+        cmdline::print(&toml::to_string(&cfg).map_err(input)?)?;
         return Ok(false);
     }
     if resume.is_none() {
@@ -672,7 +680,7 @@ fn real_main(a: &RunArgs) -> Result<bool, Failure> {
     }
     match &a.output {
         Some(out) => check_output(out, a.resume.as_deref())?,
-        None if !a.quiet => eprintln!(
+        None if !a.quiet => cmdline::note!(
             "granrot-sim: no --output given: nothing will be recorded (pass -o FILE.mcap to keep the run)"
         ),
         None => {}
