@@ -1,5 +1,6 @@
 //! Parsing a command line the way every granrot binary does: usage errors on one line,
-//! prefixed with the program's name, exit code 2; help and version in full, exit code 0;
+//! prefixed with the program's name, exit code 2; help and version in full, exit code 0
+//! (1 when standard output cannot take them);
 //! `--generate KIND` answered before anything else.
 
 use crate::generate::{generated, with_generate};
@@ -39,7 +40,18 @@ pub fn parse_matches(cmd: clap::Command) -> (clap::Command, clap::ArgMatches) {
 /// usage error on one line, the reason up to clap's first blank line (exit 2).
 pub fn usage_exit(cmd: &mut clap::Command, e: clap::Error) -> ! {
     if !e.use_stderr() {
-        e.exit();
+        use std::io::IsTerminal;
+        if std::io::stdout().is_terminal() {
+            // clap's own printing, in colour where the terminal has it.
+            e.exit();
+        }
+        // Help and version into a file or pipe: one that cannot take them (a full disk) is
+        // an error, exit 1, as any other output (a closed pipe is not).
+        if let Err(err) = crate::print(&e.render().to_string()) {
+            crate::note!("{}: error: {err}", cmd.get_name());
+            std::process::exit(1);
+        }
+        std::process::exit(0);
     }
     let text = e.format(cmd).render().to_string();
     crate::note!(

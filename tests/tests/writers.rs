@@ -154,8 +154,8 @@ fn make_full_device(d: &Path) -> Option<std::path::PathBuf> {
 
 /// Where notes and reports go can fill up without the run's file: a run whose standard
 /// error cannot be written records its whole file (it did not, exit 101, when its log's
-/// disk filled up); a report that cannot be written to standard output fails in one line
-/// with exit 1, also with standard error full too (exit 1, not a panic's 101).
+/// disk filled up); a report (or `--help`) that cannot be written to standard output fails
+/// in one line with exit 1, also with standard error full too (exit 1, not a panic's 101).
 #[test]
 fn a_full_disk_under_the_log_costs_the_run_nothing_and_a_report_fails_cleanly() {
     use std::process::Stdio;
@@ -181,6 +181,7 @@ fn a_full_disk_under_the_log_costs_the_run_nothing_and_a_report_fails_cleanly() 
 
     for (tool, args) in [
         (SIM, vec!["presets"]),
+        (SIM, vec!["--help"]),
         ("granrot-info", vec![f.to_str().unwrap()]),
     ] {
         let o = Command::new(bin(tool))
