@@ -60,6 +60,12 @@ pub fn shuffled(s: &Settled, seed: u64) -> Settled {
             angular_velocities: p(&c.angular_velocities),
             accelerations: p(&c.accelerations),
             angular_accelerations: p(&c.angular_accelerations),
+            // Renumbered with the rest, so that the list is built where the grains are.
+            reference_positions: if c.reference_positions.is_empty() {
+                Vec::new()
+            } else {
+                p(&c.reference_positions)
+            },
             ..c.clone()
         },
         settle_seconds: s.settle_seconds,
