@@ -84,14 +84,21 @@ fn a_tiny_study_measures_from_recorded_slices_resumes_and_chooses_by_the_rule() 
         assert!(e.spread[contrast].is_finite());
         assert!(e.cpu_seconds_per_turn > 0.0 && e.cpu_spread.is_finite());
     }
-    // The larger dt costs less per turn (half the steps).
-    let cost = |s: Setting| {
-        ens.iter()
-            .find(|e| e.scene == Scene::A && e.setting == s)
+    // The larger dt takes half the steps per turn. (What that costs in CPU seconds is
+    // measured by the study and compared by its rule, not asserted here: a timing on a
+    // shared machine is a benchmark's business, and this test failed on a loaded one.)
+    let steps = |s: Setting| {
+        records
+            .iter()
+            .find(|r| r.scene == Scene::A && r.setting == s && r.seed == 1)
             .unwrap()
-            .cpu_seconds_per_turn
+            .steps
     };
-    assert!(cost(Setting::f64(0.01)) < 0.8 * cost(Setting::f64(0.005)));
+    let (fine, coarse) = (steps(Setting::f64(0.005)), steps(Setting::f64(0.01)));
+    assert!(
+        fine.abs_diff(2 * coarse) <= 1,
+        "{fine} steps at dt 0.005, {coarse} at 0.01"
+    );
     // The choice follows the rule: the cheapest setting that stays inside (the reference
     // always does, against itself).
     let dec = decide(&opts, &ens);
