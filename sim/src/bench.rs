@@ -48,7 +48,14 @@ pub fn peak_rss_bytes() -> Option<u64> {
 pub fn shuffled(s: &Settled, seed: u64) -> Settled {
     let mut perm: Vec<usize> = (0..s.species.len()).collect();
     Rng::new(seed).shuffle(&mut perm);
-    let p = |v: &[[f64; 3]]| perm.iter().map(|&k| v[k]).collect::<Vec<_>>();
+    // An empty array (a checkpoint without reference positions) stays empty.
+    let p = |v: &[[f64; 3]]| {
+        if v.is_empty() {
+            Vec::new()
+        } else {
+            perm.iter().map(|&k| v[k]).collect::<Vec<_>>()
+        }
+    };
     let c = &s.checkpoint;
     Settled {
         config: s.config.clone(),
@@ -61,11 +68,7 @@ pub fn shuffled(s: &Settled, seed: u64) -> Settled {
             accelerations: p(&c.accelerations),
             angular_accelerations: p(&c.angular_accelerations),
             // Renumbered with the rest, so that the list is built where the grains are.
-            reference_positions: if c.reference_positions.is_empty() {
-                Vec::new()
-            } else {
-                p(&c.reference_positions)
-            },
+            reference_positions: p(&c.reference_positions),
             ..c.clone()
         },
         settle_seconds: s.settle_seconds,

@@ -103,11 +103,12 @@ fn small_run(out: &Path, turns: &str) -> std::process::Output {
     run(SIM, &args)
 }
 
-/// `mknod` in the scratch folder; false where this user may not make device nodes.
-fn make_null_device(p: &Path) -> bool {
+/// `mknod` of the kernel's character device 1:`minor` (3 null, 7 "disk always full") at `p`
+/// in the scratch folder; false where this user may not make device nodes.
+fn make_device(p: &Path, minor: &str) -> bool {
     Command::new("mknod")
         .arg(p)
-        .args(["c", "1", "3"])
+        .args(["c", "1", minor])
         .status()
         .is_ok_and(|s| s.success())
 }
@@ -117,7 +118,7 @@ fn a_device_node_is_written_into_and_left_in_place() {
     use std::os::unix::fs::FileTypeExt;
     let d = scratch("device-node");
     let node = d.join("null");
-    if !make_null_device(&node) {
+    if !make_device(&node, "3") {
         eprintln!("skipped: cannot make a device node here (not root)");
         return;
     }
@@ -140,18 +141,6 @@ fn a_device_node_is_written_into_and_left_in_place() {
     );
 }
 
-/// A full device (`mknod c 1 7`, the kernel's "disk always full") in the scratch folder;
-/// None where this user may not make device nodes.
-fn make_full_device(d: &Path) -> Option<std::path::PathBuf> {
-    let p = d.join("full");
-    Command::new("mknod")
-        .arg(&p)
-        .args(["c", "1", "7"])
-        .status()
-        .is_ok_and(|s| s.success())
-        .then_some(p)
-}
-
 /// Where notes and reports go can fill up without the run's file: a run whose standard
 /// error cannot be written records its whole file (it did not, exit 101, when its log's
 /// disk filled up); a report (or `--help`) that cannot be written to standard output fails
@@ -160,10 +149,11 @@ fn make_full_device(d: &Path) -> Option<std::path::PathBuf> {
 fn a_full_disk_under_the_log_costs_the_run_nothing_and_a_report_fails_cleanly() {
     use std::process::Stdio;
     let d = scratch("full-log");
-    let Some(full) = make_full_device(&d) else {
+    let full = d.join("full");
+    if !make_device(&full, "7") {
         eprintln!("skipped: cannot make a device node here (not root)");
         return;
-    };
+    }
     let sink = || Stdio::from(std::fs::OpenOptions::new().write(true).open(&full).unwrap());
     let f = d.join("run.mcap");
     let mut args: Vec<&str> = SMALL_DRUM.to_vec();
