@@ -1,10 +1,8 @@
 //! The study's charts, drawn from the quick study (about a second) as SVG, parse with a
 //! real SVG parser and hold their titles, axis labels with units and tick labels as text.
 
-#[path = "../../tools/tests/common/pdf.rs"]
-mod pdf;
-#[path = "../../tools/tests/common/svg.rs"]
-mod svg;
+use crate::pdf;
+use crate::svg;
 
 use accuracy::study::charts;
 use accuracy::study::{self, Silent, StudyOptions};

@@ -446,8 +446,7 @@ fn another_skin_changes_no_outcome_and_f32_runs_the_same_study() {
     );
 }
 
-#[path = "../../tools/tests/common/svg.rs"]
-mod svg;
+use crate::svg;
 
 /// The outcome chart as SVG parses with a real SVG parser and holds its panels' titles,
 /// axis labels, tick labels and the shared legend as text.

@@ -1,8 +1,6 @@
 //! Frame codec: accuracy (including the periodic wrap) and robustness against bad bytes.
 
-mod common;
-
-use common::{Lcg, max_error};
+use crate::common::{Lcg, max_error};
 use proptest::prelude::*;
 use schemas::codec::{self, Layout};
 

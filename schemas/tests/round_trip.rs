@@ -1,8 +1,6 @@
 //! Every message through a real MCAP file and back.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use prost::Message;
 use schemas::reader::RunReader;
 use schemas::{RunWriter, WriterOptions, topics};

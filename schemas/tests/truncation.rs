@@ -1,11 +1,9 @@
 //! Files of a killed writer: no summary, possibly a partial chunk at the end. The reader must
 //! return exactly the messages of the complete chunks and never panic.
 
-mod common;
-
 use std::path::Path;
 
-use common::*;
+use crate::common::*;
 use schemas::reader::RunReader;
 use schemas::{RunWriter, WriterOptions, topics};
 

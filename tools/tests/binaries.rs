@@ -1,10 +1,8 @@
 //! The binaries run on small synthetic run files written through the real file format.
 
-mod common;
-#[path = "common/pdf.rs"]
-mod pdf;
-#[path = "common/svg.rs"]
-mod svg;
+use crate::common;
+use crate::pdf;
+use crate::svg;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

@@ -7,7 +7,7 @@
 //! (CI set) OVITO and MDAnalysis must work; elsewhere a reader that cannot run is skipped with its reason
 //! printed.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

@@ -9,7 +9,7 @@
 //! topics of the file with the schema it expects, and colours the cloud by a field its
 //! messages have.
 
-mod common;
+use crate::common;
 
 use std::collections::{BTreeMap, BTreeSet};
 

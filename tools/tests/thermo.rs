@@ -2,7 +2,7 @@
 //! row per diagnostics message, aligned columns with units, CSV values equal to the file's
 //! to the bit. Skipped (with a note) when granrot-sim is not built in this profile.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
