@@ -9,6 +9,13 @@
 //! arrays. Which listed pairs touch does not depend on when the list was built (a listed
 //! pair beyond the cutoff contributes nothing); the engine's order of summation (its
 //! `Slabs`) builds on both.
+//!
+//! A build tests each candidate pair once: from each particle, the rest of its own cell and
+//! the 13 adjacent cells ahead of it (half the 27-cell stencil), so that every pair of
+//! adjacent cells is searched from one side; each pair found goes into the row of its lower
+//! id (a counting sort by row), and each row is then sorted by id. Searching the whole
+//! stencil from both particles and keeping the higher ids cost twice the tests for the same
+//! rows (docs/decisions/0015).
 
 use crate::chunks;
 use crate::contact::CUTOFF_FACTOR;
@@ -58,8 +65,10 @@ impl Grid {
     pub(crate) fn coord(&self, p: [f64; 3]) -> [usize; 3] {
         let mut c = [0usize; 3];
         for k in 0..3 {
-            let f = ((p[k] - self.origin[k]) * self.inv_w[k]).floor();
-            c[k] = if f.is_finite() && f > 0.0 {
+            // Truncation is the floor from 1 on, and below 1 the cell is 0 either way: no
+            // call to `floor`, which without SSE4.1 is a library call per coordinate.
+            let f = (p[k] - self.origin[k]) * self.inv_w[k];
+            c[k] = if f.is_finite() && f >= 1.0 {
                 (f as usize).min(self.n[k] - 1)
             } else {
                 0
@@ -111,33 +120,34 @@ impl Grid {
         }
     }
 
-    /// The cells adjacent to `c` (itself included) as runs of consecutive cell indices
-    /// `first..=last` (neighbours along x are adjacent in the index), one run per distinct
-    /// (y, z) row, wrapping along y if periodic. The runs' order does not matter: each row of
-    /// the list is sorted.
-    fn runs(&self, c: [usize; 3], periodic: bool, out: &mut Vec<(usize, usize)>) {
+    /// The half of the cells adjacent to `c` that lie ahead of it, as runs of consecutive
+    /// cell indices `first..=last` (neighbours along x are adjacent in the index): the rows
+    /// (y + 1, z - 1..=z + 1) and (y, z + 1), each three cells along x, wrapping along y if
+    /// periodic. With the cell itself and the one after it along x (searched from the
+    /// particle's own place on, [`Search::half_body`]) every pair of adjacent cells is
+    /// searched from exactly one side. A periodic y of fewer than 3 cells is searched as if
+    /// closed: its wrap meets its own rows, which the minimum image then measures.
+    fn ahead(&self, c: [usize; 3], periodic: bool, out: &mut Vec<(usize, usize)>) {
         out.clear();
-        let (nx, ny, nz) = (self.n[0], self.n[1] as isize, self.n[2]);
+        let (nx, ny, nz) = (self.n[0], self.n[1], self.n[2]);
         let (x0, x1) = (c[0].saturating_sub(1), (c[0] + 1).min(nx - 1));
-        let mut ys = [0usize; 3];
-        let mut n_y = 0;
-        for dy in -1..=1isize {
-            let mut y = c[1] as isize + dy;
-            if periodic {
-                y = y.rem_euclid(ny);
-            } else if y < 0 || y >= ny {
-                continue;
-            }
-            // With fewer than 3 cells along a periodic y the wrap meets itself.
-            if !ys[..n_y].contains(&(y as usize)) {
-                ys[n_y] = y as usize;
-                n_y += 1;
+        let next_y = if c[1] + 1 < ny {
+            Some(c[1] + 1)
+        } else if periodic && ny >= 3 {
+            Some(0)
+        } else {
+            None
+        };
+        let mut row = |y: usize, z: usize| {
+            out.push((self.index([x0, y, z]), self.index([x1, y, z])));
+        };
+        if let Some(y) = next_y {
+            for z in c[2].saturating_sub(1)..=(c[2] + 1).min(nz - 1) {
+                row(y, z);
             }
         }
-        for &y in &ys[..n_y] {
-            for z in c[2].saturating_sub(1)..=(c[2] + 1).min(nz - 1) {
-                out.push((self.index([x0, y, z]), self.index([x1, y, z])));
-            }
+        if c[2] + 1 < nz {
+            row(c[1], c[2] + 1);
         }
     }
 }
@@ -177,15 +187,12 @@ impl<R: Real> ByCell<R> {
     }
 }
 
-/// Inputs of the row search of one build.
+/// Inputs of the search of one build.
 struct Search<'a, R> {
     grid: &'a Grid,
     coords: &'a [[usize; 3]],
     cell_start: &'a [u32],
     by_cell: &'a ByCell<R>,
-    pos: &'a [Vec3<R>],
-    diam: &'a [R],
-    ids: &'a [u32],
     periodic: bool,
     period: R,
     half: R,
@@ -194,105 +201,113 @@ struct Search<'a, R> {
     kernels: Kernels,
 }
 
+/// The pairs one task of the search found: pair `k` belongs in the row of the particle at
+/// place `owner[k]` (the pair's lower id), and `key[k]` is its partner as `id << 32 | place`.
+/// Only the first `len` entries are pairs; the rest is room for a probe's appends.
+#[derive(Default)]
+struct Found {
+    owner: Vec<u32>,
+    key: Vec<u64>,
+    len: usize,
+}
+
 impl<R: Real> Search<'_, R> {
     vector_kernel! {
-    /// Rows of particles `first..first + counts.len()` into `rows` (`cap` slots each) and
-    /// their lengths into `counts` (at most `cap`); returns the longest row found.
-    fn rows / rows_avx2 => rows_body(
-        &self,
-        first: usize,
-        cap: usize,
-        rows: &mut [u32],
-        counts: &mut [u32],
-    ) -> usize;
+    /// The pairs within reach of the particles at ranks `first..last` of the cell order, each
+    /// pair found once, into `found`.
+    fn half / half_avx2 => half_body(&self, first: usize, last: usize, found: &mut Found) -> ();
     }
 
     #[inline(always)]
-    fn rows_body(&self, first: usize, cap: usize, rows: &mut [u32], counts: &mut [u32]) -> usize {
-        let mut runs = Vec::with_capacity(9);
-        let mut found: Vec<u64> = Vec::new();
-        let mut most = 0usize;
-        for (k, count) in counts.iter_mut().enumerate() {
-            let i = first + k;
-            self.grid.runs(self.coords[i], self.periodic, &mut runs);
-            let m = if self.periodic {
-                self.row::<true>(i, &runs, &mut found)
-            } else {
-                self.row::<false>(i, &runs, &mut found)
-            };
-            let row = &mut rows[k * cap..(k + 1) * cap];
-            if m <= cap {
-                // Ascending id; the key's low half is the partner's place.
-                found[..m].sort_unstable();
-                for (r, &key) in row.iter_mut().zip(&found[..m]) {
-                    *r = key as u32;
-                }
-            }
-            *count = m.min(cap) as u32;
-            most = most.max(m);
-        }
-        most
-    }
-
-    /// The partners `j` of higher id within reach of `i` among the cells of `runs`, into
-    /// `found[..m]` as `id << 32 | place` (unordered); returns `m`. Each probe tests `PROBE` consecutive candidates without
-    /// branches and appends the hits by advancing the write position by the test's outcome.
-    #[inline(always)]
-    fn row<const PERIODIC: bool>(
-        &self,
-        i: usize,
-        runs: &[(usize, usize)],
-        found: &mut Vec<u64>,
-    ) -> usize {
+    fn half_body(&self, first: usize, last: usize, found: &mut Found) {
         let b = self.by_cell;
-        let (pi, di, oi) = (self.pos[i], self.diam[i], self.ids[i]);
-        let h = R::of(0.5);
-        let mut m = 0usize;
-        for &(c0, c1) in runs {
-            let (lo, hi) = (
-                self.cell_start[c0] as usize,
-                self.cell_start[c1 + 1] as usize,
-            );
-            if found.len() < m + (hi - lo) + PROBE {
-                found.resize(m + (hi - lo) + PROBE + 64, 0);
+        let mut runs = Vec::with_capacity(4);
+        let mut cell = usize::MAX;
+        let mut own_end = 0usize;
+        for r in first..last {
+            let c = self.coords[b.at[r] as usize];
+            let index = self.grid.index(c);
+            if index != cell {
+                cell = index;
+                self.grid.ahead(c, self.periodic, &mut runs);
+                // The rest of the own cell and the next cell along x: consecutive in the order.
+                let next = self
+                    .grid
+                    .index([(c[0] + 1).min(self.grid.n[0] - 1), c[1], c[2]]);
+                own_end = self.cell_start[next + 1] as usize;
             }
-            let mut s = lo;
-            while s < hi {
-                let (x, y, z) = (&b.x[s..s + PROBE], &b.y[s..s + PROBE], &b.z[s..s + PROBE]);
-                let (d, at, id) = (&b.d[s..s + PROBE], &b.at[s..s + PROBE], &b.id[s..s + PROBE]);
-                // Arithmetic only (vector code), then the tests and the appends (scalar).
-                let mut r2 = [R::zero(); PROBE];
-                let mut reach2 = [R::zero(); PROBE];
-                for q in 0..PROBE {
-                    let mut r = Vec3::new(pi.x - x[q], pi.y - y[q], pi.z - z[q]);
-                    if PERIODIC {
-                        r.y = min_image_select(r.y, self.period, self.half);
-                    }
-                    let reach = self.cutoff_factor * h * (di + d[q]) + self.skin;
-                    r2[q] = r.norm2();
-                    reach2[q] = reach * reach;
+            if self.periodic {
+                self.probe::<true>(r, r + 1, own_end, found);
+            } else {
+                self.probe::<false>(r, r + 1, own_end, found);
+            }
+            for &(c0, c1) in &runs {
+                let (lo, hi) = (
+                    self.cell_start[c0] as usize,
+                    self.cell_start[c1 + 1] as usize,
+                );
+                if self.periodic {
+                    self.probe::<true>(r, lo, hi, found);
+                } else {
+                    self.probe::<false>(r, lo, hi, found);
                 }
-                let out = &mut found[m..m + PROBE];
-                let mut w = 0usize;
-                for q in 0..PROBE {
-                    out[w & (PROBE - 1)] = (id[q] as u64) << 32 | at[q] as u64;
-                    w += ((r2[q] < reach2[q]) & (id[q] > oi) & (s + q < hi)) as usize;
-                }
-                m += w;
-                s += PROBE;
             }
         }
-        m
+    }
+
+    /// The candidates at ranks `lo..hi` within reach of the particle at rank `r`, appended to
+    /// `found` in the row of the pair's lower id. Each probe tests `PROBE` consecutive
+    /// candidates without branches; its hits are appended one by one from a bit mask.
+    #[inline(always)]
+    fn probe<const PERIODIC: bool>(&self, r: usize, lo: usize, hi: usize, found: &mut Found) {
+        let b = self.by_cell;
+        let (xi, yi, zi, di, oi, ai) = (b.x[r], b.y[r], b.z[r], b.d[r], b.id[r], b.at[r]);
+        let h = R::of(0.5);
+        let room = found.len + hi.saturating_sub(lo) + PROBE;
+        if found.owner.len() < room {
+            found.owner.resize(room + 256, 0);
+            found.key.resize(room + 256, 0);
+        }
+        let mut s = lo;
+        while s < hi {
+            let (x, y, z) = (&b.x[s..s + PROBE], &b.y[s..s + PROBE], &b.z[s..s + PROBE]);
+            let (d, at, id) = (&b.d[s..s + PROBE], &b.at[s..s + PROBE], &b.id[s..s + PROBE]);
+            let mut hits = 0u32;
+            for q in 0..PROBE {
+                let mut v = Vec3::new(xi - x[q], yi - y[q], zi - z[q]);
+                if PERIODIC {
+                    v.y = min_image_select(v.y, self.period, self.half);
+                }
+                let reach = self.cutoff_factor * h * (di + d[q]) + self.skin;
+                hits |= ((v.norm2() < reach * reach) as u32) << q;
+            }
+            if hi - s < PROBE {
+                hits &= (1u32 << (hi - s)) - 1;
+            }
+            let m = found.len;
+            let (owner, key) = (&mut found.owner[m..m + PROBE], &mut found.key[m..m + PROBE]);
+            let mut w = 0;
+            while hits != 0 {
+                let q = hits.trailing_zeros() as usize;
+                // Without a branch: which of the two has the lower id is a coin toss.
+                let lower = oi < id[q];
+                owner[w] = if lower { ai } else { at[q] };
+                let (pid, pat) = if lower { (id[q], at[q]) } else { (oi, ai) };
+                key[w] = (pid as u64) << 32 | pat as u64;
+                w += 1;
+                hits &= hits - 1;
+            }
+            found.len += w;
+            s += PROBE;
+        }
     }
 }
 
 /// A half Verlet list in compressed rows.
 #[derive(Clone, Debug, Default)]
 pub struct NeighborList {
-    /// Scratch of the parallel build: fixed-capacity rows and their fill counts.
-    cap: usize,
-    counts: Vec<u32>,
-    rows: Vec<u32>,
+    /// Scratch of the build: the rows' partners as `id << 32 | place`, row by row.
+    keys: Vec<u64>,
     /// Row `i` is `pairs[start[i]..start[i + 1]]`.
     start: Vec<u32>,
     pairs: Vec<u32>,
@@ -327,12 +342,11 @@ impl NeighborList {
 
     /// Bytes held by the list and the cell structure.
     pub fn memory_bytes(&self) -> usize {
-        4 * (self.counts.capacity()
-            + self.rows.capacity()
-            + self.start.capacity()
-            + self.pairs.capacity()
-            + self.cell_start.capacity()
-            + self.cell_items.capacity())
+        8 * self.keys.capacity()
+            + 4 * (self.start.capacity()
+                + self.pairs.capacity()
+                + self.cell_start.capacity()
+                + self.cell_items.capacity())
     }
 
     /// Counting sort of the particles into the cells of the grid for this build: fills
@@ -381,18 +395,11 @@ impl NeighborList {
         let (grid, coords) = self.sort_into_cells(pos, diam, bounds, skin);
         // Candidates in cell order, so that a run of cells is read from consecutive memory.
         let by_cell = ByCell::new(&self.cell_items, pos, diam, ids);
-        if self.cap == 0 {
-            self.cap = 32;
-        }
-        self.counts.resize(n, 0);
         let search = Search {
             grid: &grid,
             coords: &coords,
             cell_start: &self.cell_start,
             by_cell: &by_cell,
-            pos,
-            diam,
-            ids,
             periodic: bounds.periodic,
             period: R::of(bounds.length),
             half: R::of(0.5 * bounds.length),
@@ -400,34 +407,60 @@ impl NeighborList {
             skin: R::of(skin),
             kernels: self.kernels,
         };
-        loop {
-            self.rows.resize(n * self.cap, 0);
-            let cap = self.cap;
-            let tasks: Vec<_> = self
-                .rows
-                .chunks_mut(cap * CHUNK)
-                .zip(self.counts.chunks_mut(CHUNK))
-                .collect();
-            let needed = chunks::run(tasks, |chunk, (rows, counts)| {
-                search.rows(chunk * CHUNK, cap, rows, counts)
-            })
-            .into_iter()
-            .max()
-            .unwrap_or(0);
-            if needed <= self.cap {
-                break;
-            }
-            self.cap = needed + needed / 4 + 4;
-        }
+        let tasks: Vec<usize> = (0..n.div_ceil(CHUNK)).collect();
+        let found = chunks::run(tasks, |_, k| {
+            let mut f = Found::default();
+            search.half(k * CHUNK, ((k + 1) * CHUNK).min(n), &mut f);
+            f.owner.truncate(f.len);
+            f.key.truncate(f.len);
+            f
+        });
+        // Each pair into the row of its lower id (a counting sort by row), then each row in
+        // ascending id: the rows' contents, and so their order, depend on the positions alone.
         self.start.clear();
-        self.start.push(0);
-        self.pairs.clear();
-        for i in 0..n {
-            self.pairs.extend_from_slice(
-                &self.rows[i * self.cap..i * self.cap + self.counts[i] as usize],
-            );
-            self.start.push(self.pairs.len() as u32);
+        self.start.resize(n + 1, 0);
+        for f in &found {
+            for &o in &f.owner {
+                self.start[o as usize + 1] += 1;
+            }
         }
+        for i in 0..n {
+            self.start[i + 1] += self.start[i];
+        }
+        let mut fill = self.start.clone();
+        self.keys.clear();
+        self.keys.resize(self.start[n] as usize, 0);
+        for f in &found {
+            for (&o, &key) in f.owner.iter().zip(&f.key) {
+                let slot = &mut fill[o as usize];
+                self.keys[*slot as usize] = key;
+                *slot += 1;
+            }
+        }
+        // Rows sorted in tasks of `CHUNK` rows, each writing its stretch of the pairs.
+        self.pairs.clear();
+        self.pairs.resize(self.keys.len(), 0);
+        let start = &self.start;
+        let (mut keys, mut pairs): (&mut [u64], &mut [u32]) = (&mut self.keys, &mut self.pairs);
+        let mut tasks = Vec::with_capacity(n.div_ceil(CHUNK));
+        for k in 0..n.div_ceil(CHUNK) {
+            let len = (start[((k + 1) * CHUNK).min(n)] - start[k * CHUNK]) as usize;
+            let (kh, kt) = std::mem::take(&mut keys).split_at_mut(len);
+            let (ph, pt) = std::mem::take(&mut pairs).split_at_mut(len);
+            tasks.push((kh, ph));
+            (keys, pairs) = (kt, pt);
+        }
+        chunks::run(tasks, |k, (keys, pairs)| {
+            let base = start[k * CHUNK];
+            for i in k * CHUNK..((k + 1) * CHUNK).min(n) {
+                let (lo, hi) = ((start[i] - base) as usize, (start[i + 1] - base) as usize);
+                keys[lo..hi].sort_unstable();
+            }
+            // The key's low half is the partner's place.
+            for (p, &key) in pairs.iter_mut().zip(keys.iter()) {
+                *p = key as u32;
+            }
+        });
         self.builds += 1;
     }
 }
