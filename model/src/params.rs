@@ -183,6 +183,20 @@ pub const DEFAULT_MAX_PARTICLES: u64 = 10_000_000;
 pub const MU_MAX: f64 = 0.5;
 
 impl RunConfig {
+    /// The neighbour-list skin for a step `dt` when none is given: 0.4 (the fastest at the
+    /// paper's dt 0.005) up to dt 0.005, then growing as `sqrt(dt / 0.005)`, at most 0.8. A
+    /// larger step makes fewer steps per turn but as many rebuilds (the list lives for a
+    /// distance moved), so a longer list pays sooner (docs/decisions/0016). Any skin gives the
+    /// same trajectory; only the speed depends on it.
+    pub fn skin_for(dt: f64) -> f64 {
+        const PAPER_DT: f64 = 0.005;
+        if dt.is_finite() && dt > PAPER_DT {
+            (0.4 * (dt / PAPER_DT).sqrt()).min(0.8)
+        } else {
+            0.4
+        }
+    }
+
     /// Simulation steps in one cylinder turn, `2π / (Ω δt)`.
     pub fn steps_per_turn(&self) -> f64 {
         std::f64::consts::TAU / (self.omega.abs() * self.dt)
@@ -521,6 +535,24 @@ parse_enum!(Arithmetic, "f64" => Arithmetic::F64, "f32" => Arithmetic::F32);
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    #[test]
+    fn the_skin_for_a_step_is_the_papers_up_to_its_step_then_grows_as_its_root() {
+        assert_eq!(RunConfig::skin_for(0.005), RunConfig::default().skin);
+        assert_eq!(RunConfig::skin_for(0.001), 0.4);
+        assert!((RunConfig::skin_for(0.0125) - 0.4 * 2.5f64.sqrt()).abs() < 1e-12);
+        assert!((RunConfig::skin_for(0.01) - 0.4 * 2f64.sqrt()).abs() < 1e-12);
+        assert_eq!(RunConfig::skin_for(0.1), 0.8);
+        assert_eq!(RunConfig::skin_for(f64::NAN), 0.4);
+        for dt in [0.006, 0.01, 0.0125, 0.015, 0.05] {
+            let cfg = RunConfig {
+                dt,
+                skin: RunConfig::skin_for(dt),
+                ..RunConfig::default()
+            };
+            assert!(cfg.validate().is_ok(), "dt {dt}");
+        }
+    }
 
     /// The small drum of the tests, `turns` long at `dt`.
     fn run(turns: f64, dt: f64) -> RunConfig {

@@ -506,7 +506,7 @@ pub fn turns_table(rows: &[TurnsRow]) -> String {
             m.particles.to_string(),
             m.threads.to_string(),
             m.dt.to_string(),
-            m.skin.to_string(),
+            format!("{:.3}", m.skin),
             if m.recording { "on" } else { "off" }.to_string(),
             format!("{:.1}", m.turns),
             format!("{:.1}", m.steps_per_rebuild),

@@ -326,3 +326,33 @@ fn help_states_units_and_defaults() {
         assert!(h.contains(needle), "--help lacks {needle}");
     }
 }
+
+/// A step given without a skin gets the skin that suits it (0.4 x sqrt(dt / 0.005)); a skin
+/// given is kept; the paper's step keeps 0.4. Printed and recorded alike (the run's TOML).
+#[test]
+fn a_larger_step_gets_a_longer_skin_unless_one_is_given() {
+    let skin = |args: &[&str]| -> f64 {
+        let mut all = vec!["--preset", "A", "--print-config"];
+        all.extend_from_slice(args);
+        let o = run("granrot-sim", &all);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let text = String::from_utf8(o.stdout).unwrap();
+        let line = text.lines().find(|l| l.starts_with("skin = ")).unwrap();
+        line["skin = ".len()..].parse().unwrap()
+    };
+    assert_eq!(skin(&[]), 0.4);
+    assert_eq!(skin(&["--dt", "0.005"]), 0.4);
+    assert!((skin(&["--dt", "0.0125"]) - 0.4 * 2.5f64.sqrt()).abs() < 1e-12);
+    assert_eq!(skin(&["--dt", "0.0125", "--skin", "0.3"]), 0.3);
+    let d = scratch("skin_for_dt");
+    let f = d.join("run.mcap");
+    let o = sim(&["--dt", "0.01", "--turns", "0.01", "-o", f.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r = RunReader::open(&f).unwrap();
+    let toml = r.run_toml().unwrap();
+    assert!(
+        toml.lines()
+            .any(|l| l == format!("skin = {}", 0.4 * 2f64.sqrt())),
+        "{toml}"
+    );
+}

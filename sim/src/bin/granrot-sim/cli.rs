@@ -74,7 +74,7 @@ pub(crate) struct BenchArgs {
     #[arg(long, value_name = "N", default_value_t = model::limits::DEFAULT_MAX_PARTICLES)]
     pub(crate) max_particles: u64,
     /// Neighbour-list skin override [length units]; with --turns a comma-separated list,
-    /// each timed at every --dt.
+    /// each timed at every --dt [default with --turns: the skin a run at that --dt gets].
     #[arg(long, value_delimiter = ',')]
     pub(crate) skin: Vec<f64>,
     /// Cylinder length L of every timed scene instead of its preset's [length units]; the
@@ -256,7 +256,8 @@ pub(crate) struct RunArgs {
     /// Cylinder turns to simulate [default: the preset's, else 1].
     #[arg(long, allow_hyphen_values = true, help_heading = "Numerics")]
     pub(crate) turns: Option<f64>,
-    /// Neighbour-list skin [length units; default 0.4].
+    /// Neighbour-list skin [length units; default 0.4, or with --dt above 0.005 0.4 x
+    /// sqrt(dt / 0.005), at most 0.8]. Never changes results, only the speed.
     #[arg(long, allow_hyphen_values = true, help_heading = "Numerics")]
     pub(crate) skin: Option<f64>,
     /// Worker threads; 0 = all cores. Never changes results [default 0].

@@ -72,6 +72,10 @@ fn apply_overrides(mut cfg: RunConfig, a: &RunArgs) -> Result<RunConfig, Failure
         gamma_bb, gamma_ss, gamma_bw, gamma_sw, gamma_n, gravity, kappa
     );
     set!(dt, turns, skin, threads, arithmetic, max_overlap);
+    // A step given without a skin gets the skin that suits it (any skin, the same bits).
+    if let (Some(dt), None) = (a.dt, a.skin) {
+        cfg.skin = RunConfig::skin_for(dt);
+    }
     macro_rules! rec {
         ($($f:ident),*) => { $( if let Some(v) = a.$f { cfg.record.$f = v; } )* };
     }
@@ -190,10 +194,11 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
             } else {
                 b.dt.clone()
             };
-            let skins = if b.skin.is_empty() {
-                vec![cfg.skin]
+            // Without --skin, each step at the skin a run at that step gets.
+            let skins: Vec<Option<f64>> = if b.skin.is_empty() {
+                vec![None]
             } else {
-                b.skin.clone()
+                b.skin.iter().copied().map(Some).collect()
             };
             let settings: Vec<bench::TurnSetting> = b
                 .threads
@@ -203,7 +208,7 @@ fn bench(b: &BenchArgs) -> Result<(), Failure> {
                     dts.iter().flat_map(move |&dt| {
                         skins.iter().map(move |&skin| bench::TurnSetting {
                             dt,
-                            skin,
+                            skin: skin.unwrap_or_else(|| RunConfig::skin_for(dt)),
                             threads: worker_threads(t),
                         })
                     })
