@@ -136,8 +136,29 @@ fn check_flip(
     any
 }
 
+/// Set in the copy of this test binary that runs the flip test's body (see below).
+const CHILD: &str = "GRANROT_FLIP_CHILD";
+
 #[test]
 fn one_flipped_byte_costs_at_most_its_record() {
+    // The body lowers the address-space limit of its process for good, and under `cargo test`
+    // every test of this binary shares one process: so it runs in a copy of the binary of its
+    // own (nextest already gives it one; a copy more costs a spawn).
+    if std::env::var_os(CHILD).is_none() {
+        let name = "flip::one_flipped_byte_costs_at_most_its_record";
+        let o = Command::new(std::env::current_exe().unwrap())
+            .args(["--exact", name, "--nocapture", "--test-threads", "1"])
+            .env(CHILD, "1")
+            .output()
+            .unwrap();
+        let out = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            o.status.success() && out.contains("1 passed"),
+            "{out}\n{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        return;
+    }
     let d = scratch("flip");
     let original = d.join("run.mcap");
     // A few hundred grains, a checkpoint (and so a chunk) every 0.01 turns.
