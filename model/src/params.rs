@@ -125,7 +125,7 @@ impl Default for RunConfig {
             dt: 0.005,
             turns: 1.0,
             seed: 1,
-            skin: 0.4,
+            skin: PAPER_SKIN,
             threads: 0,
             arithmetic: Arithmetic::F64,
             max_overlap: 0.4,
@@ -182,6 +182,9 @@ pub const DEFAULT_MAX_PARTICLES: u64 = 10_000_000;
 /// The larger of a pair of static-friction coefficients (Sec. II).
 pub const MU_MAX: f64 = 0.5;
 
+/// The skin at the paper's step (the default configuration's).
+const PAPER_SKIN: f64 = 0.4;
+
 impl RunConfig {
     /// The neighbour-list skin for a step `dt` when none is given: 0.4 (the fastest at the
     /// paper's dt 0.005) up to dt 0.005, then growing as `sqrt(dt / 0.005)`, at most 0.8. A
@@ -191,9 +194,9 @@ impl RunConfig {
     pub fn skin_for(dt: f64) -> f64 {
         const PAPER_DT: f64 = 0.005;
         if dt.is_finite() && dt > PAPER_DT {
-            (0.4 * (dt / PAPER_DT).sqrt()).min(0.8)
+            (PAPER_SKIN * (dt / PAPER_DT).sqrt()).min(2.0 * PAPER_SKIN)
         } else {
-            0.4
+            PAPER_SKIN
         }
     }
 

@@ -328,7 +328,8 @@ fn help_states_units_and_defaults() {
 }
 
 /// A step given without a skin gets the skin that suits it (0.4 x sqrt(dt / 0.005)); a skin
-/// given is kept; the paper's step keeps 0.4. Printed and recorded alike (the run's TOML).
+/// given, on the command line or in --config, is kept; the paper's step keeps 0.4. Printed
+/// and recorded alike (the run's TOML), and a resumed run keeps its file's.
 #[test]
 fn a_larger_step_gets_a_longer_skin_unless_one_is_given() {
     let skin = |args: &[&str]| -> f64 {
@@ -345,6 +346,15 @@ fn a_larger_step_gets_a_longer_skin_unless_one_is_given() {
     assert!((skin(&["--dt", "0.0125"]) - 0.4 * 2.5f64.sqrt()).abs() < 1e-12);
     assert_eq!(skin(&["--dt", "0.0125", "--skin", "0.3"]), 0.3);
     let d = scratch("skin_for_dt");
+    let with_skin = d.join("with-skin.toml");
+    std::fs::write(&with_skin, "skin = 0.3\n").unwrap();
+    assert_eq!(
+        skin(&["--config", with_skin.to_str().unwrap(), "--dt", "0.0125"]),
+        0.3
+    );
+    let with_dt = d.join("with-dt.toml");
+    std::fs::write(&with_dt, "dt = 0.0125\n").unwrap();
+    assert!((skin(&["--config", with_dt.to_str().unwrap()]) - 0.4 * 2.5f64.sqrt()).abs() < 1e-12);
     let f = d.join("run.mcap");
     let o = sim(&["--dt", "0.01", "--turns", "0.01", "-o", f.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -355,4 +365,33 @@ fn a_larger_step_gets_a_longer_skin_unless_one_is_given() {
             .any(|l| l == format!("skin = {}", 0.4 * 2f64.sqrt())),
         "{toml}"
     );
+    // Resuming with the file's step named again is not a change of its physics, whatever
+    // skin the file was recorded with.
+    let h = d.join("skin-0.3.mcap");
+    let o = sim(&[
+        "--dt",
+        "0.01",
+        "--skin",
+        "0.3",
+        "--turns",
+        "0.01",
+        "-o",
+        h.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let g = d.join("resumed.mcap");
+    let o = run(
+        "granrot-sim",
+        &[
+            "--resume",
+            h.to_str().unwrap(),
+            "--dt",
+            "0.01",
+            "--turns",
+            "0.02",
+            "-o",
+            g.to_str().unwrap(),
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
 }

@@ -256,8 +256,9 @@ pub(crate) struct RunArgs {
     /// Cylinder turns to simulate [default: the preset's, else 1].
     #[arg(long, allow_hyphen_values = true, help_heading = "Numerics")]
     pub(crate) turns: Option<f64>,
-    /// Neighbour-list skin [length units; default 0.4, or with --dt above 0.005 0.4 x
-    /// sqrt(dt / 0.005), at most 0.8]. Never changes results, only the speed.
+    /// Neighbour-list skin [length units; default, unless --config names one: 0.4 up to
+    /// dt 0.005, above it 0.4 x sqrt(dt / 0.005), at most 0.8]. Never changes results, only
+    /// the speed.
     #[arg(long, allow_hyphen_values = true, help_heading = "Numerics")]
     pub(crate) skin: Option<f64>,
     /// Worker threads; 0 = all cores. Never changes results [default 0].

@@ -48,6 +48,7 @@ fn build_config(a: &RunArgs) -> Result<RunConfig, Failure> {
         }
         None => RunConfig::default(),
     };
+    let mut skin_given = a.skin.is_some();
     if let Some(path) = &a.config {
         // Bounded: an endless input (/dev/zero, a FIFO) is refused after 16 MiB, not read
         // until memory runs out; `--config <(...)` still works.
@@ -56,8 +57,18 @@ fn build_config(a: &RunArgs) -> Result<RunConfig, Failure> {
             .map_err(input)?;
         cfg = RunConfig::merge_toml(&cfg, &text)
             .map_err(|e| input(anyhow::anyhow!("{}: {e}", path.display())))?;
+        // merge_toml has parsed it already: a document it took is a table.
+        skin_given |= text
+            .parse::<toml::Table>()
+            .is_ok_and(|doc| doc.contains_key("skin"));
     }
-    apply_overrides(cfg, a)
+    let mut cfg = apply_overrides(cfg, a)?;
+    // A new run whose skin nobody named gets the one that suits its step (any skin gives the
+    // same bits). Not on resuming: the file's configuration stands.
+    if !skin_given {
+        cfg.skin = RunConfig::skin_for(cfg.dt);
+    }
+    Ok(cfg)
 }
 
 /// Lay the command-line flags over `cfg` and validate the result.
@@ -72,10 +83,6 @@ fn apply_overrides(mut cfg: RunConfig, a: &RunArgs) -> Result<RunConfig, Failure
         gamma_bb, gamma_ss, gamma_bw, gamma_sw, gamma_n, gravity, kappa
     );
     set!(dt, turns, skin, threads, arithmetic, max_overlap);
-    // A step given without a skin gets the skin that suits it (any skin, the same bits).
-    if let (Some(dt), None) = (a.dt, a.skin) {
-        cfg.skin = RunConfig::skin_for(dt);
-    }
     macro_rules! rec {
         ($($f:ident),*) => { $( if let Some(v) = a.$f { cfg.record.$f = v; } )* };
     }
