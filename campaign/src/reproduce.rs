@@ -23,6 +23,7 @@ pub mod long;
 pub mod overview;
 mod report;
 pub mod seeds;
+pub mod step;
 
 pub use report::{
     ReportContext, ReportRow, block_body, cost_table, keep_blocks, report, splice, splice_top,
@@ -197,6 +198,27 @@ pub fn set_dt(runs: &mut [PlannedRun], dt: f64) -> Result<()> {
         r.spec.args.extend(["--dt".to_string(), format!("{dt}")]);
     }
     Ok(())
+}
+
+/// Runs each of `runs` at the step of its kind of scene by the outcome ensembles under
+/// `ensembles` (docs/accuracy-outcomes; [`step::kind_step`]), and gives each run's step with
+/// its reason. Refused when `ensembles` holds no ensemble at all (A's `summary.json`), which
+/// is a wrong folder rather than a verdict.
+pub fn set_kind_dt(runs: &mut [PlannedRun], ensembles: &Path) -> Result<Vec<step::KindStep>> {
+    if !ensembles.join("summary.json").is_file() {
+        return Err(CampaignError::Invalid(format!(
+            "--dt kind reads the outcome ensembles of docs/ACCURACY.md, and {} holds none \
+             (no summary.json): run from the repository, or give --ensembles DIR",
+            ensembles.display()
+        )));
+    }
+    let mut out = Vec::with_capacity(runs.len());
+    for r in runs.iter_mut() {
+        let k = step::kind_step(&r.preset, ensembles);
+        set_dt(std::slice::from_mut(r), k.dt)?;
+        out.push(k);
+    }
+    Ok(out)
 }
 
 /// The paper's friction rule a run tests.

@@ -101,6 +101,9 @@ fn bad_requests_are_refused_in_one_line_and_write_nothing() {
         &["--turns", "-1"][..],
         &["--jobs", "0"][..],
         &["--dt", "0"][..],
+        &["--dt", "fast"][..],
+        // --dt kind where no outcome ensemble is.
+        &["--dt", "kind", "--ensembles", "/nonexistent", "--plan"][..],
         &["--dt-check", "A"][..],
         // Every Table I run has a long run (and so a dt check); O is not in Table I.
         &["--tier", "long", "--dt-check", "O"][..],
@@ -143,6 +146,63 @@ fn the_plan_prices_the_full_tier() {
         .and_then(|v| v.parse().ok())
         .unwrap();
     assert!((4.5e12..5.5e12).contains(&total), "{total}");
+}
+
+#[test]
+fn dt_kind_plans_each_run_at_the_step_its_ensembles_allow_and_says_why() {
+    let ensembles = concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/accuracy-outcomes");
+    let o = run(
+        "granrot-reproduce",
+        &[
+            "--tier",
+            "full",
+            "--runs",
+            "J,C",
+            "--dt",
+            "kind",
+            "--ensembles",
+            ensembles,
+            "--plan",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    let dt = |id: &str| -> f64 {
+        let row = text
+            .lines()
+            .find(|l| l.starts_with(&format!("| {id} |")))
+            .unwrap();
+        row.split('|')
+            .map(str::trim)
+            .nth(4)
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    // J's ten seeds reject dt 0.01 (docs/ACCURACY.md); C is A's kind, which allows more.
+    assert_eq!(dt("J"), 0.005, "{text}");
+    assert!(dt("C") > 0.005, "{text}");
+    let err = stderr(&o);
+    assert!(
+        err.contains("J at dt 0.005: J's ensemble accepts no step above the paper's 0.005"),
+        "{err}"
+    );
+    // The cost follows the step: C's particle-steps shrink by the ratio of the steps.
+    let at_paper = run(
+        "granrot-reproduce",
+        &["--tier", "full", "--runs", "J,C", "--plan"],
+    );
+    let steps = |t: &str| -> f64 {
+        let row = t.lines().find(|l| l.starts_with("| C |")).unwrap();
+        row.split('|')
+            .map(str::trim)
+            .nth(5)
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    let ratio = steps(&String::from_utf8_lossy(&at_paper.stdout)) / steps(&text);
+    assert!((ratio - dt("C") / 0.005).abs() < 1e-3, "{ratio}");
 }
 
 #[test]

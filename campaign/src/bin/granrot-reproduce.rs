@@ -60,11 +60,17 @@ struct Args {
     #[arg(long, value_name = "SEEDS")]
     seeds: Option<String>,
     /// Time step of the runs this invocation simulates [time units; default: the paper's
-    /// 0.005]. docs/ACCURACY.md's outcome ensembles find band onset, count, wavelength and
-    /// contrast unchanged up to dt = 0.0125; the reports give each run's dt from its files
-    /// (a resumed run keeps the dt it started with).
-    #[arg(long, value_name = "DT")]
-    dt: Option<f64>,
+    /// 0.005], or `kind`: each run at the step its kind of scene allows by the outcome
+    /// ensembles of docs/ACCURACY.md (--ensembles; the strictest of a run's ensembles, one dt
+    /// of their sweep lower while fewer than 10 seeds decide a step next to one that changes
+    /// an outcome, the paper's where an ensemble is missing). The reports give each run's dt
+    /// from its files (a resumed run keeps the dt it started with).
+    #[arg(long, value_name = "DT|kind")]
+    dt: Option<DtArg>,
+    /// Folder of the outcome ensembles that --dt kind and the report's table of all 24 runs
+    /// read [default: accuracy-outcomes beside --report, i.e. docs/accuracy-outcomes].
+    #[arg(long, value_name = "DIR")]
+    ensembles: Option<PathBuf>,
     /// Long tier: also run each preset ID (comma separated) for --check-turns turns at
     /// --check-dt into <data>/dt-check/, and compare them with the same first turns of ID's
     /// long run in <data> (the "dt checks" of the report, each stored as
@@ -145,6 +151,60 @@ struct Args {
     dry_run: bool,
 }
 
+/// `--dt`: one step for every run, or each run's kind's.
+#[derive(Clone, Copy, Debug)]
+enum DtArg {
+    Fixed(f64),
+    Kind,
+}
+
+impl std::str::FromStr for DtArg {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        if s == "kind" {
+            return Ok(DtArg::Kind);
+        }
+        s.parse().map(DtArg::Fixed).map_err(|_| {
+            format!("expected a time step such as 0.01, or `kind` for each run's kind's, got `{s}`")
+        })
+    }
+}
+
+impl Args {
+    /// Where the outcome ensembles are: --ensembles, or beside the report (as
+    /// docs/accuracy-outcomes is beside docs/REPRODUCTION.md).
+    fn ensembles_dir(&self) -> PathBuf {
+        self.ensembles.clone().unwrap_or_else(|| {
+            self.report
+                .parent()
+                .unwrap_or(Path::new(""))
+                .join("accuracy-outcomes")
+        })
+    }
+}
+
+/// Sets the runs' dt as --dt asks; for `kind`, says each run's step and why on stderr
+/// unless quiet (and in the plan).
+fn apply_dt(runs: &mut [PlannedRun], dt: DtArg, a: &Args) -> Result<()> {
+    match dt {
+        DtArg::Fixed(dt) => reproduce::set_dt(runs, dt)?,
+        DtArg::Kind => {
+            let steps = reproduce::set_kind_dt(runs, &a.ensembles_dir())?;
+            if !a.quiet || a.plan {
+                for (r, k) in runs.iter().zip(&steps) {
+                    eprintln!(
+                        "granrot-reproduce: {} at dt {}: {}",
+                        r.spec.name,
+                        k.dt,
+                        k.why()
+                    );
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
 #[derive(Clone, Copy, Debug, ValueEnum)]
 enum TierArg {
     Quick,
@@ -220,7 +280,7 @@ fn request(a: &Args) -> Result<Request> {
         bail!("--turns {t:e} is longer than any run this tool plans (at most {MAX_TURNS:e})");
     }
     if let Some(dt) = a.dt {
-        reproduce::set_dt(&mut runs, dt)?;
+        apply_dt(&mut runs, dt, a)?;
     }
     // The dt checks: each preset's first turns at --check-dt beside its long run's (in <data>).
     if !a.dt_check.is_empty() && (tier != Tier::Long || seed_study.is_some()) {
@@ -243,8 +303,8 @@ fn request(a: &Args) -> Result<Request> {
             Some(&only),
             &data.join("dt-check"),
         )?;
-        if let Some(dt) = a.check_dt.or(a.dt) {
-            reproduce::set_dt(&mut check, dt)?;
+        if let Some(dt) = a.check_dt.map(DtArg::Fixed).or(a.dt) {
+            apply_dt(&mut check, dt, a)?;
         }
         let mut check = check.remove(0);
         check.spec.name = format!("{}-dt-check", check.preset.id);
@@ -400,7 +460,7 @@ fn run(a: Args) -> Result<()> {
     };
     // Every report opens with the table of all 24 runs, from the long tier's summaries.
     // Beside the report, as docs/accuracy-outcomes is beside docs/REPRODUCTION.md.
-    let ensembles = report_dir.join("accuracy-outcomes");
+    let ensembles = a.ensembles_dir();
     let overview = overview::table(&overview::rows(&a.images.join("long"))?, speed, &ensembles);
     let text = reproduce::splice_top(&text, overview::BLOCK, &overview);
     if let Some(dir) = a.report.parent().filter(|p| !p.as_os_str().is_empty()) {

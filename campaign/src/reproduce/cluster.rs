@@ -53,6 +53,9 @@ pub fn plan(
             let mut config = r.preset.config.clone();
             config.seed = r.seed;
             config.turns = r.turns;
+            // The task's configuration names every field, so the skin a local run of the same
+            // command gets from its step (`RunConfig::skin_for`) is written into it.
+            config.skin = model::RunConfig::skin_for(config.dt);
             Point {
                 index,
                 name: r.spec.name.clone(),

@@ -11,7 +11,7 @@ use model::presets::{self, Preset};
 use model::{Ends, InitialState};
 
 use super::long::{self, LongSummary, MergesFile};
-use super::{Tier, paper_counts, plan, turns_text};
+use super::{Tier, paper_counts, plan, step, turns_text};
 use crate::error::Result;
 
 /// Name of the report block the table is kept in (see [`super::splice_top`]).
@@ -60,74 +60,14 @@ pub fn kind(p: &Preset) -> String {
     parts.join(", ")
 }
 
-/// The outcome ensembles (docs/ACCURACY.md, "The step per kind of scene") whose verdicts
-/// bear on run `p`'s dt: one per way its scene differs from A's; A's own when none does.
-pub fn ensembles(p: &Preset) -> Vec<&'static str> {
-    let c = &p.config;
-    let mut out = Vec::new();
-    if (c.big - 1.0).abs() < 1e-9 {
-        out.push("L");
-    }
-    if c.ends == Ends::Capped {
-        out.push("R");
-    }
-    if c.init == InitialState::Segregated {
-        out.push("V");
-    }
-    if (c.density - 0.4).abs() < 1e-9 {
-        out.push("P");
-    }
-    if (c.density - 0.5).abs() < 1e-9 {
-        out.push("Q");
-    }
-    if (c.diameter - 16.0).abs() > 1e-9 {
-        out.push("J");
-    }
-    if (c.omega - 0.1).abs() < 1e-9 {
-        out.push("U");
-    }
-    if out.is_empty() {
-        out.push("A");
-    }
-    out
-}
-
-/// The cheapest acceptable dt an ensemble's `table.md` states, if the ensemble is complete.
-fn accepted_dt(dir: &Path, ensemble: &str) -> Option<f64> {
-    let file = if ensemble == "A" {
-        dir.join("table.md")
-    } else {
-        dir.join("kinds").join(ensemble).join("table.md")
-    };
-    let text = std::fs::read_to_string(file).ok()?;
-    // "Outcome ensembles: ..., 20 of 20 planned runs recorded."
-    let head = text.lines().next()?.split_once(" planned runs recorded")?.0;
-    let (recorded, planned) = head.rsplit_once(", ")?.1.split_once(" of ")?;
-    if recorded != planned {
-        return None;
-    }
-    let line = text
-        .lines()
-        .find(|l| l.starts_with("**Cheapest acceptable setting**: dt "))?;
-    line.split_whitespace().nth(4)?.parse().ok()
-}
-
-/// "0.01 (R accepts ≤ 0.01)": the dt a run used beside what the ensembles of its kind accept
-/// (the strictest of them), or that one of them has not been judged yet.
+/// "0.01 (R accepts ≤ 0.01)": the dt a run used beside the step its kind of scene may use
+/// ([`step::kind_step`]), or that one of its ensembles has not been judged yet.
 fn dt_text(p: &Preset, dt: f64, ensemble_dir: &Path) -> String {
-    let mut strictest: Option<(&str, f64)> = None;
-    for e in ensembles(p) {
-        let Some(limit) = accepted_dt(ensemble_dir, e) else {
-            return format!("{dt} ({e} not judged yet)");
-        };
-        if strictest.is_none_or(|(_, l)| limit < l) {
-            strictest = Some((e, limit));
-        }
-    }
-    match strictest {
-        Some((e, limit)) if dt <= limit + 1e-12 => format!("{dt} ({e} accepts ≤ {limit})"),
-        Some((e, limit)) => format!("{dt} (beyond the {limit} that {e} accepts)"),
-        None => dt.to_string(),
+    let k = step::kind_step(p, ensemble_dir);
+    match k.by {
+        Err(_) => format!("{dt} ({})", k.short()),
+        Ok(_) if dt <= k.dt + 1e-12 => format!("{dt} ({})", k.short()),
+        Ok(_) => format!("{dt} (beyond: {})", k.short()),
     }
 }
 
@@ -144,10 +84,12 @@ pub fn table(rows: &[Row], speed: f64, ensemble_dir: &Path) -> String {
         "{complete} of {} runs complete at the paper's length. Written by `granrot-reproduce` \
          from the long tier's summaries (below, and in docs/repro/long/); a run shown for its \
          first turns was run with `--tier long --runs <ID> --turns N`. Not-run runs are priced \
-         at the paper's dt 0.005 and {speed:.2e} particle-steps/s per core. Beside each dt, the \
-         largest step the outcome ensembles of its kind of scene accept (docs/ACCURACY.md, \
-         \"The step per kind of scene\"; the strictest where a scene differs from A's in more \
-         than one way).\n",
+         at the paper's dt 0.005 and {speed:.2e} particle-steps/s per core. Beside each dt (in its place \
+         for a run without one), the step the outcome ensembles of its kind of scene allow \
+         (docs/ACCURACY.md, \"The step per kind of scene\"; the strictest where a scene \
+         differs from A's in more than one way; one step below the accepted dt while fewer \
+         than 10 seeds decide an accepted dt next to one that changes an outcome), which \
+         `granrot-reproduce --dt kind` runs at.\n",
         rows.len()
     );
     let mut table = cmdline::Table::plain([
@@ -209,7 +151,7 @@ pub fn table(rows: &[Row], speed: f64, ensemble_dir: &Path) -> String {
                     p.id.to_string(),
                     kind(p).to_string(),
                     format!("not run here ({hours:.1} core-hours)"),
-                    "-".into(),
+                    format!("- ({})", step::kind_step(p, ensemble_dir).short()),
                     "-".into(),
                     p.paper_bands.to_string(),
                     "-".into(),
@@ -243,8 +185,12 @@ mod tests {
             c.contains("complete, 500 turns") && c.contains("| 10 -> 8 |"),
             "{c}"
         );
-        // C is A's kind, whose ensemble accepts up to 0.0125.
-        assert!(c.contains("| 0.01 (A accepts ≤ 0.0125) |"), "{c}");
+        // C is A's kind, whose ensemble accepts up to 0.0125 by 5 seeds, next to 0.015
+        // that changes an outcome.
+        assert!(
+            c.contains("| 0.01 (A: ≤ 0.01 until 10 seeds decide 0.0125) |"),
+            "{c}"
+        );
         // A run with no summary is priced, never left blank.
         let empty = super::rows(Path::new("/nonexistent")).unwrap();
         let t = table(&empty, 5.3e6, Path::new("/nonexistent"));
@@ -263,7 +209,7 @@ mod tests {
             "{}",
             k("K")
         );
-        let e = |id: &str| ensembles(&presets::find(id).unwrap());
+        let e = |id: &str| step::ensembles(&presets::find(id).unwrap());
         assert_eq!(e("A"), ["A"]);
         assert_eq!(e("X"), ["R", "V"]);
         assert_eq!(e("K"), ["J", "U"]);

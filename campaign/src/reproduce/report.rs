@@ -32,7 +32,14 @@ pub struct ReportContext {
 /// The cost of a set of runs: particle-steps and hours on 2, 16 and 64 cores at `speed`
 /// particle-steps per second per core, assuming runs are spread over the cores perfectly.
 pub fn cost_table(runs: &[PlannedRun], speed: f64) -> String {
-    let mut table = Table::plain(["run", "particles", "turns", "particle-steps", "core-hours"]);
+    let mut table = Table::plain([
+        "run",
+        "particles",
+        "turns",
+        "dt",
+        "particle-steps",
+        "core-hours",
+    ]);
     let mut total = 0.0;
     for r in runs {
         let ps = r.particle_steps();
@@ -41,6 +48,7 @@ pub fn cost_table(runs: &[PlannedRun], speed: f64) -> String {
             r.spec.name.clone(),
             r.particles.to_string(),
             turns_text(r.turns),
+            r.preset.config.dt.to_string(),
             format!("{ps:.3e}"),
             format!("{:.1}", ps / speed / 3600.0),
         ]);

@@ -213,3 +213,44 @@ fn on_a_cluster_each_run_gets_threads_from_its_size_one_array_per_count() {
     assert_eq!(crate::slurm::arrays(&fixed, &[0, 1, 2]).len(), 1);
     let _ = std::fs::remove_dir_all(&data);
 }
+
+#[test]
+fn on_a_cluster_each_run_keeps_its_kinds_dt_and_gets_the_skin_of_its_step() {
+    let data = std::env::temp_dir().join(format!("granrot-cluster-dt-{}", std::process::id()));
+    let only: Vec<String> = ["C", "J"].iter().map(|s| s.to_string()).collect();
+    let mut runs = plan(
+        Tier::Full,
+        Some(2.0),
+        1,
+        Some(&only),
+        &cluster::runs_dir(&data),
+    )
+    .unwrap();
+    let ensembles =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/accuracy-outcomes");
+    let steps = super::set_kind_dt(&mut runs, &ensembles).unwrap();
+    // J's ten seeds reject dt 0.01: the paper's step; C is A's kind, which allows more.
+    assert_eq!(steps[1].dt, 0.005, "{:?}", steps[1]);
+    assert!(steps[0].dt > 0.005, "{:?}", steps[0]);
+    for (r, k) in runs.iter().zip(&steps) {
+        assert_eq!(r.preset.config.dt, k.dt);
+        assert_eq!(
+            r.spec.args[r.spec.args.len() - 2..],
+            ["--dt".to_string(), k.dt.to_string()]
+        );
+    }
+    let p = cluster::plan("t", &data, &runs, 0, 5e6, Default::default()).unwrap();
+    for (point, k) in p.points.iter().zip(&steps) {
+        assert_eq!(point.config.dt, k.dt);
+        assert_eq!(
+            point.config.skin,
+            model::RunConfig::skin_for(k.dt),
+            "{}",
+            point.name
+        );
+    }
+    // A folder without the ensembles is refused, not read as "nothing judged".
+    let e = super::set_kind_dt(&mut runs, std::path::Path::new("/nonexistent")).unwrap_err();
+    assert!(e.to_string().contains("--ensembles DIR"), "{e}");
+    let _ = std::fs::remove_dir_all(&data);
+}
