@@ -365,8 +365,9 @@ fn dt_note(dt: f64) -> String {
     let paper = paper_dt();
     if (dt - paper).abs() > 1e-12 {
         format!(
-            " at dt = {dt}, {}x the paper's {paper}: the outcome study of docs/ACCURACY.md \
-             finds the segregation outcomes unchanged at this step (see the dt checks at the end of the section)",
+            " at dt = {dt}, {}x the paper's {paper} (the step the outcome ensembles of its kind \
+             of scene allow is beside it in the table of all 24 runs, by the rule of \
+             docs/ACCURACY.md; the dt checks at the end of the section compare first turns)",
             (dt / paper * 1000.0).round() / 1000.0
         )
     } else {

@@ -174,10 +174,20 @@ fn complete(dir: &Path) -> bool {
 }
 
 /// What ensemble `e` under `dir` decided, if it is there and complete (never panics on a
-/// file it cannot read: that ensemble is then not judged).
+/// file it cannot read: that ensemble is then not judged). A's kind is judged by
+/// `kinds/A` once that ensemble (A alone against its own reference, as every other kind) is
+/// complete, and by the main study in `dir` until then.
 pub fn judged(dir: &Path, e: &str) -> Option<Judged> {
-    let dir = folder(dir, e);
-    if !complete(&dir) {
+    if e == "A"
+        && let Some(j) = judged_in(&dir.join("kinds").join("A"), e)
+    {
+        return Some(j);
+    }
+    judged_in(&folder(dir, e), e)
+}
+
+fn judged_in(dir: &Path, e: &str) -> Option<Judged> {
+    if !complete(dir) {
         return None;
     }
     let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
@@ -351,6 +361,22 @@ mod tests {
         let k = kind_step(&a, &dir);
         assert_eq!(k.dt, 0.005);
         assert!(k.why().contains("no step above the paper's"), "{}", k.why());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn as_kind_a_is_judged_by_its_own_ensemble_once_complete() {
+        let dir = scratch("kind-a");
+        let a = presets::find("A").unwrap();
+        ensemble(&dir, "A", 5, &sweep(Some(3)), true);
+        // The helper writes A's ensemble into the folder it is given.
+        let kinds_a = dir.join("kinds").join("A");
+        // kinds/A under way: the main study still judges.
+        ensemble(&kinds_a, "A", 10, &sweep(Some(3)), false);
+        assert_eq!(kind_step(&a, &dir).dt, 0.01);
+        // Complete with 10 seeds: it decides 0.0125.
+        ensemble(&kinds_a, "A", 10, &sweep(Some(3)), true);
+        assert_eq!(kind_step(&a, &dir).dt, 0.0125);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
