@@ -303,12 +303,13 @@ fn request(a: &Args) -> Result<Request> {
             Some(&only),
             &data.join("dt-check"),
         )?;
+        for c in &mut check {
+            c.spec.name = format!("{}-dt-check", c.preset.id);
+        }
         if let Some(dt) = a.check_dt.map(DtArg::Fixed).or(a.dt) {
             apply_dt(&mut check, dt, a)?;
         }
-        let mut check = check.remove(0);
-        check.spec.name = format!("{}-dt-check", check.preset.id);
-        dt_check.push((long_run, check));
+        dt_check.push((long_run, check.remove(0)));
     }
     Ok(Request {
         tier,
