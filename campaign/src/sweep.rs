@@ -164,10 +164,16 @@ impl Plan {
                     .config,
                 None => RunConfig::default(),
             };
+        // A skin nobody names is the one that suits each run's step (`RunConfig::skin_for`),
+        // as for `granrot-sim`; any skin gives the same bits.
+        let mut skin_given = d.set.contains_key("skin") || d.vary.contains_key("skin");
         if let Some(c) = &d.config {
             let c = path.parent().unwrap_or(Path::new(".")).join(c);
             let t = std::fs::read_to_string(&c).map_err(io(&c))?;
             base = RunConfig::merge_toml(&base, &t).map_err(|e| bad(&c, e.to_string()))?;
+            skin_given |= t
+                .parse::<toml::Table>()
+                .is_ok_and(|doc| doc.contains_key("skin"));
         }
         let mut fixed = d.set.clone();
         fixed.insert("record".into(), toml::Value::Table(d.record.clone()));
@@ -227,8 +233,11 @@ impl Plan {
                     toml::Value::String(format!("{name}-{pname}")),
                 );
                 let text = toml::to_string(&over).map_err(|e| bad(path, e.to_string()))?;
-                let config = RunConfig::merge_toml(&base, &text)
+                let mut config = RunConfig::merge_toml(&base, &text)
                     .map_err(|e| bad(path, format!("run {pname} ({}): {e}", describe(values))))?;
+                if !skin_given {
+                    config.skin = RunConfig::skin_for(config.dt);
+                }
                 config
                     .validate()
                     .map_err(|e| bad(path, format!("run {pname} ({}): {e}", describe(values))))?;
@@ -324,8 +333,9 @@ impl Plan {
             );
             match std::fs::read_to_string(&path) {
                 Ok(old) if old == text => continue,
-                // Only the length changed: the runner continues the run to the new turn.
-                Ok(old) if only_turns_differ(&old, &p.config) => {
+                // Only the length changed (the runner continues the run to the new turn), or
+                // the skin (which changes no result; a resumed run keeps its file's).
+                Ok(old) if only_turns_or_skin_differ(&old, &p.config) => {
                     write_atomic(&path, text.as_bytes())?
                 }
                 Ok(_)
@@ -355,11 +365,12 @@ impl Plan {
     }
 }
 
-/// The config text `old` describes `new` but for its number of turns.
-fn only_turns_differ(old: &str, new: &RunConfig) -> bool {
+/// The config text `old` describes `new` but for its number of turns and its skin.
+fn only_turns_or_skin_differ(old: &str, new: &RunConfig) -> bool {
     RunConfig::merge_toml(&RunConfig::default(), old).is_ok_and(|o| {
         RunConfig {
             turns: new.turns,
+            skin: new.skin,
             ..o
         } == *new
     })
@@ -548,6 +559,20 @@ mod tests {
                 .unwrap_or_else(|| panic!("{text:?} accepted"));
             assert!(e.to_string().contains(needle), "{text:?}: {e}");
         }
+    }
+
+    #[test]
+    fn a_skin_nobody_names_follows_each_runs_step_and_a_named_one_stays() {
+        let base = "preset = \"A\"\nturns = 2\n[set]\nlength = 12\ndiameter = 10\n";
+        let p = plan(&format!("{base}[vary]\ndt = [0.005, 0.01]\n")).unwrap();
+        let skins: Vec<f64> = p.points.iter().map(|q| q.config.skin).collect();
+        assert_eq!(skins, [0.4, RunConfig::skin_for(0.01)]);
+        assert!(skins[1] > 0.4);
+        let p = plan(&format!("{base}skin = 0.5\n[vary]\ndt = [0.005, 0.01]\n")).unwrap();
+        assert!(p.points.iter().all(|q| q.config.skin == 0.5));
+        let p = plan(&format!("{base}[vary]\nskin = [0.3, 0.6]\n")).unwrap();
+        let skins: Vec<f64> = p.points.iter().map(|q| q.config.skin).collect();
+        assert_eq!(skins, [0.3, 0.6]);
     }
 
     #[test]
