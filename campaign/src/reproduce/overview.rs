@@ -185,12 +185,11 @@ mod tests {
             c.contains("complete, 500 turns") && c.contains("| 10 -> 8 |"),
             "{c}"
         );
-        // C is A's kind, whose ensemble accepts up to 0.0125 by 5 seeds, next to 0.015
-        // that changes an outcome.
-        assert!(
-            c.contains("| 0.01 (A: ≤ 0.01 until 10 seeds decide 0.0125) |"),
-            "{c}"
-        );
+        // C is A's kind: its dt is shown beside what A's ensemble allows (the wording, which
+        // changes as the ensembles grow, is pinned by `step`'s tests on fixed ensembles).
+        let k = step::kind_step(&presets::find("C").unwrap(), &ens);
+        assert!(c.contains(&format!("| 0.01 ({}) |", k.short())), "{c}");
+        assert!(k.short().starts_with('A'), "{k:?}");
         // A run with no summary is priced, never left blank.
         let empty = super::rows(Path::new("/nonexistent")).unwrap();
         let t = table(&empty, 5.3e6, Path::new("/nonexistent"));
